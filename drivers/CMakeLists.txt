@@ -1,0 +1,7 @@
+# drivers: implementations of hal (Linux V4L2/libgpiod, simulated rig, dataset replay).
+swba_layer_root(drivers SWBA_DRIVERS_ROOT)
+add_library(swba_drivers STATIC
+  linux/monotonic_clock.cpp
+)
+target_include_directories(swba_drivers PUBLIC ${SWBA_DRIVERS_ROOT})
+target_link_libraries(swba_drivers PUBLIC swba_hal swba_common PkgConfig::GPIOD PRIVATE swba_product)

@@ -1,0 +1,13 @@
+# estimator: geometry, camera models, calibration, the bundle adjustment and the
+# front-end. Links nothing of ours but common: no hal, no drivers, no OS headers.
+swba_layer_root(estimator SWBA_ESTIMATOR_ROOT)
+add_library(swba_estimator STATIC
+  camera/calibration.cpp
+  camera/calibration_yaml.cpp
+)
+target_include_directories(swba_estimator PUBLIC ${SWBA_ESTIMATOR_ROOT})
+target_link_libraries(swba_estimator
+  PUBLIC swba_common Eigen3::Eigen swba_opencv_core
+  PRIVATE swba_product)
+# cv::FileStorage throws on malformed YAML: this file is the boundary that catches it.
+set_source_files_properties(camera/calibration_yaml.cpp PROPERTIES COMPILE_OPTIONS "-fexceptions")

@@ -1,0 +1,187 @@
+// Camera models: projections, analytic Jacobians against finite differences (including
+// points at the image edge and far away), and the failure cases.
+#include <cmath>
+
+#include "estimator/camera/pinhole_radtan.hpp"
+#include "estimator/camera/stereo_pinhole.hpp"
+#include "numeric_diff.hpp"
+#include "test_support.hpp"
+
+using swba::Mat3;
+using swba::Mat36;
+using swba::PinholeRadTan;
+using swba::SE3;
+using swba::StatusCode;
+using swba::StereoPinhole;
+using swba::Vec2;
+using swba::Vec3;
+using swba::Vec6;
+using swba::test::NumericJacobian;
+using swba::test::RelErr;
+using swba::test::Uniform;
+
+namespace {
+StereoPinhole EurocLike() {
+  StereoPinhole c;
+  c.fx = 458.0;
+  c.fy = 457.0;
+  c.cx = 367.0;
+  c.cy = 248.0;
+  c.baseline = 0.11;
+  c.width = 752;
+  c.height = 480;
+  return c;
+}
+PinholeRadTan EurocCam0() {
+  PinholeRadTan c;
+  c.fx = 458.654;
+  c.fy = 457.296;
+  c.cx = 367.215;
+  c.cy = 248.375;
+  c.k1 = -0.28340811;
+  c.k2 = 0.07395907;
+  c.p1 = 0.00019359;
+  c.p2 = 1.76187114e-05;
+  c.width = 752;
+  c.height = 480;
+  return c;
+}
+// A point that lands at pixel (u, v) at depth z.
+Vec3 PointAt(const StereoPinhole& c, double u, double v, double z) {
+  return Vec3((u - c.cx) / c.fx * z, (v - c.cy) / c.fy * z, z);
+}
+}  // namespace
+
+TEST_CASE("StereoPinhole: projection and triangulation are inverse") {
+  const StereoPinhole cam = EurocLike();
+  REQUIRE_OK(cam.Validate());
+  for (int i = 0; i < 1000; ++i) {
+    const Vec3 p = PointAt(cam, Uniform(0, 751), Uniform(0, 479), Uniform(0.2, 80.0));
+    Vec3 uvu = Vec3::Zero(), back = Vec3::Zero();
+    REQUIRE_OK(cam.Project(p, &uvu));
+    CHECK(uvu.x() - uvu.z() == Approx(cam.fx * cam.baseline / p.z()));
+    REQUIRE_OK(cam.Triangulate(uvu, &back));
+    CHECK((back - p).norm() < 1e-9 * p.z());
+  }
+}
+
+TEST_CASE("StereoPinhole: Jacobians w.r.t. point, pose and world point match finite differences") {
+  const StereoPinhole cam = EurocLike();
+  // Points at the image corners and edges, near and far (KITTI-like 50-1000 m), and
+  // poses with tiny and large rotations.
+  const double depths[] = {0.3, 2.0, 15.0, 60.0, 1000.0};
+  const double us[] = {0.0, 1.0, 367.0, 750.0, 751.0};
+  const double vs[] = {0.0, 240.0, 479.0};
+  int n = 0;
+  for (double z : depths) {
+    for (double u : us) {
+      for (double v : vs) {
+        const Vec3 p_c = PointAt(cam, u, v, z);
+        Vec3 uvu;
+        Mat3 J;
+        REQUIRE_OK(cam.Project(p_c, &uvu, &J));
+        const double h = 1e-6 * z;
+        const Mat3 J_num = NumericJacobian<3, 3>(
+            [&](const Vec3& d) {
+              Vec3 out;
+              (void)cam.Project(p_c + d, &out);
+              return out;
+            },
+            h);
+        CHECK(RelErr(J, J_num) < 1e-6);
+
+        const Vec6 xi = (Vec6() << Uniform(-1, 1), Uniform(-1, 1), Uniform(-1, 1),
+                         (n % 2 ? 1e-9 : 0.8) * Vec3(Uniform(-1, 1), Uniform(-1, 1), Uniform(-1, 1)))
+                            .finished();
+        const SE3 T_cw = SE3::Exp(xi);
+        const Vec3 p_w = T_cw.Inverse() * p_c;
+        Mat36 Jp;
+        Mat3 Jx;
+        REQUIRE_OK(cam.ProjectWorld(T_cw, p_w, &uvu, &Jp, &Jx));
+        const auto Jp_num = NumericJacobian<3, 6>([&](const Vec6& d) {
+          Vec3 out;
+          (void)cam.ProjectWorld(SE3::Exp(d) * T_cw, p_w, &out);
+          return out;
+        });
+        const auto Jx_num = NumericJacobian<3, 3>(
+            [&](const Vec3& d) {
+              Vec3 out;
+              (void)cam.ProjectWorld(T_cw, p_w + d, &out);
+              return out;
+            },
+            h);
+        INFO("u=" << u << " v=" << v << " z=" << z);
+        CHECK(RelErr(Jp, Jp_num) < 1e-5);
+        CHECK(RelErr(Jx, Jx_num) < 1e-6);
+        ++n;
+      }
+    }
+  }
+  CHECK(n == 75);
+}
+
+TEST_CASE("StereoPinhole: behind the camera, at infinity and NaN give a clear Status") {
+  const StereoPinhole cam = EurocLike();
+  Vec3 uvu(1, 2, 3);
+  const Vec3 keep = uvu;
+  auto st = cam.Project(Vec3(0.1, 0.1, -2.0), &uvu);
+  CHECK(st.code() == StatusCode::kOutOfRange);
+  CHECK(std::string(st.message()).find("behind") != std::string::npos);
+  CHECK(cam.Project(Vec3(0.0, 0.0, 0.0), &uvu).code() == StatusCode::kOutOfRange);
+  CHECK(cam.Project(Vec3(0.0, 0.0, INFINITY), &uvu).code() == StatusCode::kInvalidArgument);
+  CHECK(cam.Project(Vec3(NAN, 0.0, 1.0), &uvu).code() == StatusCode::kInvalidArgument);
+  CHECK(uvu == keep);  // outputs untouched on failure
+  Vec3 p;
+  CHECK(cam.Triangulate(Vec3(100, 100, 100), &p).code() == StatusCode::kOutOfRange);  // zero disparity
+  CHECK(cam.Triangulate(Vec3(100, 100, 101), &p).code() == StatusCode::kOutOfRange);  // negative
+  CHECK(cam.Triangulate(Vec3(NAN, 100, 90), &p).code() == StatusCode::kInvalidArgument);
+  StereoPinhole bad = cam;
+  bad.fx = -1.0;
+  CHECK(bad.Validate().code() == StatusCode::kOutOfRange);
+  bad = cam;
+  bad.cy = NAN;
+  CHECK(bad.Validate().code() == StatusCode::kInvalidArgument);
+  bad = cam;
+  bad.baseline = 0.0;
+  CHECK(bad.Validate().code() == StatusCode::kOutOfRange);
+}
+
+TEST_CASE("PinholeRadTan: distortion Jacobian and projection Jacobian match finite differences") {
+  const PinholeRadTan cam = EurocCam0();
+  REQUIRE_OK(cam.Validate());
+  for (int i = 0; i < 1000; ++i) {
+    const Vec2 m(Uniform(-0.8, 0.8), Uniform(-0.55, 0.55));
+    swba::Mat2 J;
+    (void)cam.Distort(m, &J);
+    const auto J_num = NumericJacobian<2, 2>([&](const Vec2& d) { return cam.Distort(m + d); });
+    CHECK(RelErr(J, J_num) < 1e-7);
+    const Vec3 p(m.x() * 3.0, m.y() * 3.0, 3.0);
+    Vec2 uv;
+    Eigen::Matrix<double, 2, 3> Jp;
+    REQUIRE_OK(cam.Project(p, &uv, &Jp));
+    const auto Jp_num = NumericJacobian<2, 3>([&](const Vec3& d) {
+      Vec2 out;
+      (void)cam.Project(p + d, &out);
+      return out;
+    });
+    CHECK(RelErr(Jp, Jp_num) < 1e-6);
+  }
+}
+
+TEST_CASE("PinholeRadTan: undistortion inverts distortion over the whole EuRoC image") {
+  const PinholeRadTan cam = EurocCam0();
+  double worst = 0.0;
+  for (int v = 0; v < cam.height; v += 16) {
+    for (int u = 0; u < cam.width; u += 16) {
+      Vec2 m;
+      REQUIRE_OK(cam.Unproject(Vec2(u, v), &m));
+      Vec2 uv;
+      REQUIRE_OK(cam.Project(Vec3(m.x(), m.y(), 1.0), &uv));
+      worst = std::max(worst, (uv - Vec2(u, v)).norm());
+    }
+  }
+  CHECK(worst < 1e-8);
+  Vec2 m;
+  CHECK(cam.Unproject(Vec2(NAN, 1.0), &m).code() == StatusCode::kInvalidArgument);
+  CHECK_FALSE(cam.Project(Vec3(0, 0, -1), &m).ok());
+}

@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages swba needs, only those missing.
+# Usage: tools/install_deps.sh [GROUP]...   (default: host)
+#   host     compiler, CMake, Eigen 3.4, OpenCV core, libgpiod, Catch2 v2, libspng
+#   arm      aarch64 cross toolchain, qemu-user, arm64 OpenCV core + libgpiod + libspng
+#   armhf    armhf cross toolchain, armhf OpenCV core + libgpiod + libspng
+#   bench    Ceres (benchmarks only; never linked by the product)
+#   sanitize clang and its sanitizer runtime
+#   all      everything above
+# As root it installs; otherwise it prints the exact commands and exits 1.
+set -euo pipefail
+
+declare -A pkgs
+pkgs[host]="build-essential cmake pkg-config libeigen3-dev libopencv-core-dev libgpiod-dev catch2 libspng-dev"
+pkgs[arm]="crossbuild-essential-arm64 qemu-user libopencv-core-dev:arm64 libgpiod-dev:arm64 libspng-dev:arm64"
+pkgs[armhf]="crossbuild-essential-armhf qemu-user libopencv-core-dev:armhf libgpiod-dev:armhf libspng-dev:armhf"
+pkgs[bench]="libceres-dev"
+pkgs[sanitize]="clang libclang-rt-14-dev"
+
+groups=("$@")
+[ ${#groups[@]} -eq 0 ] && groups=(host)
+want=()
+for g in "${groups[@]}"; do
+  case "$g" in
+    all) want+=(${pkgs[host]} ${pkgs[arm]} ${pkgs[armhf]} ${pkgs[bench]} ${pkgs[sanitize]}) ;;
+    host|arm|armhf|bench|sanitize) want+=(${pkgs[host]} ${pkgs[$g]}) ;;
+    *) echo "install_deps.sh: unknown group '$g' (host|arm|armhf|bench|sanitize|all)" >&2; exit 2 ;;
+  esac
+done
+
+missing=()
+archs=()
+for p in "${want[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" && continue
+  [[ " ${missing[*]-} " == *" $p "* ]] && continue
+  missing+=("$p")
+  case "$p" in *:arm64) archs+=(arm64) ;; *:armhf) archs+=(armhf) ;; esac
+done
+[ ${#missing[@]} -eq 0 ] && exit 0
+
+new_archs=()
+for a in $(printf '%s\n' "${archs[@]-}" | sort -u); do
+  dpkg --print-foreign-architectures | grep -qx "$a" || new_archs+=("$a")
+done
+
+if [ "$(id -u)" -ne 0 ]; then
+  echo "swba: missing Debian packages: ${missing[*]}" >&2
+  echo "swba: run this as root, or install them first:" >&2
+  for a in "${new_archs[@]-}"; do [ -n "$a" ] && echo "  sudo dpkg --add-architecture $a" >&2; done
+  echo "  sudo apt-get update && sudo apt-get install -y --no-remove ${missing[*]}" >&2
+  exit 1
+fi
+
+export DEBIAN_FRONTEND=noninteractive
+apt_opts=(-o DPkg::Lock::Timeout=600 -y -q)
+for a in "${new_archs[@]-}"; do [ -n "$a" ] && dpkg --add-architecture "$a"; done
+echo "swba: installing ${missing[*]}"
+apt-get "${apt_opts[@]}" update > /dev/null
+# --no-remove: co-installing foreign-architecture -dev packages must never remove amd64 ones.
+apt-get "${apt_opts[@]}" install --no-install-recommends --no-remove "${missing[@]}"
