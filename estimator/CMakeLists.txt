@@ -11,3 +11,8 @@ target_link_libraries(swba_estimator
   PRIVATE swba_product)
 # cv::FileStorage throws on malformed YAML: this file is the boundary that catches it.
 set_source_files_properties(camera/calibration_yaml.cpp PROPERTIES COMPILE_OPTIONS "-fexceptions")
+
+# The visual front-end: a library of its own inside the estimator layer (same include root).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/frontend/CMakeLists.txt)
+  add_subdirectory(frontend)
+endif()

@@ -1,0 +1,28 @@
+// What the front-end hands the estimator for one frame: the features it tracked, each
+// with a stable track id (which becomes a landmark id) and its rectified pixel coordinates.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+#include "common/static_vector.hpp"
+#include "estimator/core/capacities.hpp"
+
+namespace swba {
+
+struct StereoObservation {
+  std::uint32_t track_id = 0;  // stable across frames while the feature is tracked
+  double u_left = 0.0;         // rectified left image column [px]
+  double v_left = 0.0;         // rectified left image row [px] (also the right row)
+  double u_right = NAN;        // rectified right image column [px]; NaN: mono (no right match)
+
+  bool stereo() const noexcept { return std::isfinite(u_right); }
+};
+
+struct FrameObservations {
+  std::int64_t timestamp_ns = 0;  // exposure time of the pair [ns, monotonic or dataset clock]
+  std::uint64_t frame_index = 0;  // running index of the frame
+  StaticVector<StereoObservation, kMaxFeatures> observations;
+};
+
+}  // namespace swba
