@@ -31,6 +31,8 @@ add_subdirectory(estimator)
 add_subdirectory(hal)
 add_subdirectory(drivers)
 add_subdirectory(firmware_like)
+# Synthetic problems are shared by tests and benchmarks, so they build either way.
+add_subdirectory(tools/synth)
 if(SWBA_BUILD_TOOLS)
   add_subdirectory(tools)
 endif()

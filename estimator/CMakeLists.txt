@@ -4,6 +4,7 @@ swba_layer_root(estimator SWBA_ESTIMATOR_ROOT)
 add_library(swba_estimator STATIC
   camera/calibration.cpp
   camera/calibration_yaml.cpp
+  ba/solver.cpp
 )
 target_include_directories(swba_estimator PUBLIC ${SWBA_ESTIMATOR_ROOT})
 target_link_libraries(swba_estimator

@@ -1,0 +1,59 @@
+// The factors of the window bundle adjustment and their residuals/Jacobians.
+//
+// Residual conventions (all whitened: divided by their sigma, so costs are chi-square-like):
+//  * Reprojection (stereo):  r = (pi(T_cw X) - z) / sigma_px,  z = (uL, vL, uR)   [3 rows]
+//    Reprojection (mono):    the first two rows of the same                       [2 rows]
+//    Jacobians under T_cw <- Exp(d) T_cw and X <- X + dX (see StereoPinhole::ProjectWorld).
+//  * Relative pose (motion model, external odometry):
+//      E = Z_ab^-1 * T_a * T_b^-1 with T_a = T_{c_a w}, so T_a T_b^-1 = T_{c_a c_b};
+//      r = L * Log(E),  L the 6x6 square-root information (upper triangular);
+//      dr/dd_a = L J_l^-1(Log E) Ad_{Z^-1},  dr/dd_b = -L J_l^-1(Log E) Ad_E.
+//  * Pose prior from marginalization (PosePrior below).
+#pragma once
+
+#include <cstdint>
+
+#include "estimator/geometry/se3.hpp"
+
+namespace swba {
+
+struct BaObservation {
+  std::uint32_t pose = 0;      // index into the problem's poses
+  std::uint32_t landmark = 0;  // index into the problem's landmarks
+  Vec3 z = Vec3::Zero();       // (uL, vL, uR) [px]; uR ignored for mono
+  bool stereo = true;          // false: mono (uL, vL) only
+  bool active = true;          // false: excluded (flagged outlier / rejected)
+};
+
+struct RelativePoseFactor {
+  std::uint32_t a = 0, b = 0;        // pose indices
+  SE3 T_ab;                          // measured T_{c_a c_b}
+  Mat6 sqrt_info = Mat6::Identity(); // L, upper triangular: cost 0.5 |L Log(E)|^2
+  bool active = true;
+
+  // Residual and (optionally) Jacobians w.r.t. left perturbations of T_a and T_b.
+  Vec6 Evaluate(const SE3& T_a, const SE3& T_b, Mat6* J_a = nullptr,
+                Mat6* J_b = nullptr) const noexcept {
+    const SE3 Zinv = T_ab.Inverse();
+    const SE3 E = Zinv * T_a * T_b.Inverse();
+    const Vec6 e = E.Log();
+    if (J_a != nullptr || J_b != nullptr) {
+      const Mat6 Jli = SE3::LeftJacobianInverse(e);
+      if (J_a != nullptr) *J_a = sqrt_info * Jli * Zinv.Adjoint();
+      if (J_b != nullptr) *J_b = -sqrt_info * Jli * E.Adjoint();
+    }
+    return sqrt_info * e;
+  }
+};
+
+// Sqrt-information of independent sigmas: translation [m] then rotation [rad].
+inline Mat6 SqrtInfoFromSigmas(double sigma_t, double sigma_r) noexcept {
+  Mat6 L = Mat6::Zero();
+  for (int i = 0; i < 3; ++i) {
+    L(i, i) = 1.0 / sigma_t;
+    L(i + 3, i + 3) = 1.0 / sigma_r;
+  }
+  return L;
+}
+
+}  // namespace swba

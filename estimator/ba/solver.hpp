@@ -1,0 +1,133 @@
+// Levenberg-Marquardt on the Schur complement, in fixed memory.
+//
+// Each iteration: linearize every factor; eliminate each landmark's 3x3 block into the
+// dense reduced camera system S (6n x 6n over the n free poses); factor S by Cholesky;
+// back-substitute the landmarks; evaluate the true robust cost of the candidate and
+// accept or reject it by the gain ratio (Nielsen's damping update). The derivation is in
+// docs/estimator.md; the memory is carved once from an Arena by Init.
+#pragma once
+
+#include <cstdint>
+
+#include "common/status.hpp"
+#include "estimator/ba/problem.hpp"
+#include "estimator/core/arena.hpp"
+
+namespace swba {
+
+enum class Termination : std::uint8_t {
+  kNotRun,
+  kConverged,         // gradient, step or cost tolerance met
+  kIterationCap,      // max_iterations reached
+  kDeadline,          // the wall-clock deadline passed (checked between phases)
+  kNumericalFailure,  // the damped system could not be factored at the maximum damping
+  kNoProgress,        // damping ran away: no step decreases the cost
+};
+const char* TerminationName(Termination t) noexcept;
+
+// Monotonic clock for deadlines, injected (the estimator has no OS clock of its own).
+using NowFn = std::int64_t (*)(void* ctx);
+
+struct SolverOptions {
+  int max_iterations = 10;
+  double gradient_tolerance = 1e-10;   // max |g| (Ceres' default)
+  double step_tolerance = 1e-8;        // |dx| <= tol (|x| + tol)
+  double cost_tolerance = 1e-6;        // |dcost| / cost
+  double initial_radius = 1e4;         // trust radius; damping mu = 1 / radius (as Ceres)
+  double max_radius = 1e16;
+  double min_radius = 1e-32;
+  double min_diagonal = 1e-6;          // clamp of the LM diagonal D = diag(J^T J)
+  double max_diagonal = 1e32;
+  double min_relative_decrease = 1e-3; // accept a step when gain ratio > this
+  // Deadline: absolute time in the clock's units [ns]; ignored when now == nullptr.
+  NowFn now = nullptr;
+  void* now_ctx = nullptr;
+  std::int64_t deadline_ns = 0;
+};
+
+struct SolverSummary {
+  Status status;  // non-ok: the problem was refused (gauge not fixed, over capacity)
+  Termination termination = Termination::kNotRun;
+  int iterations = 0;             // linear solves (accepted + rejected), as Ceres counts
+  int accepted = 0;
+  double initial_cost = 0.0;      // 0.5 sum rho(|r|^2) + prior, at the start
+  double final_cost = 0.0;        // of the returned (best accepted) state
+  std::uint32_t skipped_observations = 0;  // inactive, or behind the camera at linearization
+  std::uint32_t cholesky_failures = 0;
+};
+
+struct SolverCapacity {
+  std::uint32_t max_poses = 0;
+  std::uint32_t max_landmarks = 0;
+  std::uint32_t max_observations = 0;
+  std::uint32_t max_relative = 0;  // relative-pose factors (motion model, odometry)
+};
+
+class BaSolver {
+ public:
+  // Carves all scratch memory for problems up to `cap` from `arena`.
+  Status Init(const SolverCapacity& cap, Arena* arena) noexcept;
+  // Bytes Init needs for `cap` (the memory budget).
+  static std::size_t BytesNeeded(const SolverCapacity& cap) noexcept;
+
+  // Solves in place. Poses and landmarks are only ever overwritten by an accepted step, so
+  // on every termination they hold the best state found (finite by construction).
+  SolverSummary Solve(BaProblem* problem, const SolverOptions& options) noexcept;
+
+  // Total cost of the problem's current state; false if a point is behind a camera or a
+  // value is not finite. Used by the window and tests.
+  bool Cost(const BaProblem& problem, double* cost) noexcept;
+
+  // For tests and diagnostics: linearizes at the current state and computes the damped
+  // step for damping mu, without applying it. False if refused or not factorable.
+  bool ComputeStep(BaProblem* problem, double mu) noexcept;
+  const Vec6& pose_step(std::uint32_t i) const noexcept { return dp_[i]; }
+  const Vec3& landmark_step(std::uint32_t j) const noexcept { return dl_[j]; }
+
+  const SolverCapacity& capacity() const noexcept { return cap_; }
+
+ private:
+  // Cost of (poses, landmarks). Observations with use[a] == 0 are skipped; without a mask
+  // (use == null) a point behind its camera is skipped, with one it makes the state invalid.
+  bool CostOf(const BaProblem& p, const SE3* poses, const Vec3* landmarks,
+              const std::uint8_t* use, double* cost) noexcept;
+  bool Linearize(const BaProblem& p, double* cost) noexcept;
+  void BuildReducedSystem(const BaProblem& p, double mu) noexcept;
+  bool SolveReducedSystem(const BaProblem& p) noexcept;
+  double ModelDecrease(const BaProblem& p, double mu) const noexcept;
+  bool StepSmall(const BaProblem& p, double tol) const noexcept;
+  double GradientMaxNorm(const BaProblem& p) const noexcept;
+  Status AssignBlocks(const BaProblem& p) noexcept;
+  bool DeadlinePassed(const SolverOptions& o) const noexcept {
+    return o.now != nullptr && o.now(o.now_ctx) >= o.deadline_ns;
+  }
+
+  SolverCapacity cap_;
+  bool initialized_ = false;
+
+  // Per observation: W = F^T E (6x3), where F, E are the weighted 3x6 / 3x3 Jacobians.
+  Eigen::Matrix<double, 6, 3>* W_ = nullptr;
+  std::uint8_t* obs_used_ = nullptr;  // linearized this iteration
+  // Per landmark: V = sum E^T E, g_l = sum E^T r, the damped inverse, the step, candidate.
+  Mat3* V_ = nullptr;
+  Vec3* g_l_ = nullptr;
+  Mat3* V_inv_ = nullptr;
+  Vec3* dl_ = nullptr;
+  std::uint8_t* lm_ok_ = nullptr;  // damped block invertible this iteration
+  Vec3* cand_landmarks_ = nullptr;
+  // Per pose: U = sum F^T F (+ factors), g_p, column block (-1: fixed), step, candidate.
+  Mat6* U_ = nullptr;
+  Vec6* g_p_ = nullptr;
+  std::int32_t* block_ = nullptr;
+  Vec6* dp_ = nullptr;
+  SE3* cand_poses_ = nullptr;
+  Mat3* R_ = nullptr;  // rotation matrices of the poses being evaluated
+  // Per relative factor: the off-diagonal block J_a^T J_b.
+  Mat6* rel_cross_ = nullptr;
+  // Reduced camera system S dx = rhs, dense, up to (6 max_poses)^2.
+  double* S_ = nullptr;
+  double* rhs_ = nullptr;
+  std::int32_t n_blocks_ = 0;
+};
+
+}  // namespace swba

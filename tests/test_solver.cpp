@@ -1,0 +1,276 @@
+// The Schur-complement LM solver: its step equals a dense solve of the full normal
+// equations, it converges on synthetic problems, honours its deadline, refuses bad
+// problems without touching the state, and never allocates.
+#include <Eigen/Dense>
+#include <cmath>
+#include <vector>
+
+#include "estimator/ba/solver.hpp"
+#include "estimator_test_util.hpp"
+#include "test_support.hpp"
+
+using namespace swba;
+using swba::test::SizedSolver;
+
+namespace {
+
+// Dense reference: J (whitened, IRLS-weighted) of every residual w.r.t. [free poses, landmarks]
+// built from the camera model's own Jacobians, then (J^T J + H_prior + mu D) x = -(J^T r + g_prior).
+struct DenseStep {
+  Eigen::VectorXd x;
+  std::vector<int> block;
+};
+
+DenseStep DenseReference(const BaProblem& p, double mu, const std::vector<double>& H_prior_dense,
+                         const std::vector<double>& b_prior_dense) {
+  std::vector<int> block(p.num_poses, -1);
+  int nb = 0;
+  for (std::uint32_t i = 0; i < p.num_poses; ++i)
+    if (!p.pose_fixed[i]) block[i] = nb++;
+  const int np = 6 * nb, n = np + 3 * static_cast<int>(p.num_landmarks);
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
+  for (std::uint32_t a = 0; a < p.num_observations; ++a) {
+    const BaObservation& o = p.observations[a];
+    if (!o.active) continue;
+    Vec3 uvu;
+    Mat36 Jp;
+    Mat3 Jx;
+    REQUIRE(p.camera.ProjectWorld(p.poses[o.pose], p.landmarks[o.landmark], &uvu, &Jp, &Jx).ok());
+    Vec3 r = (uvu - o.z) / p.sigma_px;
+    const int rows = o.stereo ? 3 : 2;
+    if (!o.stereo) r(2) = 0.0;
+    double w = 1.0;
+    p.loss.Evaluate(r.squaredNorm(), &w);
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(3, n);
+    if (block[o.pose] >= 0) J.block(0, 6 * block[o.pose], 3, 6) = Jp / p.sigma_px;
+    J.block(0, np + 3 * static_cast<int>(o.landmark), 3, 3) = Jx / p.sigma_px;
+    J *= std::sqrt(w);
+    r *= std::sqrt(w);
+    J.bottomRows(3 - rows).setZero();
+    H += J.transpose() * J;
+    g += J.transpose() * r;
+  }
+  for (std::uint32_t k = 0; k < p.num_relative; ++k) {
+    const RelativePoseFactor& f = p.relative[k];
+    Mat6 Ja, Jb;
+    const Vec6 r = f.Evaluate(p.poses[f.a], p.poses[f.b], &Ja, &Jb);
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(6, n);
+    if (block[f.a] >= 0) J.block(0, 6 * block[f.a], 6, 6) = Ja;
+    if (block[f.b] >= 0) J.block(0, 6 * block[f.b], 6, 6) = Jb;
+    H += J.transpose() * J;
+    g += J.transpose() * r;
+  }
+  if (p.prior.num_poses > 0) {
+    const int m = 6 * static_cast<int>(p.prior.num_poses);
+    Eigen::Map<const Eigen::MatrixXd> Hp(H_prior_dense.data(), m, m);
+    Eigen::Map<const Eigen::VectorXd> bp(b_prior_dense.data(), m);
+    for (std::uint32_t k = 0; k < p.prior.num_poses; ++k) {
+      const int bk = block[p.prior.pose_index[k]];
+      if (bk < 0) continue;
+      Vec6 grad = bp.segment<6>(6 * k);
+      for (std::uint32_t l = 0; l < p.prior.num_poses; ++l) {
+        const Vec6 dl = (p.poses[p.prior.pose_index[l]] * p.prior.linearization_point[l].Inverse()).Log();
+        grad += Hp.block<6, 6>(6 * k, 6 * l) * dl;
+        const int bl = block[p.prior.pose_index[l]];
+        if (bl >= 0) H.block<6, 6>(6 * bk, 6 * bl) += Hp.block<6, 6>(6 * k, 6 * l);
+      }
+      g.segment<6>(6 * bk) += grad;
+    }
+  }
+  Eigen::MatrixXd A = H;
+  for (int d = 0; d < n; ++d) A(d, d) += mu * std::min(std::max(H(d, d), 1e-6), 1e32);
+  DenseStep out;
+  out.x = A.ldlt().solve(-g);
+  out.block = block;
+  return out;
+}
+
+void CheckStepMatchesDense(synth::Problem& sp, const std::vector<double>& Hp,
+                           const std::vector<double>& bp, const PosePriorView& prior, double mu) {
+  SizedSolver s(SizedSolver::For(sp));
+  BaProblem p = sp.View();
+  p.prior = prior;
+  p.loss = RobustLoss{LossType::kHuber, 2.0};
+  REQUIRE(s.solver.ComputeStep(&p, mu));
+  const DenseStep ref = DenseReference(p, mu, Hp, bp);
+  int free_poses = 0;
+  for (int b : ref.block) free_poses += b >= 0;
+  const int np = 6 * free_poses;
+  Eigen::VectorXd x(ref.x.size());
+  for (std::uint32_t i = 0; i < p.num_poses; ++i)
+    if (ref.block[i] >= 0) x.segment<6>(6 * ref.block[i]) = s.solver.pose_step(i);
+  for (std::uint32_t j = 0; j < p.num_landmarks; ++j) x.segment<3>(np + 3 * static_cast<int>(j)) = s.solver.landmark_step(j);
+  const double rel = (x - ref.x).norm() / ref.x.norm();
+  INFO("relative difference " << rel << ", |x| = " << ref.x.norm());
+  CHECK(rel < 1e-9);
+}
+
+}  // namespace
+
+TEST_CASE("Schur step equals the dense solve of the full normal equations") {
+  synth::Config cfg;
+  cfg.num_poses = 5;
+  cfg.num_landmarks = 40;
+  cfg.seed = 7;
+  synth::Problem sp = synth::Make(cfg);
+  // Some mono observations and a motion-model factor, so every path is exercised.
+  for (std::size_t a = 0; a < sp.observations.size(); a += 7) sp.observations[a].stereo = false;
+  RelativePoseFactor f;
+  f.a = 1;
+  f.b = 2;
+  f.T_ab = sp.poses_gt[1] * sp.poses_gt[2].Inverse();
+  f.sqrt_info = SqrtInfoFromSigmas(0.05, 0.01);
+  sp.relative.push_back(f);
+  for (double mu : {1e-8, 1e-4, 1.0}) {
+    INFO("mu = " << mu);
+    CheckStepMatchesDense(sp, {}, {}, PosePriorView{}, mu);
+  }
+}
+
+TEST_CASE("Schur step equals the dense solve with a dense pose prior and no fixed pose") {
+  synth::Config cfg;
+  cfg.num_poses = 4;
+  cfg.num_landmarks = 30;
+  cfg.seed = 11;
+  synth::Problem sp = synth::Make(cfg);
+  sp.fixed[0] = 0;  // the prior fixes the gauge
+  // A random SPD prior on poses 0 and 1, linearised away from the current state.
+  const int m = 12;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Random(m, m);
+  Eigen::MatrixXd Hp = A * A.transpose() + 100.0 * Eigen::MatrixXd::Identity(m, m);
+  Eigen::VectorXd bp = Eigen::VectorXd::Random(m);
+  std::vector<double> H(Hp.data(), Hp.data() + m * m), b(bp.data(), bp.data() + m);
+  std::uint32_t idx[2] = {0, 1};
+  SE3 lin[2] = {SE3::Exp(Vec6::Constant(0.01)) * sp.poses[0], sp.poses[1]};
+  PosePriorView prior;
+  prior.num_poses = 2;
+  prior.pose_index = idx;
+  prior.linearization_point = lin;
+  prior.H = H.data();
+  prior.b = b.data();
+  for (double mu : {1e-6, 1e-2}) {
+    INFO("mu = " << mu);
+    CheckStepMatchesDense(sp, H, b, prior, mu);
+  }
+}
+
+TEST_CASE("LM converges on a synthetic window with outliers, to the noise floor") {
+  synth::Config cfg;  // N = 10, M = 400, 0.5 px noise, 5% outliers
+  synth::Problem sp = synth::Make(cfg);
+  SizedSolver s(SizedSolver::For(sp));
+  BaProblem p = sp.View();
+  p.loss = RobustLoss{LossType::kHuber, 1.0};
+  SolverOptions o;
+  o.max_iterations = 50;
+  const SolverSummary sum = s.solver.Solve(&p, o);
+  INFO("termination " << TerminationName(sum.termination) << " iterations " << sum.iterations
+                      << " cost " << sum.initial_cost << " -> " << sum.final_cost);
+  REQUIRE(sum.status.ok());
+  CHECK(sum.termination == Termination::kConverged);
+  CHECK(sum.final_cost < 0.2 * sum.initial_cost);
+  double max_err = 0.0;
+  for (std::size_t i = 0; i < sp.poses.size(); ++i)
+    max_err = std::max(max_err, (sp.poses[i].Inverse().translation() - sp.poses_gt[i].Inverse().translation()).norm());
+  CHECK(max_err < 0.01);  // metres, from 3 cm initial noise
+  // Converged state is a stationary point: another solve changes nothing measurable.
+  const SolverSummary again = s.solver.Solve(&p, o);
+  CHECK(again.final_cost == Approx(sum.final_cost).epsilon(1e-5));
+}
+
+TEST_CASE("Solve never allocates") {
+  synth::Config cfg;
+  synth::Problem sp = synth::Make(cfg);
+  SizedSolver s(SizedSolver::For(sp));
+  BaProblem p = sp.View();
+  p.loss = RobustLoss{LossType::kCauchy, 1.0};
+  SolverOptions o;
+  alloc_guard::NoAllocScope scope;
+  for (int rep = 0; rep < 5; ++rep) {
+    const SolverSummary sum = s.solver.Solve(&p, o);
+    (void)sum;
+  }
+  REQUIRE_NO_ALLOCATIONS(scope);
+}
+
+namespace {
+struct FakeClock {
+  std::int64_t now = 0;
+  std::int64_t step = 0;
+  static std::int64_t Now(void* ctx) {
+    auto* c = static_cast<FakeClock*>(ctx);
+    c->now += c->step;
+    return c->now;
+  }
+};
+}  // namespace
+
+TEST_CASE("Deadline: the solver stops early with an improved, valid state") {
+  synth::Config cfg;
+  cfg.pose_noise_m = 0.1;
+  synth::Problem sp = synth::Make(cfg);
+  SizedSolver s(SizedSolver::For(sp));
+  BaProblem p = sp.View();
+  p.loss = RobustLoss{LossType::kHuber, 1.0};
+  SolverOptions o;
+  o.max_iterations = 100;
+  o.cost_tolerance = 0.0;
+  o.gradient_tolerance = 0.0;
+  o.step_tolerance = 0.0;
+  FakeClock clock;
+  clock.step = 1;  // every clock read advances 1 ns
+  o.now = &FakeClock::Now;
+  o.now_ctx = &clock;
+  o.deadline_ns = 12;  // a handful of phases
+  const SolverSummary sum = s.solver.Solve(&p, o);
+  CHECK(sum.termination == Termination::kDeadline);
+  CHECK(sum.iterations >= 1);
+  CHECK(sum.iterations < 10);
+  CHECK(sum.final_cost < sum.initial_cost);
+  double check = 0.0;
+  REQUIRE(s.solver.Cost(p, &check));
+  CHECK(check == Approx(sum.final_cost).epsilon(1e-12));
+  for (const SE3& T : sp.poses) CHECK(T.Matrix().allFinite());
+  for (const Vec3& X : sp.landmarks) CHECK(X.allFinite());
+}
+
+TEST_CASE("Refused problems leave the state untouched: no gauge, NaN observation") {
+  synth::Config cfg;
+  cfg.num_poses = 4;
+  cfg.num_landmarks = 30;
+  synth::Problem sp = synth::Make(cfg);
+  SizedSolver s(SizedSolver::For(sp));
+  const std::vector<SE3> before = sp.poses;
+  sp.fixed[0] = 0;
+  BaProblem p = sp.View();
+  SolverSummary sum = s.solver.Solve(&p, SolverOptions{});
+  CHECK(sum.status.code() == StatusCode::kFailedPrecondition);
+  CHECK(std::string(sum.status.message()).find("gauge") != std::string::npos);
+  sp.fixed[0] = 1;
+  sp.observations[3].z.x() = NAN;
+  p = sp.View();
+  sum = s.solver.Solve(&p, SolverOptions{});
+  CHECK(sum.termination == Termination::kNumericalFailure);
+  for (std::size_t i = 0; i < before.size(); ++i) CHECK(sp.poses[i].Matrix() == before[i].Matrix());
+}
+
+TEST_CASE("A landmark seen only by fixed poses and rank-deficient landmarks do not break the solve") {
+  synth::Config cfg;
+  cfg.num_poses = 5;
+  cfg.num_landmarks = 50;
+  synth::Problem sp = synth::Make(cfg);
+  // Mono-only single observation landmark: its depth is unobservable (V rank 2).
+  std::uint32_t j = 0;
+  for (std::uint32_t a = sp.landmark_begin[j]; a < sp.landmark_begin[j + 1]; ++a) {
+    sp.observations[a].stereo = false;
+    sp.observations[a].active = a == sp.landmark_begin[j];
+  }
+  SizedSolver s(SizedSolver::For(sp));
+  BaProblem p = sp.View();
+  SolverOptions o;
+  o.max_iterations = 30;
+  const SolverSummary sum = s.solver.Solve(&p, o);
+  CHECK(sum.status.ok());
+  CHECK(sum.final_cost < sum.initial_cost);
+  for (const Vec3& X : sp.landmarks) CHECK(X.allFinite());
+}
