@@ -66,6 +66,10 @@ class [[nodiscard]] Status {
 
   // Writes "code: key[index]: message (line N)" into buf (always NUL-terminated).
   // Returns the number of characters written, excluding the NUL.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wformat-truncation"  // truncation is the documented behaviour
+#endif
   int Format(char* buf, std::size_t size) const noexcept {
     if (size == 0) return 0;
     char where[96] = "";
@@ -86,6 +90,9 @@ class [[nodiscard]] Status {
     if (n < 0) n = 0;
     return static_cast<std::size_t>(n) < size ? n : static_cast<int>(size - 1);
   }
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
   // For logs and test failure messages: a formatted copy in a fixed buffer.
   struct Text {

@@ -34,6 +34,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 inline double Clamp(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
 
+
 // Reprojection residual and Jacobians of one observation, kRows = 3 (stereo) or 2 (mono).
 // Rows beyond kRows are zero so the stereo and mono paths share one 3-row storage.
 template <int kRows>
@@ -162,6 +163,13 @@ bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
   }
   const double inv_sigma = 1.0 / p.sigma_px;
   double cost = 0.0;
+  // Per observation the Jacobians factor through the camera-frame point p_c:
+  //   r = pi(p_c) - z,  J_pc = d r / d p_c (sparse: rows [a 0 b0; 0 c b1; a 0 b2]),
+  //   E = J_pc R (landmark),  F = J_pc G with G = [I, -hat(p_c)] (pose, left perturbation).
+  // With M = J_pc^T J_pc (3x3) and j = J_pc^T r every block is a small product:
+  //   V += R^T M R,  g_l += R^T j,  W = F^T E = [M R; hat(p_c) M R],
+  //   U += [M, -M hat(p_c); hat(p_c) M, -hat(p_c) M hat(p_c)],  g_p += [j; p_c x j].
+  // This is ~170 multiply-adds per observation instead of ~300 for the dense products.
   for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
     Mat3 V = Mat3::Zero();
     Vec3 g = Vec3::Zero();
@@ -172,30 +180,45 @@ bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
       if (!o.active) continue;
       const Mat3& R = R_[o.pose];
       const Vec3 p_c = R * X + p.poses[o.pose].translation();
+      if (!(p_c.z() > StereoPinhole::kMinDepth)) continue;
+      const double iz = 1.0 / p_c.z();
+      const double x = p_c.x() * iz, y = p_c.y() * iz;
       Vec3 r;
-      Mat33 Jp;
+      r(0) = (p.camera.fx * x + p.camera.cx - o.z(0)) * inv_sigma;
+      r(1) = (p.camera.fy * y + p.camera.cy - o.z(1)) * inv_sigma;
+      const double xr = (p_c.x() - p.camera.baseline) * iz;
+      r(2) = o.stereo ? (p.camera.fx * xr + p.camera.cx - o.z(2)) * inv_sigma : 0.0;
       double w = 1.0;
-      if (o.stereo) {
-        if (!Reprojection<3>::Residual(p.camera, p_c, o.z, inv_sigma, &r)) continue;
-        cost += 0.5 * p.loss.Evaluate(r.squaredNorm(), &w);
-        Reprojection<3>::Jacobian(p.camera, p_c, std::sqrt(w) * inv_sigma, &Jp);
-      } else {
-        if (!Reprojection<2>::Residual(p.camera, p_c, o.z, inv_sigma, &r)) continue;
-        cost += 0.5 * p.loss.Evaluate(r.squaredNorm(), &w);
-        Reprojection<2>::Jacobian(p.camera, p_c, std::sqrt(w) * inv_sigma, &Jp);
-      }
-      const Vec3 rw = std::sqrt(w) * r;
-      // E = Jp R; F = [Jp, -Jp hat(p_c)] (left perturbation of T_cw).
-      const Mat33 E = Jp * R;
-      RowJ F;
-      F.leftCols<3>() = Jp;
-      F.rightCols<3>().noalias() = -Jp * Hat(p_c);
-      V.noalias() += E.transpose() * E;
-      g.noalias() += E.transpose() * rw;
+      cost += 0.5 * p.loss.Evaluate(r.squaredNorm(), &w);
+      const double sw = std::sqrt(w);
+      const Vec3 rw = sw * r;
+      const double scale = sw * inv_sigma;
+      const double ja = scale * p.camera.fx * iz, jc = scale * p.camera.fy * iz;
+      const double b0 = -ja * x, b1 = -jc * y, b2 = o.stereo ? -ja * xr : 0.0;
+      const double ja2 = o.stereo ? ja : 0.0;  // J(2,0); zero for mono
+      Mat3 M;
+      M(0, 0) = ja * ja + ja2 * ja2;
+      M(0, 1) = M(1, 0) = 0.0;
+      M(0, 2) = M(2, 0) = ja * b0 + ja2 * b2;
+      M(1, 1) = jc * jc;
+      M(1, 2) = M(2, 1) = jc * b1;
+      M(2, 2) = b0 * b0 + b1 * b1 + b2 * b2;
+      const Vec3 jr(ja * rw(0) + ja2 * rw(2), jc * rw(1), b0 * rw(0) + b1 * rw(1) + b2 * rw(2));
+      const Mat3 B = M * R;
+      V.noalias() += R.transpose() * B;
+      g.noalias() += R.transpose() * jr;
       if (p.pose_fixed[o.pose] == 0) {
-        U_[o.pose].noalias() += F.transpose() * F;
-        g_p_[o.pose].noalias() += F.transpose() * rw;
-        W_[a].noalias() = F.transpose() * E;
+        const Mat3 P = Hat(p_c);
+        const Mat3 N = P * M;  // hat(p_c) M
+        Mat6& U = U_[o.pose];
+        U.topLeftCorner<3, 3>() += M;
+        U.bottomLeftCorner<3, 3>() += N;
+        U.topRightCorner<3, 3>() += N.transpose();
+        U.bottomRightCorner<3, 3>().noalias() += P * N.transpose();
+        g_p_[o.pose].head<3>() += jr;
+        g_p_[o.pose].tail<3>() += p_c.cross(jr);
+        W_[a].topRows<3>() = B;
+        W_[a].bottomRows<3>().noalias() = P * B;
       }
       obs_used_[a] = 1;
     }

@@ -27,12 +27,17 @@ class Arena {
   T* Allocate(std::size_t n) noexcept {
     static_assert(std::is_trivially_destructible_v<T>, "arena memory is never destroyed");
     constexpr std::size_t kAlign = alignof(T) > 16 ? alignof(T) : 16;
-    std::size_t offset = (used_ + kAlign - 1) & ~(kAlign - 1);
+    // Align the absolute address (the buffer itself may be less aligned than T).
+    const std::uintptr_t base = reinterpret_cast<std::uintptr_t>(base_);
+    const std::size_t offset =
+        static_cast<std::size_t>(((base + used_ + kAlign - 1) & ~(std::uintptr_t{kAlign} - 1)) - base);
     const std::size_t bytes = n * sizeof(T);
     if (base_ == nullptr || offset + bytes > capacity_) {
       exhausted_ = true;
-      needed_ = offset + bytes > needed_ ? offset + bytes : needed_;
-      used_ = offset + bytes;  // keep counting so BytesNeeded() reports the full need
+      // Sizing (no buffer) cannot know the final alignment: count the worst-case padding.
+      const std::size_t worst = used_ + (kAlign - 1) + bytes;
+      needed_ = worst > needed_ ? worst : needed_;
+      used_ = worst;
       return nullptr;
     }
     T* p = reinterpret_cast<T*>(base_ + offset);

@@ -1,0 +1,10 @@
+# swba_bench: the solver against Ceres on identical problems (Ceres only here, host only).
+add_executable(swba_bench swba_bench.cpp)
+target_link_libraries(swba_bench PRIVATE swba_synth swba_alloc_guard swba_warnings)
+target_compile_definitions(swba_bench PRIVATE SWBA_SHARED_DATA_DIR="${CMAKE_SOURCE_DIR}/../shared/data")
+if(Ceres_FOUND)
+  target_sources(swba_bench PRIVATE ceres_ba.cpp)
+  target_link_libraries(swba_bench PRIVATE Ceres::ceres)
+  target_compile_definitions(swba_bench PRIVATE SWBA_HAVE_CERES=1)
+  message(STATUS "swba_bench: comparing against Ceres ${Ceres_VERSION}")
+endif()

@@ -1,0 +1,2 @@
+add_executable(swba_solve swba_solve.cpp)
+target_link_libraries(swba_solve PRIVATE swba_synth swba_alloc_guard swba_warnings)
