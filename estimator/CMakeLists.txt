@@ -5,6 +5,9 @@ add_library(swba_estimator STATIC
   camera/calibration.cpp
   camera/calibration_yaml.cpp
   ba/solver.cpp
+  ba/marginalization.cpp
+  window/pose_tracker.cpp
+  window/sliding_window.cpp
 )
 target_include_directories(swba_estimator PUBLIC ${SWBA_ESTIMATOR_ROOT})
 target_link_libraries(swba_estimator

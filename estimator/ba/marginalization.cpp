@@ -1,0 +1,58 @@
+#include "estimator/ba/marginalization.hpp"
+
+#include <Eigen/Eigenvalues>
+
+#include "common/assert.hpp"
+#include "estimator/core/capacities.hpp"
+#include "estimator/geometry/types.hpp"
+
+namespace swba {
+
+namespace {
+constexpr int kMaxDim = 6 * static_cast<int>(kMaxKeyframes);
+using DenseMax = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxDim, kMaxDim>;
+using VecMax = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxDim, 1>;
+}  // namespace
+
+MarginalizeResult MarginalizeLeading(const double* H_in, const double* b_in, int n, int m,
+                                     double* H_out, double* b_out) noexcept {
+  SWBA_ASSERT(m >= 0 && m <= 6 && n - m <= kMaxDim && n >= m);
+  MarginalizeResult res;
+  const int nr = n - m;
+  Eigen::Map<const Eigen::MatrixXd> H(H_in, n, n);
+  Eigen::Map<const Eigen::VectorXd> b(b_in, n);
+  DenseMax Hr = H.bottomRightCorner(nr, nr);
+  VecMax br = b.tail(nr);
+  if (m > 0) {
+    using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
+    const Small Hmm = H.topLeftCorner(m, m);
+    Eigen::SelfAdjointEigenSolver<Small> es(0.5 * (Hmm + Hmm.transpose()));
+    const auto& ev = es.eigenvalues();
+    const double tol = 1e-9 * std::fmax(ev.cwiseAbs().maxCoeff(), 1e-300);
+    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 6, 1> inv(m);
+    for (int d = 0; d < m; ++d) inv(d) = ev(d) > tol ? 1.0 / ev(d) : 0.0;
+    const Small pinv = es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
+    using Tall = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxDim, 6>;
+    const Tall Hrm = H.bottomLeftCorner(nr, m);
+    const Tall T = Hrm * pinv;
+    Hr.noalias() -= T * Hrm.transpose();
+    br.noalias() -= T * b.head(m);
+  }
+  DenseMax S = 0.5 * (Hr + Hr.transpose());
+  if (nr > 0) {
+    Eigen::SelfAdjointEigenSolver<DenseMax> es(S);
+    if (es.info() == Eigen::Success) {
+      res.min_eigenvalue = es.eigenvalues().minCoeff();
+      if (res.min_eigenvalue < 0.0) {
+        const VecMax ev = es.eigenvalues().cwiseMax(0.0);
+        S.noalias() = es.eigenvectors() * ev.asDiagonal() * es.eigenvectors().transpose();
+        res.psd_repaired = true;
+      }
+    }
+  }
+  Eigen::Map<Eigen::MatrixXd>(H_out, nr, nr) = S;
+  Eigen::Map<Eigen::VectorXd>(b_out, nr) = br;
+  return res;
+}
+
+}  // namespace swba

@@ -1,0 +1,27 @@
+// Dense Schur-complement marginalization of the leading block of a Gaussian (H, b):
+//
+//   [H_mm H_mr] [dx_m]    [b_m]          H_p = H_rr - H_rm H_mm^+ H_mr
+//   [H_rm H_rr] [dx_r] = -[b_r]   -->    b_p = b_r  - H_rm H_mm^+ b_m
+//
+// H_mm^+ is the pseudo-inverse (eigenvalues below 1e-9 of the largest are treated as
+// zero): a weakly observed leaving keyframe must not inject numerical noise. The result is
+// symmetrized and, if rounding left negative eigenvalues, projected back onto the PSD cone.
+// In the linear-Gaussian case this is exact: solving (H_p, b_p) gives the same dx_r as
+// solving the full system (tests/test_marginalization.cpp).
+#pragma once
+
+#include <cstdint>
+
+namespace swba {
+
+struct MarginalizeResult {
+  bool psd_repaired = false;  // negative eigenvalues were clamped to zero
+  double min_eigenvalue = 0.0;  // of the symmetrized prior before any repair
+};
+
+// H: n x n column-major (read), b: n. Marginalizes the first m (0..6) variables and writes
+// the (n - m) prior into H_p, b_p (column-major). n - m <= 6 * kMaxKeyframes.
+MarginalizeResult MarginalizeLeading(const double* H, const double* b, int n, int m, double* H_p,
+                                     double* b_p) noexcept;
+
+}  // namespace swba

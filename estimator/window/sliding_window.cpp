@@ -1,0 +1,692 @@
+// The sliding-window estimator (see sliding_window.hpp and docs/estimator.md).
+#include "estimator/window/sliding_window.hpp"
+
+#include "estimator/ba/marginalization.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+
+namespace swba {
+
+namespace {
+constexpr int kMaxDim = 6 * static_cast<int>(kMaxKeyframes);
+using Mat63 = Eigen::Matrix<double, 6, 3>;
+
+SolverCapacity WindowSolverCapacity() {
+  SolverCapacity c;
+  c.max_poses = kMaxKeyframes;
+  c.max_landmarks = kMaxLandmarks;
+  c.max_observations = static_cast<std::uint32_t>(SlidingWindowEstimator::kMaxObservations);
+  c.max_relative = 2 * kMaxKeyframes;
+  return c;
+}
+}  // namespace
+
+Status WindowConfig::Validate() const noexcept {
+  if (max_keyframes < 3 || max_keyframes > kMaxKeyframes) {
+    return Status(StatusCode::kOutOfRange, "must be in [3, kMaxKeyframes]", "max_keyframes");
+  }
+  if (max_landmarks < 16 || max_landmarks > kMaxLandmarks) {
+    return Status(StatusCode::kOutOfRange, "must be in [16, kMaxLandmarks]", "max_landmarks");
+  }
+  if (!(sigma_px > 0.0) || !std::isfinite(sigma_px)) {
+    return Status(StatusCode::kOutOfRange, "must be > 0", "sigma_px");
+  }
+  if (!(loss.scale > 0.0) || !std::isfinite(loss.scale)) {
+    return Status(StatusCode::kOutOfRange, "must be > 0", "loss_scale");
+  }
+  if (!(chi2_stereo > 0.0) || !(chi2_mono > 0.0)) {
+    return Status(StatusCode::kOutOfRange, "must be > 0", "chi2_gate");
+  }
+  if (!(min_tracked_ratio >= 0.0 && min_tracked_ratio <= 1.0)) {
+    return Status(StatusCode::kOutOfRange, "must be in [0, 1]", "min_tracked_ratio");
+  }
+  if (!(min_parallax_px > 0.0)) return Status(StatusCode::kOutOfRange, "must be > 0", "min_parallax_px");
+  if (max_frame_gap < 1) return Status(StatusCode::kOutOfRange, "must be >= 1", "max_frame_gap");
+  if (!(min_depth_m > 0.0 && max_depth_m > min_depth_m)) {
+    return Status(StatusCode::kOutOfRange, "need 0 < min_depth_m < max_depth_m", "max_depth_m");
+  }
+  if (!(motion_sigma_t > 0.0) || !(motion_sigma_r > 0.0)) {
+    return Status(StatusCode::kOutOfRange, "must be > 0", "motion_sigma");
+  }
+  if (window_solver.max_iterations < 1 || window_solver.max_iterations > 100) {
+    return Status(StatusCode::kOutOfRange, "must be in [1, 100]", "max_iterations");
+  }
+  return Status::Ok();
+}
+
+std::size_t SlidingWindowEstimator::ArenaBytes() noexcept {
+  Arena a = SizingArena();
+  BaSolver s;
+  (void)s.Init(WindowSolverCapacity(), &a);
+  (void)a.Allocate<Vec3>(kMaxLandmarks);
+  (void)a.Allocate<Handle>(kMaxLandmarks);
+  (void)a.Allocate<BaObservation>(kMaxObservations);
+  (void)a.Allocate<std::uint32_t>(kMaxLandmarks + 1);
+  for (int i = 0; i < 2; ++i) {
+    (void)a.Allocate<double>(static_cast<std::size_t>(kMaxDim) * kMaxDim);
+    (void)a.Allocate<double>(kMaxDim);
+  }
+  (void)a.Allocate<TrackingObservation>(kMaxFeatures);
+  (void)a.Allocate<Handle>(kMaxFeatures);
+  (void)a.Allocate<std::uint32_t>(kMaxFeatures);
+  (void)a.Allocate<double>(kMaxFeatures);
+  return a.BytesNeeded();
+}
+
+Status SlidingWindowEstimator::Init(const WindowConfig& config, const StereoPinhole& camera,
+                                    Arena* arena) noexcept {
+  SWBA_RETURN_IF_ERROR(config.Validate());
+  SWBA_RETURN_IF_ERROR(camera.Validate());
+  cfg_ = config;
+  cam_ = camera;
+  SWBA_RETURN_IF_ERROR(solver_.Init(WindowSolverCapacity(), arena));
+  prob_landmarks_ = arena->Allocate<Vec3>(kMaxLandmarks);
+  prob_handles_ = arena->Allocate<Handle>(kMaxLandmarks);
+  prob_obs_ = arena->Allocate<BaObservation>(kMaxObservations);
+  prob_begin_ = arena->Allocate<std::uint32_t>(kMaxLandmarks + 1);
+  prior_H_ = arena->Allocate<double>(static_cast<std::size_t>(kMaxDim) * kMaxDim);
+  prior_b_ = arena->Allocate<double>(kMaxDim);
+  marg_H_ = arena->Allocate<double>(static_cast<std::size_t>(kMaxDim) * kMaxDim);
+  marg_b_ = arena->Allocate<double>(kMaxDim);
+  track_obs_ = arena->Allocate<TrackingObservation>(kMaxFeatures);
+  track_handles_ = arena->Allocate<Handle>(kMaxFeatures);
+  frame_valid_ = arena->Allocate<std::uint32_t>(kMaxFeatures);
+  parallax_ = arena->Allocate<double>(kMaxFeatures);
+  SWBA_RETURN_IF_ERROR(arena->Check("SlidingWindowEstimator"));
+  initialized_ = true;
+  Reset(SE3());
+  return Status::Ok();
+}
+
+void SlidingWindowEstimator::Reset(const SE3& T_wc_first) noexcept {
+  pool_.Clear();
+  for (MapSlot& s : map_) s = MapSlot{};
+  num_kf_ = 0;
+  prior_n_ = 0;
+  for (std::uint32_t k = 0; k < kMaxKeyframes; ++k) rel_valid_[k] = odo_valid_[k] = false;
+  have_odometry_ = false;
+  have_last_ = have_prev_ = false;
+  frames_since_kf_ = 0;
+  first_T_wc_ = T_wc_first;
+}
+
+// ---- track id map ------------------------------------------------------------------
+
+SlidingWindowEstimator::Handle SlidingWindowEstimator::MapFind(std::uint32_t key) const noexcept {
+  std::uint32_t i = (key * 2654435761u) % kMapSlots;
+  for (std::uint32_t probe = 0; probe < kMapSlots; ++probe, i = (i + 1) % kMapSlots) {
+    if (map_[i].state == 0) return Handle{};
+    if (map_[i].state == 1 && map_[i].key == key) return map_[i].value;
+  }
+  return Handle{};
+}
+void SlidingWindowEstimator::MapInsert(std::uint32_t key, Handle h) noexcept {
+  std::uint32_t i = (key * 2654435761u) % kMapSlots;
+  for (std::uint32_t probe = 0; probe < kMapSlots; ++probe, i = (i + 1) % kMapSlots) {
+    if (map_[i].state != 1) {
+      map_[i] = MapSlot{key, h, 1};
+      return;
+    }
+  }
+  SWBA_ASSERT_MSG(false, "track map full: it has twice the landmark capacity");
+}
+void SlidingWindowEstimator::MapErase(std::uint32_t key) noexcept {
+  std::uint32_t i = (key * 2654435761u) % kMapSlots;
+  for (std::uint32_t probe = 0; probe < kMapSlots; ++probe, i = (i + 1) % kMapSlots) {
+    if (map_[i].state == 0) return;
+    if (map_[i].state == 1 && map_[i].key == key) {
+      map_[i].state = 2;
+      return;
+    }
+  }
+}
+
+// ---- helpers -----------------------------------------------------------------------
+
+int SlidingWindowEstimator::KeyframeIndex(std::uint32_t kf_id) const noexcept {
+  for (std::uint32_t k = 0; k < num_kf_; ++k) {
+    if (kf_[k].id == kf_id) return static_cast<int>(k);
+  }
+  return -1;
+}
+
+SE3 SlidingWindowEstimator::PredictPose(std::int64_t t_ns) const noexcept {
+  if (!have_last_) return first_T_wc_;
+  if (!have_prev_ || last_t_ <= prev_t_) return last_T_wc_;
+  // Constant velocity in the camera frame: T_wc(t) = T_last Exp(xi * dt / dt_prev).
+  const double dt_prev = static_cast<double>(last_t_ - prev_t_) * 1e-9;
+  const double dt = static_cast<double>(t_ns - last_t_) * 1e-9;
+  const Vec6 xi = (prev_T_wc_.Inverse() * last_T_wc_).Log();
+  const double s = std::fmin(std::fmax(dt / dt_prev, 0.0), 10.0);
+  return last_T_wc_ * SE3::Exp(s * xi);
+}
+
+Mat6 SlidingWindowEstimator::PriorSqrtInfo(double dt_s) const noexcept {
+  const double dt = std::fmax(dt_s, 1e-3);
+  return SqrtInfoFromSigmas(cfg_.motion_sigma_t * dt, cfg_.motion_sigma_r * dt);
+}
+
+void SlidingWindowEstimator::RemoveLandmark(Handle h) noexcept {
+  const Landmark* lm = pool_.Get(h);
+  if (lm == nullptr) return;
+  MapErase(lm->track_id);
+  (void)pool_.Release(h);
+}
+
+SlidingWindowEstimator::Handle SlidingWindowEstimator::AllocateLandmark(
+    std::uint64_t frame_index) noexcept {
+  if (pool_.size() >= cfg_.max_landmarks) {
+    // Eviction score: fewest observations first, then the longest unseen; never one seen
+    // in the current frame. Slot order breaks ties (deterministic).
+    Handle victim{};
+    std::size_t best_obs = ~std::size_t{0};
+    std::uint64_t best_seen = ~std::uint64_t{0};
+    pool_.ForEach([&](Handle h, Landmark& lm) {
+      if (lm.last_seen_frame == frame_index) return;
+      if (lm.obs.size() < best_obs || (lm.obs.size() == best_obs && lm.last_seen_frame < best_seen)) {
+        victim = h;
+        best_obs = lm.obs.size();
+        best_seen = lm.last_seen_frame;
+      }
+    });
+    if (!victim.valid()) return Handle{};
+    RemoveLandmark(victim);
+    ++health_.landmarks_evicted;
+  }
+  return pool_.Allocate();
+}
+
+void SlidingWindowEstimator::AddOdometry(const SE3& T_prev_next, const Mat6& sqrt_info) noexcept {
+  pending_odometry_.T_ab = T_prev_next.Inverse();  // factor measures T_{c_a c_b}
+  pending_odometry_.sqrt_info = sqrt_info;
+  have_odometry_ = true;
+}
+
+// ---- window maintenance ------------------------------------------------------------
+
+namespace {
+template <typename T>
+void ShiftLeft(T* a, bool* valid, std::uint32_t n) {
+  for (std::uint32_t k = 0; k + 1 < n; ++k) {
+    a[k] = a[k + 1];
+    valid[k] = valid[k + 1];
+  }
+  valid[0] = false;  // the factor into the new oldest keyframe has no predecessor
+}
+}  // namespace
+
+void SlidingWindowEstimator::DropOldestKeyframe() noexcept {
+  const std::uint32_t id = kf_[0].id;
+  pool_.ForEach([&](Handle h, Landmark& lm) {
+    lm.obs.erase_if_not([&](const LandmarkObs& o) { return o.kf_id != id; });
+    if (lm.obs.empty()) {
+      RemoveLandmark(h);
+      ++health_.landmarks_dropped;
+    }
+  });
+  for (std::uint32_t k = 0; k + 1 < num_kf_; ++k) kf_[k] = kf_[k + 1];
+  ShiftLeft(rel_, rel_valid_, num_kf_);
+  ShiftLeft(odo_, odo_valid_, num_kf_);
+  --num_kf_;
+  ++health_.keyframes_dropped;
+}
+
+void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
+  // Fold keyframe 0, every landmark it observes (all of their observations) and the
+  // motion factor 0 -> 1 into a dense Gaussian prior on keyframes 1..K-1 (docs/estimator.md):
+  //   1. linearize those factors with Jacobians at the first estimates x0 (FEJ: a pose
+  //      already in the prior keeps its T0; the others enter at their current value) and
+  //      residuals at the current state moved to x0 by the same Jacobians;
+  //   2. eliminate each landmark's 3x3 block (Schur), as the solver does;
+  //   3. add the old prior; eliminate keyframe 0's 6x6 block (pseudo-inverse);
+  //   4. symmetrize, and clamp negative eigenvalues so the prior stays PSD.
+  const std::uint32_t K = num_kf_;
+  const int n = 6 * static_cast<int>(K);
+  Eigen::Map<Eigen::MatrixXd> H(marg_H_, n, n);
+  Eigen::Map<Eigen::VectorXd> b(marg_b_, n);
+  H.setZero();
+  b.setZero();
+  SE3 lin[kMaxKeyframes];
+  for (std::uint32_t k = 0; k < K; ++k) lin[k] = kf_[k].T_cw;
+  for (std::uint32_t k = 0; k < prior_n_; ++k) lin[prior_index_[k]] = prior_T0_[k];
+  Vec6 dx_c[kMaxKeyframes];  // current state relative to the first estimate
+  for (std::uint32_t k = 0; k < K; ++k) dx_c[k] = (kf_[k].T_cw * lin[k].Inverse()).Log();
+  const bool k0_fixed = prior_n_ == 0;  // the gauge keyframe: a constant, not a variable
+  const std::uint32_t id0 = kf_[0].id;
+  const double inv_sigma = 1.0 / cfg_.sigma_px;
+  const bool keep_tracked = cfg_.keep_tracked_landmarks;
+
+  pool_.ForEach([&](Handle h, Landmark& lm) {
+    bool seen_by_0 = false, seen_by_newest = false;
+    for (const LandmarkObs& o : lm.obs) {
+      seen_by_0 = seen_by_0 || o.kf_id == id0;
+      seen_by_newest = seen_by_newest || o.kf_id == kf_[K - 1].id;
+    }
+    if (!seen_by_0) return;
+    if (keep_tracked && seen_by_newest && lm.obs.size() > 1) {
+      // Still tracked: keep the landmark (and its refined position), drop the leaving
+      // keyframe's observation of it.
+      lm.obs.erase_if_not([&](const LandmarkObs& o) { return o.kf_id != id0; });
+      ++health_.observations_dropped;
+      return;
+    }
+    Mat3 V = Mat3::Zero();
+    Vec3 g = Vec3::Zero();
+    Mat63 W[kMaxKeyframes];
+    int idx[kMaxKeyframes];
+    int m = 0;
+    for (const LandmarkObs& o : lm.obs) {
+      const int i = KeyframeIndex(o.kf_id);
+      if (i < 0) continue;
+      // Jacobians at the first estimate, residual at the current state, re-expressed
+      // around the first estimate: r0 = r(x_c) - J (x_c - x0) (see the header comment).
+      Vec3 uvu, uvu_c;
+      Mat36 Jp;
+      Mat3 Jx;
+      if (!cam_.ProjectWorld(lin[i], lm.X, &uvu, &Jp, &Jx).ok()) continue;
+      if (!cam_.Project(kf_[i].T_cw * lm.X, &uvu_c).ok()) continue;
+      Vec3 r = (uvu_c - o.z - Jp * dx_c[i]) * inv_sigma;
+      if (!o.stereo) {
+        r(2) = 0.0;
+        Jp.row(2).setZero();
+        Jx.row(2).setZero();
+      }
+      double w = 1.0;
+      cfg_.loss.Evaluate(r.squaredNorm(), &w);
+      const double s = std::sqrt(w);
+      Jp *= s * inv_sigma;
+      Jx *= s * inv_sigma;
+      r *= s;
+      V.noalias() += Jx.transpose() * Jx;
+      g.noalias() += Jx.transpose() * r;
+      if (i == 0 && k0_fixed) continue;
+      H.block<6, 6>(6 * i, 6 * i).noalias() += Jp.transpose() * Jp;
+      b.segment<6>(6 * i).noalias() += Jp.transpose() * r;
+      W[m].noalias() = Jp.transpose() * Jx;
+      idx[m++] = i;
+    }
+    const double det = V.determinant();
+    if (det > 1e-12 && std::isfinite(det)) {
+      const Mat3 Vinv = V.inverse();
+      for (int a = 0; a < m; ++a) {
+        const Mat63 Y = W[a] * Vinv;
+        b.segment<6>(6 * idx[a]).noalias() -= Y * g;
+        for (int c = 0; c < m; ++c) {
+          H.block<6, 6>(6 * idx[a], 6 * idx[c]).noalias() -= Y * W[c].transpose();
+        }
+      }
+    }
+    RemoveLandmark(h);
+    ++health_.landmarks_marginalized;
+  });
+  const RelativePoseFactor* factors[2] = {rel_valid_[1] ? &rel_[1] : nullptr,
+                                          odo_valid_[1] ? &odo_[1] : nullptr};
+  for (const RelativePoseFactor* f : factors) {
+    if (f == nullptr || K < 2) continue;
+    Mat6 Ja, Jb;
+    (void)f->Evaluate(lin[0], lin[1], &Ja, &Jb);
+    const Vec6 r = f->Evaluate(kf_[0].T_cw, kf_[1].T_cw) - Ja * dx_c[0] - Jb * dx_c[1];
+    H.block<6, 6>(6, 6).noalias() += Jb.transpose() * Jb;
+    b.segment<6>(6).noalias() += Jb.transpose() * r;
+    if (!k0_fixed) {
+      H.block<6, 6>(0, 0).noalias() += Ja.transpose() * Ja;
+      H.block<6, 6>(0, 6).noalias() += Ja.transpose() * Jb;
+      H.block<6, 6>(6, 0).noalias() += Jb.transpose() * Ja;
+      b.segment<6>(0).noalias() += Ja.transpose() * r;
+    }
+  }
+  if (prior_n_ > 0) {
+    const int m = 6 * static_cast<int>(prior_n_);
+    Eigen::Map<const Eigen::MatrixXd> Hp(prior_H_, m, m);
+    Eigen::Map<const Eigen::VectorXd> bp(prior_b_, m);
+    for (std::uint32_t k = 0; k < prior_n_; ++k) {
+      const int ik = 6 * static_cast<int>(prior_index_[k]);
+      b.segment<6>(ik) += bp.segment<6>(6 * k);  // dx = 0 at the FEJ points
+      for (std::uint32_t l = 0; l < prior_n_; ++l) {
+        H.block<6, 6>(ik, 6 * static_cast<int>(prior_index_[l])) += Hp.block<6, 6>(6 * k, 6 * l);
+      }
+    }
+  }
+  // Keyframe 0 is the leading 6x6 block. As the gauge constant its block is zero, and the
+  // pseudo-inverse then removes nothing.
+  const MarginalizeResult mr = MarginalizeLeading(marg_H_, marg_b_, n, 6, prior_H_, prior_b_);
+  if (mr.psd_repaired) ++health_.prior_psd_repairs;
+  prior_n_ = K - 1;
+  for (std::uint32_t k = 0; k < prior_n_; ++k) {
+    prior_index_[k] = k;  // window indices after the shift below
+    prior_T0_[k] = lin[k + 1];
+  }
+  for (std::uint32_t k = 0; k + 1 < num_kf_; ++k) kf_[k] = kf_[k + 1];
+  ShiftLeft(rel_, rel_valid_, num_kf_);
+  ShiftLeft(odo_, odo_valid_, num_kf_);
+  --num_kf_;
+  ++health_.marginalizations;
+}
+
+void SlidingWindowEstimator::BuildProblem() noexcept {
+  for (std::uint32_t k = 0; k < num_kf_; ++k) {
+    prob_poses_[k] = kf_[k].T_cw;
+    prob_fixed_[k] = 0;
+  }
+  // Gauge: the oldest keyframe is held constant in both modes. In marginalize mode the prior
+  // then carries the relative information the leaving keyframes had; its absolute part
+  // decays with distance (measured: the prior's smallest eigenvalue fell from 1e4 to
+  // numerical zero over 50 marginalizations), so relying on it alone lets the window float.
+  prob_fixed_[0] = 1;
+  std::uint32_t nl = 0, no = 0;
+  pool_.ForEach([&](Handle h, Landmark& lm) {
+    if (lm.obs.empty()) return;
+    prob_begin_[nl] = no;
+    for (const LandmarkObs& o : lm.obs) {
+      const int i = KeyframeIndex(o.kf_id);
+      if (i < 0) continue;
+      BaObservation& b = prob_obs_[no++];
+      b.pose = static_cast<std::uint32_t>(i);
+      b.landmark = nl;
+      b.z = o.z;
+      b.stereo = o.stereo;
+      b.active = true;
+    }
+    prob_landmarks_[nl] = lm.X;
+    prob_handles_[nl] = h;
+    ++nl;
+  });
+  prob_begin_[nl] = no;
+  std::uint32_t nr = 0;
+  for (std::uint32_t k = 1; k < num_kf_; ++k) {
+    if (rel_valid_[k]) {
+      prob_rel_[nr] = rel_[k];
+      prob_rel_[nr].a = k - 1;
+      prob_rel_[nr].b = k;
+      ++nr;
+    }
+    if (odo_valid_[k]) {
+      prob_rel_[nr] = odo_[k];
+      prob_rel_[nr].a = k - 1;
+      prob_rel_[nr].b = k;
+      ++nr;
+    }
+  }
+  problem_ = BaProblem{};
+  problem_.poses = prob_poses_;
+  problem_.pose_fixed = prob_fixed_;
+  problem_.num_poses = num_kf_;
+  problem_.landmarks = prob_landmarks_;
+  problem_.num_landmarks = nl;
+  problem_.observations = prob_obs_;
+  problem_.num_observations = no;
+  problem_.landmark_begin = prob_begin_;
+  problem_.relative = prob_rel_;
+  problem_.num_relative = nr;
+  problem_.camera = cam_;
+  problem_.sigma_px = cfg_.sigma_px;
+  problem_.loss = cfg_.loss;
+  if (cfg_.mode == WindowMode::kMarginalize && prior_n_ > 0) {
+    problem_.prior.num_poses = prior_n_;
+    problem_.prior.pose_index = prior_index_;
+    problem_.prior.linearization_point = prior_T0_;
+    problem_.prior.H = prior_H_;
+    problem_.prior.b = prior_b_;
+  }
+}
+
+Termination SlidingWindowEstimator::SolveWindow(NowFn now, void* ctx,
+                                                std::int64_t deadline_ns) noexcept {
+  BuildProblem();
+  SolverOptions o = cfg_.window_solver;
+  o.now = now;
+  o.now_ctx = ctx;
+  o.deadline_ns = deadline_ns;
+  const SolverSummary s = solver_.Solve(&problem_, o);
+  switch (s.termination) {
+    case Termination::kConverged: ++health_.solver_converged; break;
+    case Termination::kIterationCap: ++health_.solver_iteration_cap; break;
+    case Termination::kDeadline: ++health_.solver_deadline; break;
+    default: ++health_.solver_failures; break;
+  }
+  // The solver only ever writes accepted (finite) states: copy them back.
+  for (std::uint32_t k = 0; k < num_kf_; ++k) kf_[k].T_cw = prob_poses_[k];
+  for (std::uint32_t j = 0; j < problem_.num_landmarks; ++j) {
+    Landmark* lm = pool_.Get(prob_handles_[j]);
+    if (lm != nullptr) lm->X = prob_landmarks_[j];
+  }
+  return s.termination;
+}
+
+void SlidingWindowEstimator::RemoveOutliers() noexcept {
+  pool_.ForEach([&](Handle h, Landmark& lm) {
+    const std::size_t removed = lm.obs.erase_if_not([&](const LandmarkObs& o) {
+      const int i = KeyframeIndex(o.kf_id);
+      if (i < 0) return false;
+      double chi2 = 0.0;
+      if (!ReprojectionChi2(cam_, kf_[i].T_cw, lm.X, o.z, o.stereo, cfg_.sigma_px, &chi2)) {
+        return false;
+      }
+      return chi2 <= (o.stereo ? cfg_.chi2_stereo : cfg_.chi2_mono);
+    });
+    health_.outliers_removed += removed;
+    if (lm.obs.empty()) {
+      RemoveLandmark(h);
+      ++health_.landmarks_dropped;
+    }
+  });
+}
+
+void SlidingWindowEstimator::InsertKeyframe(const FrameObservations& f, const SE3& T_cw,
+                                            std::uint32_t n_valid) noexcept {
+  Keyframe& kf = kf_[num_kf_];
+  kf.T_cw = T_cw;
+  kf.t_ns = f.timestamp_ns;
+  kf.frame_index = f.frame_index;
+  kf.id = next_kf_id_++;
+  rel_valid_[num_kf_] = odo_valid_[num_kf_] = false;
+  if (num_kf_ > 0) {
+    // Motion model: the relative motion the constant-velocity prediction expected.
+    const Keyframe& prev = kf_[num_kf_ - 1];
+    const SE3 T_pred_cw = PredictPose(f.timestamp_ns).Inverse();
+    RelativePoseFactor& r = rel_[num_kf_];
+    r.T_ab = prev.T_cw * T_pred_cw.Inverse();
+    r.sqrt_info = PriorSqrtInfo(static_cast<double>(f.timestamp_ns - prev.t_ns) * 1e-9);
+    r.active = true;
+    rel_valid_[num_kf_] = have_last_;
+    if (have_odometry_) {
+      odo_[num_kf_] = pending_odometry_;
+      odo_valid_[num_kf_] = true;
+      have_odometry_ = false;
+    }
+  }
+  ++num_kf_;
+  ++health_.keyframes;
+  const SE3 T_wc = T_cw.Inverse();
+  std::uint32_t attached = 0;
+  for (std::uint32_t v = 0; v < n_valid; ++v) {
+    const StereoObservation& o = f.observations[frame_valid_[v] & 0x7fffffffu];
+    const bool stereo = (frame_valid_[v] & 0x80000000u) == 0 && o.stereo();
+    const Vec3 z(o.u_left, o.v_left, stereo ? o.u_right : 0.0);
+    if (parallax_[v] < 0.0) continue;  // a tracking outlier: not attached, not re-created
+    // The handle may have gone stale since tracking: marginalizing or dropping the oldest
+    // keyframe removes landmarks. Then the track starts a new landmark below.
+    Handle h = track_handles_[v];
+    if (pool_.Get(h) != nullptr) {
+      Landmark* lm = pool_.Get(h);
+      LandmarkObs* lo = lm->obs.emplace_back();
+      if (lo != nullptr) {  // at most one observation per keyframe: never full here
+        lo->kf_id = kf.id;
+        lo->z = z;
+        lo->stereo = stereo;
+        lm->last_seen_frame = f.frame_index;
+        ++attached;
+      }
+      continue;
+    }
+    Vec3 p_c;
+    if (!stereo || !cam_.Triangulate(z, &p_c).ok() || p_c.z() < cfg_.min_depth_m ||
+        p_c.z() > cfg_.max_depth_m) {
+      ++health_.landmarks_not_triangulated;
+      continue;
+    }
+    h = AllocateLandmark(f.frame_index);
+    Landmark* lm = pool_.Get(h);
+    if (lm == nullptr) continue;
+    lm->track_id = o.track_id;
+    lm->X = T_wc * p_c;
+    lm->last_seen_frame = f.frame_index;
+    LandmarkObs* lo = lm->obs.emplace_back();
+    if (lo == nullptr) continue;  // cannot happen: a new landmark has room
+    lo->kf_id = kf.id;
+    lo->z = z;
+    lo->stereo = true;
+    MapInsert(o.track_id, h);
+    ++health_.landmarks_created;
+    ++attached;
+  }
+  kf.observations_at_insert = attached;
+}
+
+// ---- the frame ---------------------------------------------------------------------
+
+FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, NowFn now,
+                                                 void* now_ctx, std::int64_t deadline_ns) noexcept {
+  FrameResult res;
+  res.timestamp_ns = f.timestamp_ns;
+  ++health_.frames;
+  if (!initialized_) {
+    res.quality = PoseQuality::kDegraded;
+    return res;
+  }
+  // 1. Validate. frame_valid_ holds the index of each accepted observation; its top bit
+  //    marks one demoted to mono.
+  std::uint32_t n_valid = 0;
+  for (std::uint32_t i = 0; i < f.observations.size(); ++i) {
+    const StereoObservation& o = f.observations[i];
+    if (!std::isfinite(o.u_left) || !std::isfinite(o.v_left) || std::isinf(o.u_right)) {
+      ++health_.rejected_nonfinite;
+      continue;
+    }
+    if (!cam_.InImage(o.u_left, o.v_left)) {
+      ++health_.rejected_out_of_image;
+      continue;
+    }
+    bool duplicate = false;
+    for (std::uint32_t v = 0; v < n_valid && !duplicate; ++v) {
+      duplicate = f.observations[frame_valid_[v] & 0x7fffffffu].track_id == o.track_id;
+    }
+    if (duplicate) {
+      ++health_.rejected_duplicate;
+      continue;
+    }
+    std::uint32_t code = i;
+    if (o.stereo() && (!(o.u_left - o.u_right > 0.0) || !cam_.InImage(o.u_right, o.v_left))) {
+      code |= 0x80000000u;
+      ++health_.demoted_to_mono;
+    }
+    frame_valid_[n_valid++] = code;
+  }
+
+  const SE3 T_pred_wc = PredictPose(f.timestamp_ns);
+  SE3 T_cw = T_pred_wc.Inverse();
+  // 2. Track against the window's landmarks.
+  std::uint32_t n_track = 0;
+  for (std::uint32_t v = 0; v < n_valid; ++v) {
+    const StereoObservation& o = f.observations[frame_valid_[v] & 0x7fffffffu];
+    track_handles_[v] = MapFind(o.track_id);
+    parallax_[v] = 0.0;
+    const Landmark* lm = pool_.Get(track_handles_[v]);
+    if (lm == nullptr) {
+      track_handles_[v] = Handle{};
+      continue;
+    }
+    TrackingObservation& t = track_obs_[n_track++];
+    t.X = lm->X;
+    t.stereo = (frame_valid_[v] & 0x80000000u) == 0 && o.stereo();
+    t.z = Vec3(o.u_left, o.v_left, t.stereo ? o.u_right : 0.0);
+  }
+  const bool first = num_kf_ == 0;
+  std::uint32_t inliers = 0;
+  bool degraded = false;
+  if (!first) {
+    const double dt = have_last_ ? static_cast<double>(f.timestamp_ns - last_t_) * 1e-9 : 0.05;
+    PoseTrackerOptions po;
+    po.max_iterations = cfg_.tracking_iterations;
+    po.sigma_px = cfg_.sigma_px;
+    po.loss = cfg_.loss;
+    po.chi2_stereo = cfg_.chi2_stereo;
+    po.chi2_mono = cfg_.chi2_mono;
+    const PoseTrackerResult tr =
+        TrackPose(cam_, track_obs_, n_track, T_cw, PriorSqrtInfo(dt * cfg_.tracking_prior_scale), po, &T_cw);
+    inliers = tr.inliers;
+    health_.tracking_outliers += n_track - inliers;
+    degraded = inliers < cfg_.min_tracked;
+    if (degraded) {
+      T_cw = T_pred_wc.Inverse();
+      ++health_.degraded_frames;
+    }
+    // Mark tracking outliers (parallax_ < 0): they are not attached to a new keyframe.
+    std::uint32_t t = 0;
+    for (std::uint32_t v = 0; v < n_valid; ++v) {
+      if (!track_handles_[v].valid()) continue;
+      if (!track_obs_[t++].inlier) parallax_[v] = -1.0;
+    }
+  }
+  // 3. Keyframe decision.
+  ++frames_since_kf_;
+  bool make_kf = first;
+  if (!first) {
+    const Keyframe& last = kf_[num_kf_ - 1];
+    const double ratio = last.observations_at_insert > 0
+                             ? static_cast<double>(inliers) / last.observations_at_insert
+                             : 0.0;
+    // Median parallax over the tracked inliers seen in the last keyframe.
+    double med = 0.0;
+    std::uint32_t cnt = 0;
+    double vals[kMaxFeatures];
+    std::uint32_t t = 0;
+    for (std::uint32_t v = 0; v < n_valid; ++v) {
+      if (!track_handles_[v].valid()) continue;
+      const TrackingObservation& to = track_obs_[t++];
+      if (!to.inlier) continue;
+      const Landmark* lm = pool_.Get(track_handles_[v]);
+      if (lm == nullptr) continue;
+      for (const LandmarkObs& lo : lm->obs) {
+        if (lo.kf_id == last.id) vals[cnt++] = (lo.z.head<2>() - to.z.head<2>()).norm();
+      }
+    }
+    if (cnt > 0) {
+      std::nth_element(vals, vals + cnt / 2, vals + cnt);
+      med = vals[cnt / 2];
+    }
+    make_kf = (degraded && n_valid > 0) || ratio < cfg_.min_tracked_ratio ||
+              med > cfg_.min_parallax_px || frames_since_kf_ >= cfg_.max_frame_gap;
+  }
+  if (make_kf) {
+    if (num_kf_ >= cfg_.max_keyframes) {
+      if (cfg_.mode == WindowMode::kFixed) {
+        DropOldestKeyframe();
+      } else {
+        MarginalizeOldestKeyframe();
+      }
+    }
+    InsertKeyframe(f, T_cw, n_valid);
+    res.keyframe = true;
+    if (num_kf_ >= 2) {
+      res.termination = SolveWindow(now, now_ctx, deadline_ns);
+      RemoveOutliers();
+    }
+    T_cw = kf_[num_kf_ - 1].T_cw;
+    frames_since_kf_ = 0;
+  }
+  res.T_wc = T_cw.Inverse();
+  res.tracked = inliers;
+  res.quality = first ? PoseQuality::kInitial : (degraded ? PoseQuality::kDegraded : PoseQuality::kGood);
+  prev_T_wc_ = last_T_wc_;
+  prev_t_ = last_t_;
+  have_prev_ = have_last_;
+  last_T_wc_ = res.T_wc;
+  last_t_ = f.timestamp_ns;
+  have_last_ = true;
+  return res;
+}
+
+}  // namespace swba

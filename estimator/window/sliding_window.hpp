@@ -1,0 +1,240 @@
+// The sliding-window stereo bundle adjustment estimator.
+//
+// Per frame (ProcessFrame):
+//   1. validate the observations (non-finite, outside the image, duplicate track ids,
+//      non-positive disparity -> rejected or demoted to mono, each with a counter);
+//   2. predict the pose with the constant-velocity model and track it by a pose-only
+//      solve against the window's landmarks (frames with too few inliers fall back to the
+//      prediction, flagged degraded);
+//   3. decide on a keyframe (tracked ratio, parallax, maximum interval, tracking loss);
+//   4. for a keyframe: make room (fixed mode: drop the oldest keyframe; marginalize mode:
+//      fold it and its landmarks into the dense prior), insert it with a motion-model
+//      factor to the previous keyframe, attach observations, create landmarks from new
+//      stereo matches (evicting by score when the pool is full), solve the window with a
+//      deadline, and remove the observations the chi-square gate flags.
+// Memory: the landmark pool is a member (fixed capacity); everything else is carved from
+// an Arena at Init. Nothing allocates after Init.
+#pragma once
+
+#include <cstdint>
+
+#include "common/pool.hpp"
+#include "common/static_vector.hpp"
+#include "common/status.hpp"
+#include "estimator/ba/solver.hpp"
+#include "estimator/core/arena.hpp"
+#include "estimator/core/capacities.hpp"
+#include "estimator/core/observation.hpp"
+#include "estimator/window/pose_tracker.hpp"
+
+namespace swba {
+
+enum class WindowMode : std::uint8_t {
+  kFixed,        // Konolige: the oldest keyframe is held constant and dropped when it leaves
+  kMarginalize,  // Sibley: the leaving keyframe is marginalized into a dense prior (FEJ)
+};
+
+struct WindowConfig {
+  WindowMode mode = WindowMode::kMarginalize;
+  std::uint32_t max_keyframes = kMaxKeyframes;  // 3 .. kMaxKeyframes
+  std::uint32_t max_landmarks = kMaxLandmarks;  // 16 .. kMaxLandmarks
+  double sigma_px = 1.0;                        // reprojection noise [px]
+  RobustLoss loss{LossType::kHuber, 1.0};
+  double chi2_stereo = 7.815;                   // outlier gate, 95% of chi-square(3)
+  double chi2_mono = 5.991;                     // 95% of chi-square(2)
+  // Keyframe selection.
+  double min_tracked_ratio = 0.7;     // new keyframe when tracked / landmarks-at-last-KF drops below
+  double min_parallax_px = 20.0;      // ... or the median feature motion since the last KF exceeds
+  std::uint32_t max_frame_gap = 8;    // ... or this many frames passed
+  std::uint32_t min_tracked = 12;     // below: tracking is degraded, the pose is the prediction
+  // Landmark initialisation from stereo.
+  double min_depth_m = 0.2;
+  double max_depth_m = 80.0;
+  // Motion model (constant velocity) between consecutive keyframes, per second of gap.
+  double motion_sigma_t = 0.5;    // [m / s]
+  double motion_sigma_r = 0.5;    // [rad / s]
+  double tracking_prior_scale = 1.0;  // the per-frame tracking prior uses the same sigmas
+  SolverOptions window_solver{};      // deadline fields are set per frame
+  // Marginalize mode: a landmark the leaving keyframe saw that the newest keyframe still
+  // sees is kept (the leaving keyframe's observation of it is dropped) instead of being
+  // marginalized with it. Keeps long tracks; costs that one observation's information.
+  bool keep_tracked_landmarks = true;
+  int tracking_iterations = 10;
+
+  Status Validate() const noexcept;
+};
+
+enum class PoseQuality : std::uint8_t {
+  kGood,      // tracked or optimized against the map
+  kDegraded,  // too few inliers: motion-model prediction (recovering)
+  kInitial,   // the first frame
+};
+
+struct FrameResult {
+  std::int64_t timestamp_ns = 0;
+  SE3 T_wc;  // camera (left) to world
+  PoseQuality quality = PoseQuality::kInitial;
+  bool keyframe = false;
+  std::uint32_t tracked = 0;  // inlier observations of existing landmarks
+  Termination termination = Termination::kNotRun;  // of the window solve, on keyframes
+};
+
+// Health counters, PX4 style: monotonically increasing, read any time.
+struct WindowHealth {
+  std::uint64_t frames = 0;
+  std::uint64_t keyframes = 0;
+  std::uint64_t rejected_nonfinite = 0;
+  std::uint64_t rejected_out_of_image = 0;
+  std::uint64_t rejected_duplicate = 0;
+  std::uint64_t demoted_to_mono = 0;        // non-positive disparity: right match dropped
+  std::uint64_t rejected_over_capacity = 0; // more observations than kMaxFeatures
+  std::uint64_t landmarks_created = 0;
+  std::uint64_t landmarks_not_triangulated = 0;  // outside [min_depth, max_depth] or mono
+  std::uint64_t landmarks_evicted = 0;      // pool full: evicted by score
+  std::uint64_t landmarks_marginalized = 0;
+  std::uint64_t observations_dropped = 0;   // leaving keyframe's view of a still-tracked landmark
+  std::uint64_t landmarks_dropped = 0;      // lost their last keyframe (fixed mode) / no obs
+  std::uint64_t outliers_removed = 0;       // window observations flagged by the gate
+  std::uint64_t tracking_outliers = 0;
+  std::uint64_t degraded_frames = 0;        // fell back to the motion model
+  std::uint64_t marginalizations = 0;
+  std::uint64_t keyframes_dropped = 0;      // fixed mode
+  std::uint64_t solver_deadline = 0;
+  std::uint64_t solver_iteration_cap = 0;
+  std::uint64_t solver_converged = 0;
+  std::uint64_t solver_failures = 0;        // numerical failure / no progress / refused
+  std::uint64_t prior_psd_repairs = 0;      // negative eigenvalues clamped in the prior
+};
+
+class SlidingWindowEstimator {
+ public:
+  static constexpr std::size_t kMaxObservations = kMaxLandmarks * kMaxKeyframes;
+
+  // Bytes of arena Init needs (the solver's and the window's scratch).
+  static std::size_t ArenaBytes() noexcept;
+
+  Status Init(const WindowConfig& config, const StereoPinhole& camera, Arena* arena) noexcept;
+  // Starts over (tracking lost, kidnapped): the next frame becomes the first keyframe at
+  // T_wc. Keeps the memory.
+  void Reset(const SE3& T_wc_first) noexcept;
+
+  // One frame. Never fails: bad input is counted and the pose falls back to the motion
+  // model. `now`/`deadline_ns` bound the window solve (now == null: no deadline).
+  FrameResult ProcessFrame(const FrameObservations& frame, NowFn now = nullptr,
+                           void* now_ctx = nullptr, std::int64_t deadline_ns = 0) noexcept;
+
+  // Fuses an external relative-pose measurement (wheel odometry) between the last keyframe
+  // and the next one: T_prev_next in camera coordinates, with its square-root information.
+  void AddOdometry(const SE3& T_prev_next, const Mat6& sqrt_info) noexcept;
+
+  const WindowHealth& health() const noexcept { return health_; }
+  std::uint32_t num_keyframes() const noexcept { return num_kf_; }
+  std::uint32_t num_landmarks() const noexcept { return static_cast<std::uint32_t>(pool_.size()); }
+  // Keyframe k (0 = oldest) camera-to-world and its timestamp.
+  SE3 KeyframePose(std::uint32_t k) const noexcept { return kf_[k].T_cw.Inverse(); }
+  std::int64_t KeyframeTime(std::uint32_t k) const noexcept { return kf_[k].t_ns; }
+  std::uint64_t KeyframeFrameIndex(std::uint32_t k) const noexcept { return kf_[k].frame_index; }
+  // The marginalization prior (for tests): number of poses and the dense H (6n x 6n).
+  std::uint32_t prior_poses() const noexcept { return prior_n_; }
+  const double* prior_H() const noexcept { return prior_H_; }
+  const WindowConfig& config() const noexcept { return cfg_; }
+
+ private:
+  struct Keyframe {
+    SE3 T_cw;
+    std::int64_t t_ns = 0;
+    std::uint64_t frame_index = 0;
+    std::uint32_t id = 0;  // stable id (observations refer to it)
+    std::uint32_t observations_at_insert = 0;
+  };
+  struct LandmarkObs {
+    std::uint32_t kf_id = 0;
+    Vec3 z = Vec3::Zero();
+    bool stereo = true;
+  };
+  struct Landmark {
+    std::uint32_t track_id = 0;
+    Vec3 X = Vec3::Zero();
+    std::uint64_t last_seen_frame = 0;
+    StaticVector<LandmarkObs, kMaxKeyframes> obs;
+  };
+  using Handle = Pool<Landmark, kMaxLandmarks>::Handle;
+
+  // Track id -> landmark handle (open addressing, linear probing, tombstones).
+  static constexpr std::uint32_t kMapSlots = 2 * kMaxLandmarks;
+  struct MapSlot {
+    std::uint32_t key = 0;
+    Handle value;
+    std::uint8_t state = 0;  // 0 empty, 1 used, 2 deleted
+  };
+  Handle MapFind(std::uint32_t track_id) const noexcept;
+  void MapInsert(std::uint32_t track_id, Handle h) noexcept;
+  void MapErase(std::uint32_t track_id) noexcept;
+
+  int KeyframeIndex(std::uint32_t kf_id) const noexcept;
+  SE3 PredictPose(std::int64_t t_ns) const noexcept;
+  Mat6 PriorSqrtInfo(double dt_s) const noexcept;
+  void RemoveLandmark(Handle h) noexcept;
+  Handle AllocateLandmark(std::uint64_t frame_index) noexcept;
+  void DropOldestKeyframe() noexcept;
+  void MarginalizeOldestKeyframe() noexcept;
+  void InsertKeyframe(const FrameObservations& f, const SE3& T_cw, std::uint32_t n_valid) noexcept;
+  Termination SolveWindow(NowFn now, void* ctx, std::int64_t deadline_ns) noexcept;
+  void BuildProblem() noexcept;
+  void RemoveOutliers() noexcept;
+
+  WindowConfig cfg_;
+  StereoPinhole cam_;
+  bool initialized_ = false;
+  WindowHealth health_;
+
+  // Keyframes, oldest first.
+  Keyframe kf_[kMaxKeyframes];
+  std::uint32_t num_kf_ = 0;
+  std::uint32_t next_kf_id_ = 1;
+  Pool<Landmark, kMaxLandmarks> pool_;
+  MapSlot map_[kMapSlots];
+
+  // Motion-model factors between consecutive keyframes: rel_[k] links kf k-1 -> k.
+  RelativePoseFactor rel_[kMaxKeyframes];
+  bool rel_valid_[kMaxKeyframes] = {};
+  bool have_odometry_ = false;
+  RelativePoseFactor pending_odometry_;
+  RelativePoseFactor odo_[kMaxKeyframes];
+  bool odo_valid_[kMaxKeyframes] = {};
+
+  // Frame-to-frame state for prediction.
+  SE3 last_T_wc_, prev_T_wc_;
+  std::int64_t last_t_ = 0, prev_t_ = 0;
+  std::uint32_t frames_since_kf_ = 0;
+  bool have_last_ = false, have_prev_ = false;
+  SE3 first_T_wc_;
+
+  // Marginalization prior over keyframes 0..prior_n_-1 (window order), FEJ points.
+  std::uint32_t prior_n_ = 0;
+  double* prior_H_ = nullptr;   // (6 K)^2
+  double* prior_b_ = nullptr;   // 6 K
+  SE3 prior_T0_[kMaxKeyframes];
+  std::uint32_t prior_index_[kMaxKeyframes];
+  double* marg_H_ = nullptr;    // scratch (6 K)^2
+  double* marg_b_ = nullptr;    // scratch 6 K
+
+  // The solver and the problem arrays it reads.
+  BaSolver solver_;
+  SE3 prob_poses_[kMaxKeyframes];
+  std::uint8_t prob_fixed_[kMaxKeyframes];
+  Vec3* prob_landmarks_ = nullptr;
+  Handle* prob_handles_ = nullptr;
+  BaObservation* prob_obs_ = nullptr;
+  std::uint32_t* prob_begin_ = nullptr;
+  RelativePoseFactor prob_rel_[2 * kMaxKeyframes];
+  BaProblem problem_;
+
+  // Scratch for tracking and the frame being processed.
+  TrackingObservation* track_obs_ = nullptr;
+  Handle* track_handles_ = nullptr;
+  std::uint32_t* frame_valid_ = nullptr;  // indices of valid observations in the frame
+  double* parallax_ = nullptr;
+};
+
+}  // namespace swba

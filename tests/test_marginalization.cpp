@@ -1,0 +1,65 @@
+// Marginalization is exact in the linear-Gaussian case: marginalize-then-solve equals
+// solve-then-discard, also when new factors arrive after the marginalization.
+#include <Eigen/Dense>
+
+#include "estimator/ba/marginalization.hpp"
+#include "test_support.hpp"
+
+namespace {
+struct Linear {
+  Eigen::MatrixXd J;
+  Eigen::VectorXd r;
+};
+// Random linear least squares 0.5 |J x + r|^2 with full column rank.
+Linear RandomLinear(int rows, int cols, unsigned seed) {
+  std::srand(seed);
+  Linear l;
+  l.J = Eigen::MatrixXd::Random(rows, cols);
+  l.r = Eigen::VectorXd::Random(rows);
+  return l;
+}
+}  // namespace
+
+TEST_CASE("Linear-Gaussian: marginalize-then-solve equals solve-then-discard") {
+  for (int m : {0, 3, 6}) {
+    const int n = 30;
+    const Linear a = RandomLinear(80, n, 17u + static_cast<unsigned>(m));
+    const Eigen::MatrixXd H = a.J.transpose() * a.J;
+    const Eigen::VectorXd b = a.J.transpose() * a.r;
+    const Eigen::VectorXd x_full = H.ldlt().solve(-b);
+    std::vector<double> Hp(static_cast<std::size_t>((n - m) * (n - m))), bp(static_cast<std::size_t>(n - m));
+    const swba::MarginalizeResult res = swba::MarginalizeLeading(H.data(), b.data(), n, m, Hp.data(), bp.data());
+    CHECK_FALSE(res.psd_repaired);
+    Eigen::Map<Eigen::MatrixXd> Hm(Hp.data(), n - m, n - m);
+    Eigen::Map<Eigen::VectorXd> bm(bp.data(), n - m);
+    const Eigen::VectorXd x_marg = Hm.ldlt().solve(-bm);
+    INFO("m = " << m);
+    CHECK((x_marg - x_full.tail(n - m)).norm() < 1e-10 * x_full.norm());
+
+    // New factors on the remaining variables after the marginalization.
+    const Linear c = RandomLinear(20, n - m, 99u);
+    Eigen::MatrixXd H2 = H;
+    Eigen::VectorXd b2 = b;
+    H2.bottomRightCorner(n - m, n - m) += c.J.transpose() * c.J;
+    b2.tail(n - m) += c.J.transpose() * c.r;
+    const Eigen::VectorXd x_full2 = H2.ldlt().solve(-b2);
+    const Eigen::MatrixXd Hm2 = Hm + c.J.transpose() * c.J;
+    const Eigen::VectorXd bm2 = bm + c.J.transpose() * c.r;
+    const Eigen::VectorXd x_marg2 = Hm2.ldlt().solve(-bm2);
+    CHECK((x_marg2 - x_full2.tail(n - m)).norm() < 1e-10 * x_full2.norm());
+  }
+}
+
+TEST_CASE("A singular marginalized block is pseudo-inverted and the prior stays PSD") {
+  const int n = 18;
+  Linear a = RandomLinear(40, n, 5u);
+  a.J.col(0).setZero();  // the leaving block has a direction with no information at all
+  const Eigen::MatrixXd H = a.J.transpose() * a.J;
+  const Eigen::VectorXd b = a.J.transpose() * a.r;
+  std::vector<double> Hp(12 * 12), bp(12);
+  (void)swba::MarginalizeLeading(H.data(), b.data(), n, 6, Hp.data(), bp.data());
+  Eigen::Map<Eigen::MatrixXd> Hm(Hp.data(), 12, 12);
+  CHECK(Hm.allFinite());
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hm);
+  CHECK(es.eigenvalues().minCoeff() >= -1e-9 * es.eigenvalues().maxCoeff());
+}
