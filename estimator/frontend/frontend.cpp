@@ -1,0 +1,545 @@
+#include "estimator/frontend/frontend.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "estimator/frontend/ransac.hpp"
+
+namespace swba::frontend {
+namespace {
+
+// Features keep this far from the image border (and from invalid rectified pixels):
+// the LK patch plus its gradient ring, the FAST circle and the ZNCC window all fit.
+constexpr int kBorderPx = 8;
+
+// Erodes a 0/1 mask by `r` pixels (separable min), in place, using `tmp` (same size).
+void ErodeMask(std::vector<std::uint8_t>* mask, int w, int h, int r) {
+  std::vector<std::uint8_t> tmp(mask->size(), 0);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      std::uint8_t m = 1;
+      for (int d = -r; d <= r && m; ++d) {
+        const int xx = x + d;
+        if (xx < 0 || xx >= w || (*mask)[static_cast<std::size_t>(y * w + xx)] == 0) m = 0;
+      }
+      tmp[static_cast<std::size_t>(y * w + x)] = m;
+    }
+  }
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      std::uint8_t m = 1;
+      for (int d = -r; d <= r && m; ++d) {
+        const int yy = y + d;
+        if (yy < 0 || yy >= h || tmp[static_cast<std::size_t>(yy * w + x)] == 0) m = 0;
+      }
+      (*mask)[static_cast<std::size_t>(y * w + x)] = m;
+    }
+  }
+}
+
+inline Vec3 Triangulate(const StereoPinhole& cam, float u, float v, float d, bool* ok) {
+  Vec3 p;
+  *ok = cam.Triangulate(Vec3(u, v, static_cast<double>(u) - static_cast<double>(d)), &p).ok();
+  return p;
+}
+
+}  // namespace
+
+Status StereoFrontend::Init(const StereoCalibration& calib, const FrontendConfig& config) noexcept {
+  initialised_ = false;
+  SWBA_RETURN_IF_ERROR(ComputeStereoRectification(calib, &rect_));
+  if (config.grid_cell_px < 8 || config.grid_cell_px > 256) {
+    return Status(StatusCode::kOutOfRange, "must be in [8, 256] px", "grid_cell_px");
+  }
+  if (config.pyramid_levels < 1 || config.pyramid_levels > kMaxPyramidLevels ||
+      config.lk.levels < 1 || config.lk.levels > config.pyramid_levels) {
+    return Status(StatusCode::kOutOfRange, "pyramid / LK levels out of range", "pyramid_levels");
+  }
+  if (config.lk.max_iterations < 1 || config.lk.max_iterations > 100) {
+    return Status(StatusCode::kOutOfRange, "must be in [1, 100]", "lk.max_iterations");
+  }
+  if (config.stereo.max_disparity_px < 1 || config.stereo.max_disparity_px > 511) {
+    return Status(StatusCode::kOutOfRange, "must be in [1, 511] px", "stereo.max_disparity_px");
+  }
+  config_ = config;
+  calib_ = calib;
+  const int w = rect_.model.width, h = rect_.model.height;
+  const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+  memory_bytes_ = 0;
+  for (ImagePyramid& p : pyr_) {
+    SWBA_RETURN_IF_ERROR(p.Init(w, h, config.pyramid_levels));
+    memory_bytes_ += n * 4 / 3;
+  }
+  right_storage_.assign(n, 0);
+  right_view_ = MutableImageView{right_storage_.data(), w, h, w};
+  left_mask_.assign(n, 1);
+  right_mask_.assign(n, 1);
+  memory_bytes_ += 3 * n;
+  if (!rect_.pass_through) {
+    SWBA_RETURN_IF_ERROR(remap_left_.Init(rect_.model, rect_.R_rect_left, calib.left));
+    SWBA_RETURN_IF_ERROR(remap_right_.Init(rect_.model, rect_.R_rect_right, calib.right));
+    std::memcpy(left_mask_.data(), remap_left_.valid(), n);
+    std::memcpy(right_mask_.data(), remap_right_.valid(), n);
+    memory_bytes_ += 2 * 7 * n;
+  }
+  // Border and invalid (black) rectified pixels are never feature positions.
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      if (x < 1 || y < 1 || x >= w - 1 || y >= h - 1) {
+        left_mask_[static_cast<std::size_t>(y * w + x)] = 0;
+        right_mask_[static_cast<std::size_t>(y * w + x)] = 0;
+      }
+    }
+  }
+  ErodeMask(&left_mask_, w, h, kBorderPx - 1);
+  ErodeMask(&right_mask_, w, h, kStereoHalfWindow + 1);
+  grid_cols_ = (w + config.grid_cell_px - 1) / config.grid_cell_px;
+  grid_rows_ = (h + config.grid_cell_px - 1) / config.grid_cell_px;
+  const std::size_t cells = static_cast<std::size_t>(grid_cols_ * grid_rows_);
+  cell_used_.assign(cells, 0);
+  candidates_.assign(cells, Candidate{});
+  memory_bytes_ += cells * (1 + sizeof(Candidate)) + sizeof(*this);
+  candidate_count_ = 0;
+  tracks_[0].clear();
+  tracks_[1].clear();
+  cur_ = 0;
+  next_id_ = 0;
+  frame_index_ = 0;
+  health_ = FrontendHealth{};
+  initialised_ = true;
+  return Status::Ok();
+}
+
+void StereoFrontend::EndTrack(const Track& t) noexcept {
+  const std::uint32_t bin = std::min<std::uint32_t>(t.length, FrontendHealth::kTrackLengthBins - 1);
+  ++health_.track_length_histogram[bin];
+}
+
+void StereoFrontend::Reset() noexcept {
+  for (int k = 0; k < 2; ++k) {
+    for (const Track& t : tracks_[k]) {
+      if (k == cur_) EndTrack(t);
+    }
+    tracks_[k].clear();
+  }
+  ++health_.totals.resets;
+}
+
+double StereoFrontend::MedianTrackLength(bool include_live) const noexcept {
+  std::uint64_t hist[FrontendHealth::kTrackLengthBins];
+  std::uint64_t total = 0;
+  for (int i = 0; i < FrontendHealth::kTrackLengthBins; ++i) {
+    hist[i] = health_.track_length_histogram[i];
+  }
+  if (include_live) {
+    for (const Track& t : tracks_[cur_]) {
+      ++hist[std::min<std::uint32_t>(t.length, FrontendHealth::kTrackLengthBins - 1)];
+    }
+  }
+  for (int i = 0; i < FrontendHealth::kTrackLengthBins; ++i) total += hist[i];
+  if (total == 0) return 0.0;
+  std::uint64_t acc = 0;
+  for (int i = 0; i < FrontendHealth::kTrackLengthBins; ++i) {
+    acc += hist[i];
+    if (2 * acc >= total) return i;
+  }
+  return FrontendHealth::kTrackLengthBins - 1;
+}
+
+Status StereoFrontend::CheckInput(const ImageView& left, const ImageView& right) noexcept {
+  const int w = calib_.left.width, h = calib_.left.height;
+  if (left.empty() || right.empty() || left.stride < left.width || right.stride < right.width) {
+    ++health_.totals.bad_size;
+    return Status(StatusCode::kInvalidArgument, "empty image or stride < width", "image");
+  }
+  if (left.width != right.width || left.height != right.height) {
+    ++health_.totals.bad_size;
+    return Status(StatusCode::kInvalidArgument, "left and right image sizes differ", "image");
+  }
+  if (left.width != w || left.height != h) {
+    ++health_.totals.bad_size;
+    return Status(StatusCode::kInvalidArgument, "image size differs from the calibration",
+                  "image");
+  }
+  // Contrast on a sparse grid (every 8th pixel of every 8th row): a black, saturated or
+  // uniform frame has (almost) no variance and would only feed garbage to the tracker.
+  const ImageView views[2] = {left, right};
+  for (const ImageView& img : views) {
+    std::int64_t sum = 0, sum_sq = 0, count = 0;
+    for (int y = 0; y < img.height; y += 8) {
+      const std::uint8_t* r = img.Row(y);
+      for (int x = 0; x < img.width; x += 8) {
+        sum += r[x];
+        sum_sq += r[x] * r[x];
+        ++count;
+      }
+    }
+    const double mean = static_cast<double>(sum) / static_cast<double>(count);
+    const double var = static_cast<double>(sum_sq) / static_cast<double>(count) - mean * mean;
+    if (!(var >= static_cast<double>(config_.min_contrast * config_.min_contrast))) {
+      ++health_.totals.bad_contrast;
+      return Status(StatusCode::kInvalidArgument,
+                    "image has no contrast (black, saturated or uniform)", "image");
+    }
+  }
+  return Status::Ok();
+}
+
+bool StereoFrontend::LeftValid(float u, float v) const noexcept {
+  const int x = static_cast<int>(std::lround(u)), y = static_cast<int>(std::lround(v));
+  const int w = rect_.model.width, h = rect_.model.height;
+  if (x < 0 || y < 0 || x >= w || y >= h) return false;
+  return left_mask_[static_cast<std::size_t>(y * w + x)] != 0;
+}
+
+bool StereoFrontend::RightValid(float u, float v) const noexcept {
+  const int x = static_cast<int>(std::lround(u)), y = static_cast<int>(std::lround(v));
+  const int w = rect_.model.width, h = rect_.model.height;
+  if (x < 0 || y < 0 || x >= w || y >= h) return false;
+  return right_mask_[static_cast<std::size_t>(y * w + x)] != 0;
+}
+
+Status StereoFrontend::ProcessFrame(const ImageView& left, const ImageView& right,
+                                    std::int64_t timestamp_ns, FrameObservations* out) noexcept {
+  ++health_.totals.frames_in;
+  out->observations.clear();
+  out->timestamp_ns = timestamp_ns;
+  out->frame_index = frame_index_++;
+  health_.last = FrameStats{};
+  if (!initialised_) {
+    ++health_.totals.not_initialised;
+    return Status(StatusCode::kFailedPrecondition, "ProcessFrame before a successful Init");
+  }
+  const Status input = CheckInput(left, right);
+  if (!input.ok()) {
+    Reset();
+    return input;
+  }
+  const std::int64_t t0 = Now();
+  // The previous frame's buffers become "prev"; this frame writes the other set.
+  cur_ = 1 - cur_;
+  tracks_[cur_].clear();
+  const MutableImageView& l0 = pyr_[cur_].Level(0);
+  if (rect_.pass_through) {
+    for (int y = 0; y < l0.height; ++y) {
+      std::memcpy(l0.Row(y), left.Row(y), static_cast<std::size_t>(l0.width));
+      std::memcpy(right_view_.Row(y), right.Row(y), static_cast<std::size_t>(l0.width));
+    }
+  } else {
+    remap_left_.Apply(left, l0);
+    remap_right_.Apply(right, right_view_);
+  }
+  const std::int64_t t1 = Now();
+  pyr_[cur_].Build();
+  const std::int64_t t2 = Now();
+  TrackPrevious();
+  const std::int64_t t3 = Now();
+  DetectNew();
+  const std::int64_t t4 = Now();
+  MatchStereo();
+  const std::int64_t t5 = Now();
+  RejectOutliers();
+  const std::int64_t t6 = Now();
+
+  for (const Track& t : tracks_[cur_]) {
+    StereoObservation o;
+    o.track_id = t.id;
+    o.u_left = t.u;
+    o.v_left = t.v;
+    o.u_right = std::isfinite(t.disparity) ? static_cast<double>(t.u) - static_cast<double>(t.disparity)
+                                           : static_cast<double>(NAN);
+    if (o.stereo()) {
+      ++health_.last.stereo;
+    } else {
+      ++health_.last.mono;
+    }
+    (void)out->observations.push_back(o);  // tracks_ has the same capacity
+  }
+  health_.last.output = static_cast<int>(out->observations.size());
+  health_.totals.stereo_matched += static_cast<std::uint64_t>(health_.last.stereo);
+  health_.totals.mono += static_cast<std::uint64_t>(health_.last.mono);
+  ++health_.totals.frames_ok;
+  const std::int64_t t7 = Now();
+  StageTimes& st = health_.last.times;
+  st.rectify_ns = t1 - t0;
+  st.pyramid_ns = t2 - t1;
+  st.track_ns = t3 - t2;
+  st.detect_ns = t4 - t3;
+  st.match_ns = t5 - t4;
+  st.reject_ns = t6 - t5;
+  st.total_ns = t7 - t0;
+  return Status::Ok();
+}
+
+void StereoFrontend::TrackPrevious() noexcept {
+  const int prev = 1 - cur_;
+  const ImagePyramid& from = pyr_[prev];
+  const ImagePyramid& to = pyr_[cur_];
+  for (const Track& p : tracks_[prev]) {
+    // Constant-velocity guess: the previous image motion of the track, if it has one.
+    float gu = p.u, gv = p.v;
+    if (!p.fresh) {
+      gu += p.u - p.prev_u;
+      gv += p.v - p.prev_v;
+    }
+    float u = 0.0f, v = 0.0f;
+    LkOutcome r = TrackPoint(from, to, p.u, p.v, gu, gv, config_.lk, &u, &v);
+    if (r != LkOutcome::kOk && !p.fresh) {
+      // The velocity guess may be what failed: retry from the zero-motion guess.
+      r = TrackPoint(from, to, p.u, p.v, p.u, p.v, config_.lk, &u, &v);
+    }
+    if (r == LkOutcome::kOk) {
+      // Forward-backward check (Kalal et al., "Forward-backward error", ICPR 2010).
+      float bu = 0.0f, bv = 0.0f;
+      const LkOutcome b = TrackPoint(to, from, u, v, p.u, p.v, config_.lk, &bu, &bv);
+      const float du = bu - p.u, dv = bv - p.v;
+      if (b != LkOutcome::kOk || du * du + dv * dv > config_.fb_max_px * config_.fb_max_px) {
+        ++health_.totals.fb_rejected;
+        EndTrack(p);
+        continue;
+      }
+      if (!LeftValid(u, v)) {
+        ++health_.totals.left_valid_area;
+        EndTrack(p);
+        continue;
+      }
+      Track t;
+      t.id = p.id;
+      t.u = u;
+      t.v = v;
+      t.disparity = NAN;
+      t.prev_u = p.u;
+      t.prev_v = p.v;
+      t.prev_disparity = p.disparity;
+      t.length = p.length + 1;
+      t.fresh = false;
+      (void)tracks_[cur_].push_back(t);
+      ++health_.totals.tracked;
+      ++health_.last.tracked;
+      continue;
+    }
+    switch (r) {
+      case LkOutcome::kOutOfImage: ++health_.totals.lk_out_of_image; break;
+      case LkOutcome::kLowTexture: ++health_.totals.lk_low_texture; break;
+      default: ++health_.totals.lk_diverged; break;
+    }
+    EndTrack(p);
+  }
+}
+
+float StereoFrontend::Score(const ImageView& img, int x, int y) const noexcept {
+  if (config_.detector == DetectorKind::kFast) {
+    return static_cast<float>(FastScore(img, x, y, config_.fast_threshold));
+  }
+  const float s = ShiTomasiScore(img, x, y);
+  return s > config_.shi_tomasi_min ? s : 0.0f;
+}
+
+void StereoFrontend::DetectNew() noexcept {
+  const ImageView img = pyr_[cur_].Level(0).View();
+  const int w = img.width, h = img.height, cell = config_.grid_cell_px;
+  std::fill(cell_used_.begin(), cell_used_.end(), std::uint8_t{0});
+  for (const Track& t : tracks_[cur_]) {
+    const int cx = std::min(static_cast<int>(t.u) / cell, grid_cols_ - 1);
+    const int cy = std::min(static_cast<int>(t.v) / cell, grid_rows_ - 1);
+    cell_used_[static_cast<std::size_t>(cy * grid_cols_ + cx)] = 1;
+  }
+  candidate_count_ = 0;
+  for (int gy = 0; gy < grid_rows_; ++gy) {
+    for (int gx = 0; gx < grid_cols_; ++gx) {
+      const int c = gy * grid_cols_ + gx;
+      if (cell_used_[static_cast<std::size_t>(c)]) continue;
+      // Per-cell maximum of the corner score (bucketing: at most one new corner per cell).
+      float best = 0.0f;
+      int bx = -1, by = -1;
+      const int y_end = std::min((gy + 1) * cell, h), x_end = std::min((gx + 1) * cell, w);
+      for (int y = gy * cell; y < y_end; ++y) {
+        const std::uint8_t* m = left_mask_.data() + static_cast<std::size_t>(y * w);
+        for (int x = gx * cell; x < x_end; ++x) {
+          if (!m[x]) continue;
+          const float s = Score(img, x, y);
+          if (s > best) {
+            best = s;
+            bx = x;
+            by = y;
+          }
+        }
+      }
+      if (bx < 0) continue;
+      // Non-maximum suppression against the 8 neighbours (which may lie in another
+      // cell), then a parabola through the scores for sub-pixel position.
+      float n[3][3];
+      bool is_max = true;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          n[dy + 1][dx + 1] = (dx == 0 && dy == 0) ? best : Score(img, bx + dx, by + dy);
+          if ((dx != 0 || dy != 0) && n[dy + 1][dx + 1] > best) is_max = false;
+        }
+      }
+      if (!is_max) {
+        ++health_.totals.nms_suppressed;
+        continue;
+      }
+      Candidate& cand = candidates_[static_cast<std::size_t>(candidate_count_++)];
+      cand.score = best;
+      cand.u = static_cast<float>(bx) + ParabolaOffset(n[1][0], n[1][1], n[1][2]);
+      cand.v = static_cast<float>(by) + ParabolaOffset(n[0][1], n[1][1], n[2][1]);
+      cand.cell = c;
+    }
+  }
+  // Capacity: keep the strongest (ties by cell index: deterministic).
+  const int room = static_cast<int>(kMaxFeatures) - static_cast<int>(tracks_[cur_].size());
+  int keep = candidate_count_;
+  if (keep > room) {
+    std::sort(candidates_.begin(), candidates_.begin() + candidate_count_,
+              [](const Candidate& a, const Candidate& b) {
+                return a.score != b.score ? a.score > b.score : a.cell < b.cell;
+              });
+    keep = room > 0 ? room : 0;
+    health_.totals.detect_cap_drops += static_cast<std::uint64_t>(candidate_count_ - keep);
+  }
+  for (int i = 0; i < keep; ++i) {
+    Track t;
+    t.id = next_id_++;
+    t.u = candidates_[static_cast<std::size_t>(i)].u;
+    t.v = candidates_[static_cast<std::size_t>(i)].v;
+    t.disparity = NAN;
+    t.prev_u = t.u;
+    t.prev_v = t.v;
+    t.prev_disparity = NAN;
+    t.length = 1;
+    t.fresh = true;
+    (void)tracks_[cur_].push_back(t);
+  }
+  health_.last.detected = keep;
+  health_.totals.detected += static_cast<std::uint64_t>(keep);
+}
+
+void StereoFrontend::MatchStereo() noexcept {
+  const ImageView l = pyr_[cur_].Level(0).View();
+  const ImageView r = right_view_.View();
+  const StereoParams& sp = config_.stereo;
+  for (Track& t : tracks_[cur_]) {
+    int d_min = 1, d_max = sp.max_disparity_px;
+    if (std::isfinite(t.prev_disparity)) {
+      const int d = static_cast<int>(std::lround(t.prev_disparity));
+      d_min = std::max(1, d - sp.tracked_search_px);
+      d_max = std::min(sp.max_disparity_px, d + sp.tracked_search_px);
+    }
+    const int x = static_cast<int>(std::lround(t.u)), y = static_cast<int>(std::lround(t.v));
+    float d = 0.0f;
+    const StereoOutcome o = MatchAlongRow(l, r, x, y, d_min, d_max, sp, &d);
+    switch (o) {
+      case StereoOutcome::kOk:
+        if (!RightValid(t.u - d, t.v)) {
+          ++health_.totals.stereo_right_invalid;
+        } else {
+          t.disparity = d;
+        }
+        break;
+      case StereoOutcome::kOutOfRange: ++health_.totals.stereo_out_of_range; break;
+      case StereoOutcome::kLowScore: ++health_.totals.stereo_low_score; break;
+      case StereoOutcome::kAmbiguous: ++health_.totals.stereo_ambiguous; break;
+      case StereoOutcome::kLeftRight: ++health_.totals.stereo_left_right; break;
+      case StereoOutcome::kFlat: ++health_.totals.stereo_flat; break;
+    }
+  }
+}
+
+void StereoFrontend::RejectOutliers() noexcept {
+  const StereoPinhole& cam = rect_.model;
+  StaticVector<PointPair, kMaxFeatures> pairs;
+  Vec3 dst[kMaxFeatures];
+  int pair_track[kMaxFeatures];
+  VectorRef<Track>& tracks = tracks_[cur_];
+  for (std::size_t i = 0; i < tracks.size(); ++i) {
+    const Track& t = tracks[i];
+    if (t.fresh || !std::isfinite(t.prev_disparity) || !std::isfinite(t.disparity)) continue;
+    bool ok_prev = false, ok_cur = false;
+    const Vec3 p_prev = Triangulate(cam, t.prev_u, t.prev_v, t.prev_disparity, &ok_prev);
+    const Vec3 p_cur = Triangulate(cam, t.u, t.v, t.disparity, &ok_cur);
+    if (!ok_prev || !ok_cur) continue;
+    PointPair pp;
+    pp.p_prev = p_prev;
+    pp.uvu_cur = Vec3(t.u, t.v, static_cast<double>(t.u) - static_cast<double>(t.disparity));
+    dst[pairs.size()] = p_cur;
+    pair_track[pairs.size()] = static_cast<int>(i);
+    (void)pairs.push_back(pp);
+  }
+  health_.last.ransac_pairs = static_cast<int>(pairs.size());
+  bool inlier[kMaxFeatures];
+  const RansacResult res =
+      RansacRigid(cam, pairs, dst, config_.ransac_threshold_px,
+                  0x2545f491u ^ static_cast<std::uint32_t>(frame_index_), inlier);
+  if (!res.ok) {
+    ++health_.totals.ransac_skipped;
+    for (const Track& t : tracks) health_.totals.unverified += t.fresh ? 0u : 1u;
+    return;
+  }
+  ++health_.totals.ransac_runs;
+  health_.last.ransac_inliers = res.inliers;
+  bool reject[kMaxFeatures] = {};
+  bool checked[kMaxFeatures] = {};
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    checked[pair_track[k]] = true;
+    if (!inlier[k]) {
+      reject[pair_track[k]] = true;
+      ++health_.totals.ransac_rejected;
+    }
+  }
+  // Tracks outside the RANSAC set are checked against its motion: a previous 3D point
+  // by left reprojection, a mono-to-mono track by its Sampson epipolar distance.
+  const Mat3 E = Hat(res.t) * res.R;  // x_cur^T E x_prev = 0 (normalised coordinates)
+  const bool epipolar = res.t.norm() >= config_.epipolar_min_translation_m;
+  for (std::size_t i = 0; i < tracks.size(); ++i) {
+    const Track& t = tracks[i];
+    if (t.fresh || checked[i]) continue;
+    if (std::isfinite(t.prev_disparity)) {
+      bool ok = false;
+      const Vec3 p = Triangulate(cam, t.prev_u, t.prev_v, t.prev_disparity, &ok);
+      Vec3 uvu;
+      if (ok && cam.Project(res.R * p + res.t, &uvu).ok()) {
+        const double e = std::max(std::fabs(uvu.x() - static_cast<double>(t.u)),
+                                  std::fabs(uvu.y() - static_cast<double>(t.v)));
+        if (e >= config_.ransac_threshold_px) {
+          reject[i] = true;
+          ++health_.totals.reprojection_rejected;
+        }
+        continue;
+      }
+    }
+    if (!epipolar) {
+      ++health_.totals.unverified;
+      continue;
+    }
+    const Vec3 x1((static_cast<double>(t.prev_u) - cam.cx) / cam.fx,
+                  (static_cast<double>(t.prev_v) - cam.cy) / cam.fy, 1.0);
+    const Vec3 x2((static_cast<double>(t.u) - cam.cx) / cam.fx,
+                  (static_cast<double>(t.v) - cam.cy) / cam.fy, 1.0);
+    const Vec3 ex1 = E * x1, etx2 = E.transpose() * x2;
+    const double num = x2.dot(ex1);
+    const double den = ex1.x() * ex1.x() + ex1.y() * ex1.y() + etx2.x() * etx2.x() +
+                       etx2.y() * etx2.y();
+    const double sampson_px = den > 0.0 ? std::fabs(num) / std::sqrt(den) * cam.fx : 0.0;
+    if (sampson_px >= config_.ransac_threshold_px) {
+      reject[i] = true;
+      ++health_.totals.epipolar_rejected;
+    }
+  }
+  std::size_t w = 0;
+  int rejected = 0;
+  for (std::size_t i = 0; i < tracks.size(); ++i) {
+    if (reject[i]) {
+      EndTrack(tracks[i]);
+      ++rejected;
+      continue;
+    }
+    if (w != i) tracks[w] = tracks[i];
+    ++w;
+  }
+  while (tracks.size() > w) tracks.pop_back();
+  health_.last.rejected = rejected;
+}
+
+}  // namespace swba::frontend

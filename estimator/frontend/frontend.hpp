@@ -1,0 +1,159 @@
+// StereoFrontend: turns a stereo pair of 8-bit grey images into FrameObservations.
+//
+//   raw pair -> rectify (remap tables, or pass-through) -> left pyramid
+//            -> track previous features (pyramidal IC-LK + forward-backward check)
+//            -> detect new corners in empty grid cells (FAST-9 or Shi-Tomasi, NMS, sub-pixel)
+//            -> stereo match every feature along its rectified row (ZNCC, ratio, left-right)
+//            -> RANSAC on 3D-3D stereo correspondences (+ epipolar check of mono tracks)
+//            -> FrameObservations (stable track ids, rectified uL, vL, uR or NaN)
+//
+// Every buffer is allocated in Init from the image size and the capacities; ProcessFrame
+// never touches the heap (tests prove it with the allocation guard over all real frames).
+// No OS clock in this layer: per-stage timing uses a NowNs callback injected at Init.
+// See docs/frontend.md.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "common/image_view.hpp"
+#include "common/static_vector.hpp"
+#include "common/status.hpp"
+#include "estimator/camera/calibration.hpp"
+#include "estimator/core/capacities.hpp"
+#include "estimator/core/observation.hpp"
+#include "estimator/frontend/image_ops.hpp"
+#include "estimator/frontend/lk_tracker.hpp"
+#include "estimator/frontend/rectifier.hpp"
+#include "estimator/frontend/stereo_matcher.hpp"
+
+namespace swba::frontend {
+
+// A monotonic clock [ns]; null disables the timing counters.
+using NowNsFn = std::int64_t (*)() noexcept;
+
+enum class DetectorKind : std::uint8_t { kFast, kShiTomasi };
+
+struct FrontendConfig {
+  DetectorKind detector = DetectorKind::kFast;
+  int grid_cell_px = 32;           // one feature per cell at most [px]
+  int fast_threshold = 12;         // FAST-9 intensity threshold [grey]
+  float shi_tomasi_min = 40.0f;    // Shi-Tomasi min eigenvalue threshold [grey^2]
+  int pyramid_levels = 3;          // 752x480 -> 188x120: +-40 px of motion at level 0
+  LkParams lk;
+  float fb_max_px = 0.5f;          // forward-backward round trip tolerance [px]
+  StereoParams stereo;
+  double ransac_threshold_px = 2.0;  // max reprojection error of an inlier [px]
+  double epipolar_min_translation_m = 0.02;  // below this the epipolar check is skipped [m]
+  float min_contrast = 3.0f;       // std dev of a usable image [grey]
+  NowNsFn now_ns = nullptr;
+};
+
+struct StageTimes {  // [ns] of the last frame; 0 without a clock
+  std::int64_t rectify_ns = 0, pyramid_ns = 0, track_ns = 0, detect_ns = 0, match_ns = 0,
+               reject_ns = 0, total_ns = 0;
+};
+
+struct FrontendCounters {  // running totals since Init
+  std::uint64_t frames_in = 0, frames_ok = 0;
+  std::uint64_t bad_size = 0, bad_contrast = 0, not_initialised = 0, resets = 0;
+  std::uint64_t detected = 0, detect_cap_drops = 0, nms_suppressed = 0;
+  std::uint64_t tracked = 0, lk_out_of_image = 0, lk_low_texture = 0, lk_diverged = 0,
+                fb_rejected = 0, left_valid_area = 0;
+  std::uint64_t stereo_matched = 0, mono = 0, stereo_out_of_range = 0, stereo_low_score = 0,
+                stereo_ambiguous = 0, stereo_left_right = 0, stereo_flat = 0,
+                stereo_right_invalid = 0;
+  std::uint64_t ransac_runs = 0, ransac_skipped = 0, ransac_rejected = 0,
+                reprojection_rejected = 0, epipolar_rejected = 0, unverified = 0;
+};
+
+struct FrameStats {  // the last frame
+  int detected = 0, tracked = 0, stereo = 0, mono = 0, rejected = 0, output = 0;
+  int ransac_pairs = 0, ransac_inliers = 0;
+  StageTimes times;
+};
+
+struct FrontendHealth {
+  static constexpr int kTrackLengthBins = 128;  // lengths >= 127 frames share the last bin
+  FrontendCounters totals;
+  FrameStats last;
+  std::uint64_t track_length_histogram[kTrackLengthBins] = {};  // ended tracks, by length [frames]
+};
+
+class StereoFrontend {
+ public:
+  // Computes the rectification, allocates every buffer. The only call that allocates.
+  Status Init(const StereoCalibration& calib, const FrontendConfig& config = {}) noexcept;
+
+  // One stereo pair (8-bit grey, the calibration's size). Bad input returns a Status,
+  // counts it, drops every track (the next good frame re-detects from scratch) and
+  // leaves `out` empty with its timestamp and index set.
+  Status ProcessFrame(const ImageView& left, const ImageView& right, std::int64_t timestamp_ns,
+                      FrameObservations* out) noexcept;
+
+  // Drops all tracks (their lengths go to the histogram).
+  void Reset() noexcept;
+
+  // The rectified model the estimator must use, and the rectifying rotations.
+  const StereoPinhole& model() const noexcept { return rect_.model; }
+  const StereoRectification& rectification() const noexcept { return rect_; }
+  const FrontendHealth& health() const noexcept { return health_; }
+  // Median length [frames] of the ended tracks, plus the live ones when asked.
+  double MedianTrackLength(bool include_live) const noexcept;
+
+  // The last rectified images (valid until the next ProcessFrame).
+  ImageView rectified_left() const noexcept { return pyr_[cur_].Level(0).View(); }
+  ImageView rectified_right() const noexcept { return right_view_.View(); }
+  const ImagePyramid& left_pyramid() const noexcept { return pyr_[cur_]; }
+
+  // Bytes allocated by Init (the memory table of docs/frontend.md).
+  std::size_t MemoryBytes() const noexcept { return memory_bytes_; }
+
+ private:
+  struct Track {
+    std::uint32_t id = 0;
+    float u = 0.0f, v = 0.0f;       // rectified left [px]
+    float disparity = 0.0f;         // uL - uR [px]; NaN: mono
+    float prev_u = 0.0f, prev_v = 0.0f, prev_disparity = 0.0f;
+    std::uint32_t length = 1;       // frames observed
+    bool fresh = true;              // detected in this frame
+  };
+  struct Candidate {
+    float score = 0.0f;
+    float u = 0.0f, v = 0.0f;
+    int cell = 0;
+  };
+
+  std::int64_t Now() const noexcept { return config_.now_ns ? config_.now_ns() : 0; }
+  Status CheckInput(const ImageView& left, const ImageView& right) noexcept;
+  void TrackPrevious() noexcept;
+  void DetectNew() noexcept;
+  void MatchStereo() noexcept;
+  void RejectOutliers() noexcept;
+  void EndTrack(const Track& t) noexcept;
+  float Score(const ImageView& img, int x, int y) const noexcept;
+  bool LeftValid(float u, float v) const noexcept;
+  bool RightValid(float u, float v) const noexcept;
+
+  bool initialised_ = false;
+  FrontendConfig config_;
+  StereoCalibration calib_;
+  StereoRectification rect_;
+  RemapTable remap_left_, remap_right_;
+  std::vector<std::uint8_t> left_mask_, right_mask_;  // 1: usable for features (eroded)
+  ImagePyramid pyr_[2];
+  int cur_ = 0;
+  std::vector<std::uint8_t> right_storage_;
+  MutableImageView right_view_;
+  StaticVector<Track, kMaxFeatures> tracks_[2];
+  int grid_cols_ = 0, grid_rows_ = 0;
+  std::vector<std::uint8_t> cell_used_;
+  std::vector<Candidate> candidates_;  // capacity = cells, sized at Init
+  int candidate_count_ = 0;
+  std::uint32_t next_id_ = 0;
+  std::uint64_t frame_index_ = 0;
+  FrontendHealth health_;
+  std::size_t memory_bytes_ = 0;
+};
+
+}  // namespace swba::frontend

@@ -1,0 +1,111 @@
+#include "estimator/frontend/image_ops.hpp"
+
+#include <cmath>
+
+namespace swba::frontend {
+
+Status ImagePyramid::Init(int width, int height, int levels) noexcept {
+  if (levels < 1 || levels > kMaxPyramidLevels) {
+    return Status(StatusCode::kOutOfRange, "pyramid levels must be in [1, 4]", "pyramid_levels");
+  }
+  if ((width >> (levels - 1)) < 16 || (height >> (levels - 1)) < 16) {
+    return Status(StatusCode::kOutOfRange, "image too small for the pyramid", "resolution");
+  }
+  levels_ = levels;
+  std::size_t total = 0;
+  for (int l = 0; l < levels; ++l) {
+    total += static_cast<std::size_t>(width >> l) * static_cast<std::size_t>(height >> l);
+  }
+  storage_.assign(total, 0);
+  std::size_t offset = 0;
+  for (int l = 0; l < levels; ++l) {
+    const int w = width >> l, h = height >> l;
+    level_[l] = MutableImageView{storage_.data() + offset, w, h, w};
+    offset += static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+  }
+  return Status::Ok();
+}
+
+void ImagePyramid::Build() noexcept {
+  for (int l = 1; l < levels_; ++l) {
+    const MutableImageView& src = level_[l - 1];
+    const MutableImageView& dst = level_[l];
+    for (int y = 0; y < dst.height; ++y) {
+      const std::uint8_t* a = src.Row(2 * y);
+      const std::uint8_t* b = src.Row(2 * y + 1);
+      std::uint8_t* o = dst.Row(y);
+      for (int x = 0; x < dst.width; ++x) {
+        const int s = a[2 * x] + a[2 * x + 1] + b[2 * x] + b[2 * x + 1];
+        o[x] = static_cast<std::uint8_t>((s + 2) >> 2);
+      }
+    }
+  }
+}
+
+namespace {
+constexpr int kCircle[16][2] = {{0, -3}, {1, -3}, {2, -2}, {3, -1}, {3, 0},  {3, 1},
+                                {2, 2},  {1, 3},  {0, 3},  {-1, 3}, {-2, 2}, {-3, 1},
+                                {-3, 0}, {-3, -1}, {-2, -2}, {-1, -3}};
+
+// True when the 16-bit circular mask has a run of at least 9 set bits.
+inline bool HasArc9(std::uint32_t mask) noexcept {
+  std::uint32_t m = mask | (mask << 16);
+  std::uint32_t r = m;
+  for (int i = 0; i < 8; ++i) r &= (m >> (i + 1));
+  return r != 0;
+}
+}  // namespace
+
+int FastScore(const ImageView& img, int x, int y, int threshold) noexcept {
+  const std::uint8_t* c = img.Row(y) + x;
+  const int s = img.stride;
+  const int v = c[0];
+  const int hi = v + threshold, lo = v - threshold;
+  // Any 9-arc covers at least two of the four compass points (0, 4, 8, 12).
+  const int p0 = c[-3 * s], p4 = c[3], p8 = c[3 * s], p12 = c[-3];
+  const int n_hi = (p0 > hi) + (p4 > hi) + (p8 > hi) + (p12 > hi);
+  const int n_lo = (p0 < lo) + (p4 < lo) + (p8 < lo) + (p12 < lo);
+  if (n_hi < 2 && n_lo < 2) return 0;
+  std::uint32_t bright = 0, dark = 0;
+  int p[16];
+  for (int i = 0; i < 16; ++i) {
+    p[i] = c[kCircle[i][1] * s + kCircle[i][0]];
+    if (p[i] > hi) bright |= 1u << i;
+    if (p[i] < lo) dark |= 1u << i;
+  }
+  int score = 0;
+  if (HasArc9(bright)) {
+    for (int i = 0; i < 16; ++i) {
+      if ((bright >> i) & 1u) score += p[i] - hi;
+    }
+  } else if (HasArc9(dark)) {
+    for (int i = 0; i < 16; ++i) {
+      if ((dark >> i) & 1u) score += lo - p[i];
+    }
+  } else {
+    return 0;
+  }
+  return score + 1;  // > 0 for every corner
+}
+
+float ShiTomasiScore(const ImageView& img, int x, int y) noexcept {
+  int sxx = 0, syy = 0, sxy = 0;
+  const int s = img.stride;
+  for (int dy = -2; dy <= 2; ++dy) {
+    const std::uint8_t* r = img.Row(y + dy) + x;
+    for (int dx = -2; dx <= 2; ++dx) {
+      const int gx = r[dx + 1] - r[dx - 1];
+      const int gy = r[dx + s] - r[dx - s];
+      sxx += gx * gx;
+      syy += gy * gy;
+      sxy += gx * gy;
+    }
+  }
+  // lambda_min = (a + c)/2 - sqrt(((a - c)/2)^2 + b^2), gradients are 2x the derivative.
+  const float a = 0.25f * static_cast<float>(sxx), c = 0.25f * static_cast<float>(syy),
+              b = 0.25f * static_cast<float>(sxy);
+  const float h = 0.5f * (a - c);
+  return 0.5f * (a + c) - std::sqrt(h * h + b * b);
+}
+
+}  // namespace swba::frontend

@@ -1,0 +1,40 @@
+// Pyramidal inverse-compositional Lucas-Kanade for a translation-only warp
+// (Baker & Matthews, "Lucas-Kanade 20 years on", IJCV 2004, sec. 3.2; pyramid as in
+// Bouguet, "Pyramidal implementation of the Lucas Kanade feature tracker", 2000).
+//
+// The template's gradients and its 2x2 Hessian are computed once per level; each
+// iteration only samples the target. A translation keeps every pixel's sub-pixel
+// fraction equal, so one set of bilinear weights serves the whole patch. A mean
+// brightness offset between template and target is removed from the residual (the
+// cameras' auto-exposure changes between frames). No allocation: the patch lives on the stack.
+#pragma once
+
+#include "estimator/frontend/image_ops.hpp"
+
+namespace swba::frontend {
+
+struct LkParams {
+  int levels = 3;             // pyramid levels used (<= the pyramids' levels)
+  int max_iterations = 10;    // per level: the cap that bounds the cost
+  float epsilon_px = 0.03f;   // stop when the update is below this [px at that level]
+  float min_eigen = 1e-3f;    // template Hessian's min eigenvalue per pixel [grey^2/px^2]
+  float max_residual = 24.0f; // mean |residual| at level 0 above which the track fails [grey]
+};
+
+enum class LkOutcome : std::uint8_t {
+  kOk,
+  kOutOfImage,  // the patch left the image at some level
+  kLowTexture,  // the template's Hessian is (nearly) singular
+  kDiverged,    // the final residual is too large
+};
+
+constexpr int kLkHalfPatch = 4;                    // 9x9 patch
+constexpr int kLkPatch = 2 * kLkHalfPatch + 1;
+
+// Tracks the level-0 point (x, y) of `from` into `to`, starting at the level-0 guess
+// (gx, gy); writes the level-0 result. Both pyramids need >= params.levels levels.
+LkOutcome TrackPoint(const ImagePyramid& from, const ImagePyramid& to, float x, float y,
+                     float gx, float gy, const LkParams& params, float* out_x,
+                     float* out_y) noexcept;
+
+}  // namespace swba::frontend

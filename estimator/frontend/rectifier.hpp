@@ -1,0 +1,67 @@
+// Stereo rectification of a raw calibrated pair (pinhole + radial-tangential) and the
+// per-pixel remap tables that apply it.
+//
+// Construction (Fusiello, Trucco, Verri, "A compact algorithm for rectification of stereo
+// pairs", MVA 2000; the same common-orientation idea as Bouguet's stereoRectify): both
+// cameras are rotated to one orientation whose x axis is the baseline and whose z axis is
+// the mean of the two optical axes made orthogonal to it; both get the same pinhole, so
+// corresponding points lie on the same row and disparity is uL - uR.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "common/image_view.hpp"
+#include "common/status.hpp"
+#include "estimator/camera/calibration.hpp"
+#include "estimator/camera/stereo_pinhole.hpp"
+#include "estimator/geometry/types.hpp"
+
+namespace swba::frontend {
+
+struct StereoRectification {
+  StereoPinhole model;                   // the rectified pair the estimator uses
+  Mat3 R_rect_left = Mat3::Identity();   // raw left camera coords -> rectified left coords
+  Mat3 R_rect_right = Mat3::Identity();  // raw right camera coords -> rectified right coords
+  bool pass_through = false;             // input already rectified (KITTI): no remap
+};
+
+// Computes the rectifying rotations and the common pinhole. Fails on an invalid
+// calibration (NaN, non-positive focal length, size mismatch, degenerate baseline).
+Status ComputeStereoRectification(const StereoCalibration& calib,
+                                  StereoRectification* out) noexcept;
+
+// Maps a rectified pixel of one camera to its raw (distorted) pixel; false outside the
+// model's domain. `R_rect_raw` is R_rect_left or R_rect_right.
+bool RectifiedToRaw(const StereoPinhole& rect, const Mat3& R_rect_raw, const PinholeRadTan& raw,
+                    double u, double v, double* u_raw, double* v_raw) noexcept;
+
+// Maps a raw pixel to its rectified pixel (undistort, rotate, project).
+Status RawToRectified(const StereoPinhole& rect, const Mat3& R_rect_raw, const PinholeRadTan& raw,
+                      double u_raw, double v_raw, double* u, double* v) noexcept;
+
+// A precomputed bilinear remap, fixed point: per output pixel the top-left source tap
+// (int16 column and row, so any source stride works) and two 8-bit fractions (weights
+// /256). Built once at Init; Apply never allocates.
+// Memory: width * height * 7 bytes (taps 4, fractions 2, validity mask 1).
+class RemapTable {
+ public:
+  static constexpr std::int16_t kInvalid = -1;
+  static constexpr int kFractionBits = 8;
+
+  // Allocates and fills the table for one camera (the only allocation).
+  Status Init(const StereoPinhole& rect, const Mat3& R_rect_raw, const PinholeRadTan& raw) noexcept;
+  // Remaps `src` (raw, size raw.width x raw.height) into `dst` (rect size).
+  void Apply(const ImageView& src, const MutableImageView& dst) const noexcept;
+  // 1 where the output pixel has a source (inside the raw image), else 0.
+  const std::uint8_t* valid() const noexcept { return valid_.data(); }
+
+ private:
+  int width_ = 0, height_ = 0, src_width_ = 0, src_height_ = 0;
+  std::vector<std::int16_t> x0_;      // source column of the top-left tap, or kInvalid
+  std::vector<std::int16_t> y0_;      // source row of the top-left tap
+  std::vector<std::uint16_t> frac_;   // (fx << 8) | fy, fractions in 1/256 px
+  std::vector<std::uint8_t> valid_;
+};
+
+}  // namespace swba::frontend

@@ -1,0 +1,10 @@
+# Tests of the visual front-end (estimator/frontend). PNG decoding is test-side (libspng).
+if(SPNG_INCLUDE_DIR AND SPNG_LIBRARY)
+  add_library(swba_png_reader STATIC support/png_reader.cpp)
+  target_include_directories(swba_png_reader PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support ${SPNG_INCLUDE_DIR})
+  target_link_libraries(swba_png_reader PUBLIC swba_common ${SPNG_LIBRARY} PRIVATE swba_warnings)
+endif()
+swba_add_test(test_frontend_stages SOURCES test_frontend_stages.cpp LIBS swba_frontend)
+if(TARGET swba_png_reader)
+  swba_add_test(test_frontend_real SOURCES test_frontend_real.cpp LIBS swba_frontend swba_png_reader)
+endif()
