@@ -10,7 +10,7 @@
 #include "estimator/frontend/ransac.hpp"
 #include "estimator/frontend/rectifier.hpp"
 #include "estimator/frontend/stereo_matcher.hpp"
-#include "frontend_synthetic.hpp"
+#include "test_frontend_synthetic.hpp"
 #include "test_support.hpp"
 
 using namespace swba;
