@@ -9,3 +9,7 @@ add_library(swba_frontend STATIC
   frontend.cpp
 )
 target_link_libraries(swba_frontend PUBLIC swba_estimator PRIVATE swba_product)
+# The per-pixel loops (remap, pyramid, FAST, ZNCC, LK patches) are what the 4 ms budget
+# is spent on: -O3 lets GCC vectorise them (measured by swba_frontend_bench). Debug and
+# sanitizer builds keep their own optimisation level.
+target_compile_options(swba_frontend PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3>)

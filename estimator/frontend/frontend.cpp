@@ -98,6 +98,7 @@ Status StereoFrontend::Init(const StereoCalibration& calib, const FrontendConfig
   grid_rows_ = (h + config.grid_cell_px - 1) / config.grid_cell_px;
   const std::size_t cells = static_cast<std::size_t>(grid_cols_ * grid_rows_);
   cell_used_.assign(cells, 0);
+  cell_cooldown_.assign(cells, 0);
   candidates_.assign(cells, Candidate{});
   memory_bytes_ += cells * (1 + sizeof(Candidate)) + sizeof(*this);
   candidate_count_ = 0;
@@ -123,6 +124,7 @@ void StereoFrontend::Reset() noexcept {
     }
     tracks_[k].clear();
   }
+  std::fill(cell_cooldown_.begin(), cell_cooldown_.end(), std::uint8_t{0});
   ++health_.totals.resets;
 }
 
@@ -350,23 +352,22 @@ void StereoFrontend::DetectNew() noexcept {
     for (int gx = 0; gx < grid_cols_; ++gx) {
       const int c = gy * grid_cols_ + gx;
       if (cell_used_[static_cast<std::size_t>(c)]) continue;
+      std::uint8_t& cooldown = cell_cooldown_[static_cast<std::size_t>(c)];
+      if (cooldown > 0) {
+        --cooldown;
+        continue;
+      }
       // Per-cell maximum of the corner score (bucketing: at most one new corner per cell).
-      float best = 0.0f;
       int bx = -1, by = -1;
       const int y_end = std::min((gy + 1) * cell, h), x_end = std::min((gx + 1) * cell, w);
-      for (int y = gy * cell; y < y_end; ++y) {
-        const std::uint8_t* m = left_mask_.data() + static_cast<std::size_t>(y * w);
-        for (int x = gx * cell; x < x_end; ++x) {
-          if (!m[x]) continue;
-          const float s = Score(img, x, y);
-          if (s > best) {
-            best = s;
-            bx = x;
-            by = y;
-          }
-        }
+      const float best = BestCornerInRect(
+          img, left_mask_.data(), gx * cell, gy * cell, x_end, y_end,
+          config_.detector == DetectorKind::kFast ? 0 : 1, config_.fast_threshold,
+          config_.shi_tomasi_min, &bx, &by);
+      if (bx < 0) {
+        cooldown = static_cast<std::uint8_t>(std::clamp(config_.empty_cell_cooldown_frames, 0, 255));
+        continue;
       }
-      if (bx < 0) continue;
       // Non-maximum suppression against the 8 neighbours (which may lie in another
       // cell), then a parabola through the scores for sub-pixel position.
       float n[3][3];

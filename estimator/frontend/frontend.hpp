@@ -39,6 +39,9 @@ struct FrontendConfig {
   int grid_cell_px = 32;           // one feature per cell at most [px]
   int fast_threshold = 12;         // FAST-9 intensity threshold [grey]
   float shi_tomasi_min = 40.0f;    // Shi-Tomasi min eigenvalue threshold [grey^2]
+  // An empty cell where no corner passed is not searched again for this many frames
+  // (untextured walls and floor stay empty; saves most of the steady-state detection).
+  int empty_cell_cooldown_frames = 3;
   int pyramid_levels = 3;          // 752x480 -> 188x120: +-40 px of motion at level 0
   LkParams lk;
   float fb_max_px = 0.5f;          // forward-backward round trip tolerance [px]
@@ -148,6 +151,7 @@ class StereoFrontend {
   StaticVector<Track, kMaxFeatures> tracks_[2];
   int grid_cols_ = 0, grid_rows_ = 0;
   std::vector<std::uint8_t> cell_used_;
+  std::vector<std::uint8_t> cell_cooldown_;  // frames left before an empty cell is searched
   std::vector<Candidate> candidates_;  // capacity = cells, sized at Init
   int candidate_count_ = 0;
   std::uint32_t next_id_ = 0;

@@ -56,13 +56,16 @@ inline bool HasArc9(std::uint32_t mask) noexcept {
 }
 }  // namespace
 
-int FastScore(const ImageView& img, int x, int y, int threshold) noexcept {
+inline int FastScoreInline(const ImageView& img, int x, int y, int threshold) noexcept {
   const std::uint8_t* c = img.Row(y) + x;
   const int s = img.stride;
   const int v = c[0];
   const int hi = v + threshold, lo = v - threshold;
-  // Any 9-arc covers at least two of the four compass points (0, 4, 8, 12).
-  const int p0 = c[-3 * s], p4 = c[3], p8 = c[3 * s], p12 = c[-3];
+  // Any 9-arc contains circle pixel 0 or 8 (they are 8 apart), and at least two of the
+  // four compass points (0, 4, 8, 12): two cheap rejections before the full circle.
+  const int p0 = c[-3 * s], p8 = c[3 * s];
+  if (p0 <= hi && p0 >= lo && p8 <= hi && p8 >= lo) return 0;
+  const int p4 = c[3], p12 = c[-3];
   const int n_hi = (p0 > hi) + (p4 > hi) + (p8 > hi) + (p12 > hi);
   const int n_lo = (p0 < lo) + (p4 < lo) + (p8 < lo) + (p12 < lo);
   if (n_hi < 2 && n_lo < 2) return 0;
@@ -88,7 +91,7 @@ int FastScore(const ImageView& img, int x, int y, int threshold) noexcept {
   return score + 1;  // > 0 for every corner
 }
 
-float ShiTomasiScore(const ImageView& img, int x, int y) noexcept {
+inline float ShiTomasiInline(const ImageView& img, int x, int y) noexcept {
   int sxx = 0, syy = 0, sxy = 0;
   const int s = img.stride;
   for (int dy = -2; dy <= 2; ++dy) {
@@ -106,6 +109,41 @@ float ShiTomasiScore(const ImageView& img, int x, int y) noexcept {
               b = 0.25f * static_cast<float>(sxy);
   const float h = 0.5f * (a - c);
   return 0.5f * (a + c) - std::sqrt(h * h + b * b);
+}
+
+int FastScore(const ImageView& img, int x, int y, int threshold) noexcept {
+  return FastScoreInline(img, x, y, threshold);
+}
+
+float ShiTomasiScore(const ImageView& img, int x, int y) noexcept {
+  return ShiTomasiInline(img, x, y);
+}
+
+float BestCornerInRect(const ImageView& img, const std::uint8_t* mask, int x0, int y0, int x1,
+                       int y1, int kind, int fast_threshold, float min_eigen, int* bx,
+                       int* by) noexcept {
+  float best = 0.0f;
+  *bx = -1;
+  *by = -1;
+  for (int y = y0; y < y1; ++y) {
+    const std::uint8_t* m = mask + static_cast<std::ptrdiff_t>(y) * img.width;
+    for (int x = x0; x < x1; ++x) {
+      if (!m[x]) continue;
+      float s;
+      if (kind == 0) {
+        s = static_cast<float>(FastScoreInline(img, x, y, fast_threshold));
+      } else {
+        s = ShiTomasiInline(img, x, y);
+        if (!(s > min_eigen)) s = 0.0f;
+      }
+      if (s > best) {
+        best = s;
+        *bx = x;
+        *by = y;
+      }
+    }
+  }
+  return best;
 }
 
 }  // namespace swba::frontend

@@ -48,6 +48,14 @@ int FastScore(const ImageView& img, int x, int y, int threshold) noexcept;
 // gradients [grey^2 / 4]. Needs 3 px of border.
 float ShiTomasiScore(const ImageView& img, int x, int y) noexcept;
 
+// The best corner of the rectangle [x0, x1) x [y0, y1) among pixels with mask != 0
+// (mask rows have stride img.width): kind 0 = FAST-9 with `fast_threshold`, 1 = Shi-Tomasi
+// above `min_eigen`. Ties keep the first in raster order (deterministic). Returns the
+// score (0: none) and writes the pixel.
+float BestCornerInRect(const ImageView& img, const std::uint8_t* mask, int x0, int y0, int x1,
+                       int y1, int kind, int fast_threshold, float min_eigen, int* bx,
+                       int* by) noexcept;
+
 // Fits a parabola through (-1, a), (0, b), (1, c) and returns the offset of its extremum,
 // clamped to [-0.5, 0.5] (0 for a flat or inverted triple).
 inline float ParabolaOffset(float a, float b, float c) noexcept {

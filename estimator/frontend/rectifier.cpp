@@ -94,7 +94,7 @@ Status RawToRectified(const StereoPinhole& rect, const Mat3& R_rect_raw, const P
 Status RemapTable::Init(const StereoPinhole& rect, const Mat3& R_rect_raw,
                         const PinholeRadTan& raw) noexcept {
   if (rect.width <= 0 || rect.height <= 0 || raw.width <= 1 || raw.height <= 1 ||
-      raw.width > 32000 || raw.height > 32000) {
+      raw.width > 16384 || raw.height > 16384) {
     return Status(StatusCode::kInvalidArgument, "image size out of range", "resolution");
   }
   width_ = rect.width;
@@ -102,8 +102,7 @@ Status RemapTable::Init(const StereoPinhole& rect, const Mat3& R_rect_raw,
   src_width_ = raw.width;
   src_height_ = raw.height;
   const std::size_t n = static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_);
-  x0_.assign(n, kInvalid);
-  y0_.assign(n, 0);
+  tap_.assign(n, kInvalid);
   frac_.assign(n, 0);
   valid_.assign(n, 0);
   constexpr double kScale = 1 << kFractionBits;
@@ -124,8 +123,7 @@ Status RemapTable::Init(const StereoPinhole& rect, const Mat3& R_rect_raw,
       if (ay == (1 << kFractionBits)) { ay = 0; ++y0; }
       if (x0 > src_width_ - 2) { x0 = src_width_ - 2; ax = (1 << kFractionBits) - 1; }
       if (y0 > src_height_ - 2) { y0 = src_height_ - 2; ay = (1 << kFractionBits) - 1; }
-      x0_[i] = static_cast<std::int16_t>(x0);
-      y0_[i] = static_cast<std::int16_t>(y0);
+      tap_[i] = y0 * src_width_ + x0;
       frac_[i] = static_cast<std::uint16_t>((ax << 8) | ay);
       valid_[i] = 1;
     }
@@ -135,19 +133,20 @@ Status RemapTable::Init(const StereoPinhole& rect, const Mat3& R_rect_raw,
 
 void RemapTable::Apply(const ImageView& src, const MutableImageView& dst) const noexcept {
   // out = ((p00 (256 - ax) + p01 ax) (256 - ay) + (p10 (256 - ax) + p11 ax) ay + 2^15) >> 16
+  const bool dense = src.stride == src_width_;
   for (int v = 0; v < height_; ++v) {
     std::uint8_t* out = dst.Row(v);
     const std::size_t row = static_cast<std::size_t>(v) * static_cast<std::size_t>(width_);
-    const std::int16_t* xr = x0_.data() + row;
-    const std::int16_t* yr = y0_.data() + row;
+    const std::int32_t* tr = tap_.data() + row;
     const std::uint16_t* fr = frac_.data() + row;
     for (int u = 0; u < width_; ++u) {
-      const int x0 = xr[u];
-      if (x0 < 0) {
+      const std::int32_t tap = tr[u];
+      if (tap < 0) {
         out[u] = 0;
         continue;
       }
-      const std::uint8_t* p = src.Row(yr[u]) + x0;
+      const std::uint8_t* p =
+          dense ? src.data + tap : src.Row(tap / src_width_) + tap % src_width_;
       const int ax = fr[u] >> 8, ay = fr[u] & 0xff;
       const int top = p[0] * (256 - ax) + p[1] * ax;
       const int bottom = p[src.stride] * (256 - ax) + p[src.stride + 1] * ax;

@@ -40,13 +40,14 @@ bool RectifiedToRaw(const StereoPinhole& rect, const Mat3& R_rect_raw, const Pin
 Status RawToRectified(const StereoPinhole& rect, const Mat3& R_rect_raw, const PinholeRadTan& raw,
                       double u_raw, double v_raw, double* u, double* v) noexcept;
 
-// A precomputed bilinear remap, fixed point: per output pixel the top-left source tap
-// (int16 column and row, so any source stride works) and two 8-bit fractions (weights
-// /256). Built once at Init; Apply never allocates.
-// Memory: width * height * 7 bytes (taps 4, fractions 2, validity mask 1).
+// A precomputed bilinear remap, fixed point: per output pixel the index of the top-left
+// source tap (row * source width + column) and two 8-bit fractions (weights /256).
+// Built once at Init; Apply never allocates. Memory: width * height * 7 bytes
+// (tap 4, fractions 2, validity mask 1). Rows with a stride other than the width take a
+// slower path that splits the index again.
 class RemapTable {
  public:
-  static constexpr std::int16_t kInvalid = -1;
+  static constexpr std::int32_t kInvalid = -1;
   static constexpr int kFractionBits = 8;
 
   // Allocates and fills the table for one camera (the only allocation).
@@ -58,8 +59,7 @@ class RemapTable {
 
  private:
   int width_ = 0, height_ = 0, src_width_ = 0, src_height_ = 0;
-  std::vector<std::int16_t> x0_;      // source column of the top-left tap, or kInvalid
-  std::vector<std::int16_t> y0_;      // source row of the top-left tap
+  std::vector<std::int32_t> tap_;     // y0 * src_width + x0 of the top-left tap, or kInvalid
   std::vector<std::uint16_t> frac_;   // (fx << 8) | fy, fractions in 1/256 px
   std::vector<std::uint8_t> valid_;
 };

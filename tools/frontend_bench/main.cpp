@@ -1,0 +1,170 @@
+// swba_frontend_bench: the front-end on the 95 EuRoC V1_01 pairs, one core.
+// Prints per-stage median / max time per 752x480 pair, allocations per frame, feature
+// counts and the median track length, for both corner detectors (the measurement behind
+// the default choice). All images are decoded before the timed loop.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <sched.h>
+#include <string>
+#include <vector>
+
+#include "common/alloc_guard.hpp"
+#include "estimator/frontend/frontend.hpp"
+#include "png_reader.hpp"
+
+using namespace swba;
+using namespace swba::frontend;
+
+namespace {
+
+std::int64_t SteadyNowNs() noexcept {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+struct Series {
+  std::vector<double> v;
+  double Median() const {
+    auto s = v;
+    std::sort(s.begin(), s.end());
+    return s.empty() ? 0.0 : s[s.size() / 2];
+  }
+  double Max() const { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); }
+};
+
+struct RunResult {
+  Series rectify, pyramid, track, detect, match, reject, total;
+  std::uint64_t allocations = 0;
+  std::size_t frames = 0;
+  double first_frame_detect_ms = 0.0;
+  double median_track_length = 0.0;
+  double per_frame_output = 0.0, per_frame_stereo = 0.0;
+  FrontendCounters totals;
+};
+
+RunResult RunOnce(const StereoCalibration& calib, const std::vector<test::StereoPairImages>& pairs,
+                  DetectorKind detector) {
+  StereoFrontend fe;
+  FrontendConfig cfg;
+  cfg.detector = detector;
+  cfg.now_ns = &SteadyNowNs;
+  const Status st = fe.Init(calib, cfg);
+  if (!st.ok()) {
+    std::fprintf(stderr, "Init: %s\n", st.ToText().c_str);
+    std::exit(1);
+  }
+  RunResult r;
+  r.frames = pairs.size();
+  for (Series* s : {&r.rectify, &r.pyramid, &r.track, &r.detect, &r.match, &r.reject, &r.total}) {
+    s->v.reserve(pairs.size());
+  }
+  FrameObservations obs;
+  std::size_t out = 0, stereo = 0;
+  const std::uint64_t alloc_before = alloc_guard::AllocationCount();
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    const Status s = fe.ProcessFrame(pairs[k].left.View(), pairs[k].right.View(),
+                                     pairs[k].timestamp_ns, &obs);
+    if (!s.ok()) {
+      std::fprintf(stderr, "frame %zu: %s\n", k, s.ToText().c_str);
+      std::exit(1);
+    }
+    const StageTimes& t = fe.health().last.times;
+    // The Series vectors were reserved: push_back does not allocate.
+    r.rectify.v.push_back(static_cast<double>(t.rectify_ns) * 1e-6);
+    r.pyramid.v.push_back(static_cast<double>(t.pyramid_ns) * 1e-6);
+    r.track.v.push_back(static_cast<double>(t.track_ns) * 1e-6);
+    r.detect.v.push_back(static_cast<double>(t.detect_ns) * 1e-6);
+    r.match.v.push_back(static_cast<double>(t.match_ns) * 1e-6);
+    r.reject.v.push_back(static_cast<double>(t.reject_ns) * 1e-6);
+    r.total.v.push_back(static_cast<double>(t.total_ns) * 1e-6);
+    out += static_cast<std::size_t>(fe.health().last.output);
+    stereo += static_cast<std::size_t>(fe.health().last.stereo);
+  }
+  r.allocations = alloc_guard::AllocationCount() - alloc_before;
+  r.first_frame_detect_ms = r.detect.v.front();
+  r.median_track_length = fe.MedianTrackLength(true);
+  r.per_frame_output = static_cast<double>(out) / static_cast<double>(pairs.size());
+  r.per_frame_stereo = static_cast<double>(stereo) / static_cast<double>(pairs.size());
+  r.totals = fe.health().totals;
+  return r;
+}
+
+void Print(const char* name, const RunResult& r) {
+  std::printf("--- detector %s: %zu EuRoC pairs 752x480, times per pair [ms]\n", name, r.frames);
+  std::printf("  %-10s %8s %8s\n", "stage", "median", "max");
+  const std::pair<const char*, const Series*> rows[] = {
+      {"rectify", &r.rectify}, {"pyramid", &r.pyramid}, {"track", &r.track}, {"detect", &r.detect},
+      {"match", &r.match},     {"reject", &r.reject},   {"total", &r.total}};
+  for (const auto& row : rows) {
+    std::printf("  %-10s %8.3f %8.3f\n", row.first, row.second->Median(), row.second->Max());
+  }
+  const FrontendCounters& c = r.totals;
+  std::printf("  allocations per frame: %.3f (%llu in %zu frames)\n",
+              static_cast<double>(r.allocations) / static_cast<double>(r.frames),
+              static_cast<unsigned long long>(r.allocations), r.frames);
+  std::printf("  features: detected %llu, tracked %llu, stereo matched %llu, mono %llu, "
+              "per frame %.1f out (%.1f stereo)\n",
+              static_cast<unsigned long long>(c.detected), static_cast<unsigned long long>(c.tracked),
+              static_cast<unsigned long long>(c.stereo_matched), static_cast<unsigned long long>(c.mono),
+              r.per_frame_output, r.per_frame_stereo);
+  std::printf("  rejected: LK %llu (out %llu, texture %llu, diverged %llu), forward-backward %llu, "
+              "invalid area %llu, stereo (score %llu, ambiguous %llu, left-right %llu, range %llu), "
+              "RANSAC %llu, reprojection %llu, epipolar %llu; NMS suppressed %llu, cap drops %llu\n",
+              static_cast<unsigned long long>(c.lk_out_of_image + c.lk_low_texture + c.lk_diverged),
+              static_cast<unsigned long long>(c.lk_out_of_image), static_cast<unsigned long long>(c.lk_low_texture),
+              static_cast<unsigned long long>(c.lk_diverged), static_cast<unsigned long long>(c.fb_rejected),
+              static_cast<unsigned long long>(c.left_valid_area), static_cast<unsigned long long>(c.stereo_low_score),
+              static_cast<unsigned long long>(c.stereo_ambiguous), static_cast<unsigned long long>(c.stereo_left_right),
+              static_cast<unsigned long long>(c.stereo_out_of_range), static_cast<unsigned long long>(c.ransac_rejected),
+              static_cast<unsigned long long>(c.reprojection_rejected), static_cast<unsigned long long>(c.epipolar_rejected),
+              static_cast<unsigned long long>(c.nms_suppressed), static_cast<unsigned long long>(c.detect_cap_drops));
+  std::printf("  median track length: %.0f frames (ended and live tracks)\n", r.median_track_length);
+  std::printf("  detection on the first frame (every grid cell empty): %.3f ms\n", r.first_frame_detect_ms);
+}
+
+}  // namespace
+
+int main() {
+  const char* env = std::getenv("SWBA_DATA_DIR");
+  const std::string root = std::string(env ? env : SWBA_SHARED_DATA_DIR) + "/euroc_v101_micro";
+  // One core: the estimator's budget is for a single core of the board.
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(0, &set);
+  const bool pinned = sched_setaffinity(0, sizeof(set), &set) == 0;
+  std::vector<test::StereoPairImages> pairs;
+  int skipped = 0;
+  std::string error;
+  if (!test::LoadEurocPairs(root, 0, &pairs, &skipped, &error)) {
+    std::printf("swba_frontend_bench: EuRoC data not found (%s): skipped\n", error.c_str());
+    return 0;
+  }
+  StereoCalibration calib;
+  const Status st = LoadEurocStereoCalibration((root + "/mav0/cam0/sensor.yaml").c_str(),
+                                               (root + "/mav0/cam1/sensor.yaml").c_str(), &calib);
+  if (!st.ok()) {
+    std::fprintf(stderr, "calibration: %s\n", st.ToText().c_str);
+    return 1;
+  }
+  std::printf("swba_frontend_bench: %zu EuRoC pairs loaded (%d listed rows skipped), %s\n",
+              pairs.size(), skipped, pinned ? "pinned to CPU 0" : "not pinned");
+  (void)RunOnce(calib, pairs, DetectorKind::kFast);  // warm-up: caches, page faults
+  const RunResult fast = RunOnce(calib, pairs, DetectorKind::kFast);
+  const RunResult shi = RunOnce(calib, pairs, DetectorKind::kShiTomasi);
+  Print("FAST-9 (default)", fast);
+  Print("Shi-Tomasi", shi);
+  std::printf("detector choice: FAST-9 full-frame detection %.3f ms vs Shi-Tomasi %.3f ms; "
+              "median track length %.0f vs %.0f frames\n",
+              fast.first_frame_detect_ms, shi.first_frame_detect_ms, fast.median_track_length,
+              shi.median_track_length);
+  const double med = fast.total.Median(), mx = fast.total.Max();
+  std::printf("targets (FAST-9): median %.3f ms (< 4 ms: %s), max %.3f ms (< 8 ms: %s), "
+              "allocations per frame %.3f (0: %s)\n",
+              med, med < 4.0 ? "met" : "MISSED", mx, mx < 8.0 ? "met" : "MISSED",
+              static_cast<double>(fast.allocations) / static_cast<double>(fast.frames),
+              fast.allocations == 0 ? "met" : "MISSED");
+  return 0;
+}
