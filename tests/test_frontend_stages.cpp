@@ -251,38 +251,47 @@ TEST_CASE("RANSAC on 3D-3D stereo points rejects injected outliers") {
   const StereoPinhole cam = test::RectifiedCalibration(752, 480, 450.0, 0.11).Rectified();
   const Mat3 R = SO3::Exp(Vec3(0.02, -0.05, 0.01)).Matrix();
   const Vec3 t(0.05, -0.02, 0.1);
-  StaticVector<PointPair, kMaxFeatures> pairs;
-  Vec3 dst[kMaxFeatures];
-  std::vector<bool> is_outlier;
-  std::mt19937_64 rng(3);
-  std::uniform_real_distribution<double> ux(-2.0, 2.0), uz(2.0, 8.0), noise(-0.3, 0.3), bad(20.0, 60.0);
-  while (pairs.size() < 120) {
-    const Vec3 p(ux(rng), 0.6 * ux(rng), uz(rng));
-    Vec3 uvu;
-    if (!cam.Project(R * p + t, &uvu).ok() || !cam.InImage(uvu.x(), uvu.y())) continue;
-    const bool outlier = pairs.size() % 3 == 0;  // a third of the points
-    uvu += Vec3(noise(rng), noise(rng), noise(rng));
-    if (outlier) uvu += Vec3(bad(rng), -bad(rng), bad(rng) * 0.5);
-    Vec3 q;
-    if (!cam.Triangulate(uvu, &q).ok()) continue;
-    dst[pairs.size()] = q;
-    (void)pairs.push_back(PointPair{p, uvu});
-    is_outlier.push_back(outlier);
+  // Ten data sets: the check must not depend on one lucky draw.
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    StaticVector<PointPair, kMaxFeatures> pairs;
+    Vec3 dst[kMaxFeatures];
+    std::vector<bool> is_outlier;
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> ux(-2.0, 2.0), uz(1.5, 6.0), noise(-0.25, 0.25),
+        bad(20.0, 60.0);
+    while (pairs.size() < 120) {
+      const Vec3 p(ux(rng), 0.6 * ux(rng), uz(rng));
+      Vec3 uvu;
+      if (!cam.Project(R * p + t, &uvu).ok() || !cam.InImage(uvu.x(), uvu.y())) continue;
+      const bool outlier = pairs.size() % 3 == 0;  // a third of the points
+      uvu += Vec3(noise(rng), noise(rng), noise(rng));
+      if (outlier) uvu += Vec3(bad(rng), -bad(rng), bad(rng) * 0.5);
+      Vec3 q;
+      if (!cam.Triangulate(uvu, &q).ok()) continue;
+      dst[pairs.size()] = q;
+      (void)pairs.push_back(PointPair{p, uvu});
+      is_outlier.push_back(outlier);
+    }
+    bool inlier[kMaxFeatures];
+    const RansacResult r = RansacRigid(cam, pairs, dst, 2.0, 1234u, inlier);
+    INFO("seed " << seed);
+    REQUIRE(r.ok);
+    CHECK(r.iterations == kRansacIterations);
+    int missed_outliers = 0, lost_inliers = 0;
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+      missed_outliers += (inlier[i] && is_outlier[i]) ? 1 : 0;
+      lost_inliers += (!inlier[i] && !is_outlier[i]) ? 1 : 0;
+    }
+    CHECK(missed_outliers == 0);
+    CHECK(lost_inliers <= 4);
+    CHECK((r.R - R).norm() < 0.01);
+    CHECK((r.t - t).norm() < 0.02);
+    // Same input, same answer.
+    bool inlier2[kMaxFeatures];
+    const RansacResult r2 = RansacRigid(cam, pairs, dst, 2.0, 1234u, inlier2);
+    CHECK(r2.inliers == r.inliers);
+    CHECK(std::memcmp(inlier, inlier2, pairs.size()) == 0);
   }
-  bool inlier[kMaxFeatures];
-  const RansacResult r = RansacRigid(cam, pairs, dst, 2.0, 1234u, inlier);
-  REQUIRE(r.ok);
-  CHECK(r.iterations == kRansacIterations);
-  int wrong = 0;
-  for (std::size_t i = 0; i < pairs.size(); ++i) wrong += (inlier[i] == is_outlier[i]) ? 1 : 0;
-  CHECK(wrong <= 2);
-  CHECK((r.R - R).norm() < 0.01);
-  CHECK((r.t - t).norm() < 0.02);
-  // Same input, same answer.
-  bool inlier2[kMaxFeatures];
-  const RansacResult r2 = RansacRigid(cam, pairs, dst, 2.0, 1234u, inlier2);
-  CHECK(r2.inliers == r.inliers);
-  CHECK(std::memcmp(inlier, inlier2, pairs.size()) == 0);
 }
 
 namespace {

@@ -100,7 +100,7 @@ Status StereoFrontend::Init(const StereoCalibration& calib, const FrontendConfig
   cell_used_.assign(cells, 0);
   cell_cooldown_.assign(cells, 0);
   candidates_.assign(cells, Candidate{});
-  memory_bytes_ += cells * (1 + sizeof(Candidate)) + sizeof(*this);
+  memory_bytes_ += cells * (2 + sizeof(Candidate)) + sizeof(*this);
   candidate_count_ = 0;
   tracks_[0].clear();
   tracks_[1].clear();

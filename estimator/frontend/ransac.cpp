@@ -1,7 +1,10 @@
 #include "estimator/frontend/ransac.hpp"
 
+#include <Eigen/Cholesky>
 #include <Eigen/SVD>
 #include <cmath>
+
+#include "estimator/geometry/se3.hpp"
 
 namespace swba::frontend {
 namespace {
@@ -21,6 +24,33 @@ inline bool IsInlier(const StereoPinhole& cam, const Mat3& R, const Vec3& t, con
   if (!cam.Project(R * p.p_prev + t, &uvu).ok()) return false;
   const Vec3 e = (uvu - p.uvu_cur).cwiseAbs();
   return e.maxCoeff() < threshold_px;
+}
+
+// Gauss-Newton on the stereo reprojection error of the pairs idx[0..m), from (R, t), at
+// most kGaussNewtonIterations: the 3D least-squares fit weighs the depth error of far
+// points (which grows with z^2) as much as that of near ones; the pixels do not.
+void RefineReprojection(const StereoPinhole& cam, const VectorRef<PointPair>& pairs,
+                        const int* idx, int m, Mat3* R, Vec3* t) noexcept {
+  SE3 T(SO3::FromMatrix(*R), *t);
+  for (int it = 0; it < kGaussNewtonIterations; ++it) {
+    Mat6 H = Mat6::Zero();
+    Vec6 g = Vec6::Zero();
+    for (int k = 0; k < m; ++k) {
+      const PointPair& p = pairs[static_cast<std::size_t>(idx[k])];
+      Vec3 uvu;
+      Mat36 J;
+      if (!cam.ProjectWorld(T, p.p_prev, &uvu, &J).ok()) continue;
+      const Vec3 r = uvu - p.uvu_cur;
+      H += J.transpose() * J;
+      g += J.transpose() * r;
+    }
+    const Vec6 delta = H.ldlt().solve(-g);  // left perturbation [rho; phi]
+    if (!delta.allFinite()) return;
+    T = SE3::Exp(delta) * T;
+    if (delta.squaredNorm() < 1e-16) break;
+  }
+  *R = T.rotation().Matrix();
+  *t = T.translation();
 }
 
 }  // namespace
@@ -78,27 +108,28 @@ RansacResult RansacRigid(const StereoPinhole& cam, const VectorRef<PointPair>& p
     }
   }
   if (best.inliers < 3) return best;
-  // Refit on the inliers of the best sample, then classify again with the refit.
+  // Local optimisation (Chum et al., "Locally optimized RANSAC", DAGM 2003, reduced to
+  // its core): refine on the inliers by Gauss-Newton on the reprojection error and
+  // reclassify, a fixed kRefitRounds times, keeping a refit only when it does not lose
+  // inliers. A 3-point fit from noisy stereo depth is rough; the threshold is in pixels.
   int idx[kMaxFeatures];
-  int m = 0;
-  for (int i = 0; i < n; ++i) {
-    if (IsInlier(cam, best.R, best.t, pairs[static_cast<std::size_t>(i)], threshold_px)) idx[m++] = i;
-  }
-  Mat3 R;
-  Vec3 t;
-  if (FitRigid(src, dst_points, idx, m, &R, &t)) {
+  for (int round = 0; round < kRefitRounds; ++round) {
+    int m = 0;
+    for (int i = 0; i < n; ++i) {
+      if (IsInlier(cam, best.R, best.t, pairs[static_cast<std::size_t>(i)], threshold_px)) idx[m++] = i;
+    }
+    Mat3 R = best.R;
+    Vec3 t = best.t;
+    if (m < 3) break;
+    RefineReprojection(cam, pairs, idx, m, &R, &t);
     int count = 0;
     for (int i = 0; i < n; ++i) {
-      inlier[i] = IsInlier(cam, R, t, pairs[static_cast<std::size_t>(i)], threshold_px);
-      count += inlier[i] ? 1 : 0;
+      count += IsInlier(cam, R, t, pairs[static_cast<std::size_t>(i)], threshold_px) ? 1 : 0;
     }
-    if (count >= best.inliers) {
-      best.R = R;
-      best.t = t;
-      best.inliers = count;
-      best.ok = true;
-      return best;
-    }
+    if (count < best.inliers) break;
+    best.R = R;
+    best.t = t;
+    best.inliers = count;
   }
   for (int i = 0; i < n; ++i) {
     inlier[i] = IsInlier(cam, best.R, best.t, pairs[static_cast<std::size_t>(i)], threshold_px);

@@ -5,7 +5,8 @@
 //
 // Fixed budget: kRansacIterations = 64 samples. With half the points outliers a 3-point
 // sample is clean with p = 1/8 and 64 samples all miss with 0.875^64 = 2e-4; the refit on
-// the inliers follows. Deterministic: a xorshift32 generator seeded per call.
+// the inliers follows (kRefitRounds x kGaussNewtonIterations Gauss-Newton steps on the
+// reprojection error, fixed). Deterministic: a xorshift32 generator seeded per call.
 #pragma once
 
 #include <cstdint>
@@ -19,6 +20,8 @@ namespace swba::frontend {
 
 constexpr int kRansacIterations = 64;
 constexpr int kRansacMinPoints = 6;
+constexpr int kRefitRounds = 3;            // refinements on the inliers after the sampling
+constexpr int kGaussNewtonIterations = 5;  // per refinement
 
 struct PointPair {
   Vec3 p_prev;   // triangulated in the previous rectified left frame [m]
