@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <sched.h>
 #include <string>
 #include <vector>
@@ -23,6 +24,14 @@ std::int64_t SteadyNowNs() noexcept {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
              std::chrono::steady_clock::now().time_since_epoch())
       .count();
+}
+
+// CPU time of this thread: excludes the time other processes hold the core (the machine
+// is shared with other builds), still includes their cache pollution.
+std::int64_t ThreadCpuNs() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
 }
 
 struct Series {
@@ -46,11 +55,11 @@ struct RunResult {
 };
 
 RunResult RunOnce(const StereoCalibration& calib, const std::vector<test::StereoPairImages>& pairs,
-                  DetectorKind detector) {
+                  DetectorKind detector, NowNsFn clock) {
   StereoFrontend fe;
   FrontendConfig cfg;
   cfg.detector = detector;
-  cfg.now_ns = &SteadyNowNs;
+  cfg.now_ns = clock;
   const Status st = fe.Init(calib, cfg);
   if (!st.ok()) {
     std::fprintf(stderr, "Init: %s\n", st.ToText().c_str);
@@ -123,6 +132,12 @@ void Print(const char* name, const RunResult& r) {
               static_cast<unsigned long long>(c.nms_suppressed), static_cast<unsigned long long>(c.detect_cap_drops));
   std::printf("  median track length: %.0f frames (ended and live tracks)\n", r.median_track_length);
   std::printf("  detection on the first frame (every grid cell empty): %.3f ms\n", r.first_frame_detect_ms);
+  std::size_t worst = 0;
+  for (std::size_t k = 0; k < r.total.v.size(); ++k) worst = r.total.v[k] > r.total.v[worst] ? k : worst;
+  std::printf("  slowest frame %zu: rectify %.3f, pyramid %.3f, track %.3f, detect %.3f, match %.3f, "
+              "reject %.3f, total %.3f ms; frame 1: total %.3f ms\n",
+              worst, r.rectify.v[worst], r.pyramid.v[worst], r.track.v[worst], r.detect.v[worst],
+              r.match.v[worst], r.reject.v[worst], r.total.v[worst], r.total.v.size() > 1 ? r.total.v[1] : 0.0);
 }
 
 }  // namespace
@@ -160,41 +175,59 @@ int main() {
   }
   std::printf("swba_frontend_bench: %zu EuRoC pairs loaded (%d listed rows skipped), %s\n",
               pairs.size(), skipped, pinned ? "pinned to CPU 0" : "not pinned");
-  (void)RunOnce(calib, pairs, DetectorKind::kFast);  // warm-up: caches, page faults
-  const RunResult fast = RunOnce(calib, pairs, DetectorKind::kFast);
-  // The machine is shared: two more passes, and per frame the fastest of the three
-  // (the front-end is deterministic, so every pass does identical work).
-  RunResult best = fast;
-  for (int pass = 0; pass < 2; ++pass) {
-    const RunResult again = RunOnce(calib, pairs, DetectorKind::kFast);
-    Series* b[] = {&best.rectify, &best.pyramid, &best.track, &best.detect, &best.match, &best.reject, &best.total};
-    const Series* a[] = {&again.rectify, &again.pyramid, &again.track, &again.detect, &again.match, &again.reject, &again.total};
-    for (int i = 0; i < 7; ++i) {
-      for (std::size_t k = 0; k < b[i]->v.size(); ++k) b[i]->v[k] = std::min(b[i]->v[k], a[i]->v[k]);
+  (void)RunOnce(calib, pairs, DetectorKind::kFast, &SteadyNowNs);  // warm-up: caches, page faults
+  const RunResult fast = RunOnce(calib, pairs, DetectorKind::kFast, &SteadyNowNs);
+  // The machine is shared: more passes, and per frame the fastest of three (the front-end
+  // is deterministic, so every pass does identical work); wall clock and thread CPU time.
+  const auto best_of_3 = [&](NowNsFn clock, const RunResult& first) {
+    RunResult best = first;
+    for (int pass = 0; pass < 2; ++pass) {
+      const RunResult again = RunOnce(calib, pairs, DetectorKind::kFast, clock);
+      Series* b[] = {&best.rectify, &best.pyramid, &best.track, &best.detect, &best.match, &best.reject, &best.total};
+      const Series* a[] = {&again.rectify, &again.pyramid, &again.track, &again.detect, &again.match, &again.reject, &again.total};
+      for (int i = 0; i < 7; ++i) {
+        for (std::size_t k = 0; k < b[i]->v.size(); ++k) b[i]->v[k] = std::min(b[i]->v[k], a[i]->v[k]);
+      }
+      best.allocations += again.allocations;
     }
-    best.allocations += again.allocations;
-  }
-  best.frames = 3 * fast.frames;
-  const RunResult shi = RunOnce(calib, pairs, DetectorKind::kShiTomasi);
+    best.frames = 3 * first.frames;
+    return best;
+  };
+  const RunResult best = best_of_3(&SteadyNowNs, fast);
+  const RunResult cpu_first = RunOnce(calib, pairs, DetectorKind::kFast, &ThreadCpuNs);
+  const RunResult cpu = best_of_3(&ThreadCpuNs, cpu_first);
+  const RunResult shi = RunOnce(calib, pairs, DetectorKind::kShiTomasi, &ThreadCpuNs);
+  const RunResult fast_cpu_single = cpu_first;
   Print("FAST-9 (default), one pass", fast);
-  std::printf("--- FAST-9, per frame the fastest of 3 passes [ms]\n");
-  std::printf("  %-10s %8s %8s\n", "stage", "median", "max");
-  {
+  const std::pair<const char*, const RunResult*> tables[] = {
+      {"wall clock", &best}, {"thread CPU time", &cpu}};
+  for (const auto& tab : tables) {
+    const RunResult& b = *tab.second;
+    std::printf("--- FAST-9, %s, per frame the fastest of 3 passes [ms]\n", tab.first);
+    std::printf("  %-10s %8s %8s\n", "stage", "median", "max");
     const std::pair<const char*, const Series*> rows[] = {
-        {"rectify", &best.rectify}, {"pyramid", &best.pyramid}, {"track", &best.track},
-        {"detect", &best.detect},   {"match", &best.match},     {"reject", &best.reject},
-        {"total", &best.total}};
+        {"rectify", &b.rectify}, {"pyramid", &b.pyramid}, {"track", &b.track},
+        {"detect", &b.detect},   {"match", &b.match},     {"reject", &b.reject},
+        {"total", &b.total}};
     for (const auto& row : rows) {
       std::printf("  %-10s %8.3f %8.3f\n", row.first, row.second->Median(), row.second->Max());
     }
-    std::printf("  allocations in the 3 passes: %llu\n", static_cast<unsigned long long>(best.allocations));
+    std::size_t worst = 0;
+    for (std::size_t k = 0; k < b.total.v.size(); ++k) worst = b.total.v[k] > b.total.v[worst] ? k : worst;
+    std::printf("  slowest frame %zu: %.3f ms; allocations in the 3 passes: %llu\n", worst,
+                b.total.v[worst], static_cast<unsigned long long>(b.allocations));
   }
-  Print("Shi-Tomasi", shi);
-  std::printf("detector choice: FAST-9 full-frame detection %.3f ms vs Shi-Tomasi %.3f ms; "
+  Print("FAST-9, thread CPU time, one pass", fast_cpu_single);
+  Print("Shi-Tomasi, thread CPU time, one pass", shi);
+  std::printf("detector choice (thread CPU time): FAST-9 full-frame detection %.3f ms vs "
+              "Shi-Tomasi %.3f ms, median detect %.3f vs %.3f ms, median total %.3f vs %.3f ms; "
               "median track length %.0f vs %.0f frames\n",
-              fast.first_frame_detect_ms, shi.first_frame_detect_ms, fast.median_track_length,
-              shi.median_track_length);
-  const std::pair<const char*, const RunResult*> runs[] = {{"one pass", &fast}, {"fastest of 3", &best}};
+              fast_cpu_single.first_frame_detect_ms, shi.first_frame_detect_ms,
+              fast_cpu_single.detect.Median(), shi.detect.Median(), fast_cpu_single.total.Median(),
+              shi.total.Median(), fast_cpu_single.median_track_length, shi.median_track_length);
+  const std::pair<const char*, const RunResult*> runs[] = {
+      {"wall clock, one pass", &fast}, {"wall clock, fastest of 3", &best},
+      {"thread CPU time, fastest of 3", &cpu}};
   for (const auto& run : runs) {
     const double med = run.second->total.Median(), mx = run.second->total.Max();
     std::printf("targets (FAST-9, %s): median %.3f ms (< 4 ms: %s), max %.3f ms (< 8 ms: %s), "
