@@ -106,6 +106,7 @@ Status StereoFrontend::Init(const StereoCalibration& calib, const FrontendConfig
   tracks_[1].clear();
   cur_ = 0;
   next_id_ = 0;
+  motion_valid_ = false;
   frame_index_ = 0;
   health_ = FrontendHealth{};
   initialised_ = true;
@@ -125,6 +126,7 @@ void StereoFrontend::Reset() noexcept {
     tracks_[k].clear();
   }
   std::fill(cell_cooldown_.begin(), cell_cooldown_.end(), std::uint8_t{0});
+  motion_valid_ = false;
   ++health_.totals.resets;
 }
 
@@ -279,16 +281,30 @@ void StereoFrontend::TrackPrevious() noexcept {
   const ImagePyramid& from = pyr_[prev];
   const ImagePyramid& to = pyr_[cur_];
   for (const Track& p : tracks_[prev]) {
-    // Constant-velocity guess: the previous image motion of the track, if it has one.
+    // Guess: a stereo feature moved by the last frame's 3D motion (constant velocity
+    // in SE(3), the motion prior), else the track's previous image motion, else none.
     float gu = p.u, gv = p.v;
-    if (!p.fresh) {
+    bool predicted = false;
+    if (motion_valid_ && std::isfinite(p.disparity)) {
+      bool ok = false;
+      const Vec3 x = Triangulate(rect_.model, p.u, p.v, p.disparity, &ok);
+      Vec3 uvu;
+      if (ok && rect_.model.Project(motion_R_ * x + motion_t_, &uvu).ok() &&
+          rect_.model.InImage(uvu.x(), uvu.y())) {
+        gu = static_cast<float>(uvu.x());
+        gv = static_cast<float>(uvu.y());
+        predicted = true;
+        ++health_.totals.motion_prior_used;
+      }
+    }
+    if (!predicted && !p.fresh) {
       gu += p.u - p.prev_u;
       gv += p.v - p.prev_v;
     }
     float u = 0.0f, v = 0.0f;
     LkOutcome r = TrackPoint(from, to, p.u, p.v, gu, gv, config_.lk, &u, &v);
-    if (r != LkOutcome::kOk && !p.fresh) {
-      // The velocity guess may be what failed: retry from the zero-motion guess.
+    if (r != LkOutcome::kOk && (predicted || !p.fresh)) {
+      // The guess may be what failed: retry from zero motion.
       r = TrackPoint(from, to, p.u, p.v, p.u, p.v, config_.lk, &u, &v);
     }
     if (r == LkOutcome::kOk) {
@@ -473,6 +489,11 @@ void StereoFrontend::RejectOutliers() noexcept {
   const RansacResult res =
       RansacRigid(cam, pairs, dst, config_.ransac_threshold_px,
                   0x2545f491u ^ static_cast<std::uint32_t>(frame_index_), inlier);
+  motion_valid_ = res.ok;
+  if (res.ok) {
+    motion_R_ = res.R;
+    motion_t_ = res.t;
+  }
   if (!res.ok) {
     ++health_.totals.ransac_skipped;
     for (const Track& t : tracks) health_.totals.unverified += t.fresh ? 0u : 1u;

@@ -62,7 +62,7 @@ struct FrontendCounters {  // running totals since Init
   std::uint64_t bad_size = 0, bad_contrast = 0, not_initialised = 0, resets = 0;
   std::uint64_t detected = 0, detect_cap_drops = 0, nms_suppressed = 0;
   std::uint64_t tracked = 0, lk_out_of_image = 0, lk_low_texture = 0, lk_diverged = 0,
-                fb_rejected = 0, left_valid_area = 0;
+                fb_rejected = 0, left_valid_area = 0, motion_prior_used = 0;
   std::uint64_t stereo_matched = 0, mono = 0, stereo_out_of_range = 0, stereo_low_score = 0,
                 stereo_ambiguous = 0, stereo_left_right = 0, stereo_flat = 0,
                 stereo_right_invalid = 0;
@@ -154,6 +154,11 @@ class StereoFrontend {
   std::vector<std::uint8_t> cell_cooldown_;  // frames left before an empty cell is searched
   std::vector<Candidate> candidates_;  // capacity = cells, sized at Init
   int candidate_count_ = 0;
+  // The last frame's RANSAC motion (previous -> current rectified left frame), the
+  // constant-velocity prior that predicts where stereo features move next.
+  Mat3 motion_R_ = Mat3::Identity();
+  Vec3 motion_t_ = Vec3::Zero();  // [m]
+  bool motion_valid_ = false;
   std::uint32_t next_id_ = 0;
   std::uint64_t frame_index_ = 0;
   FrontendHealth health_;
