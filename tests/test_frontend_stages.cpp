@@ -390,3 +390,20 @@ TEST_CASE("the front-end is deterministic and allocation-free on synthetic frame
     CHECK(SameObservations(a[k], b[k]));
   }
 }
+
+TEST_CASE("the front-end's memory is allocated at Init and bounded (the docs/frontend.md table)") {
+  StereoFrontend fe;
+  REQUIRE_OK(fe.Init(test::RawCalibration()));
+  const double n = 752.0 * 480.0;
+  const double mb = static_cast<double>(fe.MemoryBytes()) / 1e6;
+  std::printf("front-end memory, 752x480 raw pair: %.2f MB (pyramids %.2f, right image %.2f, "
+              "remap tables %.2f, masks %.2f, object %.3f)\n",
+              mb, 2.0 * 4.0 / 3.0 * n / 1e6, n / 1e6, 14.0 * n / 1e6, 2.0 * n / 1e6,
+              static_cast<double>(sizeof(StereoFrontend)) / 1e6);
+  CHECK(mb < 8.0);
+  StereoFrontend kitti;
+  REQUIRE_OK(kitti.Init(test::RectifiedCalibration(1226, 370, 707.0, 0.54)));
+  std::printf("front-end memory, 1226x370 rectified pair: %.2f MB\n",
+              static_cast<double>(kitti.MemoryBytes()) / 1e6);
+  CHECK(kitti.MemoryBytes() < fe.MemoryBytes());
+}
