@@ -37,7 +37,7 @@ bench: configure
 test-arm:
 	@tools/install_deps.sh arm
 	@cmake -S . -B build-arm64 -DCMAKE_TOOLCHAIN_FILE=cmake/toolchain-aarch64-linux-gnu.cmake \
-	  -DSWBA_BUILD_TOOLS=OFF > build-arm64.configure.log 2>&1 || (cat build-arm64.configure.log; exit 1)
+	  > build-arm64.configure.log 2>&1 || (cat build-arm64.configure.log; exit 1)
 	cmake --build build-arm64 -j $(JOBS)
 	cd build-arm64 && ctest $(CTEST_FLAGS) -j $(JOBS)
 
