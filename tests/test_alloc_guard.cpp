@@ -67,7 +67,7 @@ TEST_CASE("alloc guard: catches std::vector growth and make_unique") {
   CHECK(violations >= 2);
 }
 
-TEST_CASE("alloc guard: catches malloc family, including malloc inside the C library") {
+TEST_CASE("alloc guard: catches the malloc family, including malloc inside the C library") {
   ag::NoAllocScope scope;
   void* m = std::malloc(16);
   Escape(m);

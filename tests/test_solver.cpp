@@ -274,3 +274,47 @@ TEST_CASE("A landmark seen only by fixed poses and rank-deficient landmarks do n
   CHECK(sum.final_cost < sum.initial_cost);
   for (const Vec3& X : sp.landmarks) CHECK(X.allFinite());
 }
+
+TEST_CASE("Far points (KITTI-like, 50-200 m) converge in world-xyz parameterisation") {
+  // The justification of world xyz over anchored inverse depth (docs/estimator.md): with a
+  // stereo rig every landmark starts from a finite triangulation, and LM with the landmark
+  // block damped separately handles the flat depth direction of far points.
+  synth::Config cfg;
+  cfg.camera.fx = cfg.camera.fy = 718.0;
+  cfg.camera.cx = 607.0;
+  cfg.camera.cy = 185.0;
+  cfg.camera.baseline = 0.54;
+  cfg.camera.width = 1226;
+  cfg.camera.height = 370;
+  cfg.min_depth_m = 50.0;
+  cfg.max_depth_m = 200.0;
+  cfg.spacing_m = 1.0;  // KITTI-like speed
+  cfg.num_poses = 10;
+  cfg.num_landmarks = 300;
+  cfg.outlier_fraction = 0.0;
+  cfg.noise_px = 0.3;
+  synth::Problem sp = synth::Make(cfg);
+  // Initial depth errors are large: disparity 2-8 px with 0.3 px noise gives 5-15%.
+  double worst_init = 0.0;
+  for (std::size_t j = 0; j < sp.landmarks.size(); ++j)
+    worst_init = std::max(worst_init, (sp.landmarks[j] - sp.landmarks_gt[j]).norm());
+  SizedSolver s(SizedSolver::For(sp));
+  BaProblem p = sp.View();
+  p.loss = RobustLoss{LossType::kHuber, 1.0};
+  SolverOptions o;
+  o.max_iterations = 100;
+  const SolverSummary sum = s.solver.Solve(&p, o);
+  INFO(TerminationName(sum.termination) << " it " << sum.iterations << " cost " << sum.initial_cost
+                                        << " -> " << sum.final_cost << " worst initial landmark error "
+                                        << worst_init << " m");
+  REQUIRE(sum.status.ok());
+  CHECK(sum.termination == Termination::kConverged);
+  const double residuals = 3.0 * static_cast<double>(sp.observations.size());
+  // At the optimum the cost is about 0.5 * residuals * noise^2 (sigma 1 px, noise 0.3 px).
+  CHECK(sum.final_cost < 0.5 * residuals * 0.3 * 0.3 * 1.5);
+  double max_err = 0.0;
+  for (std::size_t i = 0; i < sp.poses.size(); ++i)
+    max_err = std::max(max_err, (sp.poses[i].Inverse().translation() - sp.poses_gt[i].Inverse().translation()).norm());
+  CHECK(max_err < 0.1);  // far points carry little translation: ~1% of the 9 m path
+  for (const Vec3& X : sp.landmarks) CHECK(X.allFinite());
+}

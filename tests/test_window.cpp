@@ -290,3 +290,13 @@ TEST_CASE("Config out of range gives a Status naming the key") {
   st = est->Init(WindowConfig{}, synth::Config::DefaultCamera(), &tiny);
   CHECK(st.code() == StatusCode::kCapacityExceeded);
 }
+
+TEST_CASE("Memory budget of the board configuration (printed for docs/estimator.md)") {
+  const std::size_t arena = SlidingWindowEstimator::ArenaBytes();
+  const std::size_t object = sizeof(SlidingWindowEstimator);
+  std::printf("estimator memory budget (kMaxKeyframes=%zu, kMaxLandmarks=%zu, kMaxFeatures=%zu): "
+              "object %zu bytes (landmark pool, keyframes, track map) + arena %zu bytes "
+              "(solver scratch, problem arrays, prior) = %zu bytes\n",
+              kMaxKeyframes, kMaxLandmarks, kMaxFeatures, object, arena, object + arena);
+  CHECK(object + arena < 16u * 1024u * 1024u);
+}
