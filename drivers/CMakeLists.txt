@@ -3,6 +3,8 @@ swba_layer_root(drivers SWBA_DRIVERS_ROOT)
 add_library(swba_drivers STATIC
   linux/monotonic_clock.cpp
   sync/pair_sync.cpp
+  sim/sim_world.cpp
+  sim/sim_rig.cpp
 )
 target_include_directories(swba_drivers PUBLIC ${SWBA_DRIVERS_ROOT})
 target_link_libraries(swba_drivers PUBLIC swba_hal swba_common PkgConfig::GPIOD Eigen3::Eigen
