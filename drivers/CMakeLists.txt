@@ -5,7 +5,13 @@ add_library(swba_drivers STATIC
   sync/pair_sync.cpp
   sim/sim_world.cpp
   sim/sim_rig.cpp
+  replay/png_decoder.cpp
+  replay/dataset_replay.cpp
 )
 target_include_directories(swba_drivers PUBLIC ${SWBA_DRIVERS_ROOT})
-target_link_libraries(swba_drivers PUBLIC swba_hal swba_common PkgConfig::GPIOD Eigen3::Eigen
+if(NOT SPNG_INCLUDE_DIR OR NOT SPNG_LIBRARY)
+  message(FATAL_ERROR "libspng not found (install libspng-dev): the dataset replay decodes PNG with it")
+endif()
+target_include_directories(swba_drivers SYSTEM PRIVATE ${SPNG_INCLUDE_DIR})
+target_link_libraries(swba_drivers PUBLIC swba_hal swba_common PkgConfig::GPIOD Eigen3::Eigen ${SPNG_LIBRARY}
   PRIVATE swba_product)

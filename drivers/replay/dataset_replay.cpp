@@ -1,0 +1,584 @@
+#include "drivers/replay/dataset_replay.hpp"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <Eigen/Geometry>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+
+#include "drivers/support/image_check.hpp"
+
+namespace swba::drivers {
+namespace {
+
+bool Exists(const char* path, std::size_t* size = nullptr) {
+  struct stat st {};
+  if (::stat(path, &st) != 0 || !S_ISREG(st.st_mode)) return false;
+  if (size != nullptr) *size = static_cast<std::size_t>(st.st_size);
+  return true;
+}
+bool IsDir(const char* path) {
+  struct stat st {};
+  return ::stat(path, &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+// Reads a whole text file into buf (NUL-terminated). Init-time only: allocates.
+Status ReadText(const char* path, InitBuffer<char>* buf) {
+  std::size_t size = 0;
+  if (!Exists(path, &size)) return Status(StatusCode::kNotFound, "file does not exist");
+  SWBA_RETURN_IF_ERROR(buf->Allocate(size + 1));
+  int fd = ::open(path, O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return Status(StatusCode::kIoError, "cannot open file");
+  std::size_t total = 0;
+  while (total < size) {
+    const ssize_t n = ::read(fd, buf->data() + total, size - total);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    total += static_cast<std::size_t>(n);
+  }
+  ::close(fd);
+  (*buf)[total] = '\0';
+  return Status::Ok();
+}
+
+// Iterates the lines of a NUL-terminated buffer in place (replaces '\n' by '\0').
+struct Lines {
+  char* p;
+  int line = 0;
+  char* Next() {
+    if (p == nullptr || *p == '\0') return nullptr;
+    char* start = p;
+    char* nl = std::strchr(p, '\n');
+    if (nl != nullptr) {
+      *nl = '\0';
+      p = nl + 1;
+    } else {
+      p = nullptr;
+    }
+    std::size_t n = std::strlen(start);
+    while (n > 0 && (start[n - 1] == '\r' || start[n - 1] == ' ' || start[n - 1] == '\t')) start[--n] = '\0';
+    ++line;
+    return start;
+  }
+};
+
+// Parses up to max numbers from text (separators: spaces, commas, brackets); returns count.
+int ParseNumbers(const char* text, double* out, int max) {
+  int n = 0;
+  const char* p = text;
+  while (*p != '\0' && n < max) {
+    if ((*p >= '0' && *p <= '9') || *p == '-' || *p == '+' || *p == '.') {
+      char* end = nullptr;
+      const double v = std::strtod(p, &end);
+      if (end == p) {
+        ++p;
+        continue;
+      }
+      out[n++] = v;
+      p = end;
+    } else if (*p == '#') {
+      break;  // comment
+    } else {
+      ++p;
+    }
+  }
+  return n;
+}
+
+// "1403715273.26214" -> ns, exact in the digits given (no double rounding of the epoch).
+bool ParseSecondsToNs(const char* text, std::int64_t* out, const char** end_out) {
+  char* end = nullptr;
+  const long long whole = std::strtoll(text, &end, 10);
+  if (end == text) return false;
+  std::int64_t ns = static_cast<std::int64_t>(whole) * 1000000000LL;
+  const char* p = end;
+  if (*p == '.') {
+    ++p;
+    std::int64_t scale = 100000000LL;
+    while (*p >= '0' && *p <= '9') {
+      ns += (*p - '0') * scale;
+      scale /= 10;
+      ++p;
+    }
+  }
+  *out = ns;
+  if (end_out != nullptr) *end_out = p;
+  return true;
+}
+
+// Finds `key:` in a YAML-ish text and parses the numbers after it (through the closing ']').
+int YamlNumbers(const char* text, const char* key, double* out, int max) {
+  const char* k = std::strstr(text, key);
+  if (k == nullptr) return 0;
+  const char* p = k + std::strlen(key);
+  const char* bracket = std::strchr(p, '[');
+  const char* eol = std::strchr(p, '\n');
+  if (std::strcmp(key, "T_BS:") == 0) {
+    const char* data = std::strstr(p, "data:");
+    if (data == nullptr) return 0;
+    bracket = std::strchr(data, '[');
+    eol = nullptr;
+  }
+  if (bracket == nullptr) return ParseNumbers(p, out, max);
+  if (eol != nullptr && bracket > eol) return ParseNumbers(p, out, max);  // scalar on its line
+  const char* close = std::strchr(bracket, ']');
+  if (close == nullptr) return 0;
+  char tmp[2048];
+  std::size_t len = static_cast<std::size_t>(close - bracket);
+  if (len >= sizeof(tmp)) len = sizeof(tmp) - 1;
+  std::memcpy(tmp, bracket + 1, len);
+  tmp[len > 0 ? len - 1 : 0] = '\0';
+  return ParseNumbers(tmp, out, max);
+}
+
+struct Row {
+  std::int64_t ns;
+  char* name;
+  int line;
+  bool exists;
+  std::size_t bytes;
+};
+
+}  // namespace
+
+std::uint32_t DatasetReplay::AddPath(const char* path) noexcept {
+  const std::size_t n = std::strlen(path) + 1;
+  if (paths_used_ + n > paths_.size()) return UINT32_MAX;
+  std::memcpy(paths_.data() + paths_used_, path, n);
+  const std::uint32_t at = static_cast<std::uint32_t>(paths_used_);
+  paths_used_ += n;
+  return at;
+}
+
+Status DatasetReplay::Open() noexcept {
+  if (config_.root == nullptr || config_.root[0] == '\0') {
+    return Status(StatusCode::kInvalidArgument, "dataset root not set", "root");
+  }
+  if (std::strlen(config_.root) > kMaxPath - 128) {
+    return Status(StatusCode::kInvalidArgument, "dataset root path too long", "root");
+  }
+  if (!IsDir(config_.root)) return Status(StatusCode::kNotFound, "dataset folder does not exist", "root");
+  warnings_.clear();
+  replay_stats_ = ReplayStats{};
+  entry_count_ = 0;
+  next_entry_ = 0;
+  paths_used_ = 0;
+  ground_truth_count_ = 0;
+  ground_truth_frame_ = GroundTruthFrame::kNone;
+  const Status s = config_.kind == DatasetKind::kEuroc ? OpenEuroc() : OpenKitti();
+  if (!s.ok()) return s;
+  opened_ = true;
+  return Status::Ok();
+}
+
+Status DatasetReplay::OpenEuroc() noexcept {
+  char path[kMaxPath];
+  InitBuffer<char> csv[2];
+  InitBuffer<Row> rows[2];
+  std::size_t row_count[2] = {0, 0};
+  std::size_t path_bytes = 0, max_file = 0;
+  static const char* const kCsvKey[2] = {"mav0/cam0/data.csv", "mav0/cam1/data.csv"};
+  for (int c = 0; c < 2; ++c) {
+    std::snprintf(path, sizeof(path), "%s/mav0/cam%d/data.csv", config_.root, c);
+    Status s = ReadText(path, &csv[c]);
+    if (!s.ok()) return s.WithKey(kCsvKey[c]);
+    std::size_t lines = 1;
+    for (const char* p = csv[c].data(); *p != '\0'; ++p) lines += *p == '\n' ? 1 : 0;
+    if (lines > kMaxFrames) return Status(StatusCode::kCapacityExceeded, "too many rows", kCsvKey[c]);
+    SWBA_RETURN_IF_ERROR(rows[c].Allocate(lines));
+    Lines it{csv[c].data()};
+    std::int64_t previous = INT64_MIN;
+    for (char* line = it.Next(); line != nullptr; line = it.Next()) {
+      if (line[0] == '#' || line[0] == '\0') continue;
+      char* end = nullptr;
+      const long long ns = std::strtoll(line, &end, 10);
+      if (end == line || *end != ',') {
+        return Status(StatusCode::kParseError, "expected 'timestamp,filename'", kCsvKey[c], Status::kNone, it.line);
+      }
+      if (ns <= previous) {
+        return Status(StatusCode::kParseError, "timestamps must increase", kCsvKey[c], Status::kNone, it.line);
+      }
+      previous = ns;
+      char* name = end + 1;
+      while (*name == ' ') ++name;
+      Row& r = rows[c][row_count[c]++];
+      r.ns = ns;
+      r.name = name;
+      r.line = it.line;
+      std::snprintf(path, sizeof(path), "%s/mav0/cam%d/data/%s", config_.root, c, name);
+      r.exists = Exists(path, &r.bytes);
+      if (!r.exists) {
+        Warn(Status(StatusCode::kDataLoss, "listed image file is missing; row skipped", kCsvKey[c],
+                    Status::kNone, it.line));
+        if (c == 0) {
+          ++replay_stats_.missing_left;
+        } else {
+          ++replay_stats_.missing_right;
+        }
+      } else {
+        path_bytes += std::strlen(path) + 1;
+        if (r.bytes > max_file) max_file = r.bytes;
+      }
+    }
+  }
+  replay_stats_.rows_left = row_count[0];
+  replay_stats_.rows_right = row_count[1];
+  SWBA_RETURN_IF_ERROR(entries_.Allocate(row_count[0] < row_count[1] ? row_count[0] + 1 : row_count[1] + 1));
+  SWBA_RETURN_IF_ERROR(paths_.Allocate(path_bytes + 1));
+  // Merge the two sorted lists of existing rows; equal stamps (within tolerance) pair.
+  std::size_t i = 0, j = 0;
+  while (i < row_count[0] || j < row_count[1]) {
+    if (i < row_count[0] && !rows[0][i].exists) { ++i; continue; }
+    if (j < row_count[1] && !rows[1][j].exists) { ++j; continue; }
+    if (i == row_count[0]) { ++replay_stats_.unpaired_right; ++j; continue; }
+    if (j == row_count[1]) { ++replay_stats_.unpaired_left; ++i; continue; }
+    const std::int64_t dt = rows[0][i].ns - rows[1][j].ns;
+    if (dt > config_.pair_tolerance_ns) { ++replay_stats_.unpaired_right; ++j; continue; }
+    if (-dt > config_.pair_tolerance_ns) { ++replay_stats_.unpaired_left; ++i; continue; }
+    Entry& e = entries_[entry_count_++];
+    e.left_ns = rows[0][i].ns;
+    e.right_ns = rows[1][j].ns;
+    e.left_sequence = i;
+    e.right_sequence = j;
+    std::snprintf(path, sizeof(path), "%s/mav0/cam0/data/%s", config_.root, rows[0][i].name);
+    e.left_path = AddPath(path);
+    std::snprintf(path, sizeof(path), "%s/mav0/cam1/data/%s", config_.root, rows[1][j].name);
+    e.right_path = AddPath(path);
+    ++i;
+    ++j;
+  }
+  // sensor.yaml: intrinsics, distortion, resolution, rate, T_BS of both cameras.
+  for (int c = 0; c < 2; ++c) {
+    std::snprintf(path, sizeof(path), "%s/mav0/cam%d/sensor.yaml", config_.root, c);
+    InitBuffer<char> yaml;
+    if (!ReadText(path, &yaml).ok()) {
+      Warn(Status(StatusCode::kNotFound, "sensor.yaml missing: no calibration", c == 0 ? "mav0/cam0/sensor.yaml" : "mav0/cam1/sensor.yaml"));
+      continue;
+    }
+    double v[16];
+    if (YamlNumbers(yaml.data(), "T_BS:", v, 16) == 16) {
+      std::memcpy(c == 0 ? calibration_.t_bs_left : calibration_.t_bs_right, v, sizeof(v));
+    }
+    if (c != 0) continue;
+    if (YamlNumbers(yaml.data(), "intrinsics:", v, 4) == 4) {
+      calibration_.fx = v[0]; calibration_.fy = v[1]; calibration_.cx = v[2]; calibration_.cy = v[3];
+    }
+    if (YamlNumbers(yaml.data(), "distortion_coefficients:", v, 4) == 4) {
+      std::memcpy(calibration_.distortion, v, 4 * sizeof(double));
+    }
+    if (YamlNumbers(yaml.data(), "rate_hz:", v, 1) == 1) calibration_.rate_hz = v[0];
+  }
+  calibration_.rectified = false;
+  if (config_.ground_truth_path != nullptr) {
+    const Status s = LoadTumGroundTruth(config_.ground_truth_path);
+    if (!s.ok()) return s.WithKey("ground_truth_path");
+    ground_truth_frame_ = GroundTruthFrame::kBody;
+  }
+  return Finish(max_file);
+}
+
+Status DatasetReplay::OpenKitti() noexcept {
+  char path[kMaxPath], left_dir[kMaxPath - 64], right_dir[kMaxPath - 64];
+  std::snprintf(left_dir, sizeof(left_dir), "%s/image_0", config_.root);
+  if (!IsDir(left_dir)) std::snprintf(left_dir, sizeof(left_dir), "%s/image_l", config_.root);
+  std::snprintf(right_dir, sizeof(right_dir), "%s/image_1", config_.root);
+  if (!IsDir(right_dir)) std::snprintf(right_dir, sizeof(right_dir), "%s/image_r", config_.root);
+  if (!IsDir(left_dir) || !IsDir(right_dir)) {
+    return Status(StatusCode::kNotFound, "no image_0|image_l and image_1|image_r folders", "root");
+  }
+  // calib.txt: rows of 12 numbers (optionally prefixed "P0:"), P0 then P1.
+  std::snprintf(path, sizeof(path), "%s/calib.txt", config_.root);
+  InitBuffer<char> text;
+  Status s = ReadText(path, &text);
+  if (!s.ok()) return s.WithKey("calib.txt");
+  {
+    Lines it{text.data()};
+    double p[2][12];
+    int found = 0;
+    for (char* line = it.Next(); line != nullptr && found < 2; line = it.Next()) {
+      const char* body = line;
+      if ((line[0] == 'P') && line[1] >= '0' && line[1] <= '9') {
+        const char* colon = std::strchr(line, ':');
+        body = colon != nullptr ? colon + 1 : line + 2;
+      }
+      if (ParseNumbers(body, p[found], 12) == 12) ++found;
+    }
+    if (found < 2) return Status(StatusCode::kParseError, "calib.txt needs two rows of 12 numbers (P0, P1)", "calib.txt");
+    if (!(p[1][0] > 0.0)) return Status(StatusCode::kParseError, "P1[0] must be positive", "calib.txt");
+    calibration_.fx = p[0][0];
+    calibration_.fy = p[0][5];
+    calibration_.cx = p[0][2];
+    calibration_.cy = p[0][6];
+    calibration_.baseline_m = -p[1][3] / p[1][0];
+    calibration_.rectified = true;
+    calibration_.rate_hz = config_.kitti_rate_hz;
+  }
+  // Optional times.txt [s].
+  InitBuffer<char> times;
+  std::snprintf(path, sizeof(path), "%s/times.txt", config_.root);
+  const bool have_times = ReadText(path, &times).ok();
+  Lines time_lines{have_times ? times.data() : nullptr};
+  // Frames 000000.png ... until neither side exists.
+  std::size_t count = 0;
+  for (; count < kMaxFrames; ++count) {
+    std::snprintf(path, sizeof(path), "%s/%06zu.png", left_dir, count);
+    const bool l = Exists(path);
+    std::snprintf(path, sizeof(path), "%s/%06zu.png", right_dir, count);
+    const bool r = Exists(path);
+    if (!l && !r) break;
+  }
+  SWBA_RETURN_IF_ERROR(entries_.Allocate(count + 1));
+  SWBA_RETURN_IF_ERROR(paths_.Allocate(count * 2 * (std::strlen(left_dir) + 16) + 1));
+  std::size_t max_file = 0;
+  if (!(config_.kitti_rate_hz > 0.0)) return Status(StatusCode::kInvalidArgument, "rate must be positive", "kitti_rate_hz");
+  const double period_ns = 1e9 / config_.kitti_rate_hz;
+  for (std::size_t k = 0; k < count; ++k) {
+    std::int64_t t_ns = static_cast<std::int64_t>(static_cast<double>(k) * period_ns);
+    if (have_times) {
+      char* line = time_lines.Next();
+      std::int64_t parsed = 0;
+      if (line == nullptr || !ParseSecondsToNs(line, &parsed, nullptr)) {
+        return Status(StatusCode::kParseError, "times.txt has fewer rows than images", "times.txt", Status::kNone,
+                      time_lines.line);
+      }
+      t_ns = parsed;
+    }
+    char lp[kMaxPath], rp[kMaxPath];
+    std::snprintf(lp, sizeof(lp), "%s/%06zu.png", left_dir, k);
+    std::snprintf(rp, sizeof(rp), "%s/%06zu.png", right_dir, k);
+    std::size_t lb = 0, rb = 0;
+    const bool l = Exists(lp, &lb), r = Exists(rp, &rb);
+    ++replay_stats_.rows_left;
+    ++replay_stats_.rows_right;
+    if (!l || !r) {
+      Warn(Status(StatusCode::kDataLoss, l ? "right image missing; frame skipped" : "left image missing; frame skipped",
+                  "image index", static_cast<int>(k)));
+      if (!l) ++replay_stats_.missing_left;
+      if (!r) ++replay_stats_.missing_right;
+      continue;
+    }
+    if (lb > max_file) max_file = lb;
+    if (rb > max_file) max_file = rb;
+    Entry& e = entries_[entry_count_++];
+    e.left_ns = e.right_ns = t_ns;
+    e.left_sequence = e.right_sequence = k;
+    e.left_path = AddPath(lp);
+    e.right_path = AddPath(rp);
+  }
+  const char* gt = config_.ground_truth_path;
+  std::snprintf(path, sizeof(path), "%s/poses.txt", config_.root);
+  if (gt == nullptr && Exists(path)) gt = path;
+  if (gt != nullptr) {
+    s = LoadKittiPoses(gt);
+    if (!s.ok()) return s.WithKey("poses.txt");
+    ground_truth_frame_ = GroundTruthFrame::kLeftCamera;
+  }
+  return Finish(max_file);
+}
+
+Status DatasetReplay::Finish(std::size_t max_file_bytes) noexcept {
+  replay_stats_.pairs_available = entry_count_;
+  if (entry_count_ == 0) return Status(StatusCode::kNotFound, "no stereo pair in the dataset", "root");
+  SWBA_RETURN_IF_ERROR(decoder_.Init(max_file_bytes + 1));
+  int w = 0, h = 0;
+  const Status s = decoder_.ReadSize(paths_.data() + entries_[0].left_path, &w, &h);
+  if (!s.ok()) return s.WithKey("first left image");
+  calibration_.width = w;
+  calibration_.height = h;
+  return Status::Ok();
+}
+
+Status DatasetReplay::LoadTumGroundTruth(const char* path) noexcept {
+  InitBuffer<char> text;
+  SWBA_RETURN_IF_ERROR(ReadText(path, &text));
+  std::size_t lines = 1;
+  for (const char* p = text.data(); *p != '\0'; ++p) lines += *p == '\n' ? 1 : 0;
+  if (lines > kMaxGroundTruth) return Status(StatusCode::kCapacityExceeded, "too many ground-truth rows");
+  SWBA_RETURN_IF_ERROR(ground_truth_.Allocate(lines));
+  Lines it{text.data()};
+  for (char* line = it.Next(); line != nullptr; line = it.Next()) {
+    if (line[0] == '#' || line[0] == '\0') continue;
+    GroundTruthPose g;
+    const char* rest = nullptr;
+    double v[7];
+    if (!ParseSecondsToNs(line, &g.timestamp_ns, &rest) || ParseNumbers(rest, v, 7) != 7) {
+      return Status(StatusCode::kParseError, "expected 't tx ty tz qx qy qz qw'", nullptr, Status::kNone, it.line);
+    }
+    for (int k = 0; k < 3; ++k) g.position_m[k] = v[k];
+    for (int k = 0; k < 4; ++k) g.orientation_xyzw[k] = v[3 + k];
+    ground_truth_[ground_truth_count_++] = g;
+  }
+  return Status::Ok();
+}
+
+Status DatasetReplay::LoadKittiPoses(const char* path) noexcept {
+  InitBuffer<char> text;
+  SWBA_RETURN_IF_ERROR(ReadText(path, &text));
+  std::size_t lines = 1;
+  for (const char* p = text.data(); *p != '\0'; ++p) lines += *p == '\n' ? 1 : 0;
+  if (lines > kMaxGroundTruth) return Status(StatusCode::kCapacityExceeded, "too many ground-truth rows");
+  SWBA_RETURN_IF_ERROR(ground_truth_.Allocate(lines));
+  Lines it{text.data()};
+  const double period_ns = 1e9 / config_.kitti_rate_hz;
+  std::size_t k = 0;
+  for (char* line = it.Next(); line != nullptr; line = it.Next()) {
+    if (line[0] == '\0') continue;
+    double m[12];
+    if (ParseNumbers(line, m, 12) != 12) {
+      return Status(StatusCode::kParseError, "expected 12 numbers (3x4 row-major)", nullptr, Status::kNone, it.line);
+    }
+    Eigen::Matrix3d r;
+    r << m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10];
+    const Eigen::Quaterniond q(r);
+    GroundTruthPose g;
+    // The pose of frame k carries frame k's stamp.
+    g.timestamp_ns = k < entry_count_ ? entries_[k].left_ns : static_cast<std::int64_t>(static_cast<double>(k) * period_ns);
+    g.position_m[0] = m[3];
+    g.position_m[1] = m[7];
+    g.position_m[2] = m[11];
+    const Eigen::Quaterniond qn = q.normalized();
+    g.orientation_xyzw[0] = qn.x();
+    g.orientation_xyzw[1] = qn.y();
+    g.orientation_xyzw[2] = qn.z();
+    g.orientation_xyzw[3] = qn.w();
+    ground_truth_[ground_truth_count_++] = g;
+    ++k;
+  }
+  return Status::Ok();
+}
+
+Status DatasetReplay::GroundTruthAt(std::int64_t t_ns, std::int64_t tolerance_ns, GroundTruthPose* out) const noexcept {
+  // Binary search on the sorted stamps, then the nearer neighbour.
+  std::size_t lo = 0, hi = ground_truth_count_;
+  while (lo < hi) {
+    const std::size_t mid = (lo + hi) / 2;
+    if (ground_truth_[mid].timestamp_ns < t_ns) lo = mid + 1; else hi = mid;
+  }
+  std::size_t best = ground_truth_count_;
+  std::int64_t best_d = INT64_MAX;
+  for (std::size_t k = lo > 0 ? lo - 1 : 0; k <= lo && k < ground_truth_count_; ++k) {
+    const std::int64_t d = ground_truth_[k].timestamp_ns > t_ns ? ground_truth_[k].timestamp_ns - t_ns
+                                                                : t_ns - ground_truth_[k].timestamp_ns;
+    if (d < best_d) { best_d = d; best = k; }
+  }
+  if (best == ground_truth_count_ || best_d > tolerance_ns) {
+    return Status(StatusCode::kNotFound, "no ground-truth pose within the tolerance");
+  }
+  *out = ground_truth_[best];
+  return Status::Ok();
+}
+
+hal::CameraConfig DatasetReplay::NativeConfig() const noexcept {
+  hal::CameraConfig c;
+  c.format = hal::PixelFormat::kGrey8;
+  c.width = calibration_.width;
+  c.height = calibration_.height;
+  c.fps = calibration_.rate_hz > 0.0 ? calibration_.rate_hz : 20.0;
+  c.trigger_mode = hal::TriggerMode::kFreeRunning;
+  return c;
+}
+
+Status DatasetReplay::Configure(const hal::CameraConfig& config) noexcept {
+  if (!opened_) return Status(StatusCode::kFailedPrecondition, "configure before open");
+  if (streaming_) return Status(StatusCode::kFailedPrecondition, "configure while streaming");
+  if (config.format != hal::PixelFormat::kGrey8) {
+    return Status(StatusCode::kNotSupported, "recorded images are 8-bit grey", "format");
+  }
+  if (config.width != calibration_.width || config.height != calibration_.height) {
+    return Status(StatusCode::kNotSupported, "size differs from the recording", "width");
+  }
+  SWBA_RETURN_IF_ERROR(pool_.Allocate(config_.buffers_per_side, config.width, config.height));
+  camera_config_ = config;
+  configured_ = true;
+  return Status::Ok();
+}
+
+Status DatasetReplay::Start() noexcept {
+  if (!configured_) return Status(StatusCode::kFailedPrecondition, "start before configure");
+  if (streaming_) return Status(StatusCode::kFailedPrecondition, "already streaming");
+  streaming_ = true;
+  return Status::Ok();
+}
+
+Status DatasetReplay::Stop() noexcept {
+  if (!streaming_) return Status(StatusCode::kFailedPrecondition, "not streaming");
+  streaming_ = false;
+  pool_.FreeAll();
+  return Status::Ok();
+}
+
+void DatasetReplay::Close() noexcept {
+  if (streaming_) (void)Stop();
+  configured_ = opened_ = false;
+}
+
+Status DatasetReplay::WaitPair(std::int64_t timeout_ns, hal::StereoFrame* out) noexcept {
+  (void)timeout_ns;
+  if (!streaming_) return Status(StatusCode::kFailedPrecondition, "WaitPair while not streaming");
+  if (out == nullptr) return Status(StatusCode::kInvalidArgument, "null frame");
+  if (next_entry_ >= entry_count_) {
+    if (!config_.loop) return Status(StatusCode::kOutOfRange, "end of the recording");
+    next_entry_ = 0;
+  }
+  const int l = pool_.Acquire(0);
+  if (l < 0) {
+    ++stats_.no_buffer_drops;
+    return Status(StatusCode::kCapacityExceeded, "every buffer is held: release frames first");
+  }
+  const int r = pool_.Acquire(1);
+  if (r < 0) {
+    pool_.Free(0, l);
+    ++stats_.no_buffer_drops;
+    return Status(StatusCode::kCapacityExceeded, "every buffer is held: release frames first");
+  }
+  const Entry& e = entries_[next_entry_];
+  const std::size_t index = next_entry_++;
+  Status s = decoder_.Decode(paths_.data() + e.left_path, pool_.Image(0, l));
+  if (s.ok()) s = decoder_.Decode(paths_.data() + e.right_path, pool_.Image(1, r));
+  if (!s.ok()) {
+    pool_.Free(0, l);
+    pool_.Free(1, r);
+    ++replay_stats_.decode_errors;
+    ++stats_.data_errors;
+    return s.WithKey("pair", static_cast<int>(index));
+  }
+  hal::StereoFrame f;
+  f.left = pool_.Image(0, l).View();
+  f.right = pool_.Image(1, r).View();
+  f.left_meta = hal::ImageMeta{e.left_sequence, e.left_ns, hal::TimestampMarks::kUnknown, CheckImage(f.left)};
+  f.right_meta = hal::ImageMeta{e.right_sequence, e.right_ns, hal::TimestampMarks::kUnknown, CheckImage(f.right)};
+  for (const hal::ImageMeta* m : {&f.left_meta, &f.right_meta}) {
+    if ((m->flags & hal::kImageBlack) != 0) ++stats_.black_frames;
+    if ((m->flags & hal::kImageSaturated) != 0) ++stats_.saturated_frames;
+  }
+  f.triggered = false;
+  f.trigger_sequence = index;
+  f.trigger_time_ns = e.left_ns;
+  f.pair_index = pair_index_++;
+  f.handle = pool_.HandOut(l, r);
+  *out = f;
+  ++stats_.pairs_delivered;
+  ++stats_.sync.pairs;
+  return Status::Ok();
+}
+
+Status DatasetReplay::Release(const hal::StereoFrame& frame) noexcept {
+  const Status s = configured_ ? pool_.Release(frame.handle)
+                               : Status(StatusCode::kFailedPrecondition, "release on a closed camera");
+  if (!s.ok()) ++stats_.release_errors;
+  return s;
+}
+
+hal::CameraStats DatasetReplay::Stats() const noexcept {
+  hal::CameraStats s = stats_;
+  s.data_errors += replay_stats_.missing_left + replay_stats_.missing_right;
+  s.sync.dropped_left = replay_stats_.unpaired_right;
+  s.sync.dropped_right = replay_stats_.unpaired_left;
+  return s;
+}
+
+}  // namespace swba::drivers
