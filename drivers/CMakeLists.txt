@@ -1,7 +1,12 @@
 # drivers: implementations of hal (Linux V4L2/libgpiod, simulated rig, dataset replay).
 swba_layer_root(drivers SWBA_DRIVERS_ROOT)
+find_package(Threads REQUIRED)
 add_library(swba_drivers STATIC
   linux/monotonic_clock.cpp
+  linux/v4l2_device.cpp
+  linux/v4l2_stereo_camera.cpp
+  linux/gpiod_trigger.cpp
+  linux/gpiod_input.cpp
   sync/pair_sync.cpp
   sim/sim_world.cpp
   sim/sim_rig.cpp
@@ -13,5 +18,5 @@ if(NOT SPNG_INCLUDE_DIR OR NOT SPNG_LIBRARY)
   message(FATAL_ERROR "libspng not found (install libspng-dev): the dataset replay decodes PNG with it")
 endif()
 target_include_directories(swba_drivers SYSTEM PRIVATE ${SPNG_INCLUDE_DIR})
-target_link_libraries(swba_drivers PUBLIC swba_hal swba_common PkgConfig::GPIOD Eigen3::Eigen ${SPNG_LIBRARY}
+target_link_libraries(swba_drivers PUBLIC swba_hal swba_common PkgConfig::GPIOD Eigen3::Eigen ${SPNG_LIBRARY} Threads::Threads
   PRIVATE swba_product)

@@ -9,3 +9,6 @@ swba_add_test(test_replay SOURCES test_replay.cpp LIBS swba_drivers Eigen3::Eige
 if(CMAKE_CROSSCOMPILING)
   target_compile_definitions(test_replay PRIVATE SWBA_TEST_EMULATED=1)
 endif()
+swba_add_test(test_hal_contract SOURCES test_hal_contract.cpp LIBS swba_drivers)
+swba_add_test(test_v4l2 SOURCES test_v4l2.cpp LIBS swba_drivers)
+swba_add_test(test_gpio SOURCES test_gpio.cpp LIBS swba_drivers)

@@ -1,0 +1,75 @@
+// GpiodTrigger: the hardware trigger line driven by a thread through libgpiod (v1.6 API).
+//
+// The thread sleeps to absolute deadlines (clock_nanosleep TIMER_ABSTIME on CLOCK_MONOTONIC,
+// so periods do not drift), raises the line, stamps the rising edge, records (seq, t) into a
+// lock-free SPSC ring and drops the line after the pulse width. It asks for SCHED_FIFO; when
+// that is not permitted it runs at normal priority and says so in Stats().realtime_scheduling.
+// A pulse that cannot be issued within half a period of its deadline is skipped and counted
+// (a late trigger would expose the cameras at the wrong time). The ring never blocks the
+// thread: a full ring counts an overrun and the pulse still goes out.
+//
+// libgpiod v2 port: only Open/Close and SetLine touch the gpiod API (chip/line request in
+// v1, gpiod_line_request in v2); the thread and the ring stay.
+#pragma once
+
+#include <pthread.h>
+
+#include <atomic>
+#include <cstdint>
+
+#include "common/ring_buffer.hpp"
+#include "hal/trigger_output.hpp"
+
+struct gpiod_chip;
+struct gpiod_line;
+
+namespace swba::drivers {
+
+struct GpiodTriggerConfig {
+  const char* chip_path = "/dev/gpiochip0";
+  unsigned line_offset = 0;
+  const char* consumer = "swba-trigger";
+  int realtime_priority = 80;  // SCHED_FIFO priority when permitted
+};
+
+class GpiodTrigger final : public hal::TriggerOutput {
+ public:
+  static constexpr std::size_t kRecordCapacity = 256;
+
+  explicit GpiodTrigger(const GpiodTriggerConfig& config) noexcept : config_(config) {}
+  ~GpiodTrigger() override { Close(); }
+  GpiodTrigger(const GpiodTrigger&) = delete;
+  GpiodTrigger& operator=(const GpiodTrigger&) = delete;
+
+  // Opens the chip and requests the line as an output, low (allocates inside libgpiod).
+  Status Open() noexcept;
+  void Close() noexcept;
+  Status Configure(const hal::TriggerConfig& config) noexcept override;
+  // Creates the trigger thread (its stack is allocated here, once per Start).
+  Status Start() noexcept override;
+  Status Stop() noexcept override;
+  bool PopPulse(hal::TriggerPulse* out) noexcept override { return ring_.TryPop(out); }
+  hal::TriggerStats Stats() const noexcept override;
+
+ private:
+  static void* ThreadMain(void* self) noexcept;
+  void Run() noexcept;
+
+  GpiodTriggerConfig config_;
+  gpiod_chip* chip_ = nullptr;
+  gpiod_line* line_ = nullptr;
+  std::int64_t period_ns_ = 0;
+  std::int64_t width_ns_ = 0;
+  bool configured_ = false;
+  bool running_ = false;
+  pthread_t thread_{};
+  std::atomic<bool> stop_{false};
+  std::atomic<std::uint64_t> issued_{0};
+  std::atomic<std::uint64_t> overrun_{0};
+  std::atomic<std::uint64_t> missed_{0};
+  std::atomic<std::uint64_t> line_errors_{0};
+  bool realtime_ = false;
+  SpscRing<hal::TriggerPulse, kRecordCapacity> ring_;
+};
+
+}  // namespace swba::drivers

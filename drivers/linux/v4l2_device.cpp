@@ -1,0 +1,215 @@
+#include "drivers/linux/v4l2_device.hpp"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <linux/videodev2.h>
+#include <sys/ioctl.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include <cstring>
+
+namespace swba::drivers {
+namespace {
+
+int Xioctl(int fd, unsigned long request, void* arg) {
+  int r;
+  do {
+    r = ::ioctl(fd, request, arg);
+  } while (r < 0 && errno == EINTR);
+  return r;
+}
+
+}  // namespace
+
+Status ErrnoStatus(int err, const char* what) noexcept {
+  switch (err) {
+    case ENOENT: return Status(StatusCode::kNotFound, "device node does not exist", what);
+    case ENODEV:
+    case ENXIO: return Status(StatusCode::kDeviceLost, "device vanished (ENODEV)", what);
+    case EAGAIN: return Status(StatusCode::kTimeout, "nothing ready (EAGAIN)", what);
+    case EACCES:
+    case EPERM: return Status(StatusCode::kIoError, "permission denied", what);
+    case EBUSY: return Status(StatusCode::kIoError, "device busy", what);
+    case ENOTTY:
+    case EINVAL: return Status(StatusCode::kNotSupported, "request not supported by the device", what);
+    case ENOMEM: return Status(StatusCode::kCapacityExceeded, "out of memory in the driver", what);
+    default: return Status(StatusCode::kIoError, "system call failed", what, err);
+  }
+}
+
+std::uint32_t FourCc(hal::PixelFormat format) noexcept {
+  switch (format) {
+    case hal::PixelFormat::kGrey8: return V4L2_PIX_FMT_GREY;
+    case hal::PixelFormat::kY10: return V4L2_PIX_FMT_Y10;
+    case hal::PixelFormat::kY16: return V4L2_PIX_FMT_Y16;
+    case hal::PixelFormat::kYuyv: return V4L2_PIX_FMT_YUYV;
+  }
+  return 0;
+}
+
+Status V4l2Device::Open(const char* path) noexcept {
+  Close();
+  if (path == nullptr) return Status(StatusCode::kInvalidArgument, "null device path");
+  int fd;
+  do {
+    fd = ::open(path, O_RDWR | O_NONBLOCK | O_CLOEXEC);
+  } while (fd < 0 && errno == EINTR);
+  if (fd < 0) return ErrnoStatus(errno, "open");
+  v4l2_capability cap{};
+  if (Xioctl(fd, VIDIOC_QUERYCAP, &cap) < 0) {
+    const int e = errno;
+    ::close(fd);
+    return e == ENOTTY ? Status(StatusCode::kNotSupported, "not a V4L2 device", "VIDIOC_QUERYCAP")
+                       : ErrnoStatus(e, "VIDIOC_QUERYCAP");
+  }
+  const std::uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) != 0 ? cap.device_caps : cap.capabilities;
+  if ((caps & V4L2_CAP_VIDEO_CAPTURE) == 0 || (caps & V4L2_CAP_STREAMING) == 0) {
+    ::close(fd);
+    return Status(StatusCode::kNotSupported, "not a streaming video capture device", "capabilities");
+  }
+  fd_ = fd;
+  return Status::Ok();
+}
+
+Status V4l2Device::SetFormat(hal::PixelFormat format, int width, int height) noexcept {
+  if (fd_ < 0) return Status(StatusCode::kFailedPrecondition, "device not open");
+  if (width <= 0 || height <= 0) return Status(StatusCode::kInvalidArgument, "size must be positive", "width");
+  v4l2_format f{};
+  f.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  f.fmt.pix.width = static_cast<std::uint32_t>(width);
+  f.fmt.pix.height = static_cast<std::uint32_t>(height);
+  f.fmt.pix.pixelformat = FourCc(format);
+  f.fmt.pix.field = V4L2_FIELD_NONE;
+  if (Xioctl(fd_, VIDIOC_S_FMT, &f) < 0) return ErrnoStatus(errno, "VIDIOC_S_FMT");
+  // Drivers adjust instead of failing: a substituted format or size is a refusal.
+  if (f.fmt.pix.pixelformat != FourCc(format)) {
+    return Status(StatusCode::kNotSupported, "device does not offer this pixel format", "format");
+  }
+  if (f.fmt.pix.width != static_cast<std::uint32_t>(width) || f.fmt.pix.height != static_cast<std::uint32_t>(height)) {
+    return Status(StatusCode::kNotSupported, "device does not offer this size", "width");
+  }
+  bytes_per_line_ = f.fmt.pix.bytesperline != 0 ? f.fmt.pix.bytesperline
+                                                 : static_cast<std::size_t>(width) * (format == hal::PixelFormat::kGrey8 ? 1u : 2u);
+  image_bytes_ = f.fmt.pix.sizeimage != 0 ? f.fmt.pix.sizeimage : bytes_per_line_ * static_cast<std::size_t>(height);
+  return Status::Ok();
+}
+
+Status V4l2Device::SetFrameRate(double fps) noexcept {
+  if (fd_ < 0) return Status(StatusCode::kFailedPrecondition, "device not open");
+  if (!(fps > 0.0)) return Status(StatusCode::kInvalidArgument, "fps must be positive", "fps");
+  v4l2_streamparm p{};
+  p.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  if (Xioctl(fd_, VIDIOC_G_PARM, &p) < 0 || (p.parm.capture.capability & V4L2_CAP_TIMEPERFRAME) == 0) {
+    return Status(StatusCode::kNotSupported, "no frame-rate control", "VIDIOC_S_PARM");
+  }
+  p.parm.capture.timeperframe.numerator = 1000;
+  p.parm.capture.timeperframe.denominator = static_cast<std::uint32_t>(fps * 1000.0 + 0.5);
+  if (Xioctl(fd_, VIDIOC_S_PARM, &p) < 0) return ErrnoStatus(errno, "VIDIOC_S_PARM");
+  return Status::Ok();
+}
+
+Status V4l2Device::SetControl(std::uint32_t id, std::int32_t value) noexcept {
+  if (fd_ < 0) return Status(StatusCode::kFailedPrecondition, "device not open");
+  v4l2_control c{};
+  c.id = id;
+  c.value = value;
+  if (Xioctl(fd_, VIDIOC_S_CTRL, &c) < 0) return ErrnoStatus(errno, "VIDIOC_S_CTRL");
+  return Status::Ok();
+}
+
+Status V4l2Device::MapBuffers(int count) noexcept {
+  if (fd_ < 0) return Status(StatusCode::kFailedPrecondition, "device not open");
+  if (count < 2 || count > kMaxBuffers) {
+    return Status(StatusCode::kInvalidArgument, "V4L2 buffer count must be in [2, 8]", "v4l2_buffers", count);
+  }
+  Unmap();
+  v4l2_requestbuffers req{};
+  req.count = static_cast<std::uint32_t>(count);
+  req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  req.memory = V4L2_MEMORY_MMAP;
+  if (Xioctl(fd_, VIDIOC_REQBUFS, &req) < 0) return ErrnoStatus(errno, "VIDIOC_REQBUFS");
+  if (req.count < 2) return Status(StatusCode::kCapacityExceeded, "device granted fewer than 2 buffers");
+  buffer_count_ = static_cast<int>(req.count > static_cast<std::uint32_t>(kMaxBuffers) ? kMaxBuffers : req.count);
+  for (int i = 0; i < buffer_count_; ++i) {
+    v4l2_buffer b{};
+    b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    b.memory = V4L2_MEMORY_MMAP;
+    b.index = static_cast<std::uint32_t>(i);
+    if (Xioctl(fd_, VIDIOC_QUERYBUF, &b) < 0) return ErrnoStatus(errno, "VIDIOC_QUERYBUF");
+    void* p = ::mmap(nullptr, b.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, static_cast<off_t>(b.m.offset));
+    if (p == MAP_FAILED) return ErrnoStatus(errno, "mmap");
+    map_[i] = p;
+    map_length_[i] = b.length;
+  }
+  return Status::Ok();
+}
+
+Status V4l2Device::Queue(int index) noexcept {
+  if (index < 0 || index >= buffer_count_) return Status(StatusCode::kInvalidArgument, "bad buffer index");
+  v4l2_buffer b{};
+  b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  b.memory = V4L2_MEMORY_MMAP;
+  b.index = static_cast<std::uint32_t>(index);
+  if (Xioctl(fd_, VIDIOC_QBUF, &b) < 0) return ErrnoStatus(errno, "VIDIOC_QBUF");
+  return Status::Ok();
+}
+
+Status V4l2Device::StreamOn() noexcept {
+  if (buffer_count_ == 0) return Status(StatusCode::kFailedPrecondition, "buffers not mapped");
+  // STREAMOFF dequeued everything: (re-)queue all buffers before streaming.
+  for (int i = 0; i < buffer_count_; ++i) SWBA_RETURN_IF_ERROR(Queue(i));
+  int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  if (Xioctl(fd_, VIDIOC_STREAMON, &type) < 0) return ErrnoStatus(errno, "VIDIOC_STREAMON");
+  streaming_ = true;
+  return Status::Ok();
+}
+
+Status V4l2Device::StreamOff() noexcept {
+  if (fd_ < 0) return Status(StatusCode::kFailedPrecondition, "device not open");
+  int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  streaming_ = false;
+  if (Xioctl(fd_, VIDIOC_STREAMOFF, &type) < 0) return ErrnoStatus(errno, "VIDIOC_STREAMOFF");
+  return Status::Ok();
+}
+
+Status V4l2Device::Dequeue(V4l2Frame* out) noexcept {
+  v4l2_buffer b{};
+  b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  b.memory = V4L2_MEMORY_MMAP;
+  if (Xioctl(fd_, VIDIOC_DQBUF, &b) < 0) return ErrnoStatus(errno, "VIDIOC_DQBUF");
+  if (b.index >= static_cast<std::uint32_t>(buffer_count_)) {
+    return Status(StatusCode::kIoError, "driver returned an unknown buffer index");
+  }
+  out->index = static_cast<int>(b.index);
+  out->data = static_cast<const std::uint8_t*>(map_[b.index]);
+  out->bytes_used = b.bytesused;
+  out->sequence = b.sequence;
+  out->timestamp_ns = static_cast<std::int64_t>(b.timestamp.tv_sec) * 1000000000LL +
+                      static_cast<std::int64_t>(b.timestamp.tv_usec) * 1000LL;
+  out->monotonic = (b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
+  out->marks = (b.flags & V4L2_BUF_FLAG_TSTAMP_SRC_MASK) == V4L2_BUF_FLAG_TSTAMP_SRC_SOE
+                   ? hal::TimestampMarks::kStartOfExposure
+                   : hal::TimestampMarks::kEndOfFrame;
+  out->error = (b.flags & V4L2_BUF_FLAG_ERROR) != 0;
+  return Status::Ok();
+}
+
+void V4l2Device::Unmap() noexcept {
+  for (int i = 0; i < kMaxBuffers; ++i) {
+    if (map_[i] != nullptr) ::munmap(map_[i], map_length_[i]);
+    map_[i] = nullptr;
+    map_length_[i] = 0;
+  }
+  buffer_count_ = 0;
+}
+
+void V4l2Device::Close() noexcept {
+  if (fd_ < 0) return;
+  if (streaming_) (void)StreamOff();
+  Unmap();
+  ::close(fd_);
+  fd_ = -1;
+}
+
+}  // namespace swba::drivers

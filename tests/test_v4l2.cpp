@@ -1,0 +1,93 @@
+// V4L2 driver parts that need no device: pixel conversion, errno translation, backoff,
+// and clean failures when the devices are absent.
+#include <vector>
+
+#include "drivers/linux/monotonic_clock.hpp"
+#include "drivers/linux/pixel_convert.hpp"
+#include "drivers/linux/v4l2_device.hpp"
+#include "drivers/linux/v4l2_stereo_camera.hpp"
+#include "test_support.hpp"
+
+using namespace swba::drivers;
+using swba::StatusCode;
+using swba::hal::PixelFormat;
+
+TEST_CASE("v4l2: GREY with padded lines is copied row by row") {
+  const std::size_t w = 5, h = 3, bpl = 8;
+  std::vector<std::uint8_t> src(bpl * h, 0xee), out(w * h, 0);
+  for (std::size_t y = 0; y < h; ++y) for (std::size_t x = 0; x < w; ++x) src[y * bpl + x] = static_cast<std::uint8_t>(10 * y + x);
+  swba::MutableImageView view{out.data(), 5, 3, 5};
+  REQUIRE_OK(ConvertToGrey(PixelFormat::kGrey8, src.data(), src.size(), bpl, view));
+  for (std::size_t y = 0; y < h; ++y) for (std::size_t x = 0; x < w; ++x) CHECK(out[y * w + x] == 10 * y + x);
+}
+
+TEST_CASE("v4l2: Y10 and Y16 keep the top 8 bits, YUYV keeps luma") {
+  const std::size_t w = 4, h = 2;
+  std::vector<std::uint8_t> out(w * h);
+  swba::MutableImageView view{out.data(), 4, 2, 4};
+  std::vector<std::uint8_t> y10(w * h * 2), y16(w * h * 2), yuyv(w * h * 2);
+  for (std::size_t i = 0; i < w * h; ++i) {
+    const unsigned v10 = static_cast<unsigned>(i * 100 + 3);      // < 1024
+    y10[2 * i] = static_cast<std::uint8_t>(v10 & 0xff);
+    y10[2 * i + 1] = static_cast<std::uint8_t>(v10 >> 8);
+    const unsigned v16 = static_cast<unsigned>(i * 8000 + 77);
+    y16[2 * i] = static_cast<std::uint8_t>(v16 & 0xff);
+    y16[2 * i + 1] = static_cast<std::uint8_t>(v16 >> 8);
+    yuyv[2 * i] = static_cast<std::uint8_t>(i * 30);  // Y
+    yuyv[2 * i + 1] = 128;                            // U or V
+  }
+  REQUIRE_OK(ConvertToGrey(PixelFormat::kY10, y10.data(), y10.size(), w * 2, view));
+  for (std::size_t i = 0; i < w * h; ++i) CHECK(out[i] == ((i * 100 + 3) >> 2));
+  REQUIRE_OK(ConvertToGrey(PixelFormat::kY16, y16.data(), y16.size(), w * 2, view));
+  for (std::size_t i = 0; i < w * h; ++i) CHECK(out[i] == ((i * 8000 + 77) >> 8));
+  REQUIRE_OK(ConvertToGrey(PixelFormat::kYuyv, yuyv.data(), yuyv.size(), w * 2, view));
+  for (std::size_t i = 0; i < w * h; ++i) CHECK(out[i] == i * 30);
+}
+
+TEST_CASE("v4l2: truncated or malformed buffers are refused") {
+  std::vector<std::uint8_t> src(10), out(16);
+  swba::MutableImageView view{out.data(), 4, 4, 4};
+  CHECK(ConvertToGrey(PixelFormat::kGrey8, src.data(), src.size(), 4, view).code() == StatusCode::kDataLoss);
+  CHECK(ConvertToGrey(PixelFormat::kY16, src.data(), src.size(), 4, view).code() == StatusCode::kInvalidArgument);
+  CHECK(ConvertToGrey(PixelFormat::kGrey8, nullptr, 0, 4, view).code() == StatusCode::kInvalidArgument);
+}
+
+TEST_CASE("v4l2: errno translation and fourcc") {
+  CHECK(ErrnoStatus(ENODEV, "x").code() == StatusCode::kDeviceLost);
+  CHECK(ErrnoStatus(ENOENT, "x").code() == StatusCode::kNotFound);
+  CHECK(ErrnoStatus(EAGAIN, "x").code() == StatusCode::kTimeout);
+  CHECK(ErrnoStatus(ENOTTY, "x").code() == StatusCode::kNotSupported);
+  CHECK(ErrnoStatus(EIO, "x").code() == StatusCode::kIoError);
+  CHECK(FourCc(PixelFormat::kGrey8) == 0x59455247u);  // 'GREY'
+  CHECK(FourCc(PixelFormat::kYuyv) == 0x56595559u);   // 'YUYV'
+}
+
+TEST_CASE("v4l2: reopen backoff doubles up to its cap") {
+  std::int64_t b = NextBackoffNs(0, 100, 1000);
+  CHECK(b == 100);
+  b = NextBackoffNs(b, 100, 1000);
+  CHECK(b == 200);
+  for (int i = 0; i < 10; ++i) b = NextBackoffNs(b, 100, 1000);
+  CHECK(b == 1000);
+}
+
+TEST_CASE("v4l2: absent or wrong devices fail with a status, never crash") {
+  V4l2Device d;
+  CHECK(d.Open("/nonexistent/video0").code() == StatusCode::kNotFound);
+  CHECK(d.Open("/dev/null").code() == StatusCode::kNotSupported);  // not a V4L2 node
+  CHECK(d.SetFormat(PixelFormat::kGrey8, 640, 480).code() == StatusCode::kFailedPrecondition);
+  CHECK(d.MapBuffers(4).code() == StatusCode::kFailedPrecondition);
+  MonotonicClock clock;
+  V4l2StereoConfig c;
+  c.left_path = "/nonexistent/video0";
+  c.right_path = "/nonexistent/video1";
+  V4l2StereoCamera cam(c, &clock, nullptr);
+  const swba::Status s = cam.Open();
+  CHECK(s.code() == StatusCode::kNotFound);
+  CHECK(std::string(s.key()) == "left_path");
+  swba::hal::StereoFrame f;
+  CHECK(cam.WaitPair(0, &f).code() == StatusCode::kFailedPrecondition);
+  CHECK(cam.Configure(swba::hal::CameraConfig{}).code() == StatusCode::kFailedPrecondition);
+  V4l2StereoCamera no_clock(c, nullptr, nullptr);
+  CHECK(no_clock.Open().code() == StatusCode::kInvalidArgument);
+}
