@@ -32,6 +32,7 @@ Status ErrnoStatus(int err, const char* what) noexcept {
     case EPERM: return Status(StatusCode::kIoError, "permission denied", what);
     case EBUSY: return Status(StatusCode::kIoError, "device busy", what);
     case ENOTTY:
+    case ENOSYS:  // e.g. an ioctl qemu-user does not translate
     case EINVAL: return Status(StatusCode::kNotSupported, "request not supported by the device", what);
     case ENOMEM: return Status(StatusCode::kCapacityExceeded, "out of memory in the driver", what);
     default: return Status(StatusCode::kIoError, "system call failed", what, err);
@@ -60,7 +61,7 @@ Status V4l2Device::Open(const char* path) noexcept {
   if (Xioctl(fd, VIDIOC_QUERYCAP, &cap) < 0) {
     const int e = errno;
     ::close(fd);
-    return e == ENOTTY ? Status(StatusCode::kNotSupported, "not a V4L2 device", "VIDIOC_QUERYCAP")
+    return (e == ENOTTY || e == ENOSYS) ? Status(StatusCode::kNotSupported, "not a V4L2 device", "VIDIOC_QUERYCAP")
                        : ErrnoStatus(e, "VIDIOC_QUERYCAP");
   }
   const std::uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) != 0 ? cap.device_caps : cap.capabilities;
