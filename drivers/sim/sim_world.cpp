@@ -364,11 +364,13 @@ float SimWorld::Sample(int level, float s, float t) const noexcept {
   const int n = kTextureSize >> level;
   const int mask = n - 1;
   const float scale = 1.0f / static_cast<float>(1 << level);
-  const float x = s * scale - 0.5f;
-  const float y = t * scale - 0.5f;
-  const float fx0 = std::floor(x), fy0 = std::floor(y);
-  const float ax = x - fx0, ay = y - fy0;
-  const int x0 = static_cast<int>(fx0) & mask, y0 = static_cast<int>(fy0) & mask;
+  // Texture coordinates are >= 0 here; the +n keeps them positive after the half-texel
+  // shift, so truncation is floor (std::floor is a libm call on some targets).
+  const float x = s * scale + static_cast<float>(n) - 0.5f;
+  const float y = t * scale + static_cast<float>(n) - 0.5f;
+  const int ix = static_cast<int>(x), iy = static_cast<int>(y);
+  const float ax = x - static_cast<float>(ix), ay = y - static_cast<float>(iy);
+  const int x0 = ix & mask, y0 = iy & mask;
   const int x1 = (x0 + 1) & mask, y1 = (y0 + 1) & mask;
   const std::uint8_t* tex = texture_.data() + level_offset_[level];
   const float a = tex[y0 * n + x0], b = tex[y0 * n + x1], c = tex[y1 * n + x0], d = tex[y1 * n + x1];
@@ -383,6 +385,7 @@ void SimWorld::Render(const RigPose& pose, int noise_amplitude, std::uint64_t no
   const Eigen::Vector3d c = pose.position_w;
   const float fx = static_cast<float>(calibration_.fx), fy = static_cast<float>(calibration_.fy);
   const float cx = static_cast<float>(calibration_.cx), cy = static_cast<float>(calibration_.cy);
+  const float inv_fx2 = 1.0f / (fx * fx);
 
   // Per plane: camera-frame normal and axes, constants, and the image bounding box.
   struct PlaneFrame {
@@ -477,14 +480,20 @@ void SimWorld::Render(const RigPose& pose, int noise_amplitude, std::uint64_t no
         } else {
           // Texels per pixel: ray length per pixel over the obliquity (geometric mean of the
           // footprint's two axes), times the texture density.
+          // Squared, to need one square root: texels^2 = (z len / fx)^2 / obliquity * tpm^2.
           const float x = xu[u];
-          const float len = std::sqrt(x * x + y * y + 1.0f);
-          const float obliquity = std::fabs(den_row[u]) / len;
-          float texels = depth[u] * len / fx / std::sqrt(std::fmax(obliquity, 1e-3f)) * p.texels_per_m;
+          const float len2 = x * x + y * y + 1.0f;
+          const float len = std::sqrt(len2);
+          const float obliquity = std::fmax(std::fabs(den_row[u]) / len, 1e-3f);
+          const float texels2 = depth[u] * depth[u] * len2 * inv_fx2 / obliquity * p.texels_per_m * p.texels_per_m;
+          // Mip level = ceil(log2(texels)) from the float exponent of texels^2.
           int level = 0;
-          while (texels > 1.0f && level < kMipLevels - 1) {
-            texels *= 0.5f;
-            ++level;
+          if (texels2 > 1.0f) {
+            std::uint32_t bits;
+            std::memcpy(&bits, &texels2, sizeof(bits));
+            const int exponent = static_cast<int>((bits >> 23) & 0xffu) - 127;  // floor(log2(texels^2))
+            level = exponent / 2 + 1;
+            if (level > kMipLevels - 1) level = kMipLevels - 1;
           }
           value = p.albedo * Sample(level, ts[u] * p.texels_per_m + p.offset_s,
                                     tt[u] * p.texels_per_m + p.offset_t);
