@@ -57,3 +57,8 @@ sanitize:
 
 clean:
 	rm -rf build build-arm64 build-armhf build-sanitize build*.configure.log out
+
+# The HAL contract suite on the kernel's vivid + gpio-sim in a qemu VM (see tests/kernel/run.sh).
+.PHONY: test-kernel
+test-kernel:
+	tests/kernel/run.sh

@@ -76,6 +76,8 @@ Status V4l2Device::Open(const char* path) noexcept {
 Status V4l2Device::SetFormat(hal::PixelFormat format, int width, int height) noexcept {
   if (fd_ < 0) return Status(StatusCode::kFailedPrecondition, "device not open");
   if (width <= 0 || height <= 0) return Status(StatusCode::kInvalidArgument, "size must be positive", "width");
+  // S_FMT is refused (EBUSY) while buffers exist: a renegotiation frees them first.
+  SWBA_RETURN_IF_ERROR(FreeBuffers());
   v4l2_format f{};
   f.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   f.fmt.pix.width = static_cast<std::uint32_t>(width);
@@ -124,7 +126,7 @@ Status V4l2Device::MapBuffers(int count) noexcept {
   if (count < 2 || count > kMaxBuffers) {
     return Status(StatusCode::kInvalidArgument, "V4L2 buffer count must be in [2, 8]", "v4l2_buffers", count);
   }
-  Unmap();
+  SWBA_RETURN_IF_ERROR(FreeBuffers());
   v4l2_requestbuffers req{};
   req.count = static_cast<std::uint32_t>(count);
   req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
@@ -193,6 +195,18 @@ Status V4l2Device::Dequeue(V4l2Frame* out) noexcept {
                    ? hal::TimestampMarks::kStartOfExposure
                    : hal::TimestampMarks::kEndOfFrame;
   out->error = (b.flags & V4L2_BUF_FLAG_ERROR) != 0;
+  return Status::Ok();
+}
+
+Status V4l2Device::FreeBuffers() noexcept {
+  if (buffer_count_ == 0) return Status::Ok();
+  if (streaming_) return Status(StatusCode::kFailedPrecondition, "free buffers while streaming");
+  Unmap();
+  v4l2_requestbuffers req{};
+  req.count = 0;
+  req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  req.memory = V4L2_MEMORY_MMAP;
+  if (Xioctl(fd_, VIDIOC_REQBUFS, &req) < 0) return ErrnoStatus(errno, "VIDIOC_REQBUFS(0)");
   return Status::Ok();
 }
 

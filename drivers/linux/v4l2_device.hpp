@@ -43,6 +43,8 @@ class V4l2Device {
   // VIDIOC_S_CTRL, e.g. a sensor's vendor "trigger mode" control.
   Status SetControl(std::uint32_t id, std::int32_t value) noexcept;
   Status MapBuffers(int count) noexcept;
+  // Unmaps and REQBUFS(0): needed before a new S_FMT.
+  Status FreeBuffers() noexcept;
   Status StreamOn() noexcept;
   Status StreamOff() noexcept;
   // Non-blocking DQBUF. kTimeout when nothing is ready.
