@@ -187,6 +187,15 @@ TEMPLATE_TEST_CASE("contract camera: format negotiation", "[contract]", CAMERA_I
     const Status fs = fx.Configure(c);
     INFO(swba::hal::PixelFormatName(format) << ": " << fs.ToText().c_str);
     CHECK((fs.ok() || fs.code() == StatusCode::kNotSupported));
+    if (!fs.ok()) continue;
+    // Supported: frames still arrive as 8-bit grey of the configured size.
+    REQUIRE_OK(fx.StartAll());
+    StereoFrame f;
+    REQUIRE_OK(fx.cam().WaitPair(kWait, &f));
+    CHECK(f.left.width == c.width);
+    CHECK(f.left.height == c.height);
+    REQUIRE_OK(fx.cam().Release(f));
+    REQUIRE_OK(fx.StopAll());
   }
   REQUIRE_OK(fx.Configure(fx.Native()));
   CHECK(fx.cam().Config().width == fx.Native().width);
