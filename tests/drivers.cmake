@@ -12,3 +12,10 @@ endif()
 swba_add_test(test_hal_contract SOURCES test_hal_contract.cpp LIBS swba_drivers)
 swba_add_test(test_v4l2 SOURCES test_v4l2.cpp LIBS swba_drivers)
 swba_add_test(test_gpio SOURCES test_gpio.cpp LIBS swba_drivers)
+if(SWBA_SANITIZE)
+  # UBSan's vptr check needs the typeinfo of the driver classes, which product code (built
+  # with -fno-rtti) does not emit: the check cannot apply across that boundary.
+  foreach(t test_sync test_sim test_replay test_hal_contract test_v4l2 test_gpio)
+    target_compile_options(${t} PRIVATE -fno-sanitize=vptr)
+  endforeach()
+endif()
