@@ -363,7 +363,8 @@ RigPose SimWorld::RightPose(const RigPose& left) const noexcept {
 float SimWorld::Sample(int level, float s, float t) const noexcept {
   const int n = kTextureSize >> level;
   const int mask = n - 1;
-  const float scale = 1.0f / static_cast<float>(1 << level);
+  static constexpr float kScale[kMipLevels] = {1.0f, 0.5f, 0.25f, 0.125f, 0.0625f, 0.03125f, 0.015625f, 0.0078125f};
+  const float scale = kScale[level];
   // Texture coordinates are >= 0 here; the +n keeps them positive after the half-texel
   // shift, so truncation is floor (std::floor is a libm call on some targets).
   const float x = s * scale + static_cast<float>(n) - 0.5f;
@@ -469,6 +470,7 @@ void SimWorld::Render(const RigPose& pose, int noise_amplitude, std::uint64_t no
       }
     }
     std::uint8_t* dst = out.Row(v);
+    const float y2 = y * y;
     for (int u = 0; u < width; ++u) {
       float value;
       if (id[u] < 0) {
@@ -481,11 +483,12 @@ void SimWorld::Render(const RigPose& pose, int noise_amplitude, std::uint64_t no
           // Texels per pixel: ray length per pixel over the obliquity (geometric mean of the
           // footprint's two axes), times the texture density.
           // Squared, to need one square root: texels^2 = (z len / fx)^2 / obliquity * tpm^2.
+          // One division and one square root per pixel (obliquity = |den| / len).
           const float x = xu[u];
-          const float len2 = x * x + y * y + 1.0f;
+          const float len2 = x * x + y2 + 1.0f;
           const float len = std::sqrt(len2);
-          const float obliquity = std::fmax(std::fabs(den_row[u]) / len, 1e-3f);
-          const float texels2 = depth[u] * depth[u] * len2 * inv_fx2 / obliquity * p.texels_per_m * p.texels_per_m;
+          const float den = std::fmax(std::fabs(den_row[u]), 1e-3f * len);
+          const float texels2 = depth[u] * depth[u] * len2 * len * inv_fx2 * p.texels_per_m * p.texels_per_m / den;
           // Mip level = ceil(log2(texels)) from the float exponent of texels^2.
           int level = 0;
           if (texels2 > 1.0f) {
