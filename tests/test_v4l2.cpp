@@ -1,5 +1,8 @@
 // V4L2 driver parts that need no device: pixel conversion, errno translation, backoff,
 // and clean failures when the devices are absent.
+#include <cstdio>
+#include <cstdlib>
+#include <string>
 #include <vector>
 
 #include "drivers/linux/monotonic_clock.hpp"
@@ -90,4 +93,69 @@ TEST_CASE("v4l2: absent or wrong devices fail with a status, never crash") {
   CHECK(cam.Configure(swba::hal::CameraConfig{}).code() == StatusCode::kFailedPrecondition);
   V4l2StereoCamera no_clock(c, nullptr, nullptr);
   CHECK(no_clock.Open().code() == StatusCode::kInvalidArgument);
+}
+
+// Only in the kernel VM (make test-kernel): vivid (both instances) is unbound while streaming
+// and bound again; the camera must report the loss once, reopen with backoff, and stream.
+TEST_CASE("v4l2: a vanished device is reported, reopened and streams again (vivid unbind)") {
+  const char* sysfs = std::getenv("SWBA_VIVID_SYSFS");
+  const char* left = std::getenv("SWBA_V4L2_LEFT");
+  const char* right = std::getenv("SWBA_V4L2_RIGHT");
+  if (sysfs == nullptr || left == nullptr || right == nullptr) {
+    std::printf("SWBA-SKIP: needs vivid (SWBA_VIVID_SYSFS, SWBA_V4L2_LEFT/RIGHT; make test-kernel)\n");
+    return;
+  }
+  auto write = [&](const char* file, const char* text) {
+    FILE* f = std::fopen((std::string(sysfs) + "/" + file).c_str(), "w");
+    REQUIRE(f != nullptr);
+    std::fputs(text, f);
+    REQUIRE(std::fclose(f) == 0);
+  };
+  MonotonicClock clock;
+  V4l2StereoConfig c;
+  c.left_path = left;
+  c.right_path = right;
+  c.reopen_backoff_initial_ns = 50000000;
+  V4l2StereoCamera cam(c, &clock, nullptr);
+  swba::hal::CameraConfig cc;
+  cc.width = 640;
+  cc.height = 360;
+  cc.fps = 30.0;
+  cc.trigger_mode = swba::hal::TriggerMode::kFreeRunning;
+  REQUIRE_OK(cam.Open());
+  REQUIRE_OK(cam.Configure(cc));
+  REQUIRE_OK(cam.Start());
+  swba::hal::StereoFrame f;
+  for (int i = 0; i < 3; ++i) {
+    REQUIRE_OK(cam.WaitPair(2000000000, &f));
+    REQUIRE_OK(cam.Release(f));
+  }
+  write("unbind", "vivid.0");  // one platform device holds both vivid instances
+  bool lost = false;
+  for (int i = 0; i < 20 && !lost; ++i) {
+    const swba::Status s = cam.WaitPair(500000000, &f);
+    if (s.ok()) REQUIRE_OK(cam.Release(f));
+    lost = s.code() == StatusCode::kDeviceLost;
+  }
+  REQUIRE(lost);
+  CHECK(cam.Stats().device_lost == 1);
+  write("bind", "vivid.0");
+  bool back = false;
+  for (int i = 0; i < 40 && !back; ++i) {
+    const swba::Status s = cam.WaitPair(500000000, &f);
+    if (s.ok()) {
+      back = true;
+      REQUIRE_OK(cam.Release(f));
+    }
+  }
+  REQUIRE(back);
+  CHECK(cam.Stats().device_recovered == 1);
+  CHECK(cam.v4l2_stats().reopen_attempts >= 1);
+  for (int i = 0; i < 3; ++i) {
+    REQUIRE_OK(cam.WaitPair(2000000000, &f));
+    CHECK(f.left_meta.marks == swba::hal::TimestampMarks::kEndOfFrame);
+    REQUIRE_OK(cam.Release(f));
+  }
+  CHECK(cam.v4l2_stats().non_monotonic_stamps == 0);
+  REQUIRE_OK(cam.Stop());
 }

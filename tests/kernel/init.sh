@@ -20,6 +20,7 @@ dev=$(cat $cfg/dev_name)
 sleep 1
 ls -l /dev/video* /dev/gpiochip* 2>&1
 export SWBA_V4L2_LEFT=/dev/video0 SWBA_V4L2_RIGHT=/dev/video1
+export SWBA_VIVID_SYSFS=/sys/bus/platform/drivers/vivid
 export SWBA_GPIO_CHIP=/dev/$chip
 export SWBA_GPIO_SIM_LINE1=/sys/devices/platform/$dev/$chip/sim_gpio1/pull
 echo "swba-vm: gpio-sim chip $chip ($dev), line 1 pull at $SWBA_GPIO_SIM_LINE1"
