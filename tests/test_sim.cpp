@@ -414,3 +414,23 @@ TEST_CASE("sim: no allocation over thousands of pairs with faults") {
   CHECK(pairs > n * 9 / 10);
   std::printf("sim: %d pairs (188x120, faults on) with 0 allocations\n", pairs);
 }
+
+TEST_CASE("sim faults: the device also vanishes and recovers in free-running mode") {
+  SimRigConfig c = SmallConfig();
+  c.render = false;
+  c.faults.vanish_at_pulse = 10;
+  c.faults.vanish_pulses = 4;
+  auto rig = StartedRig(c, false);
+  int lost = 0, ok = 0;
+  for (int i = 0; i < 40; ++i) {
+    StereoFrame f;
+    const swba::Status s = rig->camera().WaitPair(100000000, &f);
+    if (s.code() == StatusCode::kDeviceLost) ++lost;
+    if (!s.ok()) continue;
+    ++ok;
+    REQUIRE_OK(rig->camera().Release(f));
+  }
+  CHECK(lost == 1);
+  CHECK(rig->camera().Stats().device_recovered == 1);
+  CHECK(ok > 20);
+}

@@ -119,7 +119,7 @@ void SimStereoCamera::Expose(std::int64_t trigger_ns, bool triggered) noexcept {
   const int fault_side = r_side < 0.5 ? 0 : 1;
   const double jitter_roll[2] = {r_jitter_l, r_jitter_r};
   const std::int64_t start[2] = {
-      trigger_ns + config_.exposure_delay_ns + (triggered ? 0 : 0),
+      trigger_ns + config_.exposure_delay_ns,
       trigger_ns + config_.exposure_delay_ns + config_.right_extra_delay_ns +
           (triggered ? 0 : config_.free_running_offset_ns)};
   const std::int64_t mid_ns = start[0] + config_.exposure_ns / 2;
@@ -250,21 +250,7 @@ Status SimStereoCamera::WaitPair(std::int64_t timeout_ns, hal::StereoFrame* out)
         const bool record = !(r_record < f.lost_pulse_record);
         if (!record) ++injected_.lost_pulse_records;
         const hal::TriggerPulse pulse = trigger_->Issue(record);
-        if (f.vanish_at_pulse >= 0 && index == static_cast<std::uint64_t>(f.vanish_at_pulse)) {
-          // The device disappears: everything in flight is lost, the driver reports it once.
-          device_gone_ = true;
-          device_back_ns_ = pulse.time_ns + f.vanish_pulses * period_ns_;
-          ++injected_.vanished;
-          ++stats_.device_lost;
-          Flush();
-          for (int s = 0; s < 2; ++s) {
-            for (int i = 0; i < pool_.slots(); ++i) {
-              if (pool_.GetState(s, i) != FramePool::State::kHeld) pool_.Free(s, i);
-            }
-          }
-          report_device_lost_ = true;
-          continue;
-        }
+        if (Vanish(index, pulse.time_ns)) continue;
         if (device_gone_) break;
         if (r_missed < f.missed_pulse) {
           ++injected_.missed_pulses;
@@ -273,10 +259,14 @@ Status SimStereoCamera::WaitPair(std::int64_t timeout_ns, hal::StereoFrame* out)
         }
         break;
       }
-      case 1:
-        Expose(next_free_frame_ns_, false);
+      case 1: {
+        // Free-running: frame times play the role of pulses for the vanish fault.
+        const std::int64_t t = next_free_frame_ns_;
         next_free_frame_ns_ += period_ns_;
+        if (Vanish(pulses_seen_++, t)) continue;
+        Expose(t, false);
         break;
+      }
       case 2:
       case 3: {
         const int s = event - 2;
@@ -309,6 +299,24 @@ Status SimStereoCamera::WaitPair(std::int64_t timeout_ns, hal::StereoFrame* out)
     }
     sync_.Advance(clock_->NowNs());
   }
+}
+
+bool SimStereoCamera::Vanish(std::uint64_t index, std::int64_t t_ns) noexcept {
+  const SimFaults& f = config_.faults;
+  if (f.vanish_at_pulse < 0 || index != static_cast<std::uint64_t>(f.vanish_at_pulse)) return false;
+  // The device disappears: everything in flight is lost, the driver reports it once.
+  device_gone_ = true;
+  device_back_ns_ = t_ns + f.vanish_pulses * period_ns_;
+  ++injected_.vanished;
+  ++stats_.device_lost;
+  Flush();
+  for (int s = 0; s < 2; ++s) {
+    for (int i = 0; i < pool_.slots(); ++i) {
+      if (pool_.GetState(s, i) != FramePool::State::kHeld) pool_.Free(s, i);
+    }
+  }
+  report_device_lost_ = true;
+  return true;
 }
 
 bool SimStereoCamera::HeldSlots(const hal::StereoFrame& frame, int* left_slot) const noexcept {

@@ -117,6 +117,8 @@ class SimStereoCamera final : public hal::StereoCamera {
   double Roll() noexcept;
   void Expose(std::int64_t trigger_ns, bool triggered) noexcept;
   void Flush() noexcept;
+  // Applies the vanish fault at pulse (or free-running frame) `index`; true when it fired.
+  bool Vanish(std::uint64_t index, std::int64_t t_ns) noexcept;
   bool TakePair(hal::StereoFrame* out) noexcept;
   bool HeldSlots(const hal::StereoFrame& frame, int* left_slot) const noexcept;
 
