@@ -454,7 +454,7 @@ TEMPLATE_TEST_CASE("contract trigger: pulses are numbered and spaced, stop stops
   CHECK(p.sequence == 0);
 }
 
-TEMPLATE_TEST_CASE("contract gpio input: edges alternate with increasing stamps; timeouts", "[contract]",
+TEMPLATE_TEST_CASE("contract gpio input: edges alternate with increasing stamps, and time out", "[contract]",
                    GPIO_IMPLEMENTATIONS) {
   CONTRACT_SETUP(fx);
   swba::hal::GpioEdgeEvent e{}, prev{};

@@ -44,7 +44,7 @@ void OpenAndStart(DatasetReplay& replay) {
 
 }  // namespace
 
-TEST_CASE("replay: EuRoC micro yields all 95 pairs with the csv stamps; 4 missing files reported") {
+TEST_CASE("replay: EuRoC micro yields all 95 pairs with the csv stamps, 4 missing files reported") {
   SWBA_REQUIRE_DATA(Euroc());
   ReplayConfig c;
   c.kind = DatasetKind::kEuroc;

@@ -177,7 +177,7 @@ TEST_CASE("sim: ground truth poses follow the corridor at 1 m/s and observations
   CHECK(w.DurationS() == Approx(3 * lap));
 }
 
-TEST_CASE("sim: every scenario renders trackable texture; the textureless stretch does not") {
+TEST_CASE("sim: every scenario renders trackable texture, the textureless stretch does not") {
   const SimScenario all[] = {SimScenario::kCorridorLoop, SimScenario::kOutdoorDrive,
                              SimScenario::kAggressiveRotation, SimScenario::kPureRotation,
                              SimScenario::kTextureless};

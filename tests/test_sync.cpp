@@ -287,7 +287,7 @@ TEST_CASE("sync: one side delayed by a whole frame still pairs correctly") {
   CheckAccounting(h);
 }
 
-TEST_CASE("sync: missing pulse records are sequence gaps; frames then unmatched") {
+TEST_CASE("sync: missing pulse records are sequence gaps, frames then unmatched") {
   Harness h;
   h.Frame(0);
   // Pulse 1's record is lost (ring overrun): its frames have no pulse.
