@@ -56,7 +56,7 @@ sanitize:
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest $(CTEST_FLAGS) -j $(JOBS)
 
 clean:
-	rm -rf build build-arm64 build-armhf build-sanitize build*.configure.log out
+	rm -rf build build-arm64 build-armhf build-sanitize build-kernel build*.configure.log out
 
 # The HAL contract suite on the kernel's vivid + gpio-sim in a qemu VM (see tests/kernel/run.sh).
 .PHONY: test-kernel

@@ -92,7 +92,7 @@ TEST_CASE("alloc guard: catches the malloc family, including malloc inside the C
   CHECK(total == 5);
 }
 
-TEST_CASE("alloc guard: catches Eigen dynamic matrices; fixed-size ones are free") {
+TEST_CASE("alloc guard: catches Eigen dynamic matrices, fixed-size ones are free") {
   ag::NoAllocScope scope;
   Eigen::Matrix<double, 6, 6> fixed = Eigen::Matrix<double, 6, 6>::Identity();
   Escape(&fixed);
