@@ -135,7 +135,13 @@ int main(int argc, char** argv) {
     const FrameResult r = est->ProcessFrame(*obs);
     const auto t1 = std::chrono::steady_clock::now();
     (void)rig->camera().Release(f);
-    if (r.quality == PoseQuality::kDegraded) ++degraded;
+    if (r.quality == PoseQuality::kDegraded) {
+      ++degraded;
+      if (!quiet) {
+        std::printf("frame %5d degraded: %u inliers of %zu observations (motion-model pose)\n", done,
+                    r.tracked, obs->observations.size());
+      }
+    }
     frame_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
     if (have_gt) {
       est_poses.push_back(r.T_wc);
