@@ -26,6 +26,8 @@
 namespace swba {
 
 namespace {
+// Eigen::Index is 32-bit on armhf: block offsets from uint32 counters go through this.
+inline Eigen::Index Off6(std::uint32_t k) { return 6 * static_cast<Eigen::Index>(k); }
 using Mat63 = Eigen::Matrix<double, 6, 3>;
 using Mat33 = Eigen::Matrix<double, 3, 3>;
 using RowJ = Eigen::Matrix<double, 3, 6>;
@@ -139,10 +141,10 @@ bool BaSolver::CostOf(const BaProblem& p, const SE3* poses, const Vec3* landmark
     double quad = 0.0, lin = 0.0;
     for (std::uint32_t k = 0; k < pr.num_poses; ++k) {
       const Vec6 dk = (poses[pr.pose_index[k]] * pr.linearization_point[k].Inverse()).Log();
-      lin += b.segment<6>(6 * k).dot(dk);
+      lin += b.segment<6>(Off6(k)).dot(dk);
       for (std::uint32_t l = 0; l < pr.num_poses; ++l) {
         const Vec6 dl = (poses[pr.pose_index[l]] * pr.linearization_point[l].Inverse()).Log();
-        quad += dk.dot(H.block<6, 6>(6 * k, 6 * l) * dl);
+        quad += dk.dot(H.block<6, 6>(Off6(k), Off6(l)) * dl);
       }
     }
     cost += 0.5 * quad + lin;
@@ -250,18 +252,18 @@ bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
     double quad = 0.0, lin = 0.0;
     for (std::uint32_t k = 0; k < pr.num_poses; ++k) {
       const std::uint32_t pk = pr.pose_index[k];
-      Vec6 grad = b.segment<6>(6 * k);
+      Vec6 grad = b.segment<6>(Off6(k));
       const Vec6 dk = (p.poses[pk] * pr.linearization_point[k].Inverse()).Log();
-      lin += b.segment<6>(6 * k).dot(dk);
+      lin += b.segment<6>(Off6(k)).dot(dk);
       for (std::uint32_t l = 0; l < pr.num_poses; ++l) {
         const Vec6 dl = (p.poses[pr.pose_index[l]] * pr.linearization_point[l].Inverse()).Log();
-        const Vec6 Hdl = H.block<6, 6>(6 * k, 6 * l) * dl;
+        const Vec6 Hdl = H.block<6, 6>(Off6(k), Off6(l)) * dl;
         grad += Hdl;
         quad += dk.dot(Hdl);
       }
       if (p.pose_fixed[pk] == 0) {
         g_p_[pk] += grad;
-        U_[pk] += H.block<6, 6>(6 * k, 6 * k);
+        U_[pk] += H.block<6, 6>(Off6(k), Off6(k));
       }
     }
     cost += 0.5 * quad + lin;
@@ -347,7 +349,7 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
       for (std::uint32_t l = 0; l < pr.num_poses; ++l) {
         const int bl = block_[pr.pose_index[l]];
         if (bl < 0 || l == k || bl < bk) continue;
-        S.block<6, 6>(6 * bk, 6 * bl) += H.block<6, 6>(6 * k, 6 * l);
+        S.block<6, 6>(6 * bk, 6 * bl) += H.block<6, 6>(Off6(k), Off6(l));
       }
     }
   }

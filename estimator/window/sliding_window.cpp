@@ -343,9 +343,9 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
     Eigen::Map<const Eigen::VectorXd> bp(prior_b_, m);
     for (std::uint32_t k = 0; k < prior_n_; ++k) {
       const int ik = 6 * static_cast<int>(prior_index_[k]);
-      b.segment<6>(ik) += bp.segment<6>(6 * k);  // dx = 0 at the FEJ points
+      b.segment<6>(ik) += bp.segment<6>(6 * static_cast<int>(k));  // dx = 0 at the FEJ points
       for (std::uint32_t l = 0; l < prior_n_; ++l) {
-        H.block<6, 6>(ik, 6 * static_cast<int>(prior_index_[l])) += Hp.block<6, 6>(6 * k, 6 * l);
+        H.block<6, 6>(ik, 6 * static_cast<int>(prior_index_[l])) += Hp.block<6, 6>(6 * static_cast<int>(k), 6 * static_cast<int>(l));
       }
     }
   }
