@@ -50,6 +50,7 @@ build-armhf:
 sanitize:
 	@tools/install_deps.sh sanitize
 	@cmake -S . -B build-sanitize -DSWBA_SANITIZE=address,undefined -DCMAKE_BUILD_TYPE=Debug \
+	  -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" -DCMAKE_C_FLAGS_DEBUG="-O1 -g" \
 	  -DSWBA_BUILD_TOOLS=OFF > build-sanitize.configure.log 2>&1 || (cat build-sanitize.configure.log; exit 1)
 	cmake --build build-sanitize -j $(JOBS)
 	cd build-sanitize && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
