@@ -9,7 +9,8 @@ tools/install_deps.sh host kernel
 kver=${SWBA_KERNEL_VERSION:-$(ls /boot/vmlinuz-* | sed 's|/boot/vmlinuz-||' | sort -V | tail -1)}
 out=$root/build-kernel
 echo "swba: kernel $kver, build in $out"
-cmake -S . -B "$out" -DSWBA_KERNEL_TEST=ON -DSWBA_BUILD_TOOLS=ON > "$out.configure.log" 2>&1 || { cat "$out.configure.log"; exit 1; }
+# Portable x86-64: the VM CPU (qemu TCG) has no AVX2, so no host SIMD flags here.
+cmake -S . -B "$out" -DSWBA_KERNEL_TEST=ON -DSWBA_BUILD_TOOLS=ON -DSWBA_PORTABLE=ON > "$out.configure.log" 2>&1 || { cat "$out.configure.log"; exit 1; }
 cmake --build "$out" --target swba_kernel_contract -j "${JOBS:-2}"
 tests/kernel/build_modules.sh "$kver" "$out/modules"
 
