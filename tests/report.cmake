@@ -1,0 +1,2 @@
+# Tests of firmware_like/report: trajectory metrics, the run report and the SVG writer.
+swba_add_test(test_report SOURCES test_report_svg.cpp LIBS swba_report)
