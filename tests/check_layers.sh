@@ -29,10 +29,10 @@ for layer in common estimator hal drivers firmware_like tools tests; do
 done
 # Product code: no exceptions, no RTTI. The one exception boundary around cv::FileStorage
 # is listed here by name.
-allow='estimator/camera/calibration_yaml.cpp'
+allow='estimator/camera/calibration_yaml.cpp firmware_like/app/config_tree_yaml.cpp'
 for layer in common estimator hal drivers firmware_like; do
   for f in $(src "$layer"); do
-    [ "$f" = "$allow" ] && continue
+    case " $allow " in *" $f "*) continue ;; esac
     grep -nE '(^|[^_[:alnum:]])(throw|try|catch)([^_[:alnum:]]|$)|dynamic_cast|typeid' "$f" | grep -vE '^\s*[0-9]+:\s*//' && bad "$f: exceptions/RTTI in product code"
   done
 done

@@ -1,0 +1,153 @@
+// App: the on-board program's three phases, as embedded code is written.
+//
+//   Init  reads nothing but its AppConfig, constructs the board's drivers, the front-end,
+//         the estimator (one arena), the per-frame record buffer and the output files:
+//         every allocation of the program happens here. Optionally mlockall.
+//   Arm   starts the devices (trigger, then cameras), then forbids the heap: from here on
+//         an allocation is counted as a violation by the allocation guard.
+//   Run   the real-time loop, one frame per iteration:
+//           WaitPair -> late? drop : front-end -> estimator (deadline = budget left) ->
+//           pose out (TUM line + frames.csv) -> health line at its rate
+//         until max_frames, the end of a recording, or the stop flag (SIGINT/SIGTERM).
+//   Shutdown  stops the trigger, drains the frames already exposed, stops the cameras,
+//         flushes the files, allows the heap again.
+//
+// Deadlines: each frame has `budget` (default the frame period). A frame older than the
+// budget when it arrives is dropped with a counter instead of queueing (no latency
+// build-up); the solver gets what is left after the front-end; a frame that ends over
+// budget is a deadline miss. Recovery: after `reinit_after_degraded` degraded frames in a
+// row the map is re-initialised at the last pose; degraded poses are still published.
+#pragma once
+
+#include <csignal>
+#include <cstdint>
+#include <cstdio>
+
+#include "common/status.hpp"
+#include "estimator/core/arena.hpp"
+#include "estimator/core/observation.hpp"
+#include "estimator/frontend/frontend.hpp"
+#include "estimator/window/sliding_window.hpp"
+#include "firmware_like/app/board.hpp"
+#include "firmware_like/app/config.hpp"
+#include "firmware_like/app/static_slot.hpp"
+
+namespace swba::app {
+
+enum class FrameQuality : std::uint8_t { kGood, kDegraded, kInitial };
+const char* FrameQualityName(FrameQuality q) noexcept;
+
+// One processed frame, as recorded for the report.
+struct FrameRecord {
+  std::int64_t t_ns = 0;       // left image stamp [ns]
+  SE3 T_wc;                    // estimated left camera -> world
+  SE3 T_wc_truth;              // ground truth, when has_truth
+  bool has_truth = false;
+  bool keyframe = false;
+  FrameQuality quality = FrameQuality::kInitial;
+  std::uint32_t tracked = 0;   // inlier observations of the map
+  std::uint32_t observations = 0;
+  float frontend_ms = 0.0f;    // [ms] wall time
+  float estimator_ms = 0.0f;   // [ms]
+  float total_ms = 0.0f;       // [ms] from WaitPair's return to the pose written
+  float age_ms = 0.0f;         // [ms] frame age when taken (board clock)
+};
+
+struct LoopHealth {
+  std::uint64_t pairs = 0;              // pairs WaitPair delivered
+  std::uint64_t frames = 0;             // processed and published
+  std::uint64_t dropped_late = 0;       // older than the budget on arrival: dropped, not queued
+  std::uint64_t deadline_misses = 0;    // processed, but over the budget
+  std::uint64_t degraded = 0;           // published as motion-model poses
+  std::uint64_t reinitialisations = 0;  // map re-initialised after tracking loss
+  std::uint64_t timeouts = 0;           // WaitPair timed out
+  std::uint64_t device_lost = 0;        // WaitPair: a camera vanished (the driver reopens it)
+  std::uint64_t camera_errors = 0;      // other WaitPair errors (sync, decode)
+  std::uint64_t camera_restarts = 0;    // Stop/Start after max_consecutive_errors in a row
+  std::uint64_t frontend_errors = 0;    // bad images (black, saturated, flat, wrong size)
+  std::uint64_t records_full = 0;       // frames not recorded for the report (buffer full)
+  std::uint64_t drained = 0;            // frames processed after the stop request
+  double frontend_ms_max = 0.0, estimator_ms_max = 0.0, total_ms_max = 0.0;  // [ms]
+};
+
+enum class RunEnd : std::uint8_t { kMaxFrames, kEndOfData, kStopRequested };
+const char* RunEndName(RunEnd e) noexcept;
+
+class App {
+ public:
+  // Called after every published frame (tests: inject stalls, raise signals; tools: progress).
+  using FrameHook = void (*)(void* ctx, App& app, const FrameRecord& record);
+
+  App() noexcept = default;
+  App(const App&) = delete;
+  App& operator=(const App&) = delete;
+  ~App();
+
+  // Everything that allocates. `config` is copied. On error nothing runs; `error` (if
+  // given) holds the full text.
+  Status Init(const AppConfig& config, ConfigError* error = nullptr) noexcept;
+  Status Arm() noexcept;
+  // Runs until the end (see RunEnd). Never returns an error for bad input: that is counted.
+  RunEnd Run(const volatile std::sig_atomic_t* stop_flag = nullptr) noexcept;
+  // Stops, drains, flushes. Safe to call twice.
+  Status Shutdown() noexcept;
+
+  void SetFrameHook(FrameHook hook, void* ctx) noexcept {
+    hook_ = hook;
+    hook_ctx_ = ctx;
+  }
+
+  const AppConfig& config() const noexcept { return config_; }
+  Board& board() noexcept { return *board_; }
+  const LoopHealth& health() const noexcept { return health_; }
+  const WindowHealth& estimator_health() const noexcept { return est_->health(); }
+  const frontend::FrontendHealth& frontend_health() const noexcept { return fe_->health(); }
+  const FrameRecord* records() const noexcept { return records_; }
+  std::size_t record_count() const noexcept { return record_count_; }
+  // Heap allocations and guard violations since Arm.
+  std::uint64_t allocations_after_init() const noexcept;
+  std::uint64_t violations_after_init() const noexcept;
+  // Bytes taken at Init: estimator arena, records (the front-end reports its own).
+  std::size_t arena_bytes() const noexcept { return arena_bytes_; }
+  bool memory_locked() const noexcept { return memory_locked_; }
+  bool realtime_scheduling() const noexcept { return realtime_scheduling_; }
+  double budget_ms() const noexcept { return config_.BudgetMs(); }
+  // Writes the health line (one line, key=value) into `out`.
+  void FormatHealth(char* out, std::size_t n) const noexcept;
+
+ private:
+  void ProcessPair(const hal::StereoFrame& f, bool draining) noexcept;
+  void Publish(const FrameRecord& r) noexcept;
+  void Log(const char* fmt, ...) noexcept __attribute__((format(printf, 2, 3)));
+
+  AppConfig config_;
+  Board* board_ = nullptr;
+  StaticSlot<frontend::StereoFrontend> fe_;
+  StaticSlot<SlidingWindowEstimator> est_;
+  StaticSlot<FrameObservations> obs_;
+  unsigned char* arena_memory_ = nullptr;
+  std::size_t arena_bytes_ = 0;
+  StaticSlot<Arena> arena_;
+  FrameRecord* records_ = nullptr;
+  std::size_t record_capacity_ = 0, record_count_ = 0;
+  SE3 T_rect_raw_;  // raw left camera coords -> rectified left coords (front-end's rotation)
+  std::FILE* tum_ = nullptr;
+  std::FILE* frames_csv_ = nullptr;
+  std::FILE* log_ = nullptr;  // progress and health lines (stdout, or stderr when stdout has the trajectory)
+  LoopHealth health_;
+  FrameHook hook_ = nullptr;
+  void* hook_ctx_ = nullptr;
+  std::uint64_t allocs_at_arm_ = 0, violations_at_arm_ = 0, allocs_at_stop_ = 0, violations_at_stop_ = 0;
+  std::int64_t wall_start_ns_ = 0;
+  std::int64_t next_health_ns_ = 0, next_progress_ns_ = 0, first_stamp_ns_ = -1;
+  std::uint32_t degraded_run_ = 0, error_run_ = 0;
+  std::uint64_t frame_index_ = 0;
+  double path_m_ = 0.0;
+  Vec3 last_truth_position_ = Vec3::Zero();
+  bool have_last_truth_ = false;
+  bool initialised_ = false, armed_ = false, started_ = false, shut_down_ = false;
+  bool memory_locked_ = false, realtime_scheduling_ = false;
+  bool first_frame_ = true;
+};
+
+}  // namespace swba::app

@@ -1,0 +1,171 @@
+// Board "replay": a recorded EuRoC (ASL) or KITTI odometry sequence played through the
+// same loop. Its clock is virtual: it follows the recording's stamps, plus the processing
+// time the loop charges, so frame dropping behaves as it would on the board at that rate.
+// With loop.realtime the frames are also paced against the wall clock.
+#include <time.h>
+
+#include <cstdio>
+
+#include "drivers/replay/dataset_replay.hpp"
+#include "firmware_like/app/text.hpp"
+#include "firmware_like/app/board.hpp"
+#include "firmware_like/app/static_slot.hpp"
+
+namespace swba::app {
+namespace {
+
+class VirtualClock final : public hal::Clock {
+ public:
+  std::int64_t NowNs() const noexcept override { return now_ns_; }
+  void AtLeast(std::int64_t t) noexcept {
+    if (t > now_ns_) now_ns_ = t;
+  }
+  void Advance(std::int64_t dt) noexcept {
+    if (dt > 0) now_ns_ += dt;
+  }
+
+ private:
+  std::int64_t now_ns_ = 0;
+};
+
+std::int64_t WallNs() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+// The dataset as a camera whose WaitPair moves the virtual clock (and paces, when asked).
+class PacedReplay final : public hal::StereoCamera {
+ public:
+  void Bind(drivers::DatasetReplay* replay, VirtualClock* clock, bool realtime) noexcept {
+    replay_ = replay;
+    clock_ = clock;
+    realtime_ = realtime;
+  }
+  Status Open() noexcept override { return replay_->Open(); }
+  Status Configure(const hal::CameraConfig& c) noexcept override { return replay_->Configure(c); }
+  Status Start() noexcept override { return replay_->Start(); }
+  Status Stop() noexcept override { return replay_->Stop(); }
+  void Close() noexcept override { replay_->Close(); }
+  Status WaitPair(std::int64_t timeout_ns, hal::StereoFrame* out) noexcept override {
+    const Status s = replay_->WaitPair(timeout_ns, out);
+    if (!s.ok()) return s;
+    const std::int64_t stamp = out->left_meta.timestamp_ns;
+    if (realtime_) {
+      if (first_stamp_ < 0) {
+        first_stamp_ = stamp;
+        wall_start_ = WallNs();
+      }
+      const std::int64_t due = wall_start_ + (stamp - first_stamp_);
+      const std::int64_t wait = due - WallNs();
+      if (wait > 0) {
+        timespec ts{static_cast<time_t>(wait / 1000000000LL), static_cast<long>(wait % 1000000000LL)};
+        nanosleep(&ts, nullptr);
+      }
+    }
+    clock_->AtLeast(stamp);
+    return s;
+  }
+  Status Release(const hal::StereoFrame& f) noexcept override { return replay_->Release(f); }
+  hal::CameraStats Stats() const noexcept override { return replay_->Stats(); }
+  hal::CameraConfig Config() const noexcept override { return replay_->Config(); }
+
+ private:
+  drivers::DatasetReplay* replay_ = nullptr;
+  VirtualClock* clock_ = nullptr;
+  bool realtime_ = false;
+  std::int64_t first_stamp_ = -1;
+  std::int64_t wall_start_ = 0;
+};
+
+SE3 FromRowMajor(const double m[16]) noexcept {
+  Mat3 R;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) R(i, j) = m[4 * i + j];
+  }
+  return SE3(SO3::FromMatrix(R), Vec3(m[3], m[7], m[11]));
+}
+
+class ReplayBoardImpl final : public Board {
+ public:
+  const char* name() const noexcept override { return "replay"; }
+
+  Status Init(const AppConfig& config) noexcept override {
+    const ReplayBoardConfig& rc = config.replay;
+    drivers::ReplayConfig c;
+    c.kind = rc.kitti ? drivers::DatasetKind::kKitti : drivers::DatasetKind::kEuroc;
+    c.root = rc.root;
+    c.kitti_rate_hz = rc.kitti_rate_hz;
+    FormatTo(gt_path_, sizeof(gt_path_), "%s", rc.ground_truth);
+    if (gt_path_[0] == '\0' && !rc.kitti) {
+      // The layout of ../shared/data: the OpenVINS ground truth beside mav0/.
+      FormatTo(gt_path_, sizeof(gt_path_), "%s/groundtruth_openvins/V1_01_easy.txt", rc.root);
+      std::FILE* probe = std::fopen(gt_path_, "r");
+      if (probe == nullptr) gt_path_[0] = '\0';
+      else std::fclose(probe);
+    }
+    c.ground_truth_path = gt_path_[0] != '\0' ? gt_path_ : nullptr;
+    drivers::DatasetReplay& replay = replay_.Emplace(c);
+    replay_ptr_ = &replay;
+    paced_.Bind(&replay, &clock_, config.loop.realtime);
+    SWBA_RETURN_IF_ERROR(replay.Open());
+    SWBA_RETURN_IF_ERROR(replay.Configure(replay.NativeConfig()));
+    if (config.calibration.source == CalibrationSource::kBoard) {
+      char a[300], b[300];
+      if (rc.kitti) {
+        FormatTo(a, sizeof(a), "%s/calib.txt", rc.root);
+        SWBA_RETURN_IF_ERROR(LoadKittiCalibration(a, replay.calibration().width, replay.calibration().height,
+                                                  &calibration_));
+      } else {
+        FormatTo(a, sizeof(a), "%s/mav0/cam0/sensor.yaml", rc.root);
+        FormatTo(b, sizeof(b), "%s/mav0/cam1/sensor.yaml", rc.root);
+        SWBA_RETURN_IF_ERROR(LoadEurocStereoCalibration(a, b, &calibration_));
+      }
+    } else {
+      calibration_ = config.calibration.inline_calibration;
+    }
+    if (calibration_.rate_hz <= 0.0) calibration_.rate_hz = replay.calibration().rate_hz;
+    T_bs_left_ = FromRowMajor(replay.calibration().t_bs_left);
+    FormatTo(description_, sizeof(description_), "replay: %s %s, %zu pairs, %dx%d%s%s",
+                  rc.kitti ? "KITTI" : "EuRoC", rc.root, replay.pair_count(), replay.calibration().width,
+                  replay.calibration().height, replay.ground_truth_count() > 0 ? ", ground truth " : ", no ground truth",
+                  replay.ground_truth_count() > 0 ? (rc.kitti ? "poses.txt" : gt_path_) : "");
+    return Status::Ok();
+  }
+  Status Start() noexcept override { return replay_ptr_->Start(); }
+  void StopTrigger() noexcept override {}
+  Status Stop() noexcept override { return replay_ptr_->Stop(); }
+  hal::StereoCamera& camera() noexcept override { return paced_; }
+  const hal::Clock& clock() const noexcept override { return clock_; }
+  bool virtual_time() const noexcept override { return true; }
+  void ChargeProcessing(std::int64_t ns) noexcept override { clock_.Advance(ns); }
+  const StereoCalibration& calibration() const noexcept override { return calibration_; }
+  bool GroundTruth(const hal::StereoFrame& frame, SE3* T_wc) const noexcept override {
+    drivers::GroundTruthPose p;
+    if (!replay_ptr_->GroundTruthAt(frame.left_meta.timestamp_ns, 5000000, &p).ok()) return false;
+    const Quat q(p.orientation_xyzw[3], p.orientation_xyzw[0], p.orientation_xyzw[1], p.orientation_xyzw[2]);
+    const SE3 T(SO3::FromQuaternion(q.normalized()), Vec3(p.position_m[0], p.position_m[1], p.position_m[2]));
+    // EuRoC stores the body (IMU) pose: the left camera is body * T_BS(cam0).
+    *T_wc = replay_ptr_->ground_truth_frame() == drivers::GroundTruthFrame::kBody ? T * T_bs_left_ : T;
+    return true;
+  }
+  const char* description() const noexcept override { return description_; }
+
+ private:
+  StaticSlot<drivers::DatasetReplay> replay_;
+  drivers::DatasetReplay* replay_ptr_ = nullptr;
+  PacedReplay paced_;
+  VirtualClock clock_;
+  StereoCalibration calibration_;
+  SE3 T_bs_left_;
+  char gt_path_[300] = {};
+  char description_[400] = {};
+};
+
+ReplayBoardImpl g_replay_board;
+
+}  // namespace
+
+Board* ReplayBoard() noexcept { return &g_replay_board; }
+
+}  // namespace swba::app

@@ -1,0 +1,503 @@
+#include "firmware_like/app/config.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <cstring>
+
+#include "estimator/core/capacities.hpp"
+#include "estimator/frontend/image_ops.hpp"
+#include "firmware_like/app/text.hpp"
+
+namespace swba::app {
+
+const char* BoardName(BoardKind kind) noexcept {
+  switch (kind) {
+    case BoardKind::kSim: return "sim";
+    case BoardKind::kReplay: return "replay";
+    case BoardKind::kLinux: return "linux";
+  }
+  return "?";
+}
+
+namespace {
+
+// Reads typed values out of the tree; the first problem is kept (with its full text) and
+// every later call is a no-op, so a parser reads as a flat list of keys.
+class Reader {
+ public:
+  Reader(const ConfigTree& tree, ConfigError* error) : tree_(tree), error_(error) {}
+  const Status& status() const { return status_; }
+
+  void Number(const char* key, double lo, double hi, double* out) {
+    const ConfigEntry* e = Scalar(key);
+    if (e == nullptr) return;
+    const double v = e->numbers[0];
+    if (!std::isfinite(v) || v < lo || v > hi) {
+      Fail(Status(StatusCode::kOutOfRange, "out of range", key), e, "a number in [%g, %g]", lo, hi);
+      return;
+    }
+    *out = v;
+  }
+  template <typename T>
+  void Integer(const char* key, double lo, double hi, T* out) {
+    const ConfigEntry* e = Scalar(key);
+    if (e == nullptr) return;
+    const double v = e->numbers[0];
+    if (!std::isfinite(v) || v != std::floor(v) || v < lo || v > hi) {
+      Fail(Status(StatusCode::kOutOfRange, "out of range", key), e, "an integer in [%.0f, %.0f]", lo, hi);
+      return;
+    }
+    *out = static_cast<T>(v);
+  }
+  void Bool(const char* key, bool* out) {
+    const ConfigEntry* e = Find(key);
+    if (e == nullptr) return;
+    if (e->kind == ConfigEntry::Kind::kText) {
+      if (std::strcmp(e->text, "true") == 0) { *out = true; return; }
+      if (std::strcmp(e->text, "false") == 0) { *out = false; return; }
+    } else if (!e->is_sequence && e->count == 1 && (e->numbers[0] == 0.0 || e->numbers[0] == 1.0)) {
+      *out = e->numbers[0] != 0.0;
+      return;
+    }
+    Fail(Status(StatusCode::kInvalidArgument, "not a boolean", key), e, "true, false, 1 or 0");
+  }
+  // One of `names` (null-terminated list); *out = its index.
+  template <typename T>
+  void Choice(const char* key, const char* const* names, T* out) {
+    const ConfigEntry* e = Find(key);
+    if (e == nullptr) return;
+    char allowed[200] = {};
+    std::size_t used = 0;
+    for (int i = 0; names[i] != nullptr; ++i) {
+      if (e->kind == ConfigEntry::Kind::kText && std::strcmp(e->text, names[i]) == 0) {
+        *out = static_cast<T>(i);
+        return;
+      }
+      const int w = std::snprintf(allowed + used, sizeof(allowed) - used, "%s%s", i ? ", " : "", names[i]);
+      if (w > 0) used = std::min(sizeof(allowed) - 1, used + static_cast<std::size_t>(w));
+    }
+    Fail(Status(StatusCode::kInvalidArgument, "not one of the allowed values", key), e, "%s", allowed);
+  }
+  void Text(const char* key, char* out, std::size_t n) {
+    const ConfigEntry* e = Find(key);
+    if (e == nullptr) return;
+    if (e->kind != ConfigEntry::Kind::kText) {
+      Fail(Status(StatusCode::kInvalidArgument, "must be text", key), e, "a path or a name");
+      return;
+    }
+    if (std::strlen(e->text) >= n) {
+      Fail(Status(StatusCode::kOutOfRange, "too long", key), e, "at most %.0f characters", static_cast<double>(n - 1));
+      return;
+    }
+    FormatTo(out, n, "%s", e->text);
+  }
+  // Exactly `n` finite numbers (a nested list is flattened row by row).
+  bool Numbers(const char* key, std::uint32_t n, double* out) {
+    const ConfigEntry* e = Find(key);
+    if (e == nullptr) return false;
+    if (e->kind != ConfigEntry::Kind::kNumbers || e->count != n) {
+      Fail(Status(StatusCode::kInvalidArgument, "wrong number of elements", key), e, "a list of %.0f numbers",
+           static_cast<double>(n));
+      return false;
+    }
+    for (std::uint32_t i = 0; i < n; ++i) {
+      if (!std::isfinite(e->numbers[i])) {
+        Fail(Status(StatusCode::kInvalidArgument, "must be finite", key, static_cast<int>(i)), e, "finite numbers");
+        return false;
+      }
+      out[i] = e->numbers[i];
+    }
+    return true;
+  }
+  bool Has(const char* key) const {
+    for (std::size_t i = 0; i < tree_.size(); ++i) {
+      if (std::strcmp(tree_.entry(i).key, key) == 0) return true;
+    }
+    return false;
+  }
+  void Fail(const Status& s, const ConfigEntry* e, const char* allowed_fmt, ...) __attribute__((format(printf, 4, 5))) {
+    if (!status_.ok()) return;
+    status_ = s;
+    if (error_ == nullptr) return;
+    char value[96] = "";
+    if (e != nullptr) {
+      if (e->kind == ConfigEntry::Kind::kText) {
+        FormatTo(value, sizeof(value), " = '%.80s'", e->text);
+      } else if (e->count == 1 && !e->is_sequence) {
+        FormatTo(value, sizeof(value), " = %g", e->numbers[0]);
+      } else {
+        FormatTo(value, sizeof(value), " = [%u numbers]", e->count);
+      }
+    }
+    char allowed[256] = "";
+    va_list args;
+    va_start(args, allowed_fmt);
+    std::vsnprintf(allowed, sizeof(allowed), allowed_fmt, args);
+    va_end(args);
+    FormatTo(error_->text, sizeof(error_->text), "%s: %s%s: %s (allowed: %s)", tree_.path(),
+                  s.key() != nullptr ? s.key() : "?", value, s.message(), allowed);
+  }
+  void FailPlain(const Status& s, const char* text) {
+    if (!status_.ok()) return;
+    status_ = s;
+    if (error_ != nullptr) {
+      FormatTo(error_->text, sizeof(error_->text), "%s: %s%s%s", tree_.path(), s.key() ? s.key() : "",
+                    s.key() ? ": " : "", text);
+    }
+  }
+
+ private:
+  const ConfigEntry* Find(const char* key) {
+    if (!status_.ok()) return nullptr;
+    return tree_.Find(key);
+  }
+  const ConfigEntry* Scalar(const char* key) {
+    const ConfigEntry* e = Find(key);
+    if (e == nullptr) return nullptr;
+    if (e->kind != ConfigEntry::Kind::kNumbers || e->is_sequence || e->count != 1) {
+      Fail(Status(StatusCode::kInvalidArgument, "must be a single number", key), e, "one number");
+      return nullptr;
+    }
+    return e;
+  }
+
+  const ConfigTree& tree_;
+  ConfigError* error_;
+  Status status_;
+};
+
+constexpr double kMaxU32 = 4294967295.0;
+
+// A 4x4 row-major rigid transform; the rotation is projected on SO(3) when it is one to
+// within 1e-3 (files round to a few digits), else refused.
+bool ToSE3(const double m[16], SE3* out) {
+  Mat3 R;
+  Vec3 t;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) R(i, j) = m[4 * i + j];
+    t(i) = m[4 * i + 3];
+  }
+  if (std::abs(m[12]) > 1e-9 || std::abs(m[13]) > 1e-9 || std::abs(m[14]) > 1e-9 || std::abs(m[15] - 1.0) > 1e-9) {
+    return false;
+  }
+  if ((R.transpose() * R - Mat3::Identity()).norm() > 1e-3 || R.determinant() < 0.0) return false;
+  *out = SE3(SO3::FromMatrix(R), t);
+  return true;
+}
+
+void ReadInlineCamera(Reader& r, const char* intr_key, const char* dist_key, int width, int height, PinholeRadTan* cam) {
+  double k[4];
+  if (r.Numbers(intr_key, 4, k)) {
+    cam->fx = k[0];
+    cam->fy = k[1];
+    cam->cx = k[2];
+    cam->cy = k[3];
+  }
+  double d[4] = {0, 0, 0, 0};
+  if (r.Numbers(dist_key, 4, d)) {
+    cam->k1 = d[0];
+    cam->k2 = d[1];
+    cam->p1 = d[2];
+    cam->p2 = d[3];
+  }
+  cam->width = width;
+  cam->height = height;
+}
+
+}  // namespace
+
+Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) noexcept {
+  AppConfig c = *out;
+  Reader r(tree, error);
+  static const char* const kBoards[] = {"sim", "replay", "linux", nullptr};
+  r.Choice("board", kBoards, &c.board);
+
+  r.Integer("camera.width", 64, 4096, &c.width);
+  r.Integer("camera.height", 64, 4096, &c.height);
+  r.Number("camera.fps", 1.0, 200.0, &c.fps);
+
+  static const char* const kSources[] = {"board", "inline", "kalibr", "euroc", "kitti", nullptr};
+  r.Choice("calibration.source", kSources, &c.calibration.source);
+  r.Text("calibration.file", c.calibration.file, sizeof(Path));
+  r.Text("calibration.file_right", c.calibration.file_right, sizeof(Path));
+  if (c.calibration.source == CalibrationSource::kInline) {
+    StereoCalibration& s = c.calibration.inline_calibration;
+    ReadInlineCamera(r, "calibration.left.intrinsics", "calibration.left.distortion", c.width, c.height, &s.left);
+    ReadInlineCamera(r, "calibration.right.intrinsics", "calibration.right.distortion", c.width, c.height, &s.right);
+    double m[16];
+    if (r.Numbers("calibration.T_right_left", 16, m) && !ToSE3(m, &s.T_right_left)) {
+      r.Fail(Status(StatusCode::kInvalidArgument, "not a rigid transform", "calibration.T_right_left"), nullptr,
+             "a row-major 4x4 [R t; 0 0 0 1] with R a rotation");
+    }
+    if (r.Has("calibration.T_body_left") && r.Numbers("calibration.T_body_left", 16, m) && !ToSE3(m, &s.T_body_left)) {
+      r.Fail(Status(StatusCode::kInvalidArgument, "not a rigid transform", "calibration.T_body_left"), nullptr,
+             "a row-major 4x4 [R t; 0 0 0 1] with R a rotation");
+    }
+    r.Bool("calibration.rectified", &s.rectified);
+    s.rate_hz = c.fps;
+    if (r.status().ok() && !(r.Has("calibration.left.intrinsics") && r.Has("calibration.right.intrinsics") &&
+                             r.Has("calibration.T_right_left"))) {
+      r.FailPlain(Status(StatusCode::kNotFound, "missing key", "calibration"),
+                  "source 'inline' needs left.intrinsics, right.intrinsics and T_right_left");
+    }
+  }
+
+  WindowConfig& w = c.window;
+  static const char* const kModes[] = {"fixed", "marginalize", nullptr};
+  r.Choice("window.mode", kModes, &w.mode);
+  r.Integer("window.max_keyframes", 3, static_cast<double>(kMaxKeyframes), &w.max_keyframes);
+  r.Integer("window.max_landmarks", 16, static_cast<double>(kMaxLandmarks), &w.max_landmarks);
+  r.Number("window.sigma_px", 0.01, 100.0, &w.sigma_px);
+  static const char* const kLosses[] = {"none", "huber", "cauchy", nullptr};
+  r.Choice("window.loss", kLosses, &w.loss.type);
+  r.Number("window.loss_scale", 0.01, 100.0, &w.loss.scale);
+  r.Number("window.chi2_stereo", 0.1, 1000.0, &w.chi2_stereo);
+  r.Number("window.chi2_mono", 0.1, 1000.0, &w.chi2_mono);
+  r.Number("window.min_tracked_ratio", 0.0, 1.0, &w.min_tracked_ratio);
+  r.Number("window.min_parallax_px", 0.0, 1000.0, &w.min_parallax_px);
+  r.Integer("window.max_frame_gap", 1, 10000, &w.max_frame_gap);
+  r.Integer("window.min_tracked", 3, static_cast<double>(kMaxFeatures), &w.min_tracked);
+  r.Number("window.min_depth_m", 0.01, 1000.0, &w.min_depth_m);
+  r.Number("window.max_depth_m", 0.1, 10000.0, &w.max_depth_m);
+  r.Number("window.motion_sigma_t", 1e-4, 100.0, &w.motion_sigma_t);
+  r.Number("window.motion_sigma_r", 1e-4, 100.0, &w.motion_sigma_r);
+  r.Integer("window.tracking_iterations", 1, 100, &w.tracking_iterations);
+  r.Bool("window.keep_tracked_landmarks", &w.keep_tracked_landmarks);
+  r.Integer("solver.max_iterations", 1, 100, &w.window_solver.max_iterations);
+
+  frontend::FrontendConfig& f = c.frontend;
+  static const char* const kDetectors[] = {"fast", "shi_tomasi", nullptr};
+  r.Choice("frontend.detector", kDetectors, &f.detector);
+  r.Integer("frontend.grid_cell_px", 8, 256, &f.grid_cell_px);
+  r.Integer("frontend.fast_threshold", 1, 255, &f.fast_threshold);
+  r.Integer("frontend.pyramid_levels", 1, frontend::kMaxPyramidLevels, &f.pyramid_levels);
+  r.Integer("frontend.max_disparity_px", 8, 512, &f.stereo.max_disparity_px);
+  r.Number("frontend.ransac_threshold_px", 0.1, 50.0, &f.ransac_threshold_px);
+
+  LoopConfig& l = c.loop;
+  r.Integer("loop.max_frames", 0, 1e12, &l.max_frames);
+  r.Number("loop.budget_ms", 0.0, 10000.0, &l.budget_ms);
+  r.Number("loop.solver_reserve_ms", 0.0, 1000.0, &l.solver_reserve_ms);
+  r.Number("loop.wait_timeout_ms", 1.0, 10000.0, &l.wait_timeout_ms);
+  r.Number("loop.health_period_s", 0.0, 3600.0, &l.health_period_s);
+  r.Number("loop.progress_period_s", 0.0, 3600.0, &l.progress_period_s);
+  r.Integer("loop.reinit_after_degraded", 1, 1e6, &l.reinit_after_degraded);
+  r.Bool("loop.drop_late_frames", &l.drop_late_frames);
+  r.Bool("loop.charge_processing_time", &l.charge_processing_time);
+  r.Bool("loop.realtime", &l.realtime);
+  r.Bool("loop.deterministic", &l.deterministic);
+  r.Bool("loop.mlockall", &l.mlockall);
+  r.Integer("loop.realtime_priority", 0, 99, &l.realtime_priority);
+  r.Integer("loop.max_consecutive_errors", 1, 1e6, &l.max_consecutive_errors);
+
+  OutputConfig& o = c.output;
+  r.Text("output.directory", o.directory, sizeof(Path));
+  r.Bool("output.trajectory_to_stdout", &o.trajectory_to_stdout);
+  r.Bool("output.write_report", &o.write_report);
+  r.Bool("output.quiet", &o.quiet);
+  r.Integer("output.record_capacity", 0, 1e7, &o.record_capacity);
+
+  SimBoardConfig& s = c.sim;
+  static const char* const kScenarios[] = {"corridor_loop", "outdoor_drive", "aggressive_rotation",
+                                           "pure_rotation", "textureless", nullptr};
+  r.Choice("sim.scenario", kScenarios, &s.scenario);
+  r.Integer("sim.world_seed", 0, kMaxU32, &s.world_seed);
+  r.Integer("sim.noise_amplitude", 0, 64, &s.noise_amplitude);
+  r.Bool("sim.external_trigger", &s.external_trigger);
+  r.Integer("sim.faults.seed", 0, kMaxU32, &s.fault_seed);
+  r.Number("sim.faults.drop_left", 0.0, 1.0, &s.drop_left);
+  r.Number("sim.faults.drop_right", 0.0, 1.0, &s.drop_right);
+  r.Number("sim.faults.drop_both", 0.0, 1.0, &s.drop_both);
+  r.Number("sim.faults.missed_pulse", 0.0, 1.0, &s.missed_pulse);
+  r.Number("sim.faults.duplicate_buffer", 0.0, 1.0, &s.duplicate_buffer);
+  r.Number("sim.faults.black_frame", 0.0, 1.0, &s.black_frame);
+  r.Number("sim.faults.timestamp_jump", 0.0, 1.0, &s.timestamp_jump);
+  r.Integer("sim.faults.timestamp_jitter_ns", 0, 10000000, &s.timestamp_jitter_ns);
+  r.Integer("sim.faults.vanish_at_pulse", -1, 1e9, &s.vanish_at_pulse);
+  r.Integer("sim.faults.vanish_pulses", 0, 1e6, &s.vanish_pulses);
+
+  ReplayBoardConfig& p = c.replay;
+  static const char* const kDatasets[] = {"euroc", "kitti", nullptr};
+  int dataset = p.kitti ? 1 : 0;
+  r.Choice("replay.dataset", kDatasets, &dataset);
+  p.kitti = dataset == 1;
+  r.Text("replay.root", p.root, sizeof(Path));
+  r.Text("replay.ground_truth", p.ground_truth, sizeof(Path));
+  r.Number("replay.kitti_rate_hz", 0.1, 1000.0, &p.kitti_rate_hz);
+
+  LinuxBoardConfig& b = c.linux_board;
+  r.Text("linux.left_device", b.left_device, sizeof(Path));
+  r.Text("linux.right_device", b.right_device, sizeof(Path));
+  r.Text("linux.trigger_chip", b.trigger_chip, sizeof(Path));
+  r.Integer("linux.trigger_line", 0, 4095, &b.trigger_line);
+  r.Bool("linux.external_trigger", &b.external_trigger);
+  r.Integer("linux.v4l2_buffers", 2, 32, &b.v4l2_buffers);
+  r.Integer("linux.trigger_control_id", 0, kMaxU32, &b.trigger_control_id);
+  r.Integer("linux.trigger_priority", 0, 99, &b.trigger_priority);
+
+  if (!r.status().ok()) return r.status();
+  if (const ConfigEntry* e = tree.FirstUnused()) {
+    r.FailPlain(Status(StatusCode::kInvalidArgument, "unknown key", e->key),
+                "unknown key (a typo? every key is listed in docs/configuration.md)");
+    return r.status();
+  }
+  // Cross-field checks.
+  if (!(w.min_depth_m < w.max_depth_m)) {
+    r.FailPlain(Status(StatusCode::kOutOfRange, "must be below window.max_depth_m", "window.min_depth_m"),
+                "must be below window.max_depth_m");
+    return r.status();
+  }
+  if (c.board == BoardKind::kReplay && p.root[0] == '\0') {
+    r.FailPlain(Status(StatusCode::kNotFound, "missing key", "replay.root"),
+                "board 'replay' needs replay.root (the dataset folder)");
+    return r.status();
+  }
+  const Status wv = w.Validate();
+  if (!wv.ok()) {
+    r.FailPlain(wv, wv.message());
+    return wv;
+  }
+  *out = c;
+  return Status::Ok();
+}
+
+Status LoadConfig(const char* path, ConfigTree* tree, AppConfig* out, ConfigError* error) noexcept {
+  const Status s = tree->Load(path);
+  if (!s.ok()) {
+    if (error != nullptr) FormatTo(error->text, sizeof(error->text), "%s: %s", path, s.message());
+    return s;
+  }
+  return ParseConfig(*tree, out, error);
+}
+
+Status LoadKalibrCamchain(const char* path, ConfigTree* scratch, StereoCalibration* out, ConfigError* error) noexcept {
+  const Status s = scratch->Load(path);
+  if (!s.ok()) {
+    if (error != nullptr) FormatTo(error->text, sizeof(error->text), "%s: %s", path, s.message());
+    return s;
+  }
+  Reader r(*scratch, error);
+  StereoCalibration c;
+  const char* const cams[2] = {"cam0", "cam1"};
+  PinholeRadTan* pins[2] = {&c.left, &c.right};
+  for (int i = 0; i < 2; ++i) {
+    char key[64];
+    char text[64] = "";
+    FormatTo(key, sizeof(key), "%s.camera_model", cams[i]);
+    const ConfigEntry* model = scratch->Find(key);
+    if (model == nullptr || std::strcmp(model->text, "pinhole") != 0) {
+      r.FailPlain(Status(StatusCode::kNotSupported, "only the pinhole camera model is supported",
+                         i == 0 ? "cam0.camera_model" : "cam1.camera_model"),
+                  "camera_model must be 'pinhole'");
+      return r.status();
+    }
+    FormatTo(key, sizeof(key), "%s.distortion_model", cams[i]);
+    const ConfigEntry* dm = scratch->Find(key);
+    if (dm != nullptr && std::strcmp(dm->text, "radtan") != 0 && std::strcmp(dm->text, "none") != 0) {
+      r.FailPlain(Status(StatusCode::kNotSupported, "only radtan distortion is supported",
+                         i == 0 ? "cam0.distortion_model" : "cam1.distortion_model"),
+                  "distortion_model must be 'radtan' (or 'none')");
+      return r.status();
+    }
+    (void)text;
+    double k[4], d[4] = {0, 0, 0, 0}, res[2];
+    FormatTo(key, sizeof(key), "%s.intrinsics", cams[i]);
+    if (!r.Numbers(i == 0 ? "cam0.intrinsics" : "cam1.intrinsics", 4, k)) {
+      if (r.status().ok()) r.FailPlain(Status(StatusCode::kNotFound, "missing key", i == 0 ? "cam0.intrinsics" : "cam1.intrinsics"), "missing");
+      return r.status();
+    }
+    if (dm != nullptr && std::strcmp(dm->text, "radtan") == 0) {
+      if (!r.Numbers(i == 0 ? "cam0.distortion_coeffs" : "cam1.distortion_coeffs", 4, d)) {
+        if (r.status().ok()) r.FailPlain(Status(StatusCode::kNotFound, "missing key", i == 0 ? "cam0.distortion_coeffs" : "cam1.distortion_coeffs"), "missing");
+        return r.status();
+      }
+    }
+    if (!r.Numbers(i == 0 ? "cam0.resolution" : "cam1.resolution", 2, res)) {
+      if (r.status().ok()) r.FailPlain(Status(StatusCode::kNotFound, "missing key", i == 0 ? "cam0.resolution" : "cam1.resolution"), "missing");
+      return r.status();
+    }
+    PinholeRadTan& p = *pins[i];
+    p.fx = k[0];
+    p.fy = k[1];
+    p.cx = k[2];
+    p.cy = k[3];
+    p.k1 = d[0];
+    p.k2 = d[1];
+    p.p1 = d[2];
+    p.p2 = d[3];
+    p.width = static_cast<int>(res[0]);
+    p.height = static_cast<int>(res[1]);
+  }
+  double m[16];
+  // T_cn_cnm1 maps cam0 coordinates into cam1 coordinates: that is T_right_left.
+  if (!r.Numbers("cam1.T_cn_cnm1", 16, m)) {
+    if (r.status().ok()) r.FailPlain(Status(StatusCode::kNotFound, "missing key", "cam1.T_cn_cnm1"), "the stereo extrinsic is missing");
+    return r.status();
+  }
+  if (!ToSE3(m, &c.T_right_left)) {
+    r.FailPlain(Status(StatusCode::kInvalidArgument, "not a rigid transform", "cam1.T_cn_cnm1"),
+                "a 4x4 [R t; 0 0 0 1] with R a rotation");
+    return r.status();
+  }
+  // T_cam_imu maps IMU (body) coordinates into the camera: T_body_cam is its inverse.
+  SE3 T_cam_imu;
+  if (r.Has("cam0.T_cam_imu") && r.Numbers("cam0.T_cam_imu", 16, m) && ToSE3(m, &T_cam_imu)) {
+    c.T_body_left = T_cam_imu.Inverse();
+    c.T_body_right = c.T_body_left * c.T_right_left.Inverse();
+  }
+  // Keys Kalibr writes that swba does not need.
+  for (const char* k : {"cam0.cam_overlaps", "cam1.cam_overlaps", "cam0.rostopic", "cam1.rostopic",
+                        "cam1.T_cam_imu", "cam0.timeshift_cam_imu", "cam1.timeshift_cam_imu"}) {
+    (void)scratch->Find(k);
+  }
+  if (!r.status().ok()) return r.status();
+  if (const ConfigEntry* e = scratch->FirstUnused()) {
+    r.FailPlain(Status(StatusCode::kInvalidArgument, "unknown key", e->key), "unknown key in a camchain.yaml");
+    return r.status();
+  }
+  const Status v = c.Validate();
+  if (!v.ok()) {
+    if (error != nullptr) FormatTo(error->text, sizeof(error->text), "%s: %s: %s", path, v.key() ? v.key() : "", v.message());
+    return v;
+  }
+  *out = c;
+  return Status::Ok();
+}
+
+Status ResolveCalibration(AppConfig* config, ConfigTree* scratch, ConfigError* error) noexcept {
+  CalibrationConfig& cal = config->calibration;
+  StereoCalibration c;
+  Status s;
+  switch (cal.source) {
+    case CalibrationSource::kBoard:
+      return Status::Ok();
+    case CalibrationSource::kInline:
+      c = cal.inline_calibration;
+      s = c.Validate();
+      break;
+    case CalibrationSource::kKalibr:
+      s = LoadKalibrCamchain(cal.file, scratch, &c, error);
+      if (!s.ok()) return s;
+      c.rate_hz = config->fps;
+      break;
+    case CalibrationSource::kEuroc:
+      s = LoadEurocStereoCalibration(cal.file, cal.file_right, &c);
+      break;
+    case CalibrationSource::kKitti:
+      s = LoadKittiCalibration(cal.file, config->width, config->height, &c);
+      break;
+  }
+  if (!s.ok()) {
+    if (error != nullptr && error->text[0] == '\0') {
+      FormatTo(error->text, sizeof(error->text), "calibration (%s): %s%s%s", cal.file, s.key() ? s.key() : "",
+                    s.key() ? ": " : "", s.message());
+    }
+    return s;
+  }
+  cal.inline_calibration = c;
+  return Status::Ok();
+}
+
+}  // namespace swba::app

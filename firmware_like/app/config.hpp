@@ -1,0 +1,130 @@
+// AppConfig: everything swba_fw reads from its one YAML file, validated at Init.
+//
+// Every field has a default; a file states only what differs. Every error names the key
+// and the allowed range (ConfigError::text), and an unknown key is an error. Capacities
+// are checked against the compile-time maxima of estimator/core/capacities.hpp. The
+// sections and keys are listed in docs/configuration.md; config/*.yaml are examples.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "common/status.hpp"
+#include "estimator/camera/calibration.hpp"
+#include "estimator/frontend/frontend.hpp"
+#include "estimator/window/sliding_window.hpp"
+#include "firmware_like/app/config_tree.hpp"
+
+namespace swba::app {
+
+enum class BoardKind : std::uint8_t { kSim, kReplay, kLinux };
+const char* BoardName(BoardKind kind) noexcept;
+
+// Where the stereo calibration comes from.
+enum class CalibrationSource : std::uint8_t {
+  kBoard,   // the board knows it: the simulated rig, or the dataset's own files (replay)
+  kInline,  // swba's own format, in the `calibration` section of this file
+  kKalibr,  // a Kalibr camchain.yaml (cam0 = left, cam1 = right)
+  kEuroc,   // a pair of EuRoC/ASL sensor.yaml files
+  kKitti,   // a KITTI calib.txt
+};
+
+using Path = char[256];
+
+struct CalibrationConfig {
+  CalibrationSource source = CalibrationSource::kBoard;
+  Path file = {};        // kalibr: camchain.yaml; kitti: calib.txt; euroc: cam0 sensor.yaml
+  Path file_right = {};  // euroc: cam1 sensor.yaml
+  StereoCalibration inline_calibration;  // kInline (also filled from Kalibr/EuRoC/KITTI at Init)
+};
+
+struct LoopConfig {
+  std::uint64_t max_frames = 0;        // stop after this many processed frames (0: run until stopped)
+  double budget_ms = 0.0;              // per-frame budget (0: the frame period) [ms]
+  double solver_reserve_ms = 1.0;      // left unused by the solver for publishing [ms]
+  double wait_timeout_ms = 200.0;      // WaitPair timeout [ms]
+  double health_period_s = 1.0;        // health line every this many seconds of stream time (0: off)
+  double progress_period_s = 5.0;      // progress line (frames, rate, drift) [s] (0: off)
+  std::uint32_t reinit_after_degraded = 20;  // consecutive degraded frames before re-initialising
+  bool drop_late_frames = true;        // drop a frame older than the budget instead of queueing
+  bool charge_processing_time = true;  // virtual-time boards: advance their clock by the processing time
+  bool realtime = false;               // replay: pace frames at the recording's rate
+  bool deterministic = false;          // no wall-clock deadline in the solver (iteration caps only)
+  bool mlockall = false;               // lock memory at Init (reported when not permitted)
+  int realtime_priority = 0;           // SCHED_FIFO priority of the loop (0: leave as is)
+  std::uint32_t max_consecutive_errors = 100;  // camera errors in a row before a reset of the device (Stop/Start)
+};
+
+struct OutputConfig {
+  Path directory = "out";              // trajectory.tum, frames.csv, report.json, report.svg
+  bool trajectory_to_stdout = false;   // also print the TUM lines to stdout
+  bool write_report = true;            // report.json/report.svg after the run (needs ground truth for errors)
+  bool quiet = false;                  // no progress and health lines
+  std::uint32_t record_capacity = 40000;  // frames kept for the report (allocated at Init)
+};
+
+struct SimBoardConfig {
+  int scenario = 0;                 // drivers::SimScenario as int (0: corridor loop)
+  std::uint64_t world_seed = 1;
+  int noise_amplitude = 0;          // [grey levels]
+  std::uint64_t fault_seed = 42;
+  double drop_left = 0.0, drop_right = 0.0, drop_both = 0.0;
+  double missed_pulse = 0.0, duplicate_buffer = 0.0, black_frame = 0.0;
+  double timestamp_jump = 0.0;
+  std::int64_t timestamp_jitter_ns = 0;      // [ns]
+  std::int64_t vanish_at_pulse = -1;
+  std::int64_t vanish_pulses = 0;
+  bool external_trigger = true;
+};
+
+struct ReplayBoardConfig {
+  bool kitti = false;
+  Path root = {};
+  Path ground_truth = {};
+  double kitti_rate_hz = 10.0;      // [Hz]
+};
+
+struct LinuxBoardConfig {
+  Path left_device = "/dev/video0";
+  Path right_device = "/dev/video1";
+  Path trigger_chip = "/dev/gpiochip0";
+  std::uint32_t trigger_line = 0;
+  bool external_trigger = true;
+  int v4l2_buffers = 4;
+  std::uint32_t trigger_control_id = 0;
+  int trigger_priority = 80;
+};
+
+struct AppConfig {
+  BoardKind board = BoardKind::kSim;
+  int width = 752, height = 480;    // [px]
+  double fps = 20.0;                // [Hz]
+  CalibrationConfig calibration;
+  WindowConfig window;
+  frontend::FrontendConfig frontend;
+  LoopConfig loop;
+  OutputConfig output;
+  SimBoardConfig sim;
+  ReplayBoardConfig replay;
+  LinuxBoardConfig linux_board;
+
+  double BudgetMs() const noexcept { return loop.budget_ms > 0.0 ? loop.budget_ms : 1000.0 / fps; }
+};
+
+// The full text of a config error: "<file>: <key> = <value>: <message> (allowed: <range>)".
+struct ConfigError {
+  char text[512] = {};
+};
+
+// Parses a loaded tree into `out` (defaults for absent keys). Nothing is half-applied: on
+// error `out` is untouched.
+Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) noexcept;
+// Loads and parses `path`. `tree` is caller storage (large: ConfigTree::kMaxEntries entries).
+Status LoadConfig(const char* path, ConfigTree* tree, AppConfig* out, ConfigError* error) noexcept;
+// Reads a Kalibr camchain.yaml (cam0 = left, cam1 with T_cn_cnm1) into a calibration.
+Status LoadKalibrCamchain(const char* path, ConfigTree* scratch, StereoCalibration* out,
+                          ConfigError* error) noexcept;
+// Resolves `config.calibration` for the sources that are files or inline (kBoard: no-op).
+Status ResolveCalibration(AppConfig* config, ConfigTree* scratch, ConfigError* error) noexcept;
+
+}  // namespace swba::app

@@ -1,0 +1,210 @@
+#include "firmware_like/app/run.hpp"
+
+#include <signal.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <new>
+
+#include "common/alloc_guard.hpp"
+#include "firmware_like/app/text.hpp"
+#include "firmware_like/report/trajectory_metrics.hpp"
+
+namespace swba::app {
+namespace {
+
+// Percentile of n values by nearest rank (sorts `v`).
+double Percentile(float* v, std::size_t n, double p) noexcept {
+  if (n == 0) return 0.0;
+  std::sort(v, v + n);
+  const double rank = std::ceil(p * static_cast<double>(n));
+  const std::size_t i = std::min(n - 1, static_cast<std::size_t>(std::max(1.0, rank)) - 1);
+  return static_cast<double>(v[i]);
+}
+
+void InstallSignals(void (*on_signal)(int)) noexcept {
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = 0;  // no SA_RESTART: a blocking poll returns EINTR and the loop sees the flag
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+struct Stage {
+  const char* name;
+  double p50, p99, max;
+};
+
+}  // namespace
+
+int RunApplication(App* app, const AppConfig& config, volatile std::sig_atomic_t* stop_flag, const char* program,
+                   void (*on_signal)(int), RunFigures* figures) noexcept {
+  if (on_signal != nullptr) InstallSignals(on_signal);
+  ConfigError error;
+  Status st = app->Init(config, &error);
+  if (!st.ok()) {
+    std::fprintf(stderr, "%s: init failed: %s\n", program, error.text[0] != '\0' ? error.text : st.message());
+    return 1;
+  }
+  st = app->Arm();
+  if (!st.ok()) {
+    std::fprintf(stderr, "%s: cannot start the devices: %s%s%s\n", program, st.key() ? st.key() : "",
+                 st.key() ? ": " : "", st.message());
+    return 1;
+  }
+  const RunEnd end = app->Run(stop_flag);
+  const Status stop = app->Shutdown();
+  if (!stop.ok()) std::fprintf(stderr, "%s: stopping the devices: %s\n", program, stop.message());
+
+  // ---- The report: after Shutdown, the heap is allowed again.
+  const LoopHealth& h = app->health();
+  const WindowHealth& w = app->estimator_health();
+  const std::size_t n = app->record_count();
+  const FrameRecord* rec = app->records();
+  RunFigures f;
+  f.end = end;
+  f.frames = h.frames;
+  f.keyframes = w.keyframes;
+  f.deadline_misses = h.deadline_misses;
+  f.allocs_after_init = app->allocations_after_init();
+
+  float* lat = new (std::nothrow) float[n + 1];
+  Stage stages[3] = {{"front-end", 0, 0, 0}, {"estimator", 0, 0, 0}, {"frame total", 0, 0, 0}};
+  if (lat != nullptr) {
+    for (int s = 0; s < 3; ++s) {
+      for (std::size_t i = 0; i < n; ++i) {
+        lat[i] = s == 0 ? rec[i].frontend_ms : s == 1 ? rec[i].estimator_ms : rec[i].total_ms;
+      }
+      stages[s].p50 = Percentile(lat, n, 0.5);
+      stages[s].p99 = Percentile(lat, n, 0.99);
+      stages[s].max = n > 0 ? static_cast<double>(lat[n - 1]) : 0.0;
+    }
+  }
+  delete[] lat;
+  f.frame_ms_p50 = stages[2].p50;
+  f.frame_ms_p99 = stages[2].p99;
+  f.frame_ms_max = stages[2].max;
+
+  // Ground-truth evaluation over the frames that have it.
+  std::size_t m = 0;
+  for (std::size_t i = 0; i < n; ++i) m += rec[i].has_truth ? 1 : 0;
+  report::TrajectoryMetrics metrics;
+  bool have_metrics = false;
+  if (m >= 2) {
+    std::int64_t* t = new (std::nothrow) std::int64_t[m];
+    SE3* est = new (std::nothrow) SE3[m];
+    SE3* gt = new (std::nothrow) SE3[m];
+    double* scratch = new (std::nothrow) double[report::MetricsScratchSize(m)];
+    if (t != nullptr && est != nullptr && gt != nullptr && scratch != nullptr) {
+      std::size_t k = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        if (!rec[i].has_truth) continue;
+        t[k] = rec[i].t_ns;
+        est[k] = rec[i].T_wc;
+        gt[k] = rec[i].T_wc_truth;
+        ++k;
+      }
+      report::TrajectorySpan span{t, est, gt, m};
+      report::MetricsConfig mc;
+      const double path = report::PathLength(gt, m);
+      // RPE over 10 m of path where the path allows (driving, the sim loop), else over 1 s.
+      if (path >= 30.0) {
+        mc.rpe.kind = report::SegmentKind::kDistance;
+        mc.rpe.delta_m = 10.0;
+      } else {
+        mc.rpe.kind = report::SegmentKind::kTime;
+        mc.rpe.delta_s = 1.0;
+      }
+      const Status ms = report::ComputeTrajectoryMetrics(span, mc, scratch, report::MetricsScratchSize(m), &metrics);
+      if (ms.ok()) {
+        have_metrics = true;
+      } else {
+        std::fprintf(stderr, "%s: evaluation: %s%s%s (index %d)\n", program, ms.key() ? ms.key() : "",
+                     ms.key() ? ": " : "", ms.message(), ms.index());
+      }
+    }
+    delete[] t;
+    delete[] est;
+    delete[] gt;
+    delete[] scratch;
+  }
+  if (have_metrics) {
+    f.has_truth = true;
+    f.path_length_m = metrics.path_length_m;
+    f.ate_rmse_m = metrics.ate.rmse_m;
+    f.rpe_trans_pct = metrics.rpe.trans_pct;
+    f.drift_pct = metrics.drift.trans_pct;
+  }
+
+  // ---- Text summary.
+  const hal::CameraStats cs = app->board().camera().Stats();
+  const char* mode = config.window.mode == WindowMode::kFixed ? "fixed" : "marginalize";
+  std::printf("\n== %s report (%s, mode %s, ended: %s) ==\n", program, app->board().description(), mode, RunEndName(end));
+  std::printf("frames %llu (pairs %llu, dropped late %llu, drained %llu), keyframes %llu, degraded %llu, re-initialisations %llu\n",
+              static_cast<unsigned long long>(h.frames), static_cast<unsigned long long>(h.pairs),
+              static_cast<unsigned long long>(h.dropped_late), static_cast<unsigned long long>(h.drained),
+              static_cast<unsigned long long>(w.keyframes), static_cast<unsigned long long>(h.degraded),
+              static_cast<unsigned long long>(h.reinitialisations));
+  if (have_metrics) {
+    std::printf("ATE RMSE %.4f m over %.2f m of path (%.2f%%), unaligned %.4f m; RPE %.3f m / %.2f%% over %s; drift %.2f%%\n",
+                metrics.ate.rmse_m, metrics.path_length_m,
+                metrics.path_length_m > 0 ? 100.0 * metrics.ate.rmse_m / metrics.path_length_m : 0.0,
+                metrics.ate.unaligned_rmse_m, metrics.rpe.trans_rmse_m, metrics.rpe.trans_pct,
+                metrics.rpe.kind == report::SegmentKind::kTime ? "1 s" : "10 m", metrics.drift.trans_pct);
+  } else {
+    std::printf("no ground truth: no trajectory errors\n");
+  }
+  std::printf("latency [ms] (budget %.1f):", app->budget_ms());
+  for (const Stage& s : stages) std::printf("  %s p50 %.2f p99 %.2f max %.2f;", s.name, s.p50, s.p99, s.max);
+  std::printf("\ndeadline misses %llu; camera: timeouts %llu, device lost %llu, errors %llu, restarts %llu; front-end errors %llu\n",
+              static_cast<unsigned long long>(h.deadline_misses), static_cast<unsigned long long>(h.timeouts),
+              static_cast<unsigned long long>(h.device_lost), static_cast<unsigned long long>(h.camera_errors),
+              static_cast<unsigned long long>(h.camera_restarts), static_cast<unsigned long long>(h.frontend_errors));
+  std::printf("sync: pairs %llu, dropped left %llu, right %llu, both %llu; trigger pulses %llu\n",
+              static_cast<unsigned long long>(cs.sync.pairs), static_cast<unsigned long long>(cs.sync.dropped_left),
+              static_cast<unsigned long long>(cs.sync.dropped_right), static_cast<unsigned long long>(cs.sync.dropped_both),
+              static_cast<unsigned long long>(app->board().trigger_pulses()));
+  std::printf("estimator: outliers %llu, evicted %llu, marginalizations %llu, solver deadline %llu, failures %llu\n",
+              static_cast<unsigned long long>(w.outliers_removed + w.tracking_outliers),
+              static_cast<unsigned long long>(w.landmarks_evicted), static_cast<unsigned long long>(w.marginalizations),
+              static_cast<unsigned long long>(w.solver_deadline), static_cast<unsigned long long>(w.solver_failures));
+  std::printf("heap allocations after init: %llu (guard violations %llu)\n",
+              static_cast<unsigned long long>(f.allocs_after_init),
+              static_cast<unsigned long long>(app->violations_after_init()));
+  if (app->violations_after_init() > 0) {
+    const void* callers[16];
+    const std::size_t nc = alloc_guard::RecordedCallers(callers, 16);
+    std::printf("allocation call sites (addr2line -e <binary>):");
+    for (std::size_t i = 0; i < nc; ++i) std::printf(" %p", callers[i]);
+    std::printf("\n");
+  }
+  char json[1024];
+  FormatTo(json, sizeof(json),
+           "{\"frames\": %llu, \"keyframes\": %llu, \"path_length_m\": %.4f, \"ate_rmse_m\": %.5f, "
+           "\"rpe_trans_pct\": %.4f, \"drift_pct\": %.4f, \"frame_ms_p50\": %.3f, \"frame_ms_p99\": %.3f, "
+           "\"frame_ms_max\": %.3f, \"deadline_misses\": %llu, \"allocs_after_init\": %llu, \"mode\": \"%s\", "
+           "\"board\": \"%s\", \"dropped_late\": %llu, \"degraded\": %llu, \"ended\": \"%s\"}",
+           static_cast<unsigned long long>(f.frames), static_cast<unsigned long long>(f.keyframes), f.path_length_m,
+           f.ate_rmse_m, f.rpe_trans_pct, f.drift_pct, f.frame_ms_p50, f.frame_ms_p99, f.frame_ms_max,
+           static_cast<unsigned long long>(f.deadline_misses), static_cast<unsigned long long>(f.allocs_after_init),
+           mode, BoardName(config.board), static_cast<unsigned long long>(h.dropped_late),
+           static_cast<unsigned long long>(h.degraded), RunEndName(end));
+  if (config.output.write_report) {
+    char path[sizeof(Path) + 32];
+    FormatTo(path, sizeof(path), "%s/report.json", config.output.directory);
+    if (std::FILE* jf = std::fopen(path, "w")) {
+      std::fprintf(jf, "%s\n", json);
+      std::fclose(jf);
+    }
+    std::printf("wrote %s/trajectory.tum, frames.csv, report.json\n", config.output.directory);
+  }
+  std::printf("%s\n", json);
+  std::fflush(stdout);
+  if (figures != nullptr) *figures = f;
+  return 0;
+}
+
+}  // namespace swba::app

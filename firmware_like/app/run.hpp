@@ -1,0 +1,27 @@
+// RunApplication: the whole program around App, shared by swba_fw and swba_replay.
+//   signals (SIGINT/SIGTERM -> stop flag) -> Init -> Arm -> Run -> Shutdown -> report.
+// The report runs after Shutdown (the heap is allowed again): the text summary on stdout,
+// out/report.json and out/report.svg, and, as the last stdout line, the same JSON object.
+#pragma once
+
+#include <csignal>
+
+#include "firmware_like/app/app.hpp"
+
+namespace swba::app {
+
+struct RunFigures {
+  std::uint64_t frames = 0, keyframes = 0;
+  double path_length_m = 0.0, ate_rmse_m = 0.0, rpe_trans_pct = 0.0, drift_pct = 0.0;
+  double frame_ms_p50 = 0.0, frame_ms_p99 = 0.0, frame_ms_max = 0.0;
+  std::uint64_t deadline_misses = 0, allocs_after_init = 0;
+  bool has_truth = false;
+  RunEnd end = RunEnd::kStopRequested;
+};
+
+// Returns the process exit code: 0 after a clean run, 1 when Init/Arm failed.
+// `on_signal` is installed for SIGINT and SIGTERM and must set *stop_flag.
+int RunApplication(App* app, const AppConfig& config, volatile std::sig_atomic_t* stop_flag, const char* program,
+                   void (*on_signal)(int), RunFigures* figures = nullptr) noexcept;
+
+}  // namespace swba::app

@@ -1,0 +1,69 @@
+// swba_fw: the on-board program. Init (all allocation) -> Arm (devices on, heap forbidden)
+// -> Run (trigger -> WaitPair -> front-end -> estimator -> pose out) -> Shutdown on
+// Ctrl-C / SIGTERM, the end of a recording or --frames. Exit 0 after a clean stop;
+// 2 for a bad command line or config (the message names the key and the allowed range);
+// 1 when a device cannot be initialised.
+//
+//   swba_fw --config config/sim.yaml [--out DIR] [--frames N] [--mode fixed|marginalize] [--quiet]
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+
+#include "firmware_like/app/app.hpp"
+#include "firmware_like/app/run.hpp"
+
+namespace {
+
+volatile std::sig_atomic_t g_stop = 0;
+void OnSignal(int) { g_stop = 1; }
+
+swba::app::ConfigTree g_tree;
+swba::app::App g_app;
+
+int Usage() {
+  std::fprintf(stderr,
+               "usage: swba_fw --config FILE.yaml [--out DIR] [--frames N] [--mode fixed|marginalize] [--quiet]\n"
+               "  --config   the application config (config/sim.yaml, config/euroc.yaml, config/kitti.yaml, config/board.yaml)\n"
+               "  --out      output folder (overrides output.directory)\n"
+               "  --frames   stop after N frames (overrides loop.max_frames; 0 = until stopped)\n");
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace swba;
+  const char* config_path = nullptr;
+  const char* out_dir = nullptr;
+  const char* mode = nullptr;
+  long long frames = -1;
+  bool quiet = false;
+  for (int i = 1; i < argc; ++i) {
+    const char* a = argv[i];
+    if (std::strcmp(a, "--config") == 0 && i + 1 < argc) config_path = argv[++i];
+    else if (std::strcmp(a, "--out") == 0 && i + 1 < argc) out_dir = argv[++i];
+    else if (std::strcmp(a, "--frames") == 0 && i + 1 < argc) frames = std::atoll(argv[++i]);
+    else if (std::strcmp(a, "--mode") == 0 && i + 1 < argc) mode = argv[++i];
+    else if (std::strcmp(a, "--quiet") == 0) quiet = true;
+    else return Usage();
+  }
+  if (config_path == nullptr) return Usage();
+
+  app::AppConfig config;
+  app::ConfigError error;
+  Status st = app::LoadConfig(config_path, &g_tree, &config, &error);
+  if (!st.ok()) {
+    std::fprintf(stderr, "swba_fw: config error: %s\n", error.text);
+    return 2;
+  }
+  if (out_dir != nullptr) std::snprintf(config.output.directory, sizeof(config.output.directory), "%s", out_dir);
+  if (frames >= 0) config.loop.max_frames = static_cast<std::uint64_t>(frames);
+  if (quiet) config.output.quiet = true;
+  if (mode != nullptr) {
+    if (std::strcmp(mode, "fixed") == 0) config.window.mode = WindowMode::kFixed;
+    else if (std::strcmp(mode, "marginalize") == 0) config.window.mode = WindowMode::kMarginalize;
+    else return Usage();
+  }
+  return app::RunApplication(&g_app, config, &g_stop, "swba_fw", OnSignal);
+}

@@ -1,0 +1,2 @@
+add_executable(swba_replay swba_replay.cpp)
+target_link_libraries(swba_replay PRIVATE swba_app swba_alloc_guard swba_warnings)
