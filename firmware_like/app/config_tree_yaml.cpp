@@ -39,6 +39,45 @@ Status Flatten(const cv::FileNode& node, ConfigEntry* e) {
   return Status::Ok();
 }
 
+// What OpenCV's YAML reader does not take but the files users have contain:
+//  - no "%YAML:1.0" directive (Kalibr, hand-written files): supplied;
+//  - an indentless block sequence, the style Kalibr writes:
+//        T_cn_cnm1:
+//        - [1, 0, 0, -0.11]
+//    which OpenCV refuses ("Incorrect indentation"): its items are indented by two more.
+std::string Normalise(const std::string& in) {
+  std::string out;
+  out.reserve(in.size() + 64);
+  if (in.compare(0, 5, "%YAML") != 0) out = "%YAML:1.0\n";
+  int key_indent = -1;   // indent of the last "key:" line with no value on it
+  int fix_indent = -1;   // while >= 0: lines at >= this indent belong to an indentless sequence
+  std::size_t pos = 0;
+  while (pos <= in.size()) {
+    std::size_t end = in.find('\n', pos);
+    if (end == std::string::npos) end = in.size();
+    const std::string line = in.substr(pos, end - pos);
+    pos = end + 1;
+    const std::size_t first = line.find_first_not_of(' ');
+    if (first == std::string::npos || line[first] == '#' || line[first] == '%') {
+      out += line;
+      out += '\n';
+      if (end == in.size()) break;
+      continue;
+    }
+    const int indent = static_cast<int>(first);
+    const bool dash = line[first] == '-' && (first + 1 == line.size() || line[first + 1] == ' ');
+    if (fix_indent >= 0 && !(indent > fix_indent || (indent == fix_indent && dash))) fix_indent = -1;
+    if (fix_indent < 0 && dash && indent == key_indent) fix_indent = indent;
+    if (fix_indent >= 0) out += "  ";
+    out += line;
+    out += '\n';
+    std::size_t last = line.find_last_not_of(" \t\r");
+    key_indent = (!dash && last != std::string::npos && line[last] == ':') ? indent : -1;
+    if (end == in.size()) break;
+  }
+  return out;
+}
+
 Status Walk(const cv::FileNode& node, const char* prefix, ConfigTree* tree) {
   for (cv::FileNodeIterator it = node.begin(); it != node.end(); ++it) {
     const cv::FileNode c = *it;
@@ -103,7 +142,17 @@ Status ConfigTree::Load(const char* path) noexcept {
   if (probe == nullptr) return Status(StatusCode::kNotFound, "cannot open the config file");
   std::fclose(probe);
   try {
-    cv::FileStorage fs(path, cv::FileStorage::READ);
+    // cv::FileStorage wants the "%YAML:1.0" directive that Kalibr and most hand-written
+    // files do not have: read the text and supply it when it is missing.
+    std::string text;
+    if (std::FILE* f = std::fopen(path, "rb")) {
+      char buf[4096];
+      std::size_t n;
+      while ((n = std::fread(buf, 1, sizeof(buf), f)) > 0) text.append(buf, n);
+      std::fclose(f);
+    }
+    text = Normalise(text);
+    cv::FileStorage fs(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
     return Read(fs, this);
   } catch (...) {
     Clear();

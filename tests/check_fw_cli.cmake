@@ -1,0 +1,23 @@
+# swba_fw's command line: a config error is exit code 2 with the key and the range in the
+# message; a short run on the sim board is exit 0 with the JSON line last.
+file(MAKE_DIRECTORY ${OUT})
+file(WRITE ${OUT}/bad.yaml "%YAML:1.0\nboard: sim\nwindow:\n  max_landmarks: 5000\n")
+execute_process(COMMAND ${FW} --config ${OUT}/bad.yaml RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 2)
+  message(FATAL_ERROR "bad config: exit code ${rc}, expected 2\n${out}${err}")
+endif()
+if(NOT err MATCHES "window.max_landmarks = 5000.*\\[16, 1024\\]")
+  message(FATAL_ERROR "bad config: the message does not name the key and range: ${err}")
+endif()
+execute_process(COMMAND ${FW} --config ${SRC}/config/sim.yaml --frames 40 --out ${OUT}/run --quiet
+  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "sim run: exit code ${rc}\n${out}${err}")
+endif()
+if(NOT out MATCHES "\"frames\": 40,.*\"allocs_after_init\": 0,")
+  message(FATAL_ERROR "sim run: unexpected report\n${out}")
+endif()
+if(NOT EXISTS ${OUT}/run/trajectory.tum OR NOT EXISTS ${OUT}/run/report.json)
+  message(FATAL_ERROR "sim run: out files missing")
+endif()
+message(STATUS "swba_fw command line: ok")

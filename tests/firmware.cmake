@@ -1,0 +1,11 @@
+# firmware_like: the application's config, and the loop against the simulated board.
+if(TARGET swba_app)
+  swba_add_test(test_config SOURCES test_config.cpp LIBS swba_app)
+  target_compile_definitions(test_config PRIVATE SWBA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  swba_add_test(test_app SOURCES test_app.cpp LIBS swba_app)
+  target_compile_definitions(test_app PRIVATE SWBA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  # swba_fw itself: a bad config exits 2 with the key and the range; a good one runs.
+  add_test(NAME "swba_fw: config error exits 2 naming the key"
+    COMMAND ${CMAKE_COMMAND} -DFW=$<TARGET_FILE:swba_fw> -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${CMAKE_BINARY_DIR}/fw_test
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/check_fw_cli.cmake)
+endif()

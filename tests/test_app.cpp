@@ -1,0 +1,274 @@
+// The application loop against the simulated board (GIVEN/WHEN/THEN): every frame gets a
+// pose, no heap after init over thousands of frames, late frames are dropped instead of
+// queued, tracking loss re-initialises, SIGINT stops cleanly, same input -> same output.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <string>
+
+#include "firmware_like/app/app.hpp"
+#include "test_support.hpp"
+
+using namespace swba;
+using namespace swba::app;
+
+namespace {
+
+std::string ReadFile(const std::string& path) {
+  std::string s;
+  if (std::FILE* f = std::fopen(path.c_str(), "rb")) {
+    char buf[4096];
+    std::size_t n;
+    while ((n = std::fread(buf, 1, sizeof(buf), f)) > 0) s.append(buf, n);
+    std::fclose(f);
+  }
+  return s;
+}
+
+AppConfig SimConfig(const char* out, std::uint64_t frames) {
+  AppConfig c;
+  c.board = BoardKind::kSim;
+  c.loop.max_frames = frames;
+  c.loop.health_period_s = 0.0;
+  c.loop.progress_period_s = 0.0;
+  c.output.quiet = true;
+  c.output.record_capacity = 10000;
+  std::snprintf(c.output.directory, sizeof(c.output.directory), "%s", out);
+  return c;
+}
+
+std::size_t CountLines(const std::string& path) {
+  std::ifstream f(path);
+  std::string line;
+  std::size_t n = 0;
+  while (std::getline(f, line)) {
+    if (!line.empty() && line[0] != '#') ++n;
+  }
+  return n;
+}
+
+bool AllFinite(const App& app) {
+  for (std::size_t i = 0; i < app.record_count(); ++i) {
+    if (!app.records()[i].T_wc.Matrix().allFinite()) return false;
+  }
+  return true;
+}
+
+double MaxPositionError(const App& app) {
+  double e = 0.0;
+  for (std::size_t i = 0; i < app.record_count(); ++i) {
+    const FrameRecord& r = app.records()[i];
+    if (r.has_truth) e = std::max(e, (r.T_wc.translation() - r.T_wc_truth.translation()).norm());
+  }
+  return e;
+}
+
+}  // namespace
+
+TEST_CASE("GIVEN the sim board WHEN 2000 frames run THEN every frame has a pose and nothing allocates after init") {
+  auto app = std::make_unique<App>();
+  AppConfig c = SimConfig("test_app_out/long", 2000);
+  c.sim.drop_left = c.sim.drop_right = 0.005;
+  c.sim.timestamp_jitter_ns = 20000;
+  ConfigError err;
+  const Status s = app->Init(c, &err);
+  INFO(err.text);
+  REQUIRE_OK(s);
+  REQUIRE_OK(app->Arm());
+  CHECK(app->Run() == RunEnd::kMaxFrames);
+  REQUIRE_OK(app->Shutdown());
+  CHECK(app->allocations_after_init() == 0);
+  CHECK(app->violations_after_init() == 0);
+  CHECK(app->health().frames == 2000);
+  CHECK(app->record_count() == 2000);
+  CHECK(CountLines("test_app_out/long/trajectory.tum") == 2000);
+  CHECK(CountLines("test_app_out/long/frames.csv") == 2001);  // with its header
+  CHECK(AllFinite(*app));
+  // The rig's corridor is ~100 m long per lap; the estimate stays within metres of it.
+  CHECK(MaxPositionError(*app) < 5.0);
+}
+
+namespace {
+struct Stall {
+  std::uint64_t at_frame;
+  std::int64_t ns;
+  bool done = false;
+};
+void StallHook(void* ctx, App& app, const FrameRecord&) {
+  auto* s = static_cast<Stall*>(ctx);
+  if (!s->done && app.health().frames == s->at_frame) {
+    app.board().ChargeProcessing(s->ns);  // as if this frame had taken s->ns to process
+    s->done = true;
+  }
+}
+}  // namespace
+
+TEST_CASE("GIVEN a stall of 230 ms on the sim board THEN no latency builds up: the next frames are fresh") {
+  auto app = std::make_unique<App>();
+  AppConfig c = SimConfig("test_app_out/stall", 120);
+  Stall stall{50, 230000000};
+  app->SetFrameHook(StallHook, &stall);
+  REQUIRE_OK(app->Init(c));
+  REQUIRE_OK(app->Arm());
+  app->Run();
+  REQUIRE_OK(app->Shutdown());
+  CHECK(app->health().frames == 120);
+  CHECK(app->allocations_after_init() == 0);
+  CHECK(AllFinite(*app));
+  // The frames exposed during the stall never reach the estimator (the rig's pair sync
+  // gives up pulses older than its grace period): the stream jumps ahead...
+  const FrameRecord* r = app->records();
+  CHECK(r[50].t_ns - r[49].t_ns > 200000000);
+  // ...and every frame is processed young, before and after.
+  for (std::size_t i = 0; i < app->record_count(); ++i) CHECK(r[i].age_ms < 50.0f);
+}
+
+TEST_CASE("GIVEN a stall of 230 ms in a replay THEN the frames behind it are dropped, not queued") {
+  const std::string root = swba::test::DataDir() + "/euroc_v101_micro";
+  SWBA_REQUIRE_DATA(root + "/mav0/cam0/data.csv");
+  auto app = std::make_unique<App>();
+  AppConfig c = SimConfig("test_app_out/stall_replay", 0);
+  c.board = BoardKind::kReplay;
+  std::snprintf(c.replay.root, sizeof(c.replay.root), "%s", root.c_str());
+  Stall stall{30, 230000000};
+  app->SetFrameHook(StallHook, &stall);
+  REQUIRE_OK(app->Init(c));
+  REQUIRE_OK(app->Arm());
+  CHECK(app->Run() == RunEnd::kEndOfData);
+  REQUIRE_OK(app->Shutdown());
+  // At 20 Hz, 230 ms of stall leaves 4 frames older than the 50 ms budget.
+  CHECK(app->health().dropped_late >= 3);
+  CHECK(app->health().dropped_late <= 5);
+  CHECK(app->health().frames + app->health().dropped_late == app->health().pairs);
+  CHECK(app->allocations_after_init() == 0);
+  CHECK(AllFinite(*app));
+  for (std::size_t i = 35; i < app->record_count(); ++i) CHECK(app->records()[i].age_ms < 50.0f);
+}
+
+TEST_CASE("GIVEN a budget below the processing time THEN frames count as deadline misses and the solver stops early") {
+  auto app = std::make_unique<App>();
+  AppConfig c = SimConfig("test_app_out/budget", 80);
+  c.loop.budget_ms = 0.2;
+  c.loop.solver_reserve_ms = 0.0;
+  c.loop.drop_late_frames = false;       // keep every frame: count the misses
+  c.loop.charge_processing_time = false;
+  REQUIRE_OK(app->Init(c));
+  REQUIRE_OK(app->Arm());
+  app->Run();
+  REQUIRE_OK(app->Shutdown());
+  CHECK(app->health().frames == 80);
+  CHECK(app->health().deadline_misses > 40);
+  CHECK(app->estimator_health().solver_deadline > 0);
+  CHECK(AllFinite(*app));
+  CHECK(app->allocations_after_init() == 0);
+}
+
+TEST_CASE("GIVEN a textureless stretch WHEN tracking is lost THEN degraded poses are published and the map re-initialises") {
+  auto app = std::make_unique<App>();
+  AppConfig c = SimConfig("test_app_out/textureless", 900);
+  c.sim.scenario = 4;  // drivers::SimScenario::kTextureless
+  c.loop.reinit_after_degraded = 10;
+  REQUIRE_OK(app->Init(c));
+  REQUIRE_OK(app->Arm());
+  app->Run();
+  REQUIRE_OK(app->Shutdown());
+  const LoopHealth& h = app->health();
+  INFO("degraded " << h.degraded << " reinit " << h.reinitialisations);
+  CHECK(h.frames == 900);  // a pose for every frame, lost or not
+  CHECK(h.degraded > 0);
+  CHECK(h.reinitialisations >= 1);
+  CHECK(AllFinite(*app));
+  CHECK(app->allocations_after_init() == 0);
+  // Once texture is back, tracking is good again.
+  bool good_after_loss = false, seen_degraded = false;
+  for (std::size_t i = 0; i < app->record_count(); ++i) {
+    const FrameQuality q = app->records()[i].quality;
+    if (q == FrameQuality::kDegraded) seen_degraded = true;
+    if (seen_degraded && q == FrameQuality::kGood) good_after_loss = true;
+  }
+  CHECK(good_after_loss);
+}
+
+namespace {
+volatile std::sig_atomic_t g_stop = 0;
+void OnSignal(int) { g_stop = 1; }
+void RaiseHook(void*, App& app, const FrameRecord&) {
+  if (app.health().frames == 40) std::raise(SIGINT);
+}
+}  // namespace
+
+TEST_CASE("GIVEN SIGINT during the run THEN the loop stops, drains, flushes and reports a stop") {
+  auto app = std::make_unique<App>();
+  AppConfig c = SimConfig("test_app_out/signal", 0);  // 0: run until stopped
+  struct sigaction sa {};
+  sa.sa_handler = OnSignal;
+  sigemptyset(&sa.sa_mask);
+  struct sigaction old {};
+  sigaction(SIGINT, &sa, &old);
+  g_stop = 0;
+  app->SetFrameHook(RaiseHook, nullptr);
+  REQUIRE_OK(app->Init(c));
+  REQUIRE_OK(app->Arm());
+  CHECK(app->Run(&g_stop) == RunEnd::kStopRequested);
+  REQUIRE_OK(app->Shutdown());
+  sigaction(SIGINT, &old, nullptr);
+  const std::uint64_t frames = app->health().frames;
+  CHECK(frames >= 40);
+  CHECK(frames <= 40 + 16);  // the drain is bounded by the buffers in flight
+  CHECK(CountLines("test_app_out/signal/trajectory.tum") == frames);
+  CHECK(app->allocations_after_init() == 0);
+}
+
+TEST_CASE("GIVEN the same config twice THEN the trajectories are bit-identical") {
+  auto run = [](const char* out) {
+    auto app = std::make_unique<App>();
+    AppConfig c = SimConfig(out, 300);
+    c.loop.deterministic = true;  // no wall-clock deadline inside the solver
+    c.sim.drop_left = 0.01;
+    REQUIRE_OK(app->Init(c));
+    REQUIRE_OK(app->Arm());
+    app->Run();
+    REQUIRE_OK(app->Shutdown());
+    return ReadFile(std::string(out) + "/trajectory.tum");
+  };
+  const std::string a = run("test_app_out/det_a");
+  const std::string b = run("test_app_out/det_b");
+  CHECK(a.size() > 1000);
+  CHECK(a == b);
+}
+
+TEST_CASE("a board that cannot initialise gives a clear error, not a crash") {
+  auto app = std::make_unique<App>();
+  AppConfig c = SimConfig("test_app_out/replay_missing", 10);
+  c.board = BoardKind::kReplay;
+  std::snprintf(c.replay.root, sizeof(c.replay.root), "/nonexistent/dataset");
+  ConfigError err;
+  const Status s = app->Init(c, &err);
+  CHECK_FALSE(s.ok());
+  INFO(err.text);
+  CHECK(std::string(err.text).find("replay") != std::string::npos);
+}
+
+TEST_CASE("GIVEN the EuRoC micro sequence WHEN replayed THEN ATE stays under 3 cm with no heap after init") {
+  const std::string root = swba::test::DataDir() + "/euroc_v101_micro";
+  SWBA_REQUIRE_DATA(root + "/mav0/cam0/data.csv");
+  auto app = std::make_unique<App>();
+  AppConfig c = SimConfig("test_app_out/euroc", 0);
+  c.board = BoardKind::kReplay;
+  c.loop.drop_late_frames = false;
+  std::snprintf(c.replay.root, sizeof(c.replay.root), "%s", root.c_str());
+  ConfigError err;
+  const Status s = app->Init(c, &err);
+  INFO(err.text);
+  REQUIRE_OK(s);
+  REQUIRE_OK(app->Arm());
+  CHECK(app->Run() == RunEnd::kEndOfData);
+  REQUIRE_OK(app->Shutdown());
+  CHECK(app->health().frames == 95);
+  CHECK(app->allocations_after_init() == 0);
+  CHECK(MaxPositionError(*app) < 0.03);
+}

@@ -1,0 +1,233 @@
+// The application config: defaults, the shipped examples, and every kind of bad input
+// naming its key and the allowed range. Kalibr camchain.yaml against the EuRoC files.
+#include <catch2/catch.hpp>
+
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <memory>
+#include <string>
+
+#include "firmware_like/app/config.hpp"
+#include "test_support.hpp"
+
+using namespace swba;
+using namespace swba::app;
+
+namespace {
+
+std::string ReadFile(const std::string& path) {
+  std::string s;
+  if (std::FILE* f = std::fopen(path.c_str(), "rb")) {
+    char buf[4096];
+    std::size_t n;
+    while ((n = std::fread(buf, 1, sizeof(buf), f)) > 0) s.append(buf, n);
+    std::fclose(f);
+  }
+  return s;
+}
+
+struct Parsed {
+  Status status;
+  AppConfig config;
+  std::string error;
+};
+
+Parsed ParseText(const std::string& yaml) {
+  auto tree = std::make_unique<ConfigTree>();
+  Parsed p;
+  ConfigError err;
+  p.status = tree->LoadFromString(yaml.c_str());
+  if (p.status.ok()) p.status = ParseConfig(*tree, &p.config, &err);
+  p.error = err.text;
+  return p;
+}
+
+std::string ConfigPath(const char* name) {
+  // The tests run from the build tree; the examples live in <source>/config.
+  return std::string(SWBA_SOURCE_DIR) + "/config/" + name;
+}
+
+}  // namespace
+
+TEST_CASE("an empty config gives the documented defaults") {
+  const Parsed p = ParseText("%YAML:1.0\nboard: sim\n");
+  REQUIRE_OK(p.status);
+  CHECK(p.config.board == BoardKind::kSim);
+  CHECK(p.config.window.mode == WindowMode::kMarginalize);
+  CHECK(p.config.window.max_keyframes == kMaxKeyframes);
+  CHECK(p.config.BudgetMs() == Approx(50.0));
+  CHECK(std::string(p.config.output.directory) == "out");
+}
+
+TEST_CASE("the shipped config examples parse") {
+  for (const char* name : {"sim.yaml", "euroc.yaml", "kitti.yaml", "board.yaml"}) {
+    INFO(name);
+    auto tree = std::make_unique<ConfigTree>();
+    AppConfig c;
+    ConfigError err;
+    const Status s = LoadConfig(ConfigPath(name).c_str(), tree.get(), &c, &err);
+    INFO(err.text);
+    REQUIRE(s.ok());
+  }
+}
+
+TEST_CASE("values are read into the config") {
+  const Parsed p = ParseText(
+      "%YAML:1.0\nboard: replay\ncamera:\n  fps: 10\nwindow:\n  mode: fixed\n  max_keyframes: 5\n  loss: cauchy\n"
+      "loop:\n  budget_ms: 80\n  deterministic: true\nreplay:\n  dataset: kitti\n  root: /data/kitti\n"
+      "sim:\n  faults:\n    drop_left: 0.25\n");
+  REQUIRE_OK(p.status);
+  CHECK(p.config.board == BoardKind::kReplay);
+  CHECK(p.config.window.mode == WindowMode::kFixed);
+  CHECK(p.config.window.max_keyframes == 5u);
+  CHECK(p.config.window.loss.type == LossType::kCauchy);
+  CHECK(p.config.BudgetMs() == Approx(80.0));
+  CHECK(p.config.loop.deterministic);
+  CHECK(p.config.replay.kitti);
+  CHECK(std::string(p.config.replay.root) == "/data/kitti");
+  CHECK(p.config.sim.drop_left == Approx(0.25));
+}
+
+TEST_CASE("a capacity above the compile-time maximum names the key and the range") {
+  const Parsed p = ParseText("%YAML:1.0\nwindow:\n  max_keyframes: 12\n");
+  REQUIRE_FALSE(p.status.ok());
+  CHECK(p.status.code() == StatusCode::kOutOfRange);
+  CHECK(std::string(p.status.key()) == "window.max_keyframes");
+  INFO(p.error);
+  CHECK(p.error.find("window.max_keyframes = 12") != std::string::npos);
+  CHECK(p.error.find("[3, 10]") != std::string::npos);
+}
+
+TEST_CASE("bad values are refused with the key and what is allowed") {
+  struct Case {
+    const char* yaml;
+    const char* key;
+    const char* allowed;
+  };
+  const Case cases[] = {
+      {"window:\n  mode: sideways\n", "window.mode", "fixed, marginalize"},
+      {"window:\n  max_landmarks: 100.5\n", "window.max_landmarks", "an integer"},
+      {"window:\n  sigma_px: -1\n", "window.sigma_px", "a number in"},
+      {"board: rocket\n", "board", "sim, replay, linux"},
+      {"loop:\n  deterministic: maybe\n", "loop.deterministic", "true, false"},
+      {"camera:\n  fps: [1, 2]\n", "camera.fps", "one number"},
+      {"sim:\n  faults:\n    drop_left: 1.5\n", "sim.faults.drop_left", "[0, 1]"},
+      {"output:\n  directory: 3\n", "output.directory", "a path"},
+      {"windw:\n  mode: fixed\n", "windw.mode", "unknown key"},
+      {"window:\n  min_depth_m: 50\n  max_depth_m: 10\n", "window.min_depth_m", "below window.max_depth_m"},
+      {"board: replay\n", "replay.root", "needs replay.root"},
+      {"calibration:\n  source: inline\n  left:\n    intrinsics: [1, 2, 3]\n", "calibration.left.intrinsics", "4 numbers"},
+  };
+  for (const Case& c : cases) {
+    const Parsed p = ParseText(std::string("%YAML:1.0\n") + c.yaml);
+    INFO(c.yaml << " -> " << p.error);
+    REQUIRE_FALSE(p.status.ok());
+    REQUIRE(p.status.key() != nullptr);
+    CHECK(std::string(p.status.key()) == c.key);
+    CHECK(p.error.find(c.allowed) != std::string::npos);
+  }
+}
+
+TEST_CASE("a failed parse leaves the config untouched") {
+  auto tree = std::make_unique<ConfigTree>();
+  REQUIRE_OK(tree->LoadFromString("%YAML:1.0\nwindow:\n  mode: fixed\n  max_keyframes: 99\n"));
+  AppConfig c;
+  c.window.max_keyframes = 7;
+  ConfigError err;
+  REQUIRE_FALSE(ParseConfig(*tree, &c, &err).ok());
+  CHECK(c.window.max_keyframes == 7u);
+  CHECK(c.window.mode == WindowMode::kMarginalize);
+}
+
+TEST_CASE("broken files: missing, truncated, not YAML") {
+  auto tree = std::make_unique<ConfigTree>();
+  AppConfig c;
+  ConfigError err;
+  CHECK(LoadConfig("/nonexistent/swba.yaml", tree.get(), &c, &err).code() == StatusCode::kNotFound);
+  const std::string path = "test_config_truncated.yaml";
+  {
+    std::ofstream f(path);
+    f << "%YAML:1.0\nwindow:\n  mode: [fixed, \n";
+  }
+  const Status s = LoadConfig(path.c_str(), tree.get(), &c, &err);
+  CHECK(s.code() == StatusCode::kParseError);
+  CHECK(std::string(err.text).find(path) != std::string::npos);
+  CHECK(tree->LoadFromString("").code() != StatusCode::kOk);
+}
+
+TEST_CASE("inline calibration in swba's own format") {
+  const Parsed p = ParseText(
+      "%YAML:1.0\ncalibration:\n  source: inline\n  left:\n    intrinsics: [458, 457, 367, 248]\n"
+      "    distortion: [-0.28, 0.07, 0.0002, 0.00002]\n  right:\n    intrinsics: [457, 456, 380, 255]\n"
+      "  T_right_left: [1, 0, 0, -0.11, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]\n");
+  REQUIRE_OK(p.status);
+  AppConfig c = p.config;
+  auto scratch = std::make_unique<ConfigTree>();
+  ConfigError err;
+  REQUIRE_OK(ResolveCalibration(&c, scratch.get(), &err));
+  const StereoCalibration& s = c.calibration.inline_calibration;
+  CHECK(s.left.fx == 458.0);
+  CHECK(s.left.k1 == Approx(-0.28));
+  CHECK(s.Baseline() == Approx(0.11));
+  CHECK(s.left.width == 752);
+
+  const Parsed bad = ParseText(
+      "%YAML:1.0\ncalibration:\n  source: inline\n  left:\n    intrinsics: [458, 457, 367, 248]\n"
+      "  right:\n    intrinsics: [457, 456, 380, 255]\n"
+      "  T_right_left: [1, 0, 0, -0.11, 0, 2, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]\n");
+  REQUIRE_FALSE(bad.status.ok());
+  CHECK(std::string(bad.status.key()) == "calibration.T_right_left");
+}
+
+TEST_CASE("a Kalibr camchain.yaml loads to the same calibration as the EuRoC sensor.yaml pair") {
+  const std::string root = swba::test::DataDir() + "/euroc_v101_micro/mav0";
+  SWBA_REQUIRE_DATA(root + "/cam0/sensor.yaml");
+  auto scratch = std::make_unique<ConfigTree>();
+  StereoCalibration k, e;
+  ConfigError err;
+  const Status s = LoadKalibrCamchain(ConfigPath("camchain-example.yaml").c_str(), scratch.get(), &k, &err);
+  INFO(err.text);
+  REQUIRE_OK(s);
+  REQUIRE_OK(LoadEurocStereoCalibration((root + "/cam0/sensor.yaml").c_str(), (root + "/cam1/sensor.yaml").c_str(), &e));
+  CHECK(k.left.fx == e.left.fx);
+  CHECK(k.right.cx == e.right.cx);
+  CHECK(k.right.k1 == e.right.k1);
+  CHECK((k.T_right_left.Matrix() - e.T_right_left.Matrix()).norm() < 1e-9);
+  CHECK((k.T_body_left.Matrix() - e.T_body_left.Matrix()).norm() < 1e-9);
+  CHECK(k.Baseline() == Approx(0.110).epsilon(0.01));
+}
+
+TEST_CASE("broken Kalibr files name the key") {
+  auto scratch = std::make_unique<ConfigTree>();
+  const std::string good = ReadFile(ConfigPath("camchain-example.yaml"));
+  struct Case {
+    const char* from;
+    const char* to;
+    const char* key;
+  };
+  const Case cases[] = {
+      {"camera_model: pinhole", "camera_model: omni", "cam0.camera_model"},
+      {"T_cn_cnm1:", "T_cn_cnm1_typo:", "cam1.T_cn_cnm1"},
+      {"  - [0, 0, 0, 1]\n  cam_overlaps: [0]", "  - [0, 0, 0, 2]\n  cam_overlaps: [0]", "cam1.T_cn_cnm1"},
+      {"intrinsics: [458.654, 457.296, 367.215, 248.375]", "intrinsics: [458.654, 457.296]", "cam0.intrinsics"},
+  };
+  for (const Case& c : cases) {
+    std::string text = good;
+    const std::size_t at = text.find(c.from);
+    REQUIRE(at != std::string::npos);
+    text.replace(at, std::strlen(c.from), c.to);
+    const std::string path = "test_config_camchain.yaml";
+    {
+      std::ofstream f(path);
+      f << text;
+    }
+    StereoCalibration k;
+    ConfigError err;
+    const Status s = LoadKalibrCamchain(path.c_str(), scratch.get(), &k, &err);
+    INFO(c.to << " -> " << err.text);
+    REQUIRE_FALSE(s.ok());
+    REQUIRE(s.key() != nullptr);
+    CHECK(std::string(s.key()) == c.key);
+  }
+}
