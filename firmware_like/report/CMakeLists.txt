@@ -5,6 +5,7 @@ swba_layer_root(firmware_like SWBA_FIRMWARE_LIKE_ROOT)
 add_library(swba_report STATIC
   svg_writer.cpp
   trajectory_metrics.cpp
+  run_report.cpp
 )
 target_include_directories(swba_report PUBLIC ${SWBA_FIRMWARE_LIKE_ROOT})
 target_link_libraries(swba_report PUBLIC swba_estimator swba_common PRIVATE swba_product)
