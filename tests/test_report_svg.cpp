@@ -409,3 +409,175 @@ TEST_CASE("svg: writing to a path and errors") {
   std::fclose(f);
   std::remove(path);
 }
+
+// ---- the report's plots ----
+
+#include "firmware_like/report/report_plots.hpp"
+
+namespace {
+
+struct PlotData {
+  std::vector<SE3> gt, est;
+  std::vector<std::uint8_t> degraded;
+  std::vector<double> ms;
+};
+
+PlotData MakePlotData(std::size_t n) {
+  PlotData d;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double a = 2.0 * 3.14159265358979 * static_cast<double>(i) / static_cast<double>(n);
+    const Vec3 p(10.0 * std::cos(a), 4.0 * std::sin(a), 0.2 * std::sin(3.0 * a));
+    d.gt.push_back(SE3(SO3::Exp(Vec3(0.0, 0.0, a)), p));
+    d.est.push_back(SE3(SO3::Exp(Vec3(0.0, 0.0, a)), 1.03 * p + Vec3(0.1, -0.2, 0.0)));
+    d.degraded.push_back(i % 10 == 5 ? 1 : 0);
+    d.ms.push_back(8.0 + 4.0 * test::Uniform(0.0, 1.0) + (i % 97 == 0 ? 60.0 : 0.0));
+  }
+  return d;
+}
+
+std::size_t ClassPoints(const XmlDoc& doc, const std::string& cls) {
+  std::size_t n = 0;
+  for (const auto& e : doc.elements) {
+    auto it = e.attrs.find("class");
+    if (e.name == "polyline" && it != e.attrs.end() && it->second == cls) n += PointCount(e);
+  }
+  return n;
+}
+std::size_t CountFilled(const XmlDoc& doc, const std::string& name, const std::string& fill) {
+  std::size_t n = 0;
+  for (const auto& e : doc.elements) {
+    auto it = e.attrs.find("fill");
+    if (e.name == name && it != e.attrs.end() && it->second == fill) ++n;
+  }
+  return n;
+}
+
+// Set SWBA_REPORT_SAMPLE_DIR to keep the plots of these tests for a look.
+void MaybeKeep(const std::string& name, const std::string& svg) {
+  const char* dir = std::getenv("SWBA_REPORT_SAMPLE_DIR");
+  if (dir == nullptr) return;
+  std::FILE* f = std::fopen((std::string(dir) + "/" + name).c_str(), "w");
+  if (f == nullptr) return;
+  std::fwrite(svg.data(), 1, svg.size(), f);
+  std::fclose(f);
+}
+
+}  // namespace
+
+TEST_CASE("plots: trajectory top view with ground truth, aligned estimate and degraded frames") {
+  PlotData d = MakePlotData(100);
+  TrajectoryPlotInput in;
+  in.gt = d.gt.data();
+  in.est = d.est.data();
+  in.degraded = d.degraded.data();
+  in.n = d.gt.size();
+  for (PlotPlane plane : {PlotPlane::kXY, PlotPlane::kXZ, PlotPlane::kYZ}) {
+    TrajectoryPlotOptions opt;
+    opt.plane = plane;
+    const std::string svg = Capture([&](std::FILE* f) { REQUIRE_OK(WriteTrajectoryPlot(f, in, opt)); });
+    if (plane == PlotPlane::kXY) MaybeKeep("trajectory.svg", svg);
+    CHECK_FALSE(HasNonFiniteText(svg));
+    const XmlDoc doc = ParseXml(svg);
+    INFO(doc.error);
+    REQUIRE(doc.ok);
+    CHECK(ClassPoints(doc, kGroundTruthClass) == 100);
+    CHECK(ClassPoints(doc, kEstimateClass) == 100);
+    CHECK(CountFilled(doc, "circle", color::kRed) == 10 + 1);  // + the legend's marker
+    CHECK(svg.find("degraded (10 frames)") != std::string::npos);
+  }
+  // A NaN estimate in the middle splits the estimate, the ground truth stays whole.
+  d.est[40] = SE3(SO3(), Vec3(std::nan(""), 0.0, 0.0));
+  const std::string svg = Capture([&](std::FILE* f) { REQUIRE_OK(WriteTrajectoryPlot(f, in, {})); });
+  CHECK_FALSE(HasNonFiniteText(svg));
+  const XmlDoc doc = ParseXml(svg);
+  REQUIRE(doc.ok);
+  CHECK(ClassPoints(doc, kGroundTruthClass) == 100);
+  CHECK(ClassPoints(doc, kEstimateClass) == 99);
+}
+
+TEST_CASE("plots: trajectory without ground truth, and with no poses at all") {
+  PlotData d = MakePlotData(30);
+  TrajectoryPlotInput in;
+  in.est = d.est.data();
+  in.n = d.est.size();
+  std::string svg = Capture([&](std::FILE* f) { REQUIRE_OK(WriteTrajectoryPlot(f, in, {})); });
+  XmlDoc doc = ParseXml(svg);
+  REQUIRE(doc.ok);
+  CHECK(ClassPoints(doc, kGroundTruthClass) == 0);
+  CHECK(ClassPoints(doc, kEstimateClass) == 30);
+  in = TrajectoryPlotInput{};
+  svg = Capture([&](std::FILE* f) { REQUIRE_OK(WriteTrajectoryPlot(f, in, {})); });
+  doc = ParseXml(svg);
+  INFO(doc.error);
+  REQUIRE(doc.ok);
+  CHECK(doc.Count("polyline") == 0);
+}
+
+TEST_CASE("plots: latency histogram with budget and percentiles") {
+  PlotData d = MakePlotData(1000);
+  std::vector<double> scratch(d.ms.size());
+  LatencyStats stats;
+  REQUIRE_OK(ComputeLatencyStats(d.ms.data(), d.ms.size(), scratch.data(), scratch.size(), &stats));
+  LatencyHistogramOptions opt;
+  opt.budget_ms = 50.0;
+  const std::string svg =
+      Capture([&](std::FILE* f) { REQUIRE_OK(WriteLatencyHistogram(f, d.ms.data(), d.ms.size(), stats, opt)); });
+  MaybeKeep("latency.svg", svg);
+  CHECK_FALSE(HasNonFiniteText(svg));
+  const XmlDoc doc = ParseXml(svg);
+  INFO(doc.error);
+  REQUIRE(doc.ok);
+  CHECK(svg.find("budget 50.0 ms") != std::string::npos);
+  CHECK(svg.find("p99 ") != std::string::npos);
+  CHECK(svg.find("over budget: 11 (1.10 %)") != std::string::npos);  // i % 97 == 0: 11 frames
+  std::size_t bars = CountFilled(doc, "rect", color::kBlue);
+  CHECK(bars >= 2);
+  CHECK(bars <= 40);
+  // No samples and no budget.
+  const std::string empty = Capture([&](std::FILE* f) {
+    REQUIRE_OK(WriteLatencyHistogram(f, nullptr, 0, LatencyStats{}, LatencyHistogramOptions{}));
+  });
+  REQUIRE(ParseXml(empty).ok);
+  CHECK(empty.find("no latency samples") != std::string::npos);
+}
+
+TEST_CASE("plots: the combined report page") {
+  PlotData d = MakePlotData(400);
+  std::vector<double> scratch(d.ms.size());
+  ReportPageInput in;
+  in.trajectory.gt = d.gt.data();
+  in.trajectory.est = d.est.data();
+  in.trajectory.degraded = d.degraded.data();
+  in.trajectory.n = d.gt.size();
+  in.frame_ms = d.ms.data();
+  in.n_frames = d.ms.size();
+  REQUIRE_OK(ComputeLatencyStats(d.ms.data(), d.ms.size(), scratch.data(), scratch.size(), &in.latency));
+  in.histogram_options.budget_ms = 50.0;
+  RunReport r;
+  r.frames = 400;
+  r.keyframes = 80;
+  r.ate_rmse_m = 0.123;
+  r.mode = "marginalize";
+  SetLatencyFields(in.latency, &r);
+  in.report = &r;
+  const std::string svg = Capture([&](std::FILE* f) { REQUIRE_OK(WriteReportPage(f, in)); });
+  MaybeKeep("report.svg", svg);
+  CHECK_FALSE(HasNonFiniteText(svg));
+  const XmlDoc doc = ParseXml(svg);
+  INFO(doc.error);
+  REQUIRE(doc.ok);
+  CHECK(ClassPoints(doc, kGroundTruthClass) == 400);
+  CHECK(svg.find("ATE 0.123 m") != std::string::npos);
+  CHECK(svg.find("drift n/a") != std::string::npos);
+  CHECK(svg.find("budget 50.0 ms") != std::string::npos);
+
+  char path[] = "/tmp/swba_test_page_XXXXXX";
+  const int fd = mkstemp(path);
+  REQUIRE(fd >= 0);
+  close(fd);
+  REQUIRE_OK(WriteReportPage(path, in));
+  REQUIRE_OK(WriteTrajectoryPlot(path, in.trajectory, {}));
+  REQUIRE_OK(WriteLatencyHistogram(path, in.frame_ms, in.n_frames, in.latency, {}));
+  std::remove(path);
+  CHECK(WriteReportPage("/nonexistent_dir_swba/r.svg", in).code() == StatusCode::kIoError);
+}

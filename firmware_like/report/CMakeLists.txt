@@ -6,6 +6,7 @@ add_library(swba_report STATIC
   svg_writer.cpp
   trajectory_metrics.cpp
   run_report.cpp
+  report_plots.cpp
 )
 target_include_directories(swba_report PUBLIC ${SWBA_FIRMWARE_LIKE_ROOT})
 target_link_libraries(swba_report PUBLIC swba_estimator swba_common PRIVATE swba_product)
