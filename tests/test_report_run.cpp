@@ -243,6 +243,10 @@ TEST_CASE("run report: extra fields, nested objects built with JsonFields") {
   REQUIRE(ParseJsonObject(Format(RunReport{}, " , \"a\": 1 ")));
   CHECK(Format(RunReport{}, "") == Format(RunReport{}, nullptr));
   CHECK(Format(RunReport{}, " ,") == Format(RunReport{}));
+  const std::string multi = Format(RunReport{}, "\"a\": 1,\n\"b\": {\r\n\"c\": 2}\n");
+  CHECK(multi.find('\n') == std::string::npos);
+  CHECK(multi.find('\r') == std::string::npos);
+  REQUIRE(ParseJsonObject(multi));
 
   // A too-small buffer and unbalanced objects are reported by ok().
   char tiny[16];

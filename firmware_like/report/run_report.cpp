@@ -112,7 +112,17 @@ void EmitReport(Out* o, const RunReport& r, const char* extra) noexcept {
   while (n > 0 && (e[n - 1] == ' ' || e[n - 1] == '\n' || e[n - 1] == '\r' || e[n - 1] == '\t')) --n;
   if (n > 0) {
     o->Put(", ");
-    o->Put(e, n);
+    // Line breaks become spaces so the report stays one line (outside strings they are
+    // insignificant whitespace; inside strings JSON does not allow them raw anyway).
+    std::size_t start = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (e[i] == '\n' || e[i] == '\r') {
+        o->Put(e + start, i - start);
+        o->Put(" ", 1);
+        start = i + 1;
+      }
+    }
+    o->Put(e + start, n - start);
   }
   o->Put("}");
 }

@@ -40,7 +40,8 @@ struct RunReport {
 // Formats the report as one line of JSON (no trailing newline) into buf, always
 // NUL-terminated. `extra_fields` (may be null or empty) is appended verbatim inside the
 // object after the fixed fields, e.g. "\"dropped_frames\": 3, \"stages\": {...}"; leading
-// commas/spaces are ignored. JsonFields below builds such a string without allocating.
+// commas/spaces are ignored, line breaks become spaces (the report stays one line).
+// JsonFields below builds such a string without allocating.
 // *length (optional) receives the length of the full line; kCapacityExceeded when it did
 // not fit (buf then holds a truncated prefix).
 Status FormatRunReportJson(const RunReport& r, const char* extra_fields, char* buf,
