@@ -10,19 +10,12 @@
 
 #include "common/alloc_guard.hpp"
 #include "firmware_like/app/text.hpp"
+#include "firmware_like/report/report_plots.hpp"
+#include "firmware_like/report/run_report.hpp"
 #include "firmware_like/report/trajectory_metrics.hpp"
 
 namespace swba::app {
 namespace {
-
-// Percentile of n values by nearest rank (sorts `v`).
-double Percentile(float* v, std::size_t n, double p) noexcept {
-  if (n == 0) return 0.0;
-  std::sort(v, v + n);
-  const double rank = std::ceil(p * static_cast<double>(n));
-  const std::size_t i = std::min(n - 1, static_cast<std::size_t>(std::max(1.0, rank)) - 1);
-  return static_cast<double>(v[i]);
-}
 
 void InstallSignals(void (*on_signal)(int)) noexcept {
   struct sigaction sa {};
@@ -32,11 +25,6 @@ void InstallSignals(void (*on_signal)(int)) noexcept {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
 }
-
-struct Stage {
-  const char* name;
-  double p50, p99, max;
-};
 
 }  // namespace
 
@@ -71,40 +59,42 @@ int RunApplication(App* app, const AppConfig& config, volatile std::sig_atomic_t
   f.deadline_misses = h.deadline_misses;
   f.allocs_after_init = app->allocations_after_init();
 
-  float* lat = new (std::nothrow) float[n + 1];
-  Stage stages[3] = {{"front-end", 0, 0, 0}, {"estimator", 0, 0, 0}, {"frame total", 0, 0, 0}};
-  if (lat != nullptr) {
-    for (int s = 0; s < 3; ++s) {
-      for (std::size_t i = 0; i < n; ++i) {
-        lat[i] = s == 0 ? rec[i].frontend_ms : s == 1 ? rec[i].estimator_ms : rec[i].total_ms;
-      }
-      stages[s].p50 = Percentile(lat, n, 0.5);
-      stages[s].p99 = Percentile(lat, n, 0.99);
-      stages[s].max = n > 0 ? static_cast<double>(lat[n - 1]) : 0.0;
+  // Per-stage latency: front-end, estimator, the whole frame.
+  double* lat[3] = {new (std::nothrow) double[n + 1], new (std::nothrow) double[n + 1], new (std::nothrow) double[n + 1]};
+  double* lat_scratch = new (std::nothrow) double[n + 1];
+  report::LatencyStats stats[3];
+  const char* stage_names[3] = {"front-end", "estimator", "frame total"};
+  if (lat[0] != nullptr && lat[1] != nullptr && lat[2] != nullptr && lat_scratch != nullptr) {
+    for (std::size_t i = 0; i < n; ++i) {
+      lat[0][i] = static_cast<double>(rec[i].frontend_ms);
+      lat[1][i] = static_cast<double>(rec[i].estimator_ms);
+      lat[2][i] = static_cast<double>(rec[i].total_ms);
     }
+    for (int k = 0; k < 3; ++k) (void)report::ComputeLatencyStats(lat[k], n, lat_scratch, n + 1, &stats[k]);
   }
-  delete[] lat;
-  f.frame_ms_p50 = stages[2].p50;
-  f.frame_ms_p99 = stages[2].p99;
-  f.frame_ms_max = stages[2].max;
+  f.frame_ms_p50 = stats[2].p50;
+  f.frame_ms_p99 = stats[2].p99;
+  f.frame_ms_max = stats[2].max;
 
   // Ground-truth evaluation over the frames that have it.
   std::size_t m = 0;
   for (std::size_t i = 0; i < n; ++i) m += rec[i].has_truth ? 1 : 0;
   report::TrajectoryMetrics metrics;
   bool have_metrics = false;
+  std::int64_t* t = m >= 2 ? new (std::nothrow) std::int64_t[m] : nullptr;
+  SE3* est = m >= 2 ? new (std::nothrow) SE3[m] : nullptr;
+  SE3* gt = m >= 2 ? new (std::nothrow) SE3[m] : nullptr;
+  std::uint8_t* degraded = m >= 2 ? new (std::nothrow) std::uint8_t[m] : nullptr;
   if (m >= 2) {
-    std::int64_t* t = new (std::nothrow) std::int64_t[m];
-    SE3* est = new (std::nothrow) SE3[m];
-    SE3* gt = new (std::nothrow) SE3[m];
     double* scratch = new (std::nothrow) double[report::MetricsScratchSize(m)];
-    if (t != nullptr && est != nullptr && gt != nullptr && scratch != nullptr) {
+    if (t != nullptr && est != nullptr && gt != nullptr && degraded != nullptr && scratch != nullptr) {
       std::size_t k = 0;
       for (std::size_t i = 0; i < n; ++i) {
         if (!rec[i].has_truth) continue;
         t[k] = rec[i].t_ns;
         est[k] = rec[i].T_wc;
         gt[k] = rec[i].T_wc_truth;
+        degraded[k] = rec[i].quality == FrameQuality::kDegraded ? 1 : 0;
         ++k;
       }
       report::TrajectorySpan span{t, est, gt, m};
@@ -126,9 +116,6 @@ int RunApplication(App* app, const AppConfig& config, volatile std::sig_atomic_t
                      ms.key() ? ": " : "", ms.message(), ms.index());
       }
     }
-    delete[] t;
-    delete[] est;
-    delete[] gt;
     delete[] scratch;
   }
   if (have_metrics) {
@@ -158,7 +145,9 @@ int RunApplication(App* app, const AppConfig& config, volatile std::sig_atomic_t
     std::printf("no ground truth: no trajectory errors\n");
   }
   std::printf("latency [ms] (budget %.1f):", app->budget_ms());
-  for (const Stage& s : stages) std::printf("  %s p50 %.2f p99 %.2f max %.2f;", s.name, s.p50, s.p99, s.max);
+  for (int k = 0; k < 3; ++k) {
+    std::printf("  %s p50 %.2f p99 %.2f max %.2f;", stage_names[k], stats[k].p50, stats[k].p99, stats[k].max);
+  }
   std::printf("\ndeadline misses %llu; camera: timeouts %llu, device lost %llu, errors %llu, restarts %llu; front-end errors %llu\n",
               static_cast<unsigned long long>(h.deadline_misses), static_cast<unsigned long long>(h.timeouts),
               static_cast<unsigned long long>(h.device_lost), static_cast<unsigned long long>(h.camera_errors),
@@ -181,17 +170,40 @@ int RunApplication(App* app, const AppConfig& config, volatile std::sig_atomic_t
     for (std::size_t i = 0; i < nc; ++i) std::printf(" %p", callers[i]);
     std::printf("\n");
   }
-  char json[1024];
-  FormatTo(json, sizeof(json),
-           "{\"frames\": %llu, \"keyframes\": %llu, \"path_length_m\": %.4f, \"ate_rmse_m\": %.5f, "
-           "\"rpe_trans_pct\": %.4f, \"drift_pct\": %.4f, \"frame_ms_p50\": %.3f, \"frame_ms_p99\": %.3f, "
-           "\"frame_ms_max\": %.3f, \"deadline_misses\": %llu, \"allocs_after_init\": %llu, \"mode\": \"%s\", "
-           "\"board\": \"%s\", \"dropped_late\": %llu, \"degraded\": %llu, \"ended\": \"%s\"}",
-           static_cast<unsigned long long>(f.frames), static_cast<unsigned long long>(f.keyframes), f.path_length_m,
-           f.ate_rmse_m, f.rpe_trans_pct, f.drift_pct, f.frame_ms_p50, f.frame_ms_p99, f.frame_ms_max,
-           static_cast<unsigned long long>(f.deadline_misses), static_cast<unsigned long long>(f.allocs_after_init),
-           mode, BoardName(config.board), static_cast<unsigned long long>(h.dropped_late),
-           static_cast<unsigned long long>(h.degraded), RunEndName(end));
+  report::RunReport rr;
+  rr.frames = f.frames;
+  rr.keyframes = f.keyframes;
+  if (have_metrics) report::SetTrajectoryFields(metrics, &rr);
+  report::SetLatencyFields(stats[2], &rr);
+  rr.deadline_misses = f.deadline_misses;
+  rr.allocs_after_init = f.allocs_after_init;
+  rr.mode = mode;
+  char extra_buf[1024];
+  report::JsonFields extra(extra_buf, sizeof(extra_buf));
+  extra.String("board", BoardName(config.board))
+      .String("ended", RunEndName(end))
+      .Unsigned("dropped_late", h.dropped_late)
+      .Unsigned("degraded", h.degraded)
+      .Unsigned("reinitialisations", h.reinitialisations)
+      .Number("budget_ms", app->budget_ms())
+      .BeginObject("stages_ms");
+  for (int k = 0; k < 3; ++k) {
+    extra.BeginObject(k == 0 ? "frontend" : k == 1 ? "estimator" : "frame")
+        .Number("p50", stats[k].p50)
+        .Number("p99", stats[k].p99)
+        .Number("p999", stats[k].p999)
+        .Number("max", stats[k].max)
+        .EndObject();
+  }
+  extra.EndObject()
+      .BeginObject("sync")
+      .Unsigned("pairs", cs.sync.pairs)
+      .Unsigned("dropped_left", cs.sync.dropped_left)
+      .Unsigned("dropped_right", cs.sync.dropped_right)
+      .Unsigned("dropped_both", cs.sync.dropped_both)
+      .EndObject();
+  char json[2048];
+  (void)report::FormatRunReportJson(rr, extra.c_str(), json, sizeof(json));
   if (config.output.write_report) {
     char path[sizeof(Path) + 32];
     FormatTo(path, sizeof(path), "%s/report.json", config.output.directory);
@@ -199,10 +211,33 @@ int RunApplication(App* app, const AppConfig& config, volatile std::sig_atomic_t
       std::fprintf(jf, "%s\n", json);
       std::fclose(jf);
     }
-    std::printf("wrote %s/trajectory.tum, frames.csv, report.json\n", config.output.directory);
+    report::ReportPageInput page;
+    page.trajectory.est = have_metrics ? est : nullptr;
+    page.trajectory.gt = have_metrics ? gt : nullptr;
+    page.trajectory.degraded = have_metrics ? degraded : nullptr;
+    page.trajectory.n = have_metrics ? m : 0;
+    if (have_metrics) page.trajectory.T_gt_est = metrics.alignment.T_gt_est;
+    // KITTI's world is its first camera (y down, z forward): the ground plane is x-z.
+    page.trajectory_options.plane = config.board == BoardKind::kReplay && config.replay.kitti ? report::PlotPlane::kXZ
+                                                                                              : report::PlotPlane::kXY;
+    page.frame_ms = lat[2];
+    page.n_frames = lat[2] != nullptr ? n : 0;
+    page.latency = stats[2];
+    page.histogram_options.budget_ms = app->budget_ms();
+    page.report = &rr;
+    FormatTo(path, sizeof(path), "%s/report.svg", config.output.directory);
+    const Status ps = report::WriteReportPage(path, page);
+    if (!ps.ok()) std::fprintf(stderr, "%s: %s: %s\n", program, path, ps.message());
+    std::printf("wrote %s/trajectory.tum, frames.csv, report.json, report.svg\n", config.output.directory);
   }
   std::printf("%s\n", json);
   std::fflush(stdout);
+  delete[] t;
+  delete[] est;
+  delete[] gt;
+  delete[] degraded;
+  for (double* l : lat) delete[] l;
+  delete[] lat_scratch;
   if (figures != nullptr) *figures = f;
   return 0;
 }
