@@ -9,3 +9,4 @@ if(TARGET swba_app)
     COMMAND ${CMAKE_COMMAND} -DFW=$<TARGET_FILE:swba_fw> -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${CMAKE_BINARY_DIR}/fw_test
             -P ${CMAKE_CURRENT_SOURCE_DIR}/check_fw_cli.cmake)
 endif()
+add_test(NAME config_keys_documented COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_config_keys.sh ${CMAKE_SOURCE_DIR})

@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Every config key the parser reads is documented in docs/configuration.md, and every key
+# documented there is read by the parser.
+set -u
+root=${1:-$(dirname "$0")/..}
+cd "$root" || exit 2
+sections='board|camera|calibration|window|solver|frontend|loop|output|sim|replay|linux'
+code=$(grep -oE "\"(board|($sections)\.[A-Za-z_0-9.]+)\"" firmware_like/app/config.cpp | tr -d '"' | sort -u)
+doc=$(grep -E '^\| `' docs/configuration.md | cut -d'|' -f2 | grep -oE '`[^`]+`' | tr -d '`' | sort -u)
+missing=$(comm -23 <(echo "$code") <(echo "$doc"))
+extra=$(comm -13 <(echo "$code") <(echo "$doc"))
+fail=0
+[ -n "$missing" ] && { echo "keys read by firmware_like/app/config.cpp but not in docs/configuration.md:"; echo "$missing"; fail=1; }
+[ -n "$extra" ] && { echo "keys in docs/configuration.md that the parser does not read:"; echo "$extra"; fail=1; }
+[ $fail -eq 0 ] && echo "config keys documented: $(echo "$code" | wc -l) keys"
+exit $fail
