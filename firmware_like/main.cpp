@@ -5,7 +5,6 @@
 // 1 when a device cannot be initialised.
 //
 //   swba_fw --config config/sim.yaml [--out DIR] [--frames N] [--mode fixed|marginalize] [--quiet]
-#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -15,8 +14,6 @@
 
 namespace {
 
-volatile std::sig_atomic_t g_stop = 0;
-void OnSignal(int) { g_stop = 1; }
 
 swba::app::ConfigTree g_tree;
 swba::app::App g_app;
@@ -65,5 +62,5 @@ int main(int argc, char** argv) {
     else if (std::strcmp(mode, "marginalize") == 0) config.window.mode = WindowMode::kMarginalize;
     else return Usage();
   }
-  return app::RunApplication(&g_app, config, &g_stop, "swba_fw", OnSignal);
+  return app::RunApplication(&g_app, config, "swba_fw");
 }

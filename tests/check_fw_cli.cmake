@@ -21,3 +21,16 @@ if(NOT EXISTS ${OUT}/run/trajectory.tum OR NOT EXISTS ${OUT}/run/report.json)
   message(FATAL_ERROR "sim run: out files missing")
 endif()
 message(STATUS "swba_fw command line: ok")
+# SIGINT: stop the trigger, drain, flush, exit 0 with the report.
+execute_process(COMMAND timeout --preserve-status -s INT 4 ${FW} --config ${SRC}/config/sim.yaml --frames 0
+                        --out ${OUT}/sigint --quiet
+  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0 OR NOT out MATCHES "ended: stop_requested" OR NOT out MATCHES "\"allocs_after_init\": 0,")
+  message(FATAL_ERROR "SIGINT: exit code ${rc}, expected 0 and a report\n${out}${err}")
+endif()
+file(STRINGS ${OUT}/sigint/trajectory.tum lines REGEX "^[0-9]")
+list(LENGTH lines n)
+if(n LESS 10)
+  message(FATAL_ERROR "SIGINT: only ${n} poses flushed")
+endif()
+message(STATUS "swba_fw SIGINT: exit 0, ${n} poses flushed")

@@ -4,8 +4,8 @@ if(TARGET swba_app)
   target_compile_definitions(test_config PRIVATE SWBA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   swba_add_test(test_app SOURCES test_app.cpp LIBS swba_app)
   target_compile_definitions(test_app PRIVATE SWBA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  # swba_fw itself: a bad config exits 2 with the key and the range; a good one runs.
-  add_test(NAME "swba_fw: config error exits 2 naming the key"
+  # swba_fw itself: a bad config exits 2 naming the key and range; a run exits 0; SIGINT exits 0.
+  add_test(NAME swba_fw_cli
     COMMAND ${CMAKE_COMMAND} -DFW=$<TARGET_FILE:swba_fw> -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${CMAKE_BINARY_DIR}/fw_test
             -P ${CMAKE_CURRENT_SOURCE_DIR}/check_fw_cli.cmake)
 endif()

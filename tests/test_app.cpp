@@ -18,16 +18,7 @@ using namespace swba::app;
 
 namespace {
 
-std::string ReadFile(const std::string& path) {
-  std::string s;
-  if (std::FILE* f = std::fopen(path.c_str(), "rb")) {
-    char buf[4096];
-    std::size_t n;
-    while ((n = std::fread(buf, 1, sizeof(buf), f)) > 0) s.append(buf, n);
-    std::fclose(f);
-  }
-  return s;
-}
+using swba::test::ReadFile;
 
 AppConfig SimConfig(const char* out, std::uint64_t frames) {
   AppConfig c;

@@ -16,16 +16,7 @@ using namespace swba::app;
 
 namespace {
 
-std::string ReadFile(const std::string& path) {
-  std::string s;
-  if (std::FILE* f = std::fopen(path.c_str(), "rb")) {
-    char buf[4096];
-    std::size_t n;
-    while ((n = std::fread(buf, 1, sizeof(buf), f)) > 0) s.append(buf, n);
-    std::fclose(f);
-  }
-  return s;
-}
+using swba::test::ReadFile;
 
 struct Parsed {
   Status status;

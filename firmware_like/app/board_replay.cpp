@@ -7,26 +7,13 @@
 #include <cstdio>
 
 #include "drivers/replay/dataset_replay.hpp"
+#include "drivers/sim/sim_clock.hpp"
 #include "firmware_like/app/text.hpp"
 #include "firmware_like/app/board.hpp"
 #include "firmware_like/app/static_slot.hpp"
 
 namespace swba::app {
 namespace {
-
-class VirtualClock final : public hal::Clock {
- public:
-  std::int64_t NowNs() const noexcept override { return now_ns_; }
-  void AtLeast(std::int64_t t) noexcept {
-    if (t > now_ns_) now_ns_ = t;
-  }
-  void Advance(std::int64_t dt) noexcept {
-    if (dt > 0) now_ns_ += dt;
-  }
-
- private:
-  std::int64_t now_ns_ = 0;
-};
 
 std::int64_t WallNs() noexcept {
   timespec ts{};
@@ -37,7 +24,7 @@ std::int64_t WallNs() noexcept {
 // The dataset as a camera whose WaitPair moves the virtual clock (and paces, when asked).
 class PacedReplay final : public hal::StereoCamera {
  public:
-  void Bind(drivers::DatasetReplay* replay, VirtualClock* clock, bool realtime) noexcept {
+  void Bind(drivers::DatasetReplay* replay, drivers::SimClock* clock, bool realtime) noexcept {
     replay_ = replay;
     clock_ = clock;
     realtime_ = realtime;
@@ -63,7 +50,7 @@ class PacedReplay final : public hal::StereoCamera {
         nanosleep(&ts, nullptr);
       }
     }
-    clock_->AtLeast(stamp);
+    clock_->Set(stamp);  // the virtual clock follows the recording (never backwards)
     return s;
   }
   Status Release(const hal::StereoFrame& f) noexcept override { return replay_->Release(f); }
@@ -72,7 +59,7 @@ class PacedReplay final : public hal::StereoCamera {
 
  private:
   drivers::DatasetReplay* replay_ = nullptr;
-  VirtualClock* clock_ = nullptr;
+  drivers::SimClock* clock_ = nullptr;
   bool realtime_ = false;
   std::int64_t first_stamp_ = -1;
   std::int64_t wall_start_ = 0;
@@ -155,7 +142,7 @@ class ReplayBoardImpl final : public Board {
   StaticSlot<drivers::DatasetReplay> replay_;
   drivers::DatasetReplay* replay_ptr_ = nullptr;
   PacedReplay paced_;
-  VirtualClock clock_;
+  drivers::SimClock clock_{0};  // virtual: the recording's stamps plus charged processing
   StereoCalibration calibration_;
   SE3 T_bs_left_;
   char gt_path_[300] = {};

@@ -17,9 +17,12 @@
 namespace swba::app {
 namespace {
 
-void InstallSignals(void (*on_signal)(int)) noexcept {
+volatile std::sig_atomic_t g_stop = 0;
+void OnSignal(int) { g_stop = 1; }
+
+void InstallSignals() noexcept {
   struct sigaction sa {};
-  sa.sa_handler = on_signal;
+  sa.sa_handler = OnSignal;
   sigemptyset(&sa.sa_mask);
   sa.sa_flags = 0;  // no SA_RESTART: a blocking poll returns EINTR and the loop sees the flag
   sigaction(SIGINT, &sa, nullptr);
@@ -28,9 +31,8 @@ void InstallSignals(void (*on_signal)(int)) noexcept {
 
 }  // namespace
 
-int RunApplication(App* app, const AppConfig& config, volatile std::sig_atomic_t* stop_flag, const char* program,
-                   void (*on_signal)(int), RunFigures* figures) noexcept {
-  if (on_signal != nullptr) InstallSignals(on_signal);
+int RunApplication(App* app, const AppConfig& config, const char* program, RunFigures* figures) noexcept {
+  InstallSignals();
   ConfigError error;
   Status st = app->Init(config, &error);
   if (!st.ok()) {
@@ -43,7 +45,7 @@ int RunApplication(App* app, const AppConfig& config, volatile std::sig_atomic_t
                  st.key() ? ": " : "", st.message());
     return 1;
   }
-  const RunEnd end = app->Run(stop_flag);
+  const RunEnd end = app->Run(&g_stop);
   const Status stop = app->Shutdown();
   if (!stop.ok()) std::fprintf(stderr, "%s: stopping the devices: %s\n", program, stop.message());
 

@@ -19,9 +19,8 @@ struct RunFigures {
   RunEnd end = RunEnd::kStopRequested;
 };
 
-// Returns the process exit code: 0 after a clean run, 1 when Init/Arm failed.
-// `on_signal` is installed for SIGINT and SIGTERM and must set *stop_flag.
-int RunApplication(App* app, const AppConfig& config, volatile std::sig_atomic_t* stop_flag, const char* program,
-                   void (*on_signal)(int), RunFigures* figures = nullptr) noexcept;
+// Installs SIGINT/SIGTERM handlers that ask the loop to stop, runs, reports. Returns the
+// process exit code: 0 after a clean run (also after a signal), 1 when Init/Arm failed.
+int RunApplication(App* app, const AppConfig& config, const char* program, RunFigures* figures = nullptr) noexcept;
 
 }  // namespace swba::app

@@ -23,6 +23,18 @@ inline bool PathExists(const std::string& p) {
   return ::stat(p.c_str(), &st) == 0;
 }
 
+// The whole file as a string ("" when it cannot be read).
+inline std::string ReadFile(const std::string& path) {
+  std::string s;
+  if (std::FILE* f = std::fopen(path.c_str(), "rb")) {
+    char buf[4096];
+    std::size_t n;
+    while ((n = std::fread(buf, 1, sizeof(buf), f)) > 0) s.append(buf, n);
+    std::fclose(f);
+  }
+  return s;
+}
+
 // Deterministic random source: every test run sees the same numbers.
 inline std::mt19937_64& Rng() {
   static std::mt19937_64 rng(0x5eedba11u);

@@ -8,7 +8,6 @@
 // config/kitti.yaml show them). The last stdout line is one JSON object:
 // {"frames", "keyframes", "path_length_m", "ate_rmse_m", "rpe_trans_pct", "drift_pct",
 //  "frame_ms_p50", "frame_ms_p99", "frame_ms_max", "deadline_misses", "allocs_after_init", "mode", ...}
-#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -17,8 +16,6 @@
 
 namespace {
 
-volatile std::sig_atomic_t g_stop = 0;
-void OnSignal(int) { g_stop = 1; }
 swba::app::ConfigTree g_tree;
 swba::app::App g_app;
 
@@ -91,5 +88,5 @@ int main(int argc, char** argv) {
   }
   // As fast as possible means no frame is ever late: only --realtime drops frames.
   if (!config.loop.realtime) config.loop.drop_late_frames = false;
-  return app::RunApplication(&g_app, config, &g_stop, "swba_replay", OnSignal);
+  return app::RunApplication(&g_app, config, "swba_replay");
 }
