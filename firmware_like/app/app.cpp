@@ -263,24 +263,33 @@ void App::ProcessPair(const hal::StereoFrame& f, bool draining) noexcept {
   r.estimator_ms = static_cast<float>(Ms(t2 - t1));
   r.age_ms = static_cast<float>(Ms(age_ns));
 
+  // Recovery. A loss episode starts at the first degraded frame and ends at the first good
+  // one; while it lasts the map is re-initialised after reinit_after_degraded degraded
+  // frames, then after twice, four times ... as many (at most 16x): a long blind stretch
+  // (covered lens, a textureless wall) does not thrash the map or the log.
   if (r.quality == FrameQuality::kDegraded) {
     ++health_.degraded;
-    if (++degraded_run_ == 1) Log("frame %llu: tracking degraded (%u inliers of %u observations): motion-model pose",
-                                  static_cast<unsigned long long>(health_.frames), r.tracked, r.observations);
-    if (degraded_run_ >= config_.loop.reinit_after_degraded) {
+    ++degraded_run_;
+    if (episode_frames_++ == 0) {
+      Log("frame %llu: tracking degraded (%u inliers of %u observations): publishing motion-model poses",
+          static_cast<unsigned long long>(health_.frames), r.tracked, r.observations);
+    }
+    const std::uint32_t wait = config_.loop.reinit_after_degraded << std::min<std::uint32_t>(episode_reinits_, 4);
+    if (degraded_run_ >= wait) {
       est_->Reset(res.T_wc);
       fe_->Reset();
       ++health_.reinitialisations;
-      Log("frame %llu: tracking lost for %u frames: map re-initialised at the last pose",
-          static_cast<unsigned long long>(health_.frames), degraded_run_);
+      ++episode_reinits_;
+      Log("frame %llu: tracking lost for %u frames: map re-initialised at the last pose (attempt %u)",
+          static_cast<unsigned long long>(health_.frames), degraded_run_, episode_reinits_);
       degraded_run_ = 0;
     }
-  } else {
-    if (degraded_run_ > 0) {
-      Log("frame %llu: tracking recovered after %u degraded frames", static_cast<unsigned long long>(health_.frames),
-          degraded_run_);
+  } else if (r.quality == FrameQuality::kGood) {
+    if (episode_frames_ > 0) {
+      Log("frame %llu: tracking recovered after %u degraded frames (%u re-initialisations)",
+          static_cast<unsigned long long>(health_.frames), episode_frames_, episode_reinits_);
     }
-    degraded_run_ = 0;
+    degraded_run_ = episode_frames_ = episode_reinits_ = 0;
   }
   Publish(r);
   const std::int64_t t3 = WallNs();

@@ -16,7 +16,8 @@
 // budget when it arrives is dropped with a counter instead of queueing (no latency
 // build-up); the solver gets what is left after the front-end; a frame that ends over
 // budget is a deadline miss. Recovery: after `reinit_after_degraded` degraded frames in a
-// row the map is re-initialised at the last pose; degraded poses are still published.
+// row the map is re-initialised at the last pose (then with a doubling back-off while the
+// loss lasts); degraded poses are still published, flagged.
 #pragma once
 
 #include <csignal>
@@ -141,6 +142,7 @@ class App {
   std::int64_t wall_start_ns_ = 0;
   std::int64_t next_health_ns_ = 0, next_progress_ns_ = 0, first_stamp_ns_ = -1;
   std::uint32_t degraded_run_ = 0, error_run_ = 0;
+  std::uint32_t episode_frames_ = 0, episode_reinits_ = 0;  // the current loss episode
   std::uint64_t frame_index_ = 0;
   double path_m_ = 0.0;
   Vec3 last_truth_position_ = Vec3::Zero();
