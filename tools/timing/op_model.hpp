@@ -1,0 +1,239 @@
+// Operation-count model of every stage of one worst-case frame (docs/timing_budget.md).
+//
+// Each function counts the arithmetic operations the implemented code performs for a
+// problem of the given shape, read off the loops of the sources named beside it:
+//   - estimator stages count f64 FLOPs (an FMA is 2, a division or square root 1),
+//   - front-end stages count scalar operations on 8-bit / int / f32 pixels (add, mul,
+//     compare, convert: 1 each), loads and index arithmetic not counted.
+// The same function gives the bound (shape = the capacities) and the count of a measured
+// case (shape = what that case actually had), so bound >= case is checked like for like.
+// Time bound = ops / (sustained rate of this machine for that kind of op), see main.cpp.
+#pragma once
+
+#include <cstdint>
+
+namespace swba::timing {
+
+// ---- window bundle adjustment (estimator/ba/solver.cpp) ------------------------------
+
+struct BaShape {
+  double poses = 0;          // N (one of them fixed: the gauge)
+  double free_poses = 0;     // N_f, the reduced camera system is 6 N_f square
+  double landmarks = 0;      // L (with at least one observation)
+  double observations = 0;   // O, all
+  double free_observations = 0;  // O_f, on free poses (only those enter W, S)
+  double pairs = 0;          // P = sum_j k_j (k_j - 1) / 2 over free observations of j
+  double relative = 0;       // motion-model / odometry factors
+  double prior_poses = 0;    // poses in the dense marginalization prior
+  double iterations = 0;     // linear solves (SolverSummary::iterations)
+  double accepted = 0;       // accepted steps (each relinearizes)
+};
+
+// One Linearize (solver.cpp BaSolver::Linearize).
+inline double LinearizeFlops(const BaShape& s) {
+  // Per observation: p_c = R X + t (18), 1/z (1), residual (14), loss + sqrt (6), scaled
+  // Jacobian entries (14), M (12), j (10), B = M R (45), V += R^T B (54), g_l (18).
+  const double per_obs = 18 + 1 + 14 + 6 + 14 + 12 + 10 + 45 + 54 + 18;
+  // Free pose only: N = hat(p_c) M (45), U blocks (9 + 9 + 9 + 54), g_p (15), W = P B (45).
+  const double per_free_obs = 45 + 81 + 15 + 45;
+  const double per_pose = 30 + 42;  // rotation matrix from the quaternion, zeroing U, g
+  // Relative factor: Log / J_l^-1 / adjoints (~700), J^T J twice and the cross block
+  // (3 x 432), gradients (144).
+  const double per_relative = 700 + 3 * 432 + 144;
+  // Prior: for each of n^2 block pairs a Log of T T0^-1 (~200) and a 6x6 mat-vec (72),
+  // plus the diagonal blocks into U (36 each).
+  const double prior = s.prior_poses * s.prior_poses * (200 + 72 + 12) + s.prior_poses * (200 + 36);
+  return s.observations * per_obs + s.free_observations * per_free_obs + s.poses * per_pose +
+         s.relative * per_relative + prior;
+}
+
+// One BuildReducedSystem + SolveReducedSystem + candidate + CostOf + ModelDecrease +
+// StepSmall + GradientMaxNorm (everything per linear solve except the relinearization).
+inline double IterationFlops(const BaShape& s) {
+  const double n = 6 * s.free_poses;
+  const double zero_s = n * n;                        // S.setZero (stores, counted as ops)
+  const double per_free_pose = 12 + 42;               // damping, copies into S and rhs
+  const double per_landmark = 15 + 14 + 40;           // damped V, determinant, 3x3 inverse
+  // Per free observation: Y = W V^-1 (108), rhs += Y g (36), S_aa -= Y W^T (216);
+  // per pair: one 6x6 block S_ab -= Y_a W_b^T (216).
+  const double per_free_obs = 108 + 36 + 216;
+  const double per_pair = 216;
+  const double relative = s.relative * 36;
+  const double prior_blocks = s.prior_poses * s.prior_poses * 36;
+  // Cholesky of the 6 N_f system n^3 / 3 and the two triangular solves 2 n^2.
+  const double cholesky = n * n * n / 3 + 2 * n * n;
+  // Landmark back-substitution: W^T dp per free observation (36), V^-1 t per landmark (15+3).
+  const double back = s.free_observations * 36 + s.landmarks * 18;
+  // Candidate: SE3::Exp and compose per free pose (~150), landmark + step (3).
+  const double candidate = s.free_poses * 150 + s.landmarks * 3;
+  // CostOf at the candidate: per observation p_c (18), projection and residual (16), loss
+  // and squared norm (8); relative factors (~300 each); the prior's n^2 Logs again.
+  const double cost = s.poses * 30 + s.observations * 42 + s.relative * 300 +
+                      s.prior_poses * s.prior_poses * (200 + 72 + 12);
+  const double model = s.free_poses * 36 + s.landmarks * 18;  // ModelDecrease
+  const double small = s.poses * 12 + s.landmarks * 6 + s.free_poses * 6 + s.landmarks * 3;
+  return zero_s + s.free_poses * per_free_pose + s.landmarks * per_landmark +
+         s.free_observations * per_free_obs + s.pairs * per_pair + relative + prior_blocks +
+         cholesky + back + candidate + cost + model + small;
+}
+
+// A whole Solve: one initial linearization, `iterations` linear solves, `accepted`
+// relinearizations.
+inline double SolveFlops(const BaShape& s) {
+  return LinearizeFlops(s) * (1 + s.accepted) + IterationFlops(s) * s.iterations;
+}
+
+// ---- pose-only tracking (estimator/window/pose_tracker.cpp TrackPose) -----------------
+
+struct TrackShape {
+  double observations = 0;  // n
+  double iterations = 0;    // outer LM iterations (linearizations)
+  double cost_evals = 0;    // Cost() calls: initial + one per attempt + the final gate
+};
+
+inline double TrackFlops(const TrackShape& s) {
+  // Linearization per observation: ProjectWorld with its 3x6 Jacobian (~75), residual
+  // (9), loss (6), H += w J^T J (3x6: 6*6*3*2 + 36 = 252), g += w J^T r (42).
+  const double lin_obs = 75 + 9 + 6 + 252 + 42;
+  // Per iteration besides: Log, J_l^-1, L J (432), prior H and g (432 + 72 + 36), the
+  // damped 6x6 LDLT solve (~300) and Exp (~150) per attempt (counted with cost_evals).
+  const double per_iteration = 200 + 150 + 432 + 540;
+  // Cost per observation: T X (18), projection (10), residual and squared norm (12), loss (6);
+  // plus Log of the prior term (~250) and the attempt's LDLT + Exp (~450).
+  const double cost_obs = 18 + 10 + 12 + 6;
+  const double per_cost = 250 + 450;
+  return s.iterations * (s.observations * lin_obs + per_iteration) +
+         s.cost_evals * (s.observations * cost_obs + per_cost);
+}
+
+// ---- dense marginalization (estimator/ba/marginalization.cpp MarginalizeLeading) -----
+
+inline double MarginalizeDenseFlops(double n, double m) {
+  const double r = n - m;
+  // Copies (r^2 + r), eigen-decomposition of the m x m block (~9 m^3), pseudo-inverse
+  // (2 m^3), T = H_rm H_mm^+ (2 r m^2), H_rr -= T H_rm^T (2 r^2 m), b (2 r m),
+  // symmetrization (2 r^2), the r x r eigen-decomposition with eigenvectors: Householder
+  // tridiagonalization (4/3 r^3), accumulation of Q (4/3 r^3), implicit QR sweeps on the
+  // tridiagonal with the rotations applied to Q (~6 r^3; Golub & Van Loan sec. 8.3, about
+  // 9 r^3 in all), the copy out (r^2 + r). The PSD repair (another 2 r^3) happens only when
+  // rounding left a negative eigenvalue; it is included (the worst case).
+  return (r * r + r) + 11 * m * m * m + 2 * r * m * m + 2 * r * r * m + 2 * r * m + 2 * r * r +
+         9 * r * r * r + 2 * r * r * r + (r * r + r);
+}
+
+// ---- landmark folding + window bookkeeping (estimator/window/sliding_window.cpp) ------
+
+struct KeyframeShape {
+  double features = 0;         // observations in the frame
+  double pool = 0;             // landmarks in the pool
+  double window_obs = 0;       // observations in the window after insertion
+  double folded_obs = 0;       // observations folded into the prior (marginalization)
+  double folded_pairs = 0;     // sum over folded landmarks of m^2 (all blocks, both halves)
+  double new_landmarks = 0;    // landmarks created (each may scan the pool to evict)
+  double keyframes = 0;        // K
+};
+
+inline double KeyframeBookkeepingFlops(const KeyframeShape& s) {
+  // Validation: the duplicate check is n (n - 1) / 2 comparisons; per feature ~20 more.
+  const double validate = s.features * (s.features - 1) / 2 + 20 * s.features;
+  // Folding: per folded observation ProjectWorld with both Jacobians at the first
+  // estimate and the current projection (~180), whitening and loss (40), V, g (3x3: 54+18),
+  // H_ii, b_i (3x6: 6*6*3*2 = 216, 36), W = Jp^T Jx (108), Y = W V^-1 (108), b -= Y g (36);
+  // per folded pair a full 6x6 block (216). The dense marginalization is counted apart.
+  const double fold = s.folded_obs * (180 + 40 + 72 + 252 + 108 + 108 + 36) + s.folded_pairs * 216;
+  // Prior copy into the window's 6K system (36 K^2), motion factor (~2000).
+  const double prior = 36 * s.keyframes * s.keyframes + 2000;
+  // Eviction: each new landmark in a full pool scans the pool (3 compares per landmark).
+  const double evict = s.new_landmarks * s.pool * 3;
+  // Track map probes, triangulation, insertion (~60 per feature); BuildProblem (~10 per
+  // window observation); the outlier gate after the solve (projection and chi2, ~45 per
+  // window observation, plus KeyframeIndex scans of K).
+  const double rest = 60 * s.features + s.window_obs * (10 + 45 + s.keyframes);
+  // Keyframe decision: median parallax (nth_element ~ 3 n) and per tracked landmark a scan
+  // of its K observations.
+  const double decide = 3 * s.features + s.features * s.keyframes * 3;
+  return validate + fold + prior + evict + rest + decide;
+}
+
+// ---- front-end (estimator/frontend/*.cpp), scalar pixel ops ---------------------------
+
+struct FrontendShape {
+  double width = 752, height = 480;
+  double levels = 3;            // pyramid levels (LK uses the same number)
+  bool remap = true;            // raw calibration: both images go through the remap table
+  double searched_pixels = 0;   // pixels the detector scores (cells searched x their area)
+  double candidates = 0;        // cells that produced a candidate (NMS, sub-pixel, sort)
+  double lk_calls = 0;          // TrackPoint calls (forward, retry, backward)
+  double lk_iterations = 10;    // per level (the cap; epsilon 0 makes every call hit it)
+  double match_features = 0;    // features matched along their row
+  double match_probes = 0;      // ZNCC windows scored, both directions, all features
+  double ransac_pairs = 0;      // 3D-3D pairs (f64 FLOPs, counted apart)
+  double other_tracks = 0;      // tracks checked against the motion (reprojection/epipolar)
+};
+
+inline double RectifyOps(const FrontendShape& s) {
+  // Remap: per pixel 4 taps, 4 mul, 3 add, 2 sub, shifts/round (2), tap/frac decode (3);
+  // pass-through: a memcpy (1 per byte). Two images. CheckInput's contrast sample is the
+  // same in both (every 64th pixel, ~5 ops).
+  const double px = s.width * s.height;
+  const double per_px = s.remap ? 14 : 1;
+  return 2 * px * per_px + 2 * px / 64 * 5;
+}
+
+inline double PyramidOps(const FrontendShape& s) {
+  double ops = 0, w = s.width, h = s.height;
+  for (int l = 1; l < static_cast<int>(s.levels); ++l) {
+    w = static_cast<double>(static_cast<long>(w) / 2);
+    h = static_cast<double>(static_cast<long>(h) / 2);
+    ops += w * h * 6;  // 3 adds, round, shift, store
+  }
+  return ops;
+}
+
+inline double DetectOps(const FrontendShape& s) {
+  // FAST-9 per searched pixel, full path: centre and thresholds (3), the four compass
+  // tests (12), 16 circle pixels with two compares and two mask updates each (64), two
+  // 9-arc tests of 8 shift-and steps (2 x 18), the score over the arc (16 x 3), the mask
+  // test and best-score update in BestCornerInRect (4).
+  const double per_px = 3 + 12 + 64 + 36 + 48 + 4;
+  // Per candidate: 8 neighbour scores for NMS, two parabolas (~12), sort (log2 360 ~ 9
+  // compares each), track creation (~10).
+  const double per_candidate = 8 * per_px + 12 + 9 * 3 + 10;
+  return s.searched_pixels * per_px + s.candidates * per_candidate;
+}
+
+inline double LkCallOps(double levels, double iterations) {
+  // lk_tracker.cpp TrackPoint, per level: the 11x11 template sample (121 x 11: 4 mul,
+  // 3 add, 4 converts), gradients / Hessian / mean over 9x9 (81 x 12), eigenvalue test (12);
+  // per iteration the 9x9 target sample (81 x 11), its mean (81), the residual and the
+  // gradient projections (81 x 8), the update and its tests (~20).
+  const double per_level = 121 * 11 + 81 * 12 + 12;
+  const double per_iteration = 81 * 11 + 81 + 81 * 8 + 20;
+  return levels * (per_level + iterations * per_iteration);
+}
+
+inline double TrackOps(const FrontendShape& s) {
+  // Per call also the motion-prior prediction (triangulate + project, ~40) and the bookkeeping.
+  return s.lk_calls * (LkCallOps(s.levels, s.lk_iterations) + 40);
+}
+
+inline double MatchOps(const FrontendShape& s) {
+  // stereo_matcher.cpp: per probe one 7x7 ZNCC (49 x 5 int ops + ~15 for the
+  // normalization and square root) and the three passes over the scores (3 compares);
+  // per feature the two 7x7 patch loads (49 x 4 each), range clipping and the parabola (~30).
+  return s.match_probes * (49 * 5 + 15 + 3) + s.match_features * (2 * 49 * 4 + 30);
+}
+
+inline double RejectFlops(const FrontendShape& s) {
+  // ransac.cpp: triangulation of both points per pair (~30); 64 hypotheses, each a
+  // 6-point rigid fit (centroids, 3x3 covariance, SVD ~ 1500) and scoring every pair
+  // (R p + t, projection, max-abs error: ~35); 3 refinement rounds of a fit on the
+  // inliers (~25 per pair + 1500), 5 Gauss-Newton steps (ProjectWorld + J^T J + J^T r:
+  // ~330 per pair, LDLT + Exp ~450) and a rescoring; the tracks outside RANSAC
+  // (reprojection or Sampson distance, ~60 each).
+  const double n = s.ransac_pairs;
+  return 30 * n + 64 * (1500 + 35 * n) + 3 * (25 * n + 1500 + 5 * (330 * n + 450) + 35 * n) +
+         60 * s.other_tracks;
+}
+
+}  // namespace swba::timing
