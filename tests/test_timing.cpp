@@ -1,0 +1,111 @@
+// swba_timing's engine in --quick mode and the generated memory budget: the figures are
+// all there and the operation-count bounds cover every measured case. No timing
+// assertions (timings are what the tool measures, on a machine shared with other jobs).
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <string>
+
+#include "memory_budget.hpp"
+#include "test_support.hpp"
+#include "timing_run.hpp"
+
+using namespace swba;
+
+namespace {
+std::string Source(const std::string& rel) { return std::string(SWBA_SOURCE_DIR) + "/" + rel; }
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+}  // namespace
+
+TEST_CASE("swba_timing: target files parse") {
+  for (const char* f : {"host", "cortex-a72-1.5ghz", "cortex-a53-1.2ghz"}) {
+    timing::Target t;
+    std::string error;
+    INFO(f);
+    REQUIRE(timing::LoadTarget(Source("config/targets/") + f + ".txt", &t, &error));
+    CHECK(error.empty());
+    CHECK(t.name == f);
+    if (t.name != "host") {
+      CHECK(t.clock_hz > 0.0);
+      CHECK(t.flops_per_s > 0.0);
+      CHECK(t.pixel_ops_per_s > 0.0);
+    }
+  }
+  timing::Target t;
+  std::string error;
+  CHECK_FALSE(timing::LoadTarget(Source("config/targets/does-not-exist.txt"), &t, &error));
+  CHECK_FALSE(error.empty());
+}
+
+TEST_CASE("swba_timing: quick run reports every stage and the bounds cover the cases") {
+  timing::RunOptions o;
+  o.quick = true;
+  o.verbose = false;
+  o.frontend_frames = 16;
+  o.tracking_solves = 20;
+  o.ba_solves = 4;
+  o.marginalizations = 20;
+  o.window_frames = 12;
+#ifdef SWBA_TEST_EMULATED
+  o.emulated = true;
+#endif
+  std::string error;
+  REQUIRE(timing::LoadTarget(Source("config/targets/cortex-a72-1.5ghz.txt"), &o.target, &error));
+  const timing::Report r = timing::Run(o);
+  CHECK(r.host_flops_per_s > 0.0);
+  CHECK(r.host_pixel_ops_per_s > 0.0);
+  const std::set<std::string> expected = {"fe_rectify", "fe_pyramid", "fe_track", "fe_detect",
+                                          "fe_match", "fe_reject", "fe_total", "tracking",
+                                          "window_ba", "marginalization", "estimator_keyframe"};
+  std::set<std::string> seen;
+  for (const timing::StageResult& s : r.stages) {
+    INFO(s.name);
+    seen.insert(s.name);
+    CHECK(!s.ms.empty());
+    CHECK(s.max_ms >= s.p999_ms);
+    CHECK(s.p999_ms >= s.p50_ms);
+    CHECK(s.bound_ms > 0.0);
+    CHECK(s.target_ms > 0.0);
+    if (s.name != "fe_total") CHECK(s.bound_ops > 0.0);
+    // The capacity bound covers the operation count of every case that was run.
+    if (s.case_ops_max >= 0.0) CHECK(s.case_ops_max <= s.bound_ops);
+  }
+  CHECK(seen == expected);
+  // Cases whose op count is observable: the window BA, tracking, marginalization.
+  int counted = 0;
+  for (const timing::StageResult& s : r.stages) counted += s.case_ops_max > 0.0 ? 1 : 0;
+  CHECK(counted >= 3);
+  CHECK(r.frame_bound_ms > 0.0);
+  CHECK(r.frame_target_ms > 0.0);
+  // The JSON line: one object with the figures.
+  REQUIRE(!r.json.empty());
+  CHECK(r.json.front() == '{');
+  CHECK(r.json.back() == '}');
+  CHECK(r.json.find('\n') == std::string::npos);
+  for (const char* key : {"\"host_flops_per_s\"", "\"target\"", "\"budget_ms\"", "\"stages\"",
+                          "\"p50_ms\"", "\"p999_ms\"", "\"max_ms\"", "\"bound_ops\"", "\"bound_ms\"",
+                          "\"bound_over_max\"", "\"target_ms\"", "\"frame\"", "\"margin_ms\"",
+                          "\"verdict\""}) {
+    INFO(key);
+    CHECK(r.json.find(key) != std::string::npos);
+  }
+  const std::string table = timing::FormatReport(r);
+  CHECK(table.find("estimator_keyframe") != std::string::npos);
+#ifdef SWBA_TEST_EMULATED
+  CHECK(table.find("EMULATED") != std::string::npos);
+  CHECK(r.json.find("\"verdict\":\"N/A\"") != std::string::npos);
+#endif
+}
+
+TEST_CASE("memory budget: docs/memory_budget.md holds the generated table") {
+  const std::string doc = ReadFile(Source("docs/memory_budget.md"));
+  const std::string generated = memory_budget::MarkdownTable();
+  std::printf("%s", generated.c_str());
+  INFO("regenerate: build/bin/swba_memory_budget --update docs/memory_budget.md");
+  CHECK(memory_budget::ExtractTable(doc) == generated);
+}
