@@ -7,4 +7,4 @@ target_link_libraries(swba_timing_lib PUBLIC swba_frontend swba_estimator swba_s
 
 add_executable(swba_timing main.cpp)
 target_compile_definitions(swba_timing PRIVATE SWBA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-target_link_libraries(swba_timing PRIVATE swba_timing_lib swba_warnings)
+target_link_libraries(swba_timing PRIVATE swba_timing_lib swba_report swba_warnings)

@@ -1,7 +1,7 @@
 // swba_timing: the worst-case timing budget check to run before deploying.
 //
 //   swba_timing [--quick] [--budget-ms 50] [--rate-hz 20] [--target FILE] [--plot FILE.svg]
-//               [--report-only] [--emulated]
+//               [--report-only] [--emulated] [--wall-clock]
 //
 // Drives every stage at its worst case (full window, full landmark pool, 300 features,
 // the iteration caps, marginalization on every keyframe), measures p50 / p99.9 / max,
@@ -14,7 +14,9 @@
 #include <fstream>
 #include <sched.h>
 #include <string>
+#include <vector>
 
+#include "firmware_like/report/svg_writer.hpp"
 #include "timing_run.hpp"
 
 namespace {
@@ -33,10 +35,65 @@ bool LooksEmulated() {
   return false;
 }
 
+// Per-sample times of the front-end frames, the estimator's keyframe frames and the
+// window solves, with the budget and the two bounds as horizontal reference lines.
+bool WritePlot(const swba::timing::Report& r, const std::string& path) {
+  namespace rp = swba::report;
+  const char* names[] = {"fe_total", "estimator_keyframe", "window_ba"};
+  const char* colors[] = {rp::color::kBlue, rp::color::kOrange, rp::color::kGreen};
+  std::vector<std::vector<double>> xs(3), ys(3);
+  std::vector<rp::XYSeries> series;
+  std::vector<rp::RefLine> lines;
+  std::vector<std::string> labels;
+  labels.reserve(8);
+  for (int i = 0; i < 3; ++i) {
+    for (const swba::timing::StageResult& s : r.stages) {
+      if (s.name != names[i]) continue;
+      ys[static_cast<std::size_t>(i)] = s.ms;
+      for (std::size_t k = 0; k < s.ms.size(); ++k) xs[static_cast<std::size_t>(i)].push_back(static_cast<double>(k));
+      char b[96];
+      std::snprintf(b, sizeof(b), "%s bound %.1f ms", names[i], s.bound_ms);
+      labels.push_back(b);
+      rp::RefLine l;
+      l.vertical = false;
+      l.value = s.bound_ms;
+      l.color = colors[i];
+      l.label = labels.back().c_str();
+      if (i < 2) lines.push_back(l);
+    }
+  }
+  for (int i = 0; i < 3; ++i) {
+    rp::XYSeries s;
+    s.x = xs[static_cast<std::size_t>(i)].data();
+    s.y = ys[static_cast<std::size_t>(i)].data();
+    s.n = xs[static_cast<std::size_t>(i)].size();
+    s.label = names[i];
+    s.color = colors[i];
+    s.style = rp::SeriesStyle::kMarkers;
+    s.marker_size = 2.0;
+    series.push_back(s);
+  }
+  char budget[64];
+  std::snprintf(budget, sizeof(budget), "budget %.0f ms", r.budget_ms);
+  rp::RefLine b;
+  b.vertical = false;
+  b.value = r.budget_ms;
+  b.label = budget;
+  lines.push_back(b);
+  rp::XYPlotConfig cfg;
+  cfg.axes.title = r.emulated ? "swba_timing (EMULATED: times meaningless)" : "swba_timing: worst-case stages, this machine";
+  cfg.axes.x_label = "sample (frame or solve)";
+  cfg.axes.y_label = "time [ms]";
+  cfg.width_px = 900;
+  cfg.ref_lines = lines.data();
+  cfg.n_ref_lines = lines.size();
+  return rp::WriteXYPlot(path.c_str(), cfg, series.data(), series.size()).ok();
+}
+
 void Usage() {
   std::fprintf(stderr,
                "usage: swba_timing [--quick] [--budget-ms MS] [--rate-hz HZ] [--target FILE]\n"
-               "                   [--plot FILE.svg] [--report-only] [--emulated]\n"
+               "                   [--plot FILE.svg] [--report-only] [--emulated] [--wall-clock]\n"
                "  targets: %s/config/targets/{host,cortex-a72-1.5ghz,cortex-a53-1.2ghz}.txt\n",
                SWBA_SOURCE_DIR);
 }
@@ -70,6 +127,8 @@ int main(int argc, char** argv) {
       plot_path = value();
     } else if (a == "--report-only") {
       report_only = true;
+    } else if (a == "--wall-clock") {
+      o.wall_clock = true;
     } else if (a == "--emulated") {
       o.emulated = true;
     } else {
@@ -104,7 +163,8 @@ int main(int argc, char** argv) {
   const swba::timing::Report r = swba::timing::Run(o);
   std::fputs(swba::timing::FormatReport(r).c_str(), stdout);
   if (!plot_path.empty()) {
-    std::fprintf(stdout, "plot: not written (the SVG writer is not merged yet): %s\n", plot_path.c_str());
+    const bool ok = WritePlot(r, plot_path);
+    std::fprintf(stdout, "plot: %s %s\n", plot_path.c_str(), ok ? "written" : "FAILED");
   }
   std::fprintf(stdout, "%s\n", r.json.c_str());
   std::fflush(stdout);

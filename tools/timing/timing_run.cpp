@@ -9,6 +9,7 @@
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <ctime>
 
 #include "estimator/ba/marginalization.hpp"
 #include "estimator/ba/solver.hpp"
@@ -26,9 +27,19 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-std::int64_t NowNs() noexcept {
+std::int64_t SteadyNs() noexcept {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
 }
+// CPU time of this thread: excludes the time other processes hold the core. On a shared
+// host the wall-clock maximum is the longest preemption, not the code (measured: a 0.07 ms
+// pyramid stage with a 16 ms wall-clock max); on the board the core is the estimator's.
+std::int64_t ThreadCpuNs() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+bool g_wall_clock = false;
+std::int64_t NowNs() noexcept { return g_wall_clock ? SteadyNs() : ThreadCpuNs(); }
 double MsSince(std::int64_t t0) { return static_cast<double>(NowNs() - t0) * 1e-6; }
 
 volatile double g_sink = 0.0;  // keeps the calibration kernels from being optimised away
@@ -449,7 +460,9 @@ bool LoadTarget(const std::string& path, Target* t, std::string* error) {
 }
 
 Report Run(const RunOptions& o) {
+  g_wall_clock = o.wall_clock;
   Report rep;
+  rep.clock = o.wall_clock ? "steady_clock (wall)" : "thread CPU time";
   rep.budget_ms = o.budget_ms;
   rep.rate_hz = o.rate_hz;
   rep.emulated = o.emulated;
@@ -716,7 +729,7 @@ Report Run(const RunOptions& o) {
   // JSON: one line.
   std::ostringstream js;
   js << "{\"tool\":\"swba_timing\",\"quick\":" << (o.quick ? "true" : "false")
-     << ",\"emulated\":" << (o.emulated ? "true" : "false")
+     << ",\"emulated\":" << (o.emulated ? "true" : "false") << ",\"clock\":\"" << rep.clock << "\""
      << ",\"host_flops_per_s\":" << Num(hf) << ",\"host_pixel_ops_per_s\":" << Num(hp)
      << ",\"target\":{\"name\":\"" << rep.target.name << "\",\"clock_hz\":" << Num(rep.target.clock_hz)
      << ",\"flops_per_s\":" << Num(rep.target.flops_per_s)
@@ -744,9 +757,10 @@ std::string FormatReport(const Report& r) {
   char b[400];
   std::snprintf(b, sizeof(b),
                 "swba_timing: worst-case frame budget%s\n"
+                "clock: %s\n"
                 "this machine: %.3g FLOP/s (f64 small blocks), %.3g pixel op/s (scalar)\n"
                 "target %s (%s): clock %.3g Hz, %.3g FLOP/s, %.3g pixel op/s\n\n",
-                r.emulated ? " [EMULATED: timings meaningless]" : "", r.host_flops_per_s,
+                r.emulated ? " [EMULATED: timings meaningless]" : "", r.clock.c_str(), r.host_flops_per_s,
                 r.host_pixel_ops_per_s, r.target.name.c_str(),
                 r.target.source.empty() ? "measured" : r.target.source.c_str(), r.target.clock_hz,
                 r.target.flops_per_s, r.target.pixel_ops_per_s);

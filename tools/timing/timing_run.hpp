@@ -31,6 +31,7 @@ struct RunOptions {
   int window_frames = 1200;
   bool emulated = false;        // under qemu: timings meaningless, verdict not given
   bool verbose = true;
+  bool wall_clock = false;      // steady_clock instead of thread CPU time per sample
 };
 
 struct StageResult {
@@ -51,6 +52,7 @@ struct Report {
   double host_pixel_ops_per_s = 0;
   Target target;
   double budget_ms = 0, rate_hz = 0;
+  std::string clock;                // what the samples measure
   std::vector<StageResult> stages;  // front-end sub-stages, then the estimator stages
   double frame_measured_max_ms = 0; // front-end total + estimator keyframe, worst of each
   double frame_bound_ms = 0;        // sum of the bounds of the same stages
