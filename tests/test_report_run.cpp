@@ -239,6 +239,22 @@ TEST_CASE("run report: extra fields, nested objects built with JsonFields") {
   CHECK(keys == expected);
   CHECK(line.find("\"stages\": {\"frontend\": {\"p50\": 4.25, \"p99\": null}, \"solver\": {\"p50\": 9}}") !=
         std::string::npos);
+  // Per-stage latency objects.
+  LatencyStats fe;
+  fe.count = 3;
+  fe.p50 = 1.5;
+  fe.p99 = fe.p999 = fe.max = 2.0;
+  fe.mean = 1.25;
+  char stages[256];
+  JsonFields st(stages, sizeof(stages));
+  st.BeginObject("stages").Latency("frontend", fe).Latency("solver", LatencyStats{}).EndObject();
+  REQUIRE(st.ok());
+  CHECK(std::string(stages) ==
+        "\"stages\": {\"frontend\": {\"count\": 3, \"p50\": 1.5, \"p99\": 2, \"p999\": 2, \"max\": 2, "
+        "\"mean\": 1.25}, \"solver\": {\"count\": 0, \"p50\": null, \"p99\": null, \"p999\": null, "
+        "\"max\": null, \"mean\": null}}");
+  REQUIRE(ParseJsonObject(Format(RunReport{}, stages)));
+
   // Leading separators in a hand-written extra string are tolerated; empty means none.
   REQUIRE(ParseJsonObject(Format(RunReport{}, " , \"a\": 1 ")));
   CHECK(Format(RunReport{}, "") == Format(RunReport{}, nullptr));

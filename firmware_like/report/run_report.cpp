@@ -272,6 +272,18 @@ JsonFields& JsonFields::EndObject() noexcept {
   return *this;
 }
 
+JsonFields& JsonFields::Latency(const char* key, const LatencyStats& s) noexcept {
+  const bool any = s.count > 0;
+  BeginObject(key);
+  Unsigned("count", s.count);
+  Number("p50", any ? s.p50 : kNotMeasured);
+  Number("p99", any ? s.p99 : kNotMeasured);
+  Number("p999", any ? s.p999 : kNotMeasured);
+  Number("max", any ? s.max : kNotMeasured);
+  Number("mean", any ? s.mean : kNotMeasured);
+  return EndObject();
+}
+
 // ---- latency percentiles ----
 
 namespace {

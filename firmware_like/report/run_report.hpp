@@ -49,6 +49,8 @@ Status FormatRunReportJson(const RunReport& r, const char* extra_fields, char* b
 // The same line followed by '\n', written to f.
 Status WriteRunReportJson(std::FILE* f, const RunReport& r, const char* extra_fields) noexcept;
 
+struct LatencyStats;
+
 // Builds `"key": value, ...` (a JSON object's inside, for `extra_fields`) in a caller
 // buffer. Numbers use the shortest round-trip form; NaN/inf become null.
 class JsonFields {
@@ -62,6 +64,9 @@ class JsonFields {
   // "key": { ... } — fields added until EndObject go inside.
   JsonFields& BeginObject(const char* key) noexcept;
   JsonFields& EndObject() noexcept;
+  // "key": {"count": n, "p50": .., "p99": .., "p999": .., "max": .., "mean": ..} (for a
+  // "stages" object: one per pipeline stage); without samples the figures are null.
+  JsonFields& Latency(const char* key, const LatencyStats& s) noexcept;
   const char* c_str() const noexcept { return buf_; }
   std::size_t length() const noexcept { return len_; }
   // False when the buffer was too small or objects are unbalanced.
