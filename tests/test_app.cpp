@@ -184,6 +184,24 @@ TEST_CASE("GIVEN a textureless stretch WHEN tracking is lost THEN degraded poses
   CHECK(good_after_loss);
 }
 
+TEST_CASE("GIVEN black frames (a covered lens) THEN the front-end errors are counted and the loop goes on") {
+  auto app = std::make_unique<App>();
+  AppConfig c = SimConfig("test_app_out/black", 300);
+  c.sim.black_frame = 0.2;  // one side all black on 20% of the frames
+  REQUIRE_OK(app->Init(c));
+  REQUIRE_OK(app->Arm());
+  CHECK(app->Run() == RunEnd::kMaxFrames);
+  REQUIRE_OK(app->Shutdown());
+  const LoopHealth& h = app->health();
+  INFO("front-end errors " << h.frontend_errors << " degraded " << h.degraded);
+  CHECK(h.frames == 300);
+  CHECK(h.frontend_errors > 20);
+  CHECK(h.degraded > 0);
+  CHECK(AllFinite(*app));
+  CHECK(MaxPositionError(*app) < 2.0);
+  CHECK(app->allocations_after_init() == 0);
+}
+
 namespace {
 volatile std::sig_atomic_t g_stop = 0;
 void OnSignal(int) { g_stop = 1; }
