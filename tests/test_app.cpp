@@ -42,6 +42,8 @@ std::size_t CountLines(const std::string& path) {
   return n;
 }
 
+FrameQuality r_quality_at(const App& app, std::size_t frame) { return app.records()[frame].quality; }
+
 bool AllFinite(const App& app) {
   for (std::size_t i = 0; i < app.record_count(); ++i) {
     if (!app.records()[i].T_wc.Matrix().allFinite()) return false;
@@ -98,7 +100,7 @@ void StallHook(void* ctx, App& app, const FrameRecord&) {
 }
 }  // namespace
 
-TEST_CASE("GIVEN a stall of 230 ms on the sim board THEN no latency builds up: the next frames are fresh") {
+TEST_CASE("GIVEN a stall of 230 ms on the sim board WHEN the frames queued behind it arrive THEN they are dropped, not queued") {
   auto app = std::make_unique<App>();
   AppConfig c = SimConfig("test_app_out/stall", 120);
   Stall stall{50, 230000000};
@@ -107,15 +109,15 @@ TEST_CASE("GIVEN a stall of 230 ms on the sim board THEN no latency builds up: t
   REQUIRE_OK(app->Arm());
   app->Run();
   REQUIRE_OK(app->Shutdown());
+  // At 20 Hz, 230 ms of stall leaves 4 frames older than the 50 ms budget.
+  CHECK(app->health().dropped_late >= 3);
+  CHECK(app->health().dropped_late <= 5);
   CHECK(app->health().frames == 120);
+  CHECK(app->health().frames + app->health().dropped_late == app->health().pairs);
   CHECK(app->allocations_after_init() == 0);
   CHECK(AllFinite(*app));
-  // The frames exposed during the stall never reach the estimator (the rig's pair sync
-  // gives up pulses older than its grace period): the stream jumps ahead...
-  const FrameRecord* r = app->records();
-  CHECK(r[50].t_ns - r[49].t_ns > 200000000);
-  // ...and every frame is processed young, before and after.
-  for (std::size_t i = 0; i < app->record_count(); ++i) CHECK(r[i].age_ms < 50.0f);
+  // After the drop the loop is back to fresh frames: every frame was young when processed.
+  for (std::size_t i = 0; i < app->record_count(); ++i) CHECK(app->records()[i].age_ms < 50.0f);
 }
 
 TEST_CASE("GIVEN a stall of 230 ms in a replay THEN the frames behind it are dropped, not queued") {
@@ -200,6 +202,37 @@ TEST_CASE("GIVEN black frames (a covered lens) THEN the front-end errors are cou
   CHECK(AllFinite(*app));
   CHECK(MaxPositionError(*app) < 2.0);
   CHECK(app->allocations_after_init() == 0);
+}
+
+TEST_CASE("GIVEN a kidnapping jump THEN the jump is flagged degraded and tracking starts over on a new map") {
+  auto app = std::make_unique<App>();
+  AppConfig c = SimConfig("test_app_out/kidnap", 500);
+  c.sim.kidnap_at_frame = 200;
+  c.sim.kidnap_jump_s = 30.0;  // 30 m further round the corridor, in one frame
+  c.loop.reinit_after_degraded = 5;
+  REQUIRE_OK(app->Init(c));
+  REQUIRE_OK(app->Arm());
+  CHECK(app->Run() == RunEnd::kMaxFrames);
+  REQUIRE_OK(app->Shutdown());
+  const LoopHealth& h = app->health();
+  INFO("degraded " << h.degraded << " reinit " << h.reinitialisations);
+  CHECK(h.frames == 500);
+  // Nothing the map holds is visible after the jump: the frame falls back to the motion
+  // model and the next keyframe starts a new map there (the window does it by itself).
+  CHECK(h.degraded >= 1);
+  bool degraded_at_jump = false;
+  for (std::size_t i = 195; i < 206; ++i) degraded_at_jump |= r_quality_at(*app, i) == FrameQuality::kDegraded;
+  CHECK(degraded_at_jump);
+  CHECK(AllFinite(*app));
+  CHECK(app->allocations_after_init() == 0);
+  // Tracking is good again at the end, and the motion from there on is right: the last 100
+  // frames' displacement matches the ground truth's (VO cannot undo the jump itself).
+  const FrameRecord* r = app->records();
+  const std::size_t n = app->record_count();
+  CHECK(r[n - 1].quality == FrameQuality::kGood);
+  const Vec3 d_est = r[n - 1].T_wc.translation() - r[n - 101].T_wc.translation();
+  const Vec3 d_gt = r[n - 1].T_wc_truth.translation() - r[n - 101].T_wc_truth.translation();
+  CHECK(std::abs(d_est.norm() - d_gt.norm()) < 0.1 * d_gt.norm() + 0.05);
 }
 
 namespace {

@@ -1,5 +1,8 @@
 #include "drivers/sim/sim_rig.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 #include <cstring>
 
 #include "drivers/support/image_check.hpp"
@@ -38,6 +41,9 @@ Status SimStereoCamera::Open() noexcept {
   }
   if (f.timestamp_jitter_ns < 0 || f.right_delivery_delay_ns < 0 || f.vanish_pulses < 0) {
     return Status(StatusCode::kInvalidArgument, "fault times must not be negative", "faults");
+  }
+  if (!std::isfinite(f.kidnap_jump_s)) {
+    return Status(StatusCode::kInvalidArgument, "kidnap jump must be finite", "kidnap_jump_s");
   }
   SWBA_RETURN_IF_ERROR(world_.Build(config_.scenario, config_.world_seed, config_.calibration));
   fault_state_ = f.seed * 0x9e3779b97f4a7c15ull + 0x7f4a7c15u;
@@ -123,7 +129,10 @@ void SimStereoCamera::Expose(std::int64_t trigger_ns, bool triggered) noexcept {
       trigger_ns + config_.exposure_delay_ns + config_.right_extra_delay_ns +
           (triggered ? 0 : config_.free_running_offset_ns)};
   const std::int64_t mid_ns = start[0] + config_.exposure_ns / 2;
-  const RigPose left_pose = world_.PoseAt(ScenarioTimeS(mid_ns));
+  const bool kidnapped = f.kidnap_at_frame >= 0 && exposures_ >= static_cast<std::uint64_t>(f.kidnap_at_frame);
+  if (kidnapped && exposures_ == static_cast<std::uint64_t>(f.kidnap_at_frame)) ++injected_.kidnapped;
+  ++exposures_;
+  const RigPose left_pose = world_.PoseAt(ScenarioTimeS(mid_ns) + (kidnapped ? f.kidnap_jump_s : 0.0));
   for (int s = 0; s < 2; ++s) {
     const std::uint64_t sequence = camera_sequence_[s]++;
     if (drop[s]) continue;
@@ -297,7 +306,10 @@ Status SimStereoCamera::WaitPair(std::int64_t timeout_ns, hal::StereoFrame* out)
       while (trigger_->PopPulse(&p)) {
       }
     }
-    sync_.Advance(clock_->NowNs());
+    // The sync learns the time of the event, not the clock: after the consumer stalled
+    // (the clock ran ahead), the events in between are replayed in their own order, as the
+    // frames a real driver finds queued, instead of being given up at once.
+    sync_.Advance(std::min(next, clock_->NowNs()));
   }
 }
 

@@ -45,6 +45,10 @@ struct SimFaults {
   std::int64_t right_delivery_delay_ns = 0;  // right frames arrive this much later
   std::int64_t vanish_at_pulse = -1;         // the device disappears at this pulse index...
   std::int64_t vanish_pulses = 0;            // ...for this many periods, then comes back
+  // Kidnapping: from this exposure on (pulse or free-running frame index) the rig is
+  // carried kidnap_jump_s further along its path, instantly (ground truth follows).
+  std::int64_t kidnap_at_frame = -1;
+  double kidnap_jump_s = 0.0;                // [s] of scenario time
 };
 
 // What was injected, to compare with what the sync and the camera counted.
@@ -59,6 +63,7 @@ struct SimFaultCounters {
   std::uint64_t saturated = 0;
   std::uint64_t timestamp_jumps = 0;
   std::uint64_t vanished = 0;
+  std::uint64_t kidnapped = 0;
 };
 
 struct SimRigConfig {
@@ -140,6 +145,7 @@ class SimStereoCamera final : public hal::StereoCamera {
   std::int64_t next_free_frame_ns_ = 0;
   std::int64_t device_back_ns_ = 0;
   std::uint64_t pair_index_ = 0;
+  std::uint64_t exposures_ = 0;  // exposures started (pulses seen or free-running frames)
   bool opened_ = false;
   bool configured_ = false;
   bool streaming_ = false;

@@ -34,6 +34,8 @@ class SimBoardImpl final : public Board {
     f.timestamp_jitter_ns = config.sim.timestamp_jitter_ns;
     f.vanish_at_pulse = config.sim.vanish_at_pulse;
     f.vanish_pulses = config.sim.vanish_pulses;
+    f.kidnap_at_frame = config.sim.kidnap_at_frame;
+    f.kidnap_jump_s = config.sim.kidnap_jump_s;
     if (!config.sim.external_trigger) rc.sync.mode = hal::TriggerMode::kFreeRunning;
     drivers::SimRig& rig = rig_.Emplace(rc);
     rig_ptr_ = &rig;

@@ -317,6 +317,8 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
   r.Integer("sim.faults.timestamp_jitter_ns", 0, 10000000, &s.timestamp_jitter_ns);
   r.Integer("sim.faults.vanish_at_pulse", -1, 1e9, &s.vanish_at_pulse);
   r.Integer("sim.faults.vanish_pulses", 0, 1e6, &s.vanish_pulses);
+  r.Integer("sim.faults.kidnap_at_frame", -1, 1e9, &s.kidnap_at_frame);
+  r.Number("sim.faults.kidnap_jump_s", -1e6, 1e6, &s.kidnap_jump_s);
 
   ReplayBoardConfig& p = c.replay;
   static const char* const kDatasets[] = {"euroc", "kitti", nullptr};

@@ -74,6 +74,8 @@ struct SimBoardConfig {
   std::int64_t timestamp_jitter_ns = 0;      // [ns]
   std::int64_t vanish_at_pulse = -1;
   std::int64_t vanish_pulses = 0;
+  std::int64_t kidnap_at_frame = -1;
+  double kidnap_jump_s = 0.0;       // [s] of scenario time
   bool external_trigger = true;
 };
 
