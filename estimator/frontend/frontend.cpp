@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "estimator/frontend/ransac.hpp"
+#include "estimator/geometry/se3.hpp"
 
 namespace swba::frontend {
 namespace {
@@ -59,6 +60,10 @@ Status StereoFrontend::Init(const StereoCalibration& calib, const FrontendConfig
   if (config.lk.max_iterations < 1 || config.lk.max_iterations > 100) {
     return Status(StatusCode::kOutOfRange, "must be in [1, 100]", "lk.max_iterations");
   }
+  if (!(config.rescue_failed_fraction >= 0.0f && config.rescue_failed_fraction <= 1.0f) ||
+      config.rescue_min_failed < 1 || config.rescue_max_shift_px < 1) {
+    return Status(StatusCode::kOutOfRange, "fraction in [0, 1], counts >= 1", "rescue");
+  }
   if (config.stereo.max_disparity_px < 1 || config.stereo.max_disparity_px > 511) {
     return Status(StatusCode::kOutOfRange, "must be in [1, 511] px", "stereo.max_disparity_px");
   }
@@ -107,6 +112,8 @@ Status StereoFrontend::Init(const StereoCalibration& calib, const FrontendConfig
   cur_ = 0;
   next_id_ = 0;
   motion_valid_ = false;
+  have_timestamp_ = false;
+  motion_dt_ns_ = 0;
   frame_index_ = 0;
   health_ = FrontendHealth{};
   initialised_ = true;
@@ -127,6 +134,7 @@ void StereoFrontend::Reset() noexcept {
   }
   std::fill(cell_cooldown_.begin(), cell_cooldown_.end(), std::uint8_t{0});
   motion_valid_ = false;
+  have_timestamp_ = false;
   ++health_.totals.resets;
 }
 
@@ -237,6 +245,21 @@ Status StereoFrontend::ProcessFrame(const ImageView& left, const ImageView& righ
   const std::int64_t t1 = Now();
   pyr_[cur_].Build();
   const std::int64_t t2 = Now();
+  // The constant-velocity prior scaled to this frame's interval: a dropped frame means
+  // twice the motion the last interval measured. Without usable timestamps: ratio 1.
+  const std::int64_t dt_ns = timestamp_ns - last_timestamp_ns_;
+  interval_ratio_ = 1.0f;
+  if (have_timestamp_ && motion_dt_ns_ > 0 && dt_ns > 0) {
+    interval_ratio_ = std::clamp(static_cast<float>(static_cast<double>(dt_ns) / static_cast<double>(motion_dt_ns_)),
+                                 0.25f, 4.0f);
+  }
+  pred_R_ = motion_R_;
+  pred_t_ = motion_t_;
+  if (motion_valid_ && interval_ratio_ != 1.0f) {
+    const SE3 T = SE3::Exp(static_cast<double>(interval_ratio_) * SE3(SO3::FromMatrix(motion_R_), motion_t_).Log());
+    pred_R_ = T.rotation().Matrix();
+    pred_t_ = T.translation();
+  }
   TrackPrevious();
   const std::int64_t t3 = Now();
   DetectNew();
@@ -244,6 +267,9 @@ Status StereoFrontend::ProcessFrame(const ImageView& left, const ImageView& righ
   MatchStereo();
   const std::int64_t t5 = Now();
   RejectOutliers();
+  motion_dt_ns_ = have_timestamp_ ? dt_ns : 0;
+  last_timestamp_ns_ = timestamp_ns;
+  have_timestamp_ = true;
   const std::int64_t t6 = Now();
 
   for (const Track& t : tracks_[cur_]) {
@@ -280,16 +306,71 @@ void StereoFrontend::TrackPrevious() noexcept {
   const int prev = 1 - cur_;
   const ImagePyramid& from = pyr_[prev];
   const ImagePyramid& to = pyr_[cur_];
-  for (const Track& p : tracks_[prev]) {
-    // Guess: a stereo feature moved by the last frame's 3D motion (constant velocity
-    // in SE(3), the motion prior), else the track's previous image motion, else none.
+  const VectorRef<Track>& previous = tracks_[prev];
+  // One attempt from a guess: LK, then the forward-backward check (Kalal et al.,
+  // "Forward-backward error", ICPR 2010). kFbRejected when the round trip fails.
+  enum class Attempt : std::uint8_t { kOk, kOutOfImage, kLowTexture, kDiverged, kFbRejected };
+  auto attempt = [&](const Track& p, float gu, float gv, float* u, float* v) {
+    const LkOutcome r = TrackPoint(from, to, p.u, p.v, gu, gv, config_.lk, u, v);
+    switch (r) {
+      case LkOutcome::kOk: break;
+      case LkOutcome::kOutOfImage: return Attempt::kOutOfImage;
+      case LkOutcome::kLowTexture: return Attempt::kLowTexture;
+      default: return Attempt::kDiverged;
+    }
+    float bu = 0.0f, bv = 0.0f;
+    const LkOutcome b = TrackPoint(to, from, *u, *v, p.u, p.v, config_.lk, &bu, &bv);
+    const float du = bu - p.u, dv = bv - p.v;
+    if (b != LkOutcome::kOk || du * du + dv * dv > config_.fb_max_px * config_.fb_max_px) {
+      return Attempt::kFbRejected;
+    }
+    return Attempt::kOk;
+  };
+  auto accept = [&](const Track& p, float u, float v) {
+    if (!LeftValid(u, v)) {
+      ++health_.totals.left_valid_area;
+      EndTrack(p);
+      return;
+    }
+    Track t;
+    t.id = p.id;
+    t.u = u;
+    t.v = v;
+    t.disparity = NAN;
+    t.prev_u = p.u;
+    t.prev_v = p.v;
+    t.prev_disparity = p.disparity;
+    t.length = p.length + 1;
+    t.fresh = false;
+    (void)tracks_[cur_].push_back(t);
+    ++health_.totals.tracked;
+    ++health_.last.tracked;
+  };
+  auto fail = [&](const Track& p, Attempt a) {
+    switch (a) {
+      case Attempt::kOutOfImage: ++health_.totals.lk_out_of_image; break;
+      case Attempt::kLowTexture: ++health_.totals.lk_low_texture; break;
+      case Attempt::kFbRejected: ++health_.totals.fb_rejected; break;
+      default: ++health_.totals.lk_diverged; break;
+    }
+    EndTrack(p);
+  };
+
+  // Pass 1: every track from the motion prior.
+  StaticVector<std::uint16_t, kMaxFeatures> failed;
+  Attempt failed_how[kMaxFeatures];
+  for (std::size_t i = 0; i < previous.size(); ++i) {
+    const Track& p = previous[i];
+    // Guess: a stereo feature moved by the last frame's 3D motion scaled to this frame's
+    // interval (constant velocity in SE(3), the motion prior), else the track's previous
+    // image motion scaled the same way, else none.
     float gu = p.u, gv = p.v;
     bool predicted = false;
     if (motion_valid_ && std::isfinite(p.disparity)) {
       bool ok = false;
       const Vec3 x = Triangulate(rect_.model, p.u, p.v, p.disparity, &ok);
       Vec3 uvu;
-      if (ok && rect_.model.Project(motion_R_ * x + motion_t_, &uvu).ok() &&
+      if (ok && rect_.model.Project(pred_R_ * x + pred_t_, &uvu).ok() &&
           rect_.model.InImage(uvu.x(), uvu.y())) {
         gu = static_cast<float>(uvu.x());
         gv = static_cast<float>(uvu.y());
@@ -298,51 +379,61 @@ void StereoFrontend::TrackPrevious() noexcept {
       }
     }
     if (!predicted && !p.fresh) {
-      gu += p.u - p.prev_u;
-      gv += p.v - p.prev_v;
+      gu += (p.u - p.prev_u) * interval_ratio_;
+      gv += (p.v - p.prev_v) * interval_ratio_;
     }
     float u = 0.0f, v = 0.0f;
-    LkOutcome r = TrackPoint(from, to, p.u, p.v, gu, gv, config_.lk, &u, &v);
-    if (r != LkOutcome::kOk && (predicted || !p.fresh)) {
+    Attempt a = attempt(p, gu, gv, &u, &v);
+    if (a != Attempt::kOk && a != Attempt::kFbRejected && (predicted || !p.fresh)) {
       // The guess may be what failed: retry from zero motion.
-      r = TrackPoint(from, to, p.u, p.v, p.u, p.v, config_.lk, &u, &v);
+      a = attempt(p, p.u, p.v, &u, &v);
     }
-    if (r == LkOutcome::kOk) {
-      // Forward-backward check (Kalal et al., "Forward-backward error", ICPR 2010).
-      float bu = 0.0f, bv = 0.0f;
-      const LkOutcome b = TrackPoint(to, from, u, v, p.u, p.v, config_.lk, &bu, &bv);
-      const float du = bu - p.u, dv = bv - p.v;
-      if (b != LkOutcome::kOk || du * du + dv * dv > config_.fb_max_px * config_.fb_max_px) {
-        ++health_.totals.fb_rejected;
-        EndTrack(p);
+    if (a == Attempt::kOk) {
+      accept(p, u, v);
+    } else {
+      failed_how[failed.size()] = a;
+      (void)failed.push_back(static_cast<std::uint16_t>(i));
+    }
+  }
+
+  // Pass 2 (rescue): many failures mean the prior was wrong for the whole image (an
+  // angular acceleration: the start of a turn, or a dropped frame in one). A rotation
+  // moves every pixel by about the same amount, which the coarsest level measures in one
+  // exhaustive search; the failed tracks are retried from that shift.
+  const int n_failed = static_cast<int>(failed.size());
+  const bool rescue = config_.rescue_failed_fraction > 0.0f && n_failed >= config_.rescue_min_failed &&
+                      static_cast<float>(n_failed) > config_.rescue_failed_fraction * static_cast<float>(previous.size());
+  float shift_u = 0.0f, shift_v = 0.0f;
+  bool have_shift = false;
+  if (rescue) {
+    ++health_.totals.rescue_runs;
+    const int top = std::min(from.levels(), to.levels()) - 1;
+    const int scale = 1 << top;
+    const int r = std::clamp((config_.rescue_max_shift_px + scale - 1) / scale, 1, kMaxGlobalShift);
+    const ImageView a = from.Level(top).View(), b = to.Level(top).View();
+    // About 3000 samples whatever the resolution (KITTI's top level is 2.5x EuRoC's).
+    const int stride = std::max(1, static_cast<int>(std::sqrt(static_cast<double>(a.width * a.height) / 3000.0)));
+    float sx = 0.0f, sy = 0.0f;
+    have_shift = EstimateGlobalShift(a, b, r, stride, &sx, &sy);
+    // Level-l shifts scale by 2^l (x_l = (x_0 + 0.5) / 2^l - 0.5).
+    shift_u = sx * static_cast<float>(scale);
+    shift_v = sy * static_cast<float>(scale);
+    if (!have_shift) ++health_.totals.rescue_no_shift;
+  }
+  for (int k = 0; k < n_failed; ++k) {
+    const Track& p = previous[failed[static_cast<std::size_t>(k)]];
+    Attempt a = failed_how[k];
+    // A shift within a pixel of zero repeats the zero-motion retry: skip it.
+    if (have_shift && shift_u * shift_u + shift_v * shift_v > 1.0f) {
+      float u = 0.0f, v = 0.0f;
+      a = attempt(p, p.u + shift_u, p.v + shift_v, &u, &v);
+      if (a == Attempt::kOk) {
+        ++health_.totals.rescue_recovered;
+        accept(p, u, v);
         continue;
       }
-      if (!LeftValid(u, v)) {
-        ++health_.totals.left_valid_area;
-        EndTrack(p);
-        continue;
-      }
-      Track t;
-      t.id = p.id;
-      t.u = u;
-      t.v = v;
-      t.disparity = NAN;
-      t.prev_u = p.u;
-      t.prev_v = p.v;
-      t.prev_disparity = p.disparity;
-      t.length = p.length + 1;
-      t.fresh = false;
-      (void)tracks_[cur_].push_back(t);
-      ++health_.totals.tracked;
-      ++health_.last.tracked;
-      continue;
     }
-    switch (r) {
-      case LkOutcome::kOutOfImage: ++health_.totals.lk_out_of_image; break;
-      case LkOutcome::kLowTexture: ++health_.totals.lk_low_texture; break;
-      default: ++health_.totals.lk_diverged; break;
-    }
-    EndTrack(p);
+    fail(p, a);
   }
 }
 

@@ -42,9 +42,19 @@ struct FrontendConfig {
   // An empty cell where no corner passed is not searched again for this many frames
   // (untextured walls and floor stay empty; saves most of the steady-state detection).
   int empty_cell_cooldown_frames = 3;
-  int pyramid_levels = 3;          // 752x480 -> 188x120: +-40 px of motion at level 0
+  // 752x480 -> 94x60. LK converges from about +-3 px at the coarsest level, i.e. +-24 px
+  // at level 0 with 4 levels (+-12 px with 3): the onset of a 1.25 rad/s turn at 20 Hz is
+  // a 29 px jump the constant-velocity prior does not predict (docs/frontend.md).
+  int pyramid_levels = 4;
   LkParams lk;
   float fb_max_px = 0.5f;          // forward-backward round trip tolerance [px]
+  // Rescue: when more than this fraction of the previous frame's tracks fail (the motion
+  // prior was wrong: a sudden rotation, a dropped frame at the start of a turn), the whole
+  // image's shift is measured on the coarsest level and the failed tracks are retried
+  // from it. 0 disables.
+  float rescue_failed_fraction = 0.25f;
+  int rescue_min_failed = 10;      // ... and at least this many failed
+  int rescue_max_shift_px = 96;    // searched range at level 0 [px] (<= 16 at the top level)
   StereoParams stereo;
   double ransac_threshold_px = 2.0;  // max reprojection error of an inlier [px]
   double epipolar_min_translation_m = 0.02;  // below this the epipolar check is skipped [m]
@@ -63,6 +73,9 @@ struct FrontendCounters {  // running totals since Init
   std::uint64_t detected = 0, detect_cap_drops = 0, nms_suppressed = 0;
   std::uint64_t tracked = 0, lk_out_of_image = 0, lk_low_texture = 0, lk_diverged = 0,
                 fb_rejected = 0, left_valid_area = 0, motion_prior_used = 0;
+  std::uint64_t rescue_runs = 0;       // frames whose failed tracks were retried from the image shift
+  std::uint64_t rescue_no_shift = 0;   // ... where no distinct shift was found
+  std::uint64_t rescue_recovered = 0;  // tracks the retry recovered
   std::uint64_t stereo_matched = 0, mono = 0, stereo_out_of_range = 0, stereo_low_score = 0,
                 stereo_ambiguous = 0, stereo_left_right = 0, stereo_flat = 0,
                 stereo_right_invalid = 0;
@@ -154,11 +167,18 @@ class StereoFrontend {
   std::vector<std::uint8_t> cell_cooldown_;  // frames left before an empty cell is searched
   std::vector<Candidate> candidates_;  // capacity = cells, sized at Init
   int candidate_count_ = 0;
-  // The last frame's RANSAC motion (previous -> current rectified left frame), the
-  // constant-velocity prior that predicts where stereo features move next.
+  // The last frame's RANSAC motion (previous -> current rectified left frame) over
+  // motion_dt_ns_, the constant-velocity prior that predicts where stereo features move
+  // next; scaled to this frame's interval into pred_R_, pred_t_ (a dropped frame doubles it).
   Mat3 motion_R_ = Mat3::Identity();
   Vec3 motion_t_ = Vec3::Zero();  // [m]
   bool motion_valid_ = false;
+  std::int64_t motion_dt_ns_ = 0;   // interval the motion was measured over [ns]
+  std::int64_t last_timestamp_ns_ = 0;
+  bool have_timestamp_ = false;
+  float interval_ratio_ = 1.0f;     // this frame's interval / the previous one
+  Mat3 pred_R_ = Mat3::Identity();
+  Vec3 pred_t_ = Vec3::Zero();      // [m]
   std::uint32_t next_id_ = 0;
   std::uint64_t frame_index_ = 0;
   FrontendHealth health_;

@@ -146,4 +146,55 @@ float BestCornerInRect(const ImageView& img, const std::uint8_t* mask, int x0, i
   return best;
 }
 
+bool EstimateGlobalShift(const ImageView& a, const ImageView& b, int max_shift, int stride,
+                         float* dx, float* dy) noexcept {
+  const int r = max_shift;
+  if (r < 1 || r > kMaxGlobalShift || stride < 1 || a.width != b.width || a.height != b.height ||
+      a.width < 4 * r + 8 || a.height < 4 * r + 8) {
+    return false;
+  }
+  // Brightness offset between the frames from the full images (sparse grid).
+  std::int64_t sum_a = 0, sum_b = 0, count = 0;
+  for (int y = 0; y < a.height; y += stride) {
+    const std::uint8_t* pa = a.Row(y);
+    const std::uint8_t* pb = b.Row(y);
+    for (int x = 0; x < a.width; x += stride) {
+      sum_a += pa[x];
+      sum_b += pb[x];
+      ++count;
+    }
+  }
+  const int bias = static_cast<int>(std::lround(static_cast<double>(sum_b - sum_a) / static_cast<double>(count)));
+  constexpr int kSide = 2 * kMaxGlobalShift + 1;
+  float cost[kSide * kSide];
+  const int side = 2 * r + 1;
+  double total = 0.0;
+  int best = -1;
+  for (int sy = -r; sy <= r; ++sy) {
+    for (int sx = -r; sx <= r; ++sx) {
+      std::int64_t sad = 0, n = 0;
+      for (int y = r; y < a.height - r; y += stride) {
+        const std::uint8_t* pa = a.Row(y);
+        const std::uint8_t* pb = b.Row(y + sy) + sx;
+        for (int x = r; x < a.width - r; x += stride) {
+          const int e = static_cast<int>(pb[x]) - static_cast<int>(pa[x]) - bias;
+          sad += e < 0 ? -e : e;
+          ++n;
+        }
+      }
+      const int i = (sy + r) * side + (sx + r);
+      cost[i] = static_cast<float>(static_cast<double>(sad) / static_cast<double>(n));
+      total += static_cast<double>(cost[i]);
+      if (best < 0 || cost[i] < cost[best]) best = i;  // ties: the first in raster order
+    }
+  }
+  const int bx = best % side, by = best / side;
+  if (bx == 0 || by == 0 || bx == side - 1 || by == side - 1) return false;
+  const double mean = total / static_cast<double>(side * side);
+  if (!(static_cast<double>(cost[best]) <= 0.75 * mean)) return false;
+  *dx = static_cast<float>(bx - r) + ParabolaOffset(cost[best - 1], cost[best], cost[best + 1]);
+  *dy = static_cast<float>(by - r) + ParabolaOffset(cost[best - side], cost[best], cost[best + side]);
+  return true;
+}
+
 }  // namespace swba::frontend

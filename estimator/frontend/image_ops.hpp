@@ -56,6 +56,19 @@ float BestCornerInRect(const ImageView& img, const std::uint8_t* mask, int x0, i
                        int y1, int kind, int fast_threshold, float min_eigen, int* bx,
                        int* by) noexcept;
 
+// The translation d of the whole image between two frames, b(x + d) ~ a(x) + bias, by
+// exhaustive search over the integer shifts |dx|, |dy| <= max_shift (<= kMaxGlobalShift)
+// of the mean absolute difference on a grid of every `stride`-th pixel of the part of `a`
+// that stays inside `b` for every shift; bias = mean(b) - mean(a) (auto-exposure). The
+// minimum is refined by a parabola in x and in y. Used on a coarse pyramid level, where a
+// camera rotation is (to first order) a uniform image translation. Returns false when the
+// images differ in size, the search range does not fit, the minimum lies on the border of
+// the range (motion beyond it) or is not distinct (best > 0.75 x the mean score: a flat
+// or repetitive image).
+constexpr int kMaxGlobalShift = 16;
+bool EstimateGlobalShift(const ImageView& a, const ImageView& b, int max_shift, int stride,
+                         float* dx, float* dy) noexcept;
+
 // Fits a parabola through (-1, a), (0, b), (1, c) and returns the offset of its extremum,
 // clamped to [-0.5, 0.5] (0 for a flat or inverted triple).
 inline float ParabolaOffset(float a, float b, float c) noexcept {

@@ -14,7 +14,7 @@
 namespace swba::frontend {
 
 struct LkParams {
-  int levels = 3;             // pyramid levels used (<= the pyramids' levels)
+  int levels = 4;             // pyramid levels used (<= the pyramids' levels)
   int max_iterations = 10;    // per level: the cap that bounds the cost
   float epsilon_px = 0.03f;   // stop when the update is below this [px at that level]
   float min_eigen = 1e-3f;    // template Hessian's min eigenvalue per pixel [grey^2/px^2]

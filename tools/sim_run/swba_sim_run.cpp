@@ -5,12 +5,14 @@
 // with deadlines and its Init/Arm/Run structure) is a later issue; this tool wires the same
 // layers so the main job runs the most complete thing that exists.
 //
-//   swba_sim_run [--frames N] [--mode marginalize|fixed] [--faults none|light] [--quiet]
+//   swba_sim_run [--frames N] [--mode marginalize|fixed] [--faults none|light] [--seed S]
+//                [--levels L] [--no-rescue] [--trace FROM TO] [--quiet]
 // Last stdout line: one JSON object with the figures.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -38,14 +40,31 @@ SE3 FromRig(const drivers::RigPose& p) {
 int main(int argc, char** argv) {
   int frames = 1200;
   bool fixed = false, faults = true, quiet = false;
+  int trace_from = -1, trace_to = -1;
+  std::uint64_t seed = 42;
+  int levels = 0;  // 0: the front-end's default
+  bool rescue = true;
+  std::int64_t prev_ts = 0;
+  std::vector<std::uint32_t> prev_ids;
+  frontend::FrontendCounters prev_tot{};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--frames" && i + 1 < argc) frames = std::atoi(argv[++i]);
     else if (a == "--mode" && i + 1 < argc) fixed = std::string(argv[++i]) == "fixed";
     else if (a == "--faults" && i + 1 < argc) faults = std::string(argv[++i]) != "none";
     else if (a == "--quiet") quiet = true;
+    else if (a == "--seed" && i + 1 < argc) seed = static_cast<std::uint64_t>(std::strtoull(argv[++i], nullptr, 10));
+    else if (a == "--levels" && i + 1 < argc) levels = std::atoi(argv[++i]);
+    else if (a == "--no-rescue") rescue = false;
+    else if (a == "--trace" && i + 2 < argc) { trace_from = std::atoi(argv[++i]); trace_to = std::atoi(argv[++i]); }
     else {
-      std::fprintf(stderr, "usage: swba_sim_run [--frames N] [--mode marginalize|fixed] [--faults none|light] [--quiet]\n");
+      std::fprintf(stderr,
+                   "usage: swba_sim_run [--frames N] [--mode marginalize|fixed] [--faults none|light] [--seed S]\n"
+                   "                    [--levels L] [--no-rescue] [--trace FROM TO] [--quiet]\n"
+                   "  --seed S        fault seed (default 42)\n"
+                   "  --levels L      front-end pyramid levels (default: the front-end's)\n"
+                   "  --no-rescue     disable the front-end's global-shift rescue of failed tracks\n"
+                   "  --trace A B     per-frame diagnostics of frames A..B (front-end losses, inliers, errors)\n");
       return 2;
     }
   }
@@ -55,7 +74,7 @@ int main(int argc, char** argv) {
   drivers::SimRigConfig rc;
   rc.scenario = drivers::SimScenario::kCorridorLoop;
   if (faults) {  // a light dose
-    rc.faults.seed = 42;
+    rc.faults.seed = seed;
     rc.faults.drop_left = 0.005;
     rc.faults.drop_right = 0.005;
     rc.faults.timestamp_jitter_ns = 20000;
@@ -82,7 +101,10 @@ int main(int argc, char** argv) {
   calib.T_right_left = SE3(SO3(), Vec3(-rcal.baseline_m, 0.0, 0.0));
   calib.rate_hz = 20.0;
   auto fe = std::make_unique<frontend::StereoFrontend>();
-  st = fe->Init(calib);
+  frontend::FrontendConfig fc;
+  if (levels > 0) fc.pyramid_levels = fc.lk.levels = levels;
+  if (!rescue) fc.rescue_failed_fraction = 0.0f;
+  st = fe->Init(calib, fc);
   if (!st.ok()) {
     std::fprintf(stderr, "swba_sim_run: front-end: %s\n", st.ToText().c_str);
     return 1;
@@ -103,6 +125,7 @@ int main(int argc, char** argv) {
   est_poses.reserve(static_cast<std::size_t>(frames));
   gt_poses.reserve(static_cast<std::size_t>(frames));
   frame_ms.reserve(static_cast<std::size_t>(frames));
+  prev_ids.reserve(kMaxFeatures);
   std::uint64_t timeouts = 0, lost = 0, frontend_errors = 0, degraded = 0;
   bool first = true;
 
@@ -141,6 +164,43 @@ int main(int argc, char** argv) {
         std::printf("frame %5d degraded: %u inliers of %zu observations (motion-model pose)\n", done,
                     r.tracked, obs->observations.size());
       }
+    }
+    if (done >= trace_from && done <= trace_to) {
+      const auto& fl = fe->health().last;
+      std::uint32_t common_ids = 0;
+      for (const auto& o : obs->observations) {
+        for (std::uint32_t id : prev_ids) common_ids += id == o.track_id ? 1u : 0u;
+      }
+      const double err = have_gt ? (r.T_wc.translation() - FromRig(gt.pose).translation()).norm() : -1.0;
+      std::printf("TRACE %d dt %.2f ms obs %zu common %u fe: tracked %d detected %d stereo %d ransac %d/%d "
+                  "rejected %d | est: inliers %u kf %d q %d lm %u err %.3f\n",
+                  done, static_cast<double>(t_ns - prev_ts) * 1e-6, obs->observations.size(), common_ids,
+                  fl.tracked, fl.detected, fl.stereo, fl.ransac_inliers, fl.ransac_pairs, fl.rejected, r.tracked,
+                  r.keyframe ? 1 : 0, static_cast<int>(r.quality), est->num_landmarks(), err);
+      if (have_gt && !est_poses.empty()) {
+        const SE3 ge = FromRig(gt.pose);
+        const SE3 de = est_poses.back().Inverse() * r.T_wc, dg = gt_poses.back().Inverse() * ge;
+        const SE3 rot_err = ge.Inverse() * r.T_wc;
+        std::printf("      step est |t| %.3f |r| %.4f  gt |t| %.3f |r| %.4f  rot err %.4f rad\n",
+                    de.translation().norm(), de.rotation().Log().norm(), dg.translation().norm(),
+                    dg.rotation().Log().norm(), rot_err.rotation().Log().norm());
+      }
+      const auto& c = fe->health().totals;
+      std::printf("      lost: oob %lu lowtex %lu div %lu fb %lu valid %lu | rej ransac %lu reproj %lu epi %lu\n",
+                  static_cast<unsigned long>(c.lk_out_of_image - prev_tot.lk_out_of_image),
+                  static_cast<unsigned long>(c.lk_low_texture - prev_tot.lk_low_texture),
+                  static_cast<unsigned long>(c.lk_diverged - prev_tot.lk_diverged),
+                  static_cast<unsigned long>(c.fb_rejected - prev_tot.fb_rejected),
+                  static_cast<unsigned long>(c.left_valid_area - prev_tot.left_valid_area),
+                  static_cast<unsigned long>(c.ransac_rejected - prev_tot.ransac_rejected),
+                  static_cast<unsigned long>(c.reprojection_rejected - prev_tot.reprojection_rejected),
+                  static_cast<unsigned long>(c.epipolar_rejected - prev_tot.epipolar_rejected));
+    }
+    prev_tot = fe->health().totals;
+    prev_ts = t_ns;
+    if (trace_from >= 0) {
+      prev_ids.clear();
+      for (const auto& o : obs->observations) prev_ids.push_back(o.track_id);
     }
     frame_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
     if (have_gt) {
