@@ -2,6 +2,7 @@
 // BA and dead-reckoning, zero allocations over thousands of frames, the PSD prior, and
 // every bad-input case with its counter.
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <vector>
@@ -269,6 +270,73 @@ TEST_CASE("Bad input: each case is counted, the state stays finite, the next fra
     const FrameResult r = est.ProcessFrame(f);
     CHECK(r.T_wc.Matrix().allFinite());
     CHECK(r.quality == PoseQuality::kGood);
+  }
+}
+
+// What the front-end hands over when it loses everything (the onset of a fast turn, a
+// dropped frame inside one): every feature is re-detected with a new id, frame after frame,
+// and a few old ids survive on the wrong texture (LK converged 6-20 px off).
+TEST_CASE("GIVEN tracking WHEN every track is lost for 6 or 20 frames THEN those frames are degraded, the map restarts from the new tracks and tracking resumes") {
+  synth::SequenceConfig sc;
+  sc.frames = 200;
+  const synth::Sequence seq = synth::MakeSequence(sc);
+  constexpr int kLostFrom = 80;
+  constexpr std::uint32_t kSpurious = 8;
+  // Before the fix in ProcessFrame (re-gating a degraded frame at the prediction), a loss of
+  // 4 frames or more left the marginalizing window 0.05 rad off in yaw: 0.26 m after 110 frames.
+  for (const int lost : {6, 20}) {
+    for (WindowMode mode : {WindowMode::kMarginalize, WindowMode::kFixed}) {
+      const int lost_to = kLostFrom + lost;  // [from, to): no track survives
+      INFO("mode " << static_cast<int>(mode) << ", " << lost << " frames lost");
+      Rig rig(Config(mode));
+      SlidingWindowEstimator& est = *rig.est;
+      est.Reset(seq.T_wc[0]);
+      std::vector<FrameResult> res;
+      for (int f = 0; f < sc.frames; ++f) {
+        FrameObservations fr = seq.frames[static_cast<std::size_t>(f)];
+        if (f >= kLostFrom) {
+          // Ids of the epoch: a new one per lost frame, then the last one continues.
+          const std::uint32_t epoch =
+              static_cast<std::uint32_t>(std::min(f, lost_to - 1) - kLostFrom + 1);
+          for (std::uint32_t k = 0; k < fr.observations.size(); ++k) {
+            StereoObservation& o = fr.observations[k];
+            if (f < lost_to && k < kSpurious) {
+              const double du = 6.0 + static_cast<double>((k * 7u) % 15u),
+                           dv = -8.0 + static_cast<double>((k * 5u) % 17u);
+              o.u_left = std::clamp(o.u_left + du, 10.0, 740.0);
+              o.v_left = std::clamp(o.v_left + dv, 10.0, 470.0);
+              o.u_right = o.u_left - 4.0;
+              continue;  // keeps its old id: a wrong match of an existing landmark
+            }
+            o.track_id += 1000000u * epoch;
+          }
+        }
+        res.push_back(est.ProcessFrame(fr));
+      }
+      auto err = [&](int f) {
+        return (res[static_cast<std::size_t>(f)].T_wc.translation() -
+                seq.T_wc[static_cast<std::size_t>(f)].translation())
+            .norm();
+      };
+      for (int f = kLostFrom; f < lost_to; ++f) {
+        INFO("frame " << f);
+        CHECK(res[static_cast<std::size_t>(f)].quality == PoseQuality::kDegraded);
+      }
+      int good_after = 0;
+      for (int f = lost_to + 2; f < sc.frames; ++f) {
+        good_after += res[static_cast<std::size_t>(f)].quality == PoseQuality::kGood &&
+                      res[static_cast<std::size_t>(f)].tracked > 50;
+      }
+      std::printf(
+          "lost %d frames (mode %d): position error %.4f m before, %.4f m at the end of the gap, "
+          "%.4f m at the last frame; %d of %d frames after tracked well\n",
+          lost_to - kLostFrom, static_cast<int>(mode), err(kLostFrom - 1), err(lost_to - 1),
+          err(sc.frames - 1), good_after, sc.frames - lost_to - 2);
+      CHECK(good_after == sc.frames - lost_to - 2);
+      // The gap itself runs on the constant-velocity prediction: 1.5-1.7 mm per frame here.
+      CHECK(err(lost_to - 1) < err(kLostFrom - 1) + 0.012 + 0.0015 * lost);
+      CHECK(err(sc.frames - 1) < err(kLostFrom - 1) + 0.05);
+    }
   }
 }
 

@@ -620,8 +620,21 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
     health_.tracking_outliers += n_track - inliers;
     degraded = inliers < cfg_.min_tracked;
     if (degraded) {
+      // Too few inliers: the solved pose is not trusted, the prediction is used. The
+      // inlier flags were decided at the solved pose, so they are decided again at the
+      // prediction: a handful of wrong matches that a pose fitted to them lets through
+      // would otherwise be attached to the new keyframe, whose only other constraint is
+      // the motion factor, and the window solve would turn the keyframe towards them
+      // (measured: 0.05 rad of yaw from one such match per frame over a 6-frame loss,
+      // kept for the rest of the run; tests/test_window.cpp "every track is lost").
       T_cw = T_pred_wc.Inverse();
       ++health_.degraded_frames;
+      for (std::uint32_t k = 0; k < n_track; ++k) {
+        TrackingObservation& t = track_obs_[k];
+        double chi2 = 0.0;
+        t.inlier = ReprojectionChi2(cam_, T_cw, t.X, t.z, t.stereo, cfg_.sigma_px, &chi2) &&
+                   chi2 <= (t.stereo ? cfg_.chi2_stereo : cfg_.chi2_mono);
+      }
     }
     // Mark tracking outliers (parallax_ < 0): they are not attached to a new keyframe.
     std::uint32_t t = 0;
