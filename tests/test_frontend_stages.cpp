@@ -407,3 +407,110 @@ TEST_CASE("the front-end's memory is allocated at Init and bounded (the docs/fro
               static_cast<double>(kitti.MemoryBytes()) / 1e6);
   CHECK(kitti.MemoryBytes() < fe.MemoryBytes());
 }
+
+TEST_CASE("the image shift between two frames is found on a coarse level") {
+  constexpr int kW = 320, kH = 240;
+  const test::BlobTexture tex(kW + 120, kH + 80, 1300, 17);
+  ImagePyramid pa, pb;
+  REQUIRE_OK(pa.Init(kW, kH, 3));
+  REQUIRE_OK(pb.Init(kW, kH, 3));
+  const auto a = tex.Render(kW, kH, 40.0, 20.0);
+  std::memcpy(pa.Level(0).data, a.data(), a.size());
+  pa.Build();
+  // Content moves by (du, dv): image b(x) = texture(x + 40 - du, y + 20 - dv) = a(x - d).
+  const double moves[3][2] = {{-37.3, 11.6}, {22.0, -15.2}, {3.4, 0.0}};
+  for (const auto& m : moves) {
+    auto b = tex.Render(kW, kH, 40.0 - m[0], 20.0 - m[1]);
+    for (auto& p : b) p = static_cast<std::uint8_t>(std::min(255, p + 12));  // exposure change
+    std::memcpy(pb.Level(0).data, b.data(), b.size());
+    pb.Build();
+    float dx = 0.0f, dy = 0.0f;
+    REQUIRE(EstimateGlobalShift(pa.Level(2).View(), pb.Level(2).View(), 13, 1, &dx, &dy));
+    INFO("move " << m[0] << ", " << m[1] << " found " << 4.0f * dx << ", " << 4.0f * dy);
+    CHECK(std::fabs(4.0 * static_cast<double>(dx) - m[0]) < 2.0);  // level 2: 4 px per pixel
+    CHECK(std::fabs(4.0 * static_cast<double>(dy) - m[1]) < 2.0);
+  }
+  // Beyond the searched range, and a flat image: no shift.
+  float dx = 0.0f, dy = 0.0f;
+  const auto far = tex.Render(kW, kH, 40.0 + 70.0, 20.0);
+  std::memcpy(pb.Level(0).data, far.data(), far.size());
+  pb.Build();
+  CHECK_FALSE(EstimateGlobalShift(pa.Level(2).View(), pb.Level(2).View(), 13, 1, &dx, &dy));
+  std::memset(pb.Level(0).data, 90, static_cast<std::size_t>(kW * kH));
+  pb.Build();
+  CHECK_FALSE(EstimateGlobalShift(pa.Level(2).View(), pb.Level(2).View(), 13, 1, &dx, &dy));
+}
+
+namespace {
+// A stereo sequence of a fronto-parallel texture: frame k shows the content moved by
+// (-shift_u[k], -shift_v[k]) px, the right image 8 px of disparity further.
+struct ShiftSequence {
+  static constexpr int kW = 320, kH = 240;
+  test::BlobTexture tex{kW + 120, kH + 60, 1300, 23};
+  std::vector<std::vector<std::uint8_t>> left, right;
+  void Add(double su, double sv) {
+    left.push_back(tex.Render(kW, kH, 10.0 + su, 10.0 + sv));
+    right.push_back(tex.Render(kW, kH, 18.0 + su, 10.0 + sv));
+  }
+  ImageView L(std::size_t k) const { return test::View(left[k], kW, kH); }
+  ImageView R(std::size_t k) const { return test::View(right[k], kW, kH); }
+};
+
+// Runs the sequence; returns the fraction of the previous frame's tracks kept in the last.
+double KeptInLastFrame(const ShiftSequence& s, const FrontendConfig& cfg, const std::vector<std::int64_t>& t_ns,
+                       FrontendHealth* health) {
+  StereoFrontend fe;
+  REQUIRE_OK(fe.Init(test::RectifiedCalibration(ShiftSequence::kW, ShiftSequence::kH, 300.0, 0.1), cfg));
+  FrameObservations obs;
+  std::size_t before = 0;
+  for (std::size_t k = 0; k < s.left.size(); ++k) {
+    before = obs.observations.size();
+    REQUIRE_OK(fe.ProcessFrame(s.L(k), s.R(k), t_ns[k], &obs));
+  }
+  *health = fe.health();
+  return static_cast<double>(fe.health().last.tracked) / static_cast<double>(before);
+}
+}  // namespace
+
+TEST_CASE("GIVEN steady tracking WHEN the image jumps 30 px (a turn starts) THEN the shift rescue keeps the tracks") {
+  ShiftSequence s;
+  for (double su : {0.0, 2.0, 4.0, 34.0}) s.Add(su, su > 10.0 ? 3.0 : 0.0);
+  const std::vector<std::int64_t> t{0, 50000000, 100000000, 150000000};
+  FrontendConfig cfg;
+  cfg.pyramid_levels = cfg.lk.levels = 3;  // 320x240: the top level is 80x60
+  FrontendHealth with, without;
+  const double kept = KeptInLastFrame(s, cfg, t, &with);
+  cfg.rescue_failed_fraction = 0.0f;
+  const double kept_without = KeptInLastFrame(s, cfg, t, &without);
+  INFO("kept " << kept << " with the rescue, " << kept_without << " without; recovered " << with.totals.rescue_recovered);
+  // 30 of 320 columns leave the view: at most ~90% can stay.
+  CHECK(kept > 0.75);
+  CHECK(kept_without < 0.3);
+  CHECK(with.totals.rescue_runs == 1);
+  CHECK(with.totals.rescue_no_shift == 0);
+  CHECK(with.totals.rescue_recovered > 40);
+  CHECK(without.totals.rescue_runs == 0);
+}
+
+TEST_CASE("GIVEN steady motion WHEN a frame is dropped (twice the interval) THEN the motion prior is scaled by the timestamps") {
+  // Accelerate gently to 8 px per 50 ms (each step within the single-level LK's reach
+  // from the previous motion), then one frame 100 ms later: 16 px.
+  ShiftSequence s;
+  const std::vector<double> shifts{0.0, 1.0, 3.0, 6.0, 10.0, 15.0, 21.0, 28.0, 36.0, 44.0, 60.0};
+  for (double su : shifts) s.Add(su, 0.0);
+  std::vector<std::int64_t> t;
+  for (std::size_t k = 0; k + 1 < shifts.size(); ++k) t.push_back(50000000LL * static_cast<std::int64_t>(k));
+  t.push_back(t.back() + 100000000LL);
+  FrontendConfig cfg;
+  cfg.pyramid_levels = cfg.lk.levels = 1;  // no pyramid: the prior alone must be right
+  cfg.rescue_failed_fraction = 0.0f;
+  FrontendHealth h, h_wrong;
+  const double kept = KeptInLastFrame(s, cfg, t, &h);
+  // The same images with a 50 ms stamp: the prior expects 8 px, the image moved 16 px.
+  std::vector<std::int64_t> t_wrong = t;
+  t_wrong.back() = t[t.size() - 2] + 50000000LL;
+  const double kept_wrong = KeptInLastFrame(s, cfg, t_wrong, &h_wrong);
+  INFO("kept " << kept << " with the true stamps, " << kept_wrong << " with a 50 ms stamp");
+  CHECK(kept > 0.85);
+  CHECK(kept_wrong < kept - 0.3);
+}

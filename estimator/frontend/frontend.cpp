@@ -409,8 +409,11 @@ void StereoFrontend::TrackPrevious() noexcept {
     ++health_.totals.rescue_runs;
     const int top = std::min(from.levels(), to.levels()) - 1;
     const int scale = 1 << top;
-    const int r = std::clamp((config_.rescue_max_shift_px + scale - 1) / scale, 1, kMaxGlobalShift);
     const ImageView a = from.Level(top).View(), b = to.Level(top).View();
+    // The searched range, bounded so that the compared area keeps half the level's size.
+    const int r = std::clamp(std::min((config_.rescue_max_shift_px + scale - 1) / scale,
+                                      (std::min(a.width, a.height) - 8) / 4),
+                             1, kMaxGlobalShift);
     // About 3000 samples whatever the resolution (KITTI's top level is 2.5x EuRoC's).
     const int stride = std::max(1, static_cast<int>(std::sqrt(static_cast<double>(a.width * a.height) / 3000.0)));
     float sx = 0.0f, sy = 0.0f;
