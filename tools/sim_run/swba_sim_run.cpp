@@ -64,7 +64,8 @@ int main(int argc, char** argv) {
                    "  --seed S        fault seed (default 42)\n"
                    "  --levels L      front-end pyramid levels (default: the front-end's)\n"
                    "  --no-rescue     disable the front-end's global-shift rescue of failed tracks\n"
-                   "  --trace A B     per-frame diagnostics of frames A..B (front-end losses, inliers, errors)\n");
+                   "  --trace A B     per-frame diagnostics of frames A..B (front-end losses, inliers, errors;\n"
+                   "                  its printing allocates: heap count after init not 0)\n");
       return 2;
     }
   }
@@ -186,7 +187,7 @@ int main(int argc, char** argv) {
                     dg.rotation().Log().norm(), rot_err.rotation().Log().norm());
       }
       const auto& c = fe->health().totals;
-      std::printf("      lost: oob %lu lowtex %lu div %lu fb %lu valid %lu | rej ransac %lu reproj %lu epi %lu\n",
+      std::printf("      lost: oob %lu lowtex %lu div %lu fb %lu valid %lu | rej ransac %lu reproj %lu epi %lu | rescue %lu recovered %lu\n",
                   static_cast<unsigned long>(c.lk_out_of_image - prev_tot.lk_out_of_image),
                   static_cast<unsigned long>(c.lk_low_texture - prev_tot.lk_low_texture),
                   static_cast<unsigned long>(c.lk_diverged - prev_tot.lk_diverged),
@@ -194,7 +195,9 @@ int main(int argc, char** argv) {
                   static_cast<unsigned long>(c.left_valid_area - prev_tot.left_valid_area),
                   static_cast<unsigned long>(c.ransac_rejected - prev_tot.ransac_rejected),
                   static_cast<unsigned long>(c.reprojection_rejected - prev_tot.reprojection_rejected),
-                  static_cast<unsigned long>(c.epipolar_rejected - prev_tot.epipolar_rejected));
+                  static_cast<unsigned long>(c.epipolar_rejected - prev_tot.epipolar_rejected),
+                  static_cast<unsigned long>(c.rescue_runs - prev_tot.rescue_runs),
+                  static_cast<unsigned long>(c.rescue_recovered - prev_tot.rescue_recovered));
     }
     prev_tot = fe->health().totals;
     prev_ts = t_ns;
