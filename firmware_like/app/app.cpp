@@ -12,16 +12,13 @@
 #include <new>
 
 #include "common/alloc_guard.hpp"
+#include "drivers/linux/monotonic_clock.hpp"
 #include "firmware_like/app/text.hpp"
 
 namespace swba::app {
 namespace {
 
-std::int64_t WallNs() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
+std::int64_t WallNs() noexcept { return drivers::MonotonicClock().NowNs(); }
 std::int64_t WallNsCtx(void*) { return WallNs(); }
 std::int64_t FrontendNow() noexcept { return WallNs(); }
 

@@ -50,6 +50,11 @@ class Board {
   virtual const char* description() const noexcept { return name(); }
 };
 
+// The simulated rig's rectified stereo calibration as the estimator's type (board_sim.cpp;
+// tools that drive the rig directly use it too).
+StereoCalibration CalibrationOfSimRig(double fx, double fy, double cx, double cy, double baseline_m, int width,
+                                      int height, double rate_hz) noexcept;
+
 // The board object for `kind` (static storage; not yet initialised).
 Board* BoardFor(BoardKind kind) noexcept;
 Board* SimBoard() noexcept;

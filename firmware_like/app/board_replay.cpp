@@ -8,6 +8,7 @@
 
 #include "drivers/replay/dataset_replay.hpp"
 #include "drivers/sim/sim_clock.hpp"
+#include "drivers/linux/monotonic_clock.hpp"
 #include "firmware_like/app/text.hpp"
 #include "firmware_like/app/board.hpp"
 #include "firmware_like/app/static_slot.hpp"
@@ -15,11 +16,7 @@
 namespace swba::app {
 namespace {
 
-std::int64_t WallNs() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
+std::int64_t WallNs() noexcept { return drivers::MonotonicClock().NowNs(); }
 
 // The dataset as a camera whose WaitPair moves the virtual clock (and paces, when asked).
 class PacedReplay final : public hal::StereoCamera {

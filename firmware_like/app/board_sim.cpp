@@ -48,19 +48,7 @@ class SimBoardImpl final : public Board {
     SWBA_RETURN_IF_ERROR(rig.Configure(cc));
 
     const drivers::StereoRigCalibration& r = rig.camera().calibration();
-    StereoCalibration c;
-    c.rectified = true;
-    PinholeRadTan pin;
-    pin.fx = r.fx;
-    pin.fy = r.fy;
-    pin.cx = r.cx;
-    pin.cy = r.cy;
-    pin.width = r.width;
-    pin.height = r.height;
-    c.left = c.right = pin;
-    c.T_right_left = SE3(SO3(), Vec3(-r.baseline_m, 0.0, 0.0));
-    c.rate_hz = config.fps;
-    calibration_ = c;
+    calibration_ = CalibrationOfSimRig(r.fx, r.fy, r.cx, r.cy, r.baseline_m, r.width, r.height, config.fps);
     FormatTo(description_, sizeof(description_), "sim: %s, %dx%d at %.0f Hz, %s trigger",
                   drivers::SimScenarioName(rc.scenario), r.width, r.height, config.fps,
                   config.sim.external_trigger ? "hardware" : "free-running (no)");
@@ -99,5 +87,23 @@ SimBoardImpl g_sim_board;
 }  // namespace
 
 Board* SimBoard() noexcept { return &g_sim_board; }
+
+StereoCalibration CalibrationOfSimRig(double fx, double fy, double cx, double cy, double baseline_m, int width,
+                                      int height, double rate_hz) noexcept {
+  StereoCalibration c;
+  c.rectified = true;
+  PinholeRadTan pin;
+  pin.fx = fx;
+  pin.fy = fy;
+  pin.cx = cx;
+  pin.cy = cy;
+  pin.width = width;
+  pin.height = height;
+  c.left = c.right = pin;
+  // The right camera sits at +baseline along the left x axis: x_right = x_left - b.
+  c.T_right_left = SE3(SO3(), Vec3(-baseline_m, 0.0, 0.0));
+  c.rate_hz = rate_hz;
+  return c;
+}
 
 }  // namespace swba::app

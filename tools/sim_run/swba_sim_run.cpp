@@ -20,6 +20,7 @@
 
 #include "common/alloc_guard.hpp"
 #include "drivers/sim/sim_rig.hpp"
+#include "firmware_like/app/board.hpp"
 #include "estimator/frontend/frontend.hpp"
 #include "estimator/window/sliding_window.hpp"
 
@@ -89,18 +90,8 @@ int main(int argc, char** argv) {
     return 1;
   }
   const drivers::StereoRigCalibration& rcal = rig->camera().calibration();
-  StereoCalibration calib;
-  calib.rectified = true;
-  PinholeRadTan pin;
-  pin.fx = rcal.fx;
-  pin.fy = rcal.fy;
-  pin.cx = rcal.cx;
-  pin.cy = rcal.cy;
-  pin.width = rcal.width;
-  pin.height = rcal.height;
-  calib.left = calib.right = pin;
-  calib.T_right_left = SE3(SO3(), Vec3(-rcal.baseline_m, 0.0, 0.0));
-  calib.rate_hz = 20.0;
+  const StereoCalibration calib = app::CalibrationOfSimRig(rcal.fx, rcal.fy, rcal.cx, rcal.cy, rcal.baseline_m,
+                                                          rcal.width, rcal.height, 20.0);
   auto fe = std::make_unique<frontend::StereoFrontend>();
   frontend::FrontendConfig fc;
   if (levels > 0) fc.pyramid_levels = fc.lk.levels = levels;
