@@ -1,15 +1,22 @@
 # swba_fw's command line: a config error is exit code 2 with the key and the range in the
 # message; a short run on the sim board is exit 0 with the JSON line last.
+# EMU: the cross-compiling emulator (a list, e.g. qemu-aarch64;-L;/), empty on the host.
 file(MAKE_DIRECTORY ${OUT})
+set(run ${EMU} ${FW})
+if(EMU)
+  set(sigint_after 90)
+else()
+  set(sigint_after 4)
+endif()
 file(WRITE ${OUT}/bad.yaml "%YAML:1.0\nboard: sim\nwindow:\n  max_landmarks: 5000\n")
-execute_process(COMMAND ${FW} --config ${OUT}/bad.yaml RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+execute_process(COMMAND ${run} --config ${OUT}/bad.yaml RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(NOT rc EQUAL 2)
   message(FATAL_ERROR "bad config: exit code ${rc}, expected 2\n${out}${err}")
 endif()
 if(NOT err MATCHES "window.max_landmarks = 5000.*\\[16, 1024\\]")
   message(FATAL_ERROR "bad config: the message does not name the key and range: ${err}")
 endif()
-execute_process(COMMAND ${FW} --config ${SRC}/config/sim.yaml --frames 40 --out ${OUT}/run --quiet
+execute_process(COMMAND ${run} --config ${SRC}/config/sim.yaml --frames 40 --out ${OUT}/run --quiet
   RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "sim run: exit code ${rc}\n${out}${err}")
@@ -22,7 +29,7 @@ if(NOT EXISTS ${OUT}/run/trajectory.tum OR NOT EXISTS ${OUT}/run/report.json)
 endif()
 message(STATUS "swba_fw command line: ok")
 # SIGINT: stop the trigger, drain, flush, exit 0 with the report.
-execute_process(COMMAND timeout --preserve-status -s INT 4 ${FW} --config ${SRC}/config/sim.yaml --frames 0
+execute_process(COMMAND timeout --preserve-status -s INT ${sigint_after} ${run} --config ${SRC}/config/sim.yaml --frames 0
                         --out ${OUT}/sigint --quiet
   RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(NOT rc EQUAL 0 OR NOT out MATCHES "ended: stop_requested" OR NOT out MATCHES "\"allocs_after_init\": 0,")

@@ -3,10 +3,17 @@ if(TARGET swba_app)
   swba_add_test(test_config SOURCES test_config.cpp LIBS swba_app)
   target_compile_definitions(test_config PRIVATE SWBA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   swba_add_test(test_app SOURCES test_app.cpp LIBS swba_app)
-  target_compile_definitions(test_app PRIVATE SWBA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  # Under an emulator (make test-arm: qemu, ~100x slower) the loop tests run short
+  # sequences: correctness there, the thousands of frames on the host.
+  if(CMAKE_CROSSCOMPILING)
+    set(_swba_emulated 1)
+  else()
+    set(_swba_emulated 0)
+  endif()
+  target_compile_definitions(test_app PRIVATE SWBA_SOURCE_DIR="${CMAKE_SOURCE_DIR}" SWBA_EMULATED_TESTS=${_swba_emulated})
   # swba_fw itself: a bad config exits 2 naming the key and range; a run exits 0; SIGINT exits 0.
   add_test(NAME swba_fw_cli
     COMMAND ${CMAKE_COMMAND} -DFW=$<TARGET_FILE:swba_fw> -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${CMAKE_BINARY_DIR}/fw_test
-            -P ${CMAKE_CURRENT_SOURCE_DIR}/check_fw_cli.cmake)
+            "-DEMU=${CMAKE_CROSSCOMPILING_EMULATOR}" -P ${CMAKE_CURRENT_SOURCE_DIR}/check_fw_cli.cmake)
 endif()
 add_test(NAME config_keys_documented COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_config_keys.sh ${CMAKE_SOURCE_DIR})

@@ -20,6 +20,18 @@ namespace {
 
 using swba::test::ReadFile;
 
+// Under qemu (make test-arm) a rendered frame takes ~1 s: the sequences are shortened there,
+// and the scenarios that need a long stretch are skipped with a message.
+constexpr bool kEmulated = SWBA_EMULATED_TESTS != 0;
+std::uint64_t Frames(std::uint64_t host, std::uint64_t emulated) { return kEmulated ? emulated : host; }
+#define SWBA_SKIP_WHEN_EMULATED()                                                          \
+  do {                                                                                     \
+    if (kEmulated) {                                                                       \
+      std::printf("SWBA-SKIP: too long under emulation (runs on the host)\n");             \
+      return;                                                                              \
+    }                                                                                      \
+  } while (0)
+
 AppConfig SimConfig(const char* out, std::uint64_t frames) {
   AppConfig c;
   c.board = BoardKind::kSim;
@@ -64,7 +76,7 @@ double MaxPositionError(const App& app) {
 
 TEST_CASE("GIVEN the sim board WHEN 2000 frames run THEN every frame has a pose and nothing allocates after init") {
   auto app = std::make_unique<App>();
-  AppConfig c = SimConfig("test_app_out/long", 2000);
+  AppConfig c = SimConfig("test_app_out/long", Frames(2000, 60));
   c.sim.drop_left = c.sim.drop_right = 0.005;
   c.sim.timestamp_jitter_ns = 20000;
   ConfigError err;
@@ -76,10 +88,11 @@ TEST_CASE("GIVEN the sim board WHEN 2000 frames run THEN every frame has a pose 
   REQUIRE_OK(app->Shutdown());
   CHECK(app->allocations_after_init() == 0);
   CHECK(app->violations_after_init() == 0);
-  CHECK(app->health().frames == 2000);
-  CHECK(app->record_count() == 2000);
-  CHECK(CountLines("test_app_out/long/trajectory.tum") == 2000);
-  CHECK(CountLines("test_app_out/long/frames.csv") == 2001);  // with its header
+  const std::uint64_t n = c.loop.max_frames;
+  CHECK(app->health().frames == n);
+  CHECK(app->record_count() == n);
+  CHECK(CountLines("test_app_out/long/trajectory.tum") == n);
+  CHECK(CountLines("test_app_out/long/frames.csv") == n + 1);  // with its header
   CHECK(AllFinite(*app));
   // The rig's corridor is ~100 m long per lap; the estimate stays within metres of it.
   CHECK(MaxPositionError(*app) < 5.0);
@@ -102,8 +115,8 @@ void StallHook(void* ctx, App& app, const FrameRecord&) {
 
 TEST_CASE("GIVEN a stall of 230 ms on the sim board WHEN the frames queued behind it arrive THEN they are dropped, not queued") {
   auto app = std::make_unique<App>();
-  AppConfig c = SimConfig("test_app_out/stall", 120);
-  Stall stall{50, 230000000};
+  AppConfig c = SimConfig("test_app_out/stall", Frames(120, 40));
+  Stall stall{Frames(50, 15), 230000000};
   app->SetFrameHook(StallHook, &stall);
   REQUIRE_OK(app->Init(c));
   REQUIRE_OK(app->Arm());
@@ -112,7 +125,7 @@ TEST_CASE("GIVEN a stall of 230 ms on the sim board WHEN the frames queued behin
   // At 20 Hz, 230 ms of stall leaves 4 frames older than the 50 ms budget.
   CHECK(app->health().dropped_late >= 3);
   CHECK(app->health().dropped_late <= 5);
-  CHECK(app->health().frames == 120);
+  CHECK(app->health().frames == c.loop.max_frames);
   CHECK(app->health().frames + app->health().dropped_late == app->health().pairs);
   CHECK(app->allocations_after_init() == 0);
   CHECK(AllFinite(*app));
@@ -121,6 +134,7 @@ TEST_CASE("GIVEN a stall of 230 ms on the sim board WHEN the frames queued behin
 }
 
 TEST_CASE("GIVEN a stall of 230 ms in a replay THEN the frames behind it are dropped, not queued") {
+  SWBA_SKIP_WHEN_EMULATED();
   const std::string root = swba::test::DataDir() + "/euroc_v101_micro";
   SWBA_REQUIRE_DATA(root + "/mav0/cam0/data.csv");
   auto app = std::make_unique<App>();
@@ -144,7 +158,7 @@ TEST_CASE("GIVEN a stall of 230 ms in a replay THEN the frames behind it are dro
 
 TEST_CASE("GIVEN a budget below the processing time THEN frames count as deadline misses and the solver stops early") {
   auto app = std::make_unique<App>();
-  AppConfig c = SimConfig("test_app_out/budget", 80);
+  AppConfig c = SimConfig("test_app_out/budget", Frames(80, 20));
   c.loop.budget_ms = 0.2;
   c.loop.solver_reserve_ms = 0.0;
   c.loop.drop_late_frames = false;       // keep every frame: count the misses
@@ -153,14 +167,15 @@ TEST_CASE("GIVEN a budget below the processing time THEN frames count as deadlin
   REQUIRE_OK(app->Arm());
   app->Run();
   REQUIRE_OK(app->Shutdown());
-  CHECK(app->health().frames == 80);
-  CHECK(app->health().deadline_misses > 40);
+  CHECK(app->health().frames == c.loop.max_frames);
+  CHECK(app->health().deadline_misses > c.loop.max_frames / 2);
   CHECK(app->estimator_health().solver_deadline > 0);
   CHECK(AllFinite(*app));
   CHECK(app->allocations_after_init() == 0);
 }
 
 TEST_CASE("GIVEN a textureless stretch WHEN tracking is lost THEN degraded poses are published and the map re-initialises") {
+  SWBA_SKIP_WHEN_EMULATED();
   auto app = std::make_unique<App>();
   AppConfig c = SimConfig("test_app_out/textureless", 900);
   c.sim.scenario = 4;  // drivers::SimScenario::kTextureless
@@ -188,7 +203,7 @@ TEST_CASE("GIVEN a textureless stretch WHEN tracking is lost THEN degraded poses
 
 TEST_CASE("GIVEN black frames (a covered lens) THEN the front-end errors are counted and the loop goes on") {
   auto app = std::make_unique<App>();
-  AppConfig c = SimConfig("test_app_out/black", 300);
+  AppConfig c = SimConfig("test_app_out/black", Frames(300, 40));
   c.sim.black_frame = 0.2;  // one side all black on 20% of the frames
   REQUIRE_OK(app->Init(c));
   REQUIRE_OK(app->Arm());
@@ -196,8 +211,8 @@ TEST_CASE("GIVEN black frames (a covered lens) THEN the front-end errors are cou
   REQUIRE_OK(app->Shutdown());
   const LoopHealth& h = app->health();
   INFO("front-end errors " << h.frontend_errors << " degraded " << h.degraded);
-  CHECK(h.frames == 300);
-  CHECK(h.frontend_errors > 20);
+  CHECK(h.frames == c.loop.max_frames);
+  CHECK(h.frontend_errors > c.loop.max_frames / 15);
   CHECK(h.degraded > 0);
   CHECK(AllFinite(*app));
   CHECK(MaxPositionError(*app) < 2.0);
@@ -205,6 +220,7 @@ TEST_CASE("GIVEN black frames (a covered lens) THEN the front-end errors are cou
 }
 
 TEST_CASE("GIVEN a kidnapping jump THEN the jump is flagged degraded and tracking starts over on a new map") {
+  SWBA_SKIP_WHEN_EMULATED();
   auto app = std::make_unique<App>();
   AppConfig c = SimConfig("test_app_out/kidnap", 500);
   c.sim.kidnap_at_frame = 200;
@@ -239,7 +255,7 @@ namespace {
 volatile std::sig_atomic_t g_stop = 0;
 void OnSignal(int) { g_stop = 1; }
 void RaiseHook(void*, App& app, const FrameRecord&) {
-  if (app.health().frames == 40) std::raise(SIGINT);
+  if (app.health().frames == Frames(40, 10)) std::raise(SIGINT);
 }
 }  // namespace
 
@@ -259,8 +275,8 @@ TEST_CASE("GIVEN SIGINT during the run THEN the loop stops, drains, flushes and 
   REQUIRE_OK(app->Shutdown());
   sigaction(SIGINT, &old, nullptr);
   const std::uint64_t frames = app->health().frames;
-  CHECK(frames >= 40);
-  CHECK(frames <= 40 + 16);  // the drain is bounded by the buffers in flight
+  CHECK(frames >= Frames(40, 10));
+  CHECK(frames <= Frames(40, 10) + 16);  // the drain is bounded by the buffers in flight
   CHECK(CountLines("test_app_out/signal/trajectory.tum") == frames);
   CHECK(app->allocations_after_init() == 0);
 }
@@ -268,7 +284,7 @@ TEST_CASE("GIVEN SIGINT during the run THEN the loop stops, drains, flushes and 
 TEST_CASE("GIVEN the same config twice THEN the trajectories are bit-identical") {
   auto run = [](const char* out) {
     auto app = std::make_unique<App>();
-    AppConfig c = SimConfig(out, 300);
+    AppConfig c = SimConfig(out, Frames(300, 30));
     c.loop.deterministic = true;  // no wall-clock deadline inside the solver
     c.sim.drop_left = 0.01;
     REQUIRE_OK(app->Init(c));
@@ -279,7 +295,7 @@ TEST_CASE("GIVEN the same config twice THEN the trajectories are bit-identical")
   };
   const std::string a = run("test_app_out/det_a");
   const std::string b = run("test_app_out/det_b");
-  CHECK(a.size() > 1000);
+  CHECK(a.size() > 1000);  // 30 frames: ~2 kB
   CHECK(a == b);
 }
 
