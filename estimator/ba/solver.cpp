@@ -64,6 +64,60 @@ struct Reprojection {
   }
 };
 
+
+// S(0:kRows, 0:6) -= Y(0:kRows, 0:3) W(0:6, 0:3)^T for column-major S (leading dimension
+// lds), Y (ldy) and W (ldw): the rank-3 update of the Schur complement. Written with Eigen's
+// packet primitives so that every multiply-add is one FMA into S (an Eigen lazy product
+// would form the product and then add it: one more operation per packet), with Y held in
+// registers across the six columns. Packet, half packet and scalar tails make it portable
+// to any SIMD width (scalar on targets without double SIMD).
+template <int kRows>
+inline void SubtractRank3(double* s, Eigen::Index lds, const double* y, Eigen::Index ldy,
+                          const double* w, Eigen::Index ldw) {
+  namespace ei = Eigen::internal;
+  using Packet = ei::packet_traits<double>::type;
+  using Half = ei::packet_traits<double>::half;
+  constexpr int kP = static_cast<int>(sizeof(Packet) / sizeof(double));
+  constexpr int kH = static_cast<int>(sizeof(Half) / sizeof(double));
+  constexpr int kFull = kRows / kP;
+  constexpr int kHalves = kH < kP ? (kRows - kFull * kP) / kH : 0;
+  constexpr int kTail = kFull * kP + kHalves * kH;
+  Packet yf[3][kFull > 0 ? static_cast<std::size_t>(kFull) : 1u];
+  Half yh[3][kHalves > 0 ? static_cast<std::size_t>(kHalves) : 1u];
+  for (int k = 0; k < 3; ++k) {
+    for (int f = 0; f < kFull; ++f) yf[k][f] = ei::ploadu<Packet>(y + k * ldy + f * kP);
+    for (int h = 0; h < kHalves; ++h) yh[k][h] = ei::ploadu<Half>(y + k * ldy + kFull * kP + h * kH);
+  }
+  for (int col = 0; col < 6; ++col) {
+    const double w0 = -w[col], w1 = -w[ldw + col], w2 = -w[2 * ldw + col];
+    double* sc = s + col * lds;
+    if (kFull > 0) {
+      const Packet p0 = ei::pset1<Packet>(w0), p1 = ei::pset1<Packet>(w1), p2 = ei::pset1<Packet>(w2);
+      for (int f = 0; f < kFull; ++f) {
+        Packet acc = ei::ploadu<Packet>(sc + f * kP);
+        acc = ei::pmadd(yf[0][f], p0, acc);
+        acc = ei::pmadd(yf[1][f], p1, acc);
+        acc = ei::pmadd(yf[2][f], p2, acc);
+        ei::pstoreu(sc + f * kP, acc);
+      }
+    }
+    if (kHalves > 0) {
+      const Half h0 = ei::pset1<Half>(w0), h1 = ei::pset1<Half>(w1), h2 = ei::pset1<Half>(w2);
+      for (int h = 0; h < kHalves; ++h) {
+        double* sh = sc + kFull * kP + h * kH;
+        Half acc = ei::ploadu<Half>(sh);
+        acc = ei::pmadd(yh[0][h], h0, acc);
+        acc = ei::pmadd(yh[1][h], h1, acc);
+        acc = ei::pmadd(yh[2][h], h2, acc);
+        ei::pstoreu(sh, acc);
+      }
+    }
+    for (int i = kTail; i < kRows; ++i) {
+      sc[i] = ei::pmadd(y[i], w0, ei::pmadd(y[ldy + i], w1, ei::pmadd(y[2 * ldy + i], w2, sc[i])));
+    }
+  }
+}
+
 }  // namespace
 
 const char* TerminationName(Termination t) noexcept {
@@ -98,6 +152,11 @@ Status BaSolver::Init(const SolverCapacity& cap, Arena* arena) noexcept {
   rel_cross_ = arena->Allocate<Mat6>(cap.max_relative);
   S_ = arena->Allocate<double>(36 * np * np);
   rhs_ = arena->Allocate<double>(6 * np);
+  wbar_ = arena->Allocate<double>(18 * np);
+  ys_ = arena->Allocate<double>(18 * np);
+  present_ = arena->Allocate<std::uint8_t>(np);
+  run_begin_ = arena->Allocate<std::int32_t>(np);
+  run_end_ = arena->Allocate<std::int32_t>(np);
   SWBA_RETURN_IF_ERROR(arena->Check("BaSolver"));
   initialized_ = true;
   return Status::Ok();
@@ -171,61 +230,120 @@ bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
   // With M = J_pc^T J_pc (3x3) and j = J_pc^T r every block is a small product:
   //   V += R^T M R,  g_l += R^T j,  W = F^T E = [M R; hat(p_c) M R],
   //   U += [M, -M hat(p_c); hat(p_c) M, -hat(p_c) M hat(p_c)],  g_p += [j; p_c x j].
-  // This is ~170 multiply-adds per observation instead of ~300 for the dense products.
+  // Written out in scalars (gcc keeps them in registers; the 3x3 Eigen expressions went
+  // through the stack), with the symmetric V and U accumulated as upper triangles only.
+  const double fx = p.camera.fx, fy = p.camera.fy, cx = p.camera.cx, cy = p.camera.cy;
+  const double baseline = p.camera.baseline;
   for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
-    Mat3 V = Mat3::Zero();
-    Vec3 g = Vec3::Zero();
-    const Vec3 X = p.landmarks[j];
+    double v00 = 0.0, v01 = 0.0, v02 = 0.0, v11 = 0.0, v12 = 0.0, v22 = 0.0;
+    double gl0 = 0.0, gl1 = 0.0, gl2 = 0.0;
+    const double X0 = p.landmarks[j](0), X1 = p.landmarks[j](1), X2 = p.landmarks[j](2);
     for (std::uint32_t a = p.landmark_begin[j]; a < p.landmark_begin[j + 1]; ++a) {
       const BaObservation& o = p.observations[a];
       obs_used_[a] = 0;
       if (!o.active) continue;
       const Mat3& R = R_[o.pose];
-      const Vec3 p_c = R * X + p.poses[o.pose].translation();
-      if (!(p_c.z() > StereoPinhole::kMinDepth)) continue;
-      const double iz = 1.0 / p_c.z();
-      const double x = p_c.x() * iz, y = p_c.y() * iz;
-      Vec3 r;
-      r(0) = (p.camera.fx * x + p.camera.cx - o.z(0)) * inv_sigma;
-      r(1) = (p.camera.fy * y + p.camera.cy - o.z(1)) * inv_sigma;
-      const double xr = (p_c.x() - p.camera.baseline) * iz;
-      r(2) = o.stereo ? (p.camera.fx * xr + p.camera.cx - o.z(2)) * inv_sigma : 0.0;
+      const Vec3& t = p.poses[o.pose].translation();
+      const double pz = R(2, 0) * X0 + R(2, 1) * X1 + R(2, 2) * X2 + t(2);
+      if (!(pz > StereoPinhole::kMinDepth)) continue;
+      const double px = R(0, 0) * X0 + R(0, 1) * X1 + R(0, 2) * X2 + t(0);
+      const double py = R(1, 0) * X0 + R(1, 1) * X1 + R(1, 2) * X2 + t(1);
+      const double iz = 1.0 / pz;
+      const double x = px * iz, y = py * iz, xr = (px - baseline) * iz;
+      const double r0 = (fx * x + cx - o.z(0)) * inv_sigma;
+      const double r1 = (fy * y + cy - o.z(1)) * inv_sigma;
+      const double r2 = o.stereo ? (fx * xr + cx - o.z(2)) * inv_sigma : 0.0;
       double w = 1.0;
-      cost += 0.5 * p.loss.Evaluate(r.squaredNorm(), &w);
-      const double sw = std::sqrt(w);
-      const Vec3 rw = sw * r;
+      cost += 0.5 * p.loss.Evaluate(r0 * r0 + r1 * r1 + r2 * r2, &w);
+      const double sw = w == 1.0 ? 1.0 : std::sqrt(w);
+      const double rw0 = sw * r0, rw1 = sw * r1, rw2 = sw * r2;
       const double scale = sw * inv_sigma;
-      const double ja = scale * p.camera.fx * iz, jc = scale * p.camera.fy * iz;
+      const double ja = scale * fx * iz, jc = scale * fy * iz;
       const double b0 = -ja * x, b1 = -jc * y, b2 = o.stereo ? -ja * xr : 0.0;
       const double ja2 = o.stereo ? ja : 0.0;  // J(2,0); zero for mono
-      Mat3 M;
-      M(0, 0) = ja * ja + ja2 * ja2;
-      M(0, 1) = M(1, 0) = 0.0;
-      M(0, 2) = M(2, 0) = ja * b0 + ja2 * b2;
-      M(1, 1) = jc * jc;
-      M(1, 2) = M(2, 1) = jc * b1;
-      M(2, 2) = b0 * b0 + b1 * b1 + b2 * b2;
-      const Vec3 jr(ja * rw(0) + ja2 * rw(2), jc * rw(1), b0 * rw(0) + b1 * rw(1) + b2 * rw(2));
-      const Mat3 B = M * R;
-      V.noalias() += R.transpose() * B;
-      g.noalias() += R.transpose() * jr;
+      // M = J^T J (M01 = 0) and j = J^T r_w.
+      const double m00 = ja * ja + ja2 * ja2, m02 = ja * b0 + ja2 * b2, m11 = jc * jc;
+      const double m12 = jc * b1, m22 = b0 * b0 + b1 * b1 + b2 * b2;
+      const double j0 = ja * rw0 + ja2 * rw2, j1 = jc * rw1, j2 = b0 * rw0 + b1 * rw1 + b2 * rw2;
+      // B = M R, column by column.
+      double B[3][3];  // B[c][r] = B(r, c)
+      for (int c = 0; c < 3; ++c) {
+        const double R0 = R(0, c), R1 = R(1, c), R2 = R(2, c);
+        B[c][0] = m00 * R0 + m02 * R2;
+        B[c][1] = m11 * R1 + m12 * R2;
+        B[c][2] = m02 * R0 + m12 * R1 + m22 * R2;
+      }
+      // V += R^T B (symmetric), g_l += R^T j.
+      v00 += R(0, 0) * B[0][0] + R(1, 0) * B[0][1] + R(2, 0) * B[0][2];
+      v01 += R(0, 0) * B[1][0] + R(1, 0) * B[1][1] + R(2, 0) * B[1][2];
+      v02 += R(0, 0) * B[2][0] + R(1, 0) * B[2][1] + R(2, 0) * B[2][2];
+      v11 += R(0, 1) * B[1][0] + R(1, 1) * B[1][1] + R(2, 1) * B[1][2];
+      v12 += R(0, 1) * B[2][0] + R(1, 1) * B[2][1] + R(2, 1) * B[2][2];
+      v22 += R(0, 2) * B[2][0] + R(1, 2) * B[2][1] + R(2, 2) * B[2][2];
+      gl0 += R(0, 0) * j0 + R(1, 0) * j1 + R(2, 0) * j2;
+      gl1 += R(0, 1) * j0 + R(1, 1) * j1 + R(2, 1) * j2;
+      gl2 += R(0, 2) * j0 + R(1, 2) * j1 + R(2, 2) * j2;
       if (p.pose_fixed[o.pose] == 0) {
-        const Mat3 P = Hat(p_c);
-        const Mat3 N = P * M;  // hat(p_c) M
-        Mat6& U = U_[o.pose];
-        U.topLeftCorner<3, 3>() += M;
-        U.bottomLeftCorner<3, 3>() += N;
-        U.topRightCorner<3, 3>() += N.transpose();
-        U.bottomRightCorner<3, 3>().noalias() += P * N.transpose();
-        g_p_[o.pose].head<3>() += jr;
-        g_p_[o.pose].tail<3>() += p_c.cross(jr);
-        W_[a].topRows<3>() = B;
-        W_[a].bottomRows<3>().noalias() = P * B;
+        // W = [B; p_c x B] (column-wise cross products).
+        double* Wd = W_[a].data();
+        for (int c = 0; c < 3; ++c) {
+          Wd[6 * c + 0] = B[c][0];
+          Wd[6 * c + 1] = B[c][1];
+          Wd[6 * c + 2] = B[c][2];
+          Wd[6 * c + 3] = py * B[c][2] - pz * B[c][1];
+          Wd[6 * c + 4] = pz * B[c][0] - px * B[c][2];
+          Wd[6 * c + 5] = px * B[c][1] - py * B[c][0];
+        }
+        // K = M hat(p_c)^T = -M hat(p_c): column c is M (e_c x p_c).
+        //   e_0 x p = (0, -pz, py), e_1 x p = (pz, 0, -px), e_2 x p = (-py, px, 0).
+        const double k00 = m02 * py, k10 = m12 * py - m11 * pz, k20 = m22 * py - m12 * pz;
+        const double k01 = m00 * pz - m02 * px, k11 = -m12 * px, k21 = m02 * pz - m22 * px;
+        const double k02 = -m00 * py, k12 = m11 * px, k22 = m12 * px - m02 * py;
+        double* Ud = U_[o.pose].data();  // column-major: U(r, c) = Ud[6 c + r], r <= c kept
+        Ud[0] += m00;
+        Ud[12] += m02;
+        Ud[7] += m11;
+        Ud[13] += m12;
+        Ud[14] += m22;
+        // Top-right block U(0:3, 3:6) = K.
+        Ud[18] += k00;
+        Ud[19] += k10;
+        Ud[20] += k20;
+        Ud[24] += k01;
+        Ud[25] += k11;
+        Ud[26] += k21;
+        Ud[30] += k02;
+        Ud[31] += k12;
+        Ud[32] += k22;
+        // Bottom-right U(3:6, 3:6) = hat(p_c) K, upper triangle: (p x K(:, c))_r.
+        Ud[21] += py * k20 - pz * k10;    // (3,3)
+        Ud[27] += py * k21 - pz * k11;    // (3,4)
+        Ud[28] += pz * k01 - px * k21;    // (4,4)
+        Ud[33] += py * k22 - pz * k12;    // (3,5)
+        Ud[34] += pz * k02 - px * k22;    // (4,5)
+        Ud[35] += px * k12 - py * k02;    // (5,5)
+        double* gp = g_p_[o.pose].data();
+        gp[0] += j0;
+        gp[1] += j1;
+        gp[2] += j2;
+        gp[3] += py * j2 - pz * j1;
+        gp[4] += pz * j0 - px * j2;
+        gp[5] += px * j1 - py * j0;
       }
       obs_used_[a] = 1;
     }
-    V_[j] = V;
-    g_l_[j] = g;
+    Mat3& V = V_[j];
+    V(0, 0) = v00;
+    V(0, 1) = V(1, 0) = v01;
+    V(0, 2) = V(2, 0) = v02;
+    V(1, 1) = v11;
+    V(1, 2) = V(2, 1) = v12;
+    V(2, 2) = v22;
+    g_l_[j] = Vec3(gl0, gl1, gl2);
+  }
+  // U was accumulated as its upper triangle: mirror it before the pose factors add theirs.
+  for (std::uint32_t i = 0; i < p.num_poses; ++i) {
+    U_[i].triangularView<Eigen::StrictlyLower>() = U_[i].transpose();
   }
   for (std::uint32_t k = 0; k < p.num_relative; ++k) {
     const RelativePoseFactor& f = p.relative[k];
@@ -292,7 +410,15 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
     lm_ok_[j] = 0;
     dl_[j].setZero();
     bool any = false;
-    for (std::uint32_t a = begin; a < end; ++a) any = any || obs_used_[a] != 0;
+    int lo = n_blocks_, hi = -1;
+    for (std::uint32_t a = begin; a < end; ++a) {
+      if (obs_used_[a] == 0) continue;
+      any = true;
+      const int b = block_[p.observations[a].pose];
+      if (b < 0) continue;
+      lo = b < lo ? b : lo;
+      hi = b > hi ? b : hi;
+    }
     if (!any) continue;
     Mat3 Vd = V_[j];
     for (int d = 0; d < 3; ++d) Vd(d, d) += mu * Clamp(V_[j](d, d), 1e-6, 1e32);
@@ -301,28 +427,53 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
     const Mat3 Vinv = Vd.inverse();
     V_inv_[j] = Vinv;
     lm_ok_[j] = 1;
+    if (hi < 0) continue;  // seen by fixed poses only
+    // The landmark's W blocks summed per pose block and stacked over its span [lo, hi]
+    // (ld x 3, column-major). A pose seeing the point twice sums its W, since
+    // sum_ab W_a V^-1 W_b^T over observation pairs equals Wbar V^-1 Wbar^T.
+    const int span = hi - lo + 1;
+    const Eigen::Index ld = 6 * span;
+    for (Eigen::Index k = 0; k < 3 * ld; ++k) wbar_[k] = 0.0;
+    for (int b = 0; b < span; ++b) present_[b] = 0;
     for (std::uint32_t a = begin; a < end; ++a) {
       if (obs_used_[a] == 0) continue;
-      const int ba = block_[p.observations[a].pose];
-      if (ba < 0) continue;
-      const Mat63 Y = W_[a] * Vinv;
-      rhs.segment<6>(6 * ba).noalias() += Y * g_l_[j];
-      S.block<6, 6>(6 * ba, 6 * ba).noalias() -= Y * W_[a].transpose();
-      for (std::uint32_t c = a + 1; c < end; ++c) {
-        if (obs_used_[c] == 0) continue;
-        const int bc = block_[p.observations[c].pose];
-        if (bc < 0) continue;
-        if (bc > ba) {
-          S.block<6, 6>(6 * ba, 6 * bc).noalias() -= Y * W_[c].transpose();
-        } else {
-          // Two observations of one landmark by one pose (or out of order): symmetric sum.
-          const Mat6 B = Y * W_[c].transpose();
-          if (bc == ba) {
-            S.block<6, 6>(6 * ba, 6 * ba) -= B + B.transpose();
-          } else {
-            S.block<6, 6>(6 * bc, 6 * ba) -= B.transpose();
-          }
-        }
+      const int b = block_[p.observations[a].pose] - lo;
+      if (b < 0) continue;
+      present_[b] = 1;
+      const double* Wa = W_[a].data();
+      double* dst = wbar_ + 6 * b;
+      for (int k = 0; k < 3; ++k)
+        for (int i = 0; i < 6; ++i) dst[k * ld + i] += Wa[6 * k + i];
+    }
+    // Y = Wbar V^-1, once per landmark, reused by every block pair; rhs += Y g_l.
+    Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3>> Wbar(wbar_, ld, 3);
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 3>> Y(ys_, ld, 3);
+    Y.noalias() = Wbar.lazyProduct(Vinv);
+    rhs.segment(6 * lo, ld).noalias() += Y.lazyProduct(g_l_[j]);
+    // Runs of consecutive present blocks: no update covers a pose that does not see it.
+    int num_runs = 0;
+    for (int b = 0; b < span; ++b) {
+      if (present_[b] == 0) continue;
+      if (num_runs > 0 && run_end_[num_runs - 1] == b - 1) {
+        run_end_[num_runs - 1] = b;
+      } else {
+        run_begin_[num_runs] = b;
+        run_end_[num_runs] = b;
+        ++num_runs;
+      }
+    }
+    // Upper block triangle, by block column c: S(b, c) -= Y_b Wbar_c^T for the blocks b <= c
+    // of each run, which are contiguous rows of S's column-major storage. Two blocks (12
+    // rows) at a time fill whole SIMD packets (6 rows would leave a half packet).
+    for (int c = 0; c < span; ++c) {
+      if (present_[c] == 0) continue;
+      const double* wc = wbar_ + 6 * c;
+      double* scol = S_ + static_cast<Eigen::Index>(6 * (lo + c)) * n + 6 * lo;
+      for (int r = 0; r < num_runs && run_begin_[r] <= c; ++r) {
+        const int e = run_end_[r] < c ? run_end_[r] : c;
+        int b = run_begin_[r];
+        for (; b + 1 <= e; b += 2) SubtractRank3<12>(scol + 6 * b, n, ys_ + 6 * b, ld, wc, ld);
+        if (b == e) SubtractRank3<6>(scol + 6 * b, n, ys_ + 6 * b, ld, wc, ld);
       }
     }
   }

@@ -127,6 +127,14 @@ class BaSolver {
   // Reduced camera system S dx = rhs, dense, up to (6 max_poses)^2.
   double* S_ = nullptr;
   double* rhs_ = nullptr;
+  // Per landmark, reused: its W summed per pose block and stacked over its span of blocks
+  // (6 max_poses x 3, column-major), Y = Wbar V^-1 likewise, which blocks of the span see
+  // it, and the runs of consecutive such blocks.
+  double* wbar_ = nullptr;
+  double* ys_ = nullptr;
+  std::uint8_t* present_ = nullptr;
+  std::int32_t* run_begin_ = nullptr;
+  std::int32_t* run_end_ = nullptr;
   std::int32_t n_blocks_ = 0;
 };
 

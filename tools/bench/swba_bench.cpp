@@ -1,7 +1,10 @@
 // swba_bench: the solver against Ceres 2.1 on identical synthetic EuRoC-like windows
 // (and on the real KITTI problem in ../shared/data when present), in one run.
 //
-//   swba_bench [--reps R] [--write-gtsam DIR] [--data DIR]
+//   swba_bench [--reps R] [--write-gtsam DIR] [--data DIR] [--case NAME] [--swba-only]
+//
+// --case NAME runs only the cases whose name contains NAME (e.g. N10_M400, kitti);
+// --swba-only skips Ceres (for profiling swba alone: perf record swba_bench --swba-only).
 //
 // Per case: median/min/max ms of both solvers (10 LM iterations, tolerances zero, Huber 1,
 // one thread), the ratio, both final costs, allocations per solve of both; then both run to
@@ -32,6 +35,7 @@ struct Timing {
   double final_cost = 0;
   double initial_cost = 0;
   int iterations = 0;
+  int accepted = -1;  // swba only
 };
 
 Timing Summarise(std::vector<double> ms, std::uint64_t allocs, int reps) {
@@ -95,6 +99,7 @@ struct SwbaRunner {
     t.final_cost = s.final_cost;
     t.initial_cost = s.initial_cost;
     t.iterations = s.iterations;
+    t.accepted = s.accepted;
     return t;
   }
 };
@@ -138,6 +143,8 @@ Timing RunCeres(bench::CeresProblem& cp, int iters, bool tol_zero, int reps) {
 }
 #endif
 
+bool g_swba_only = false;
+
 void Compare(const char* name, synth::Problem& prob, double huber, int reps, int conv_iters) {
   std::printf("\n== %s: %zu poses, %zu landmarks, %zu observations, loss %s\n", name,
               prob.poses.size(), prob.landmarks.size(), prob.observations.size(),
@@ -147,9 +154,14 @@ void Compare(const char* name, synth::Problem& prob, double huber, int reps, int
 #endif
   SwbaRunner sw(prob);
   const Timing s10 = sw.Run(huber, 10, true, reps);
-  std::printf("  swba   10 it: median %8.3f ms  min %8.3f  max %8.3f  cost %.10g -> %.10g  allocs/solve %.0f\n",
-              s10.median, s10.min, s10.max, s10.initial_cost, s10.final_cost, s10.allocs);
+  std::printf("  swba   10 it: median %8.3f ms  min %8.3f  max %8.3f  cost %.10g -> %.10g  allocs/solve %.0f"
+              "  (%d accepted)\n",
+              s10.median, s10.min, s10.max, s10.initial_cost, s10.final_cost, s10.allocs, s10.accepted);
   const Timing sc = sw.Run(huber, conv_iters, false, 1);
+  if (g_swba_only) {
+    std::printf("  converged: swba %.12g (%d it)\n", sc.final_cost, sc.iterations);
+    return;
+  }
 #ifdef SWBA_HAVE_CERES
   const Timing c10 = RunCeres(cp, 10, true, reps);
   std::printf("  ceres  10 it: median %8.3f ms  min %8.3f  max %8.3f  cost %.10g -> %.10g  allocs/solve %.0f\n",
@@ -179,14 +191,17 @@ void Compare(const char* name, synth::Problem& prob, double huber, int reps, int
 
 int main(int argc, char** argv) {
   int reps = 20;
-  std::string write_dir, data_dir = std::string(SWBA_SHARED_DATA_DIR);
+  std::string write_dir, data_dir = std::string(SWBA_SHARED_DATA_DIR), only_case;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--reps" && i + 1 < argc) reps = std::atoi(argv[++i]);
     else if (a == "--write-gtsam" && i + 1 < argc) write_dir = argv[++i];
     else if (a == "--data" && i + 1 < argc) data_dir = argv[++i];
+    else if (a == "--case" && i + 1 < argc) only_case = argv[++i];
+    else if (a == "--swba-only") g_swba_only = true;
     else {
-      std::fprintf(stderr, "usage: swba_bench [--reps R] [--write-gtsam DIR] [--data DIR]\n");
+      std::fprintf(stderr, "usage: swba_bench [--reps R] [--write-gtsam DIR] [--data DIR] "
+                           "[--case NAME] [--swba-only]\n");
       return 2;
     }
   }
@@ -205,6 +220,7 @@ int main(int argc, char** argv) {
     synth::Problem prob = synth::Make(cfg);
     char name[64];
     std::snprintf(name, sizeof(name), "N%d_M%d", c[0], c[1]);
+    if (!only_case.empty() && std::string(name).find(only_case) == std::string::npos) continue;
     if (!write_dir.empty()) synth::WriteGtsam(prob, write_dir + "/" + name);
     Compare(name, prob, 1.0, reps, 100);
   }
@@ -217,8 +233,10 @@ int main(int argc, char** argv) {
     return 0;
   }
   for (double huber : {0.0, 1.0}) {
+    const char* name = huber > 0 ? "kitti_gtsam_huber1" : "kitti_gtsam_noloss";
+    if (!only_case.empty() && std::string(name).find(only_case) == std::string::npos) continue;
     synth::Problem copy = real;
-    Compare(huber > 0 ? "kitti_gtsam_huber1" : "kitti_gtsam_noloss", copy, huber, std::max(3, reps / 4), 200);
+    Compare(name, copy, huber, std::max(3, reps / 4), 200);
   }
   return 0;
 }
