@@ -118,6 +118,62 @@ inline void SubtractRank3(double* s, Eigen::Index lds, const double* y, Eigen::I
   }
 }
 
+// Four observations at a time, one per lane: a GCC/Clang vector of four doubles, which the
+// compiler maps onto one AVX register, two SSE/NEON registers or four scalars. (Eigen's
+// Array4d expressions in this loop were left as out-of-line assignment calls by the inliner.)
+// Passed by reference only: by value its ABI depends on whether AVX is enabled (-Wpsabi).
+typedef double Lanes __attribute__((vector_size(32)));
+typedef long long LaneMask __attribute__((vector_size(32)));
+// For storing lanes into double arrays (may_alias: the array is accessed as doubles too).
+typedef double LanesAlias __attribute__((vector_size(32), may_alias));
+
+inline void SqrtLanes(const Lanes& x, Lanes* out) {
+#if defined(__AVX__)
+  *out = __builtin_ia32_sqrtpd256(x);
+#else
+  for (int l = 0; l < 4; ++l) (*out)[l] = std::sqrt(x[l]);
+#endif
+}
+
+// rho and rho' of RobustLoss::Evaluate on lanes (Huber and none in SIMD; Cauchy per lane).
+inline void LossLanes(const RobustLoss& loss, const Lanes& s, Lanes* rho, Lanes* w) {
+  switch (loss.type) {
+    case LossType::kNone:
+      *rho = s;
+      *w = s * 0.0 + 1.0;
+      return;
+    case LossType::kHuber: {
+      const double d = loss.scale, d2 = d * d;
+      Lanes r;
+      SqrtLanes(s, &r);
+      const LaneMask inlier = s <= d2;
+      *rho = inlier ? s : 2.0 * d * r - d2;
+      *w = inlier ? s * 0.0 + 1.0 : d / r;
+      return;
+    }
+    case LossType::kCauchy:
+      break;
+  }
+  for (int l = 0; l < 4; ++l) {
+    double wl = 1.0;
+    (*rho)[l] = loss.Evaluate(s[l], &wl);
+    (*w)[l] = wl;
+  }
+}
+
+// One observation's inputs to a lane (all zero: padding or inactive).
+struct LaneInput {
+  double X0 = 0.0, X1 = 0.0, X2 = 0.0, z0 = 0.0, z1 = 0.0, z2 = 0.0, stereo = 0.0, valid = 0.0;
+};
+
+// Per-lane sums of one pose's U (upper triangle without U01 = 0: 5 of the top-left block,
+// 9 of the top-right, 6 of the bottom-right) and g_p (6) while its observations are
+// linearized.
+struct PoseLanes {
+  static constexpr int kSums = 26;
+  Lanes u[kSums] = {};
+};
+
 }  // namespace
 
 const char* TerminationName(Termination t) noexcept {
@@ -135,7 +191,13 @@ const char* TerminationName(Termination t) noexcept {
 Status BaSolver::Init(const SolverCapacity& cap, Arena* arena) noexcept {
   cap_ = cap;
   const std::size_t np = cap.max_poses, nl = cap.max_landmarks, no = cap.max_observations;
-  W_ = arena->Allocate<Mat63>(no);
+  const std::size_t slots = no + (kLanes - 1) * np;
+  slot_begin_ = arena->Allocate<std::uint32_t>(np + 1);
+  slot_obs_ = arena->Allocate<std::uint32_t>(slots);
+  slot_landmark_ = arena->Allocate<std::uint32_t>(slots);
+  obs_slot_ = arena->Allocate<std::uint32_t>(no);
+  slot_fill_ = arena->Allocate<std::uint32_t>(np);
+  W_ = arena->Allocate<WLanes>((slots + kLanes - 1) / kLanes);
   obs_used_ = arena->Allocate<std::uint8_t>(no);
   V_ = arena->Allocate<Mat3>(nl);
   g_l_ = arena->Allocate<Vec3>(nl);
@@ -222,6 +284,11 @@ bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
     U_[i].setZero();
     g_p_[i].setZero();
   }
+  for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
+    V_[j].setZero();
+    g_l_[j].setZero();
+  }
+  for (std::uint32_t a = 0; a < p.num_observations; ++a) obs_used_[a] = 0;
   const double inv_sigma = 1.0 / p.sigma_px;
   double cost = 0.0;
   // Per observation the Jacobians factor through the camera-frame point p_c:
@@ -230,120 +297,168 @@ bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
   // With M = J_pc^T J_pc (3x3) and j = J_pc^T r every block is a small product:
   //   V += R^T M R,  g_l += R^T j,  W = F^T E = [M R; hat(p_c) M R],
   //   U += [M, -M hat(p_c); hat(p_c) M, -hat(p_c) M hat(p_c)],  g_p += [j; p_c x j].
-  // Written out in scalars (gcc keeps them in registers; the 3x3 Eigen expressions went
-  // through the stack), with the symmetric V and U accumulated as upper triangles only.
+  // The observations are taken pose by pose, kLanes at a time, one per SIMD lane: R and t
+  // are shared by the lanes, U and g_p are summed per lane and reduced once per pose, only
+  // the landmark terms V, g_l are scattered. Padding and skipped observations have weight 0.
   const double fx = p.camera.fx, fy = p.camera.fy, cx = p.camera.cx, cy = p.camera.cy;
   const double baseline = p.camera.baseline;
-  for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
-    double v00 = 0.0, v01 = 0.0, v02 = 0.0, v11 = 0.0, v12 = 0.0, v22 = 0.0;
-    double gl0 = 0.0, gl1 = 0.0, gl2 = 0.0;
-    const double X0 = p.landmarks[j](0), X1 = p.landmarks[j](1), X2 = p.landmarks[j](2);
-    for (std::uint32_t a = p.landmark_begin[j]; a < p.landmark_begin[j + 1]; ++a) {
-      const BaObservation& o = p.observations[a];
-      obs_used_[a] = 0;
-      if (!o.active) continue;
-      const Mat3& R = R_[o.pose];
-      const Vec3& t = p.poses[o.pose].translation();
-      const double pz = R(2, 0) * X0 + R(2, 1) * X1 + R(2, 2) * X2 + t(2);
-      if (!(pz > StereoPinhole::kMinDepth)) continue;
-      const double px = R(0, 0) * X0 + R(0, 1) * X1 + R(0, 2) * X2 + t(0);
-      const double py = R(1, 0) * X0 + R(1, 1) * X1 + R(1, 2) * X2 + t(1);
-      const double iz = 1.0 / pz;
-      const double x = px * iz, y = py * iz, xr = (px - baseline) * iz;
-      const double r0 = (fx * x + cx - o.z(0)) * inv_sigma;
-      const double r1 = (fy * y + cy - o.z(1)) * inv_sigma;
-      const double r2 = o.stereo ? (fx * xr + cx - o.z(2)) * inv_sigma : 0.0;
-      double w = 1.0;
-      cost += 0.5 * p.loss.Evaluate(r0 * r0 + r1 * r1 + r2 * r2, &w);
-      const double sw = w == 1.0 ? 1.0 : std::sqrt(w);
-      const double rw0 = sw * r0, rw1 = sw * r1, rw2 = sw * r2;
-      const double scale = sw * inv_sigma;
-      const double ja = scale * fx * iz, jc = scale * fy * iz;
-      const double b0 = -ja * x, b1 = -jc * y, b2 = o.stereo ? -ja * xr : 0.0;
-      const double ja2 = o.stereo ? ja : 0.0;  // J(2,0); zero for mono
-      // M = J^T J (M01 = 0) and j = J^T r_w.
-      const double m00 = ja * ja + ja2 * ja2, m02 = ja * b0 + ja2 * b2, m11 = jc * jc;
-      const double m12 = jc * b1, m22 = b0 * b0 + b1 * b1 + b2 * b2;
-      const double j0 = ja * rw0 + ja2 * rw2, j1 = jc * rw1, j2 = b0 * rw0 + b1 * rw1 + b2 * rw2;
-      // B = M R, column by column.
-      double B[3][3];  // B[c][r] = B(r, c)
-      for (int c = 0; c < 3; ++c) {
-        const double R0 = R(0, c), R1 = R(1, c), R2 = R(2, c);
-        B[c][0] = m00 * R0 + m02 * R2;
-        B[c][1] = m11 * R1 + m12 * R2;
-        B[c][2] = m02 * R0 + m12 * R1 + m22 * R2;
-      }
-      // V += R^T B (symmetric), g_l += R^T j.
-      v00 += R(0, 0) * B[0][0] + R(1, 0) * B[0][1] + R(2, 0) * B[0][2];
-      v01 += R(0, 0) * B[1][0] + R(1, 0) * B[1][1] + R(2, 0) * B[1][2];
-      v02 += R(0, 0) * B[2][0] + R(1, 0) * B[2][1] + R(2, 0) * B[2][2];
-      v11 += R(0, 1) * B[1][0] + R(1, 1) * B[1][1] + R(2, 1) * B[1][2];
-      v12 += R(0, 1) * B[2][0] + R(1, 1) * B[2][1] + R(2, 1) * B[2][2];
-      v22 += R(0, 2) * B[2][0] + R(1, 2) * B[2][1] + R(2, 2) * B[2][2];
-      gl0 += R(0, 0) * j0 + R(1, 0) * j1 + R(2, 0) * j2;
-      gl1 += R(0, 1) * j0 + R(1, 1) * j1 + R(2, 1) * j2;
-      gl2 += R(0, 2) * j0 + R(1, 2) * j1 + R(2, 2) * j2;
-      if (p.pose_fixed[o.pose] == 0) {
-        // W = [B; p_c x B] (column-wise cross products).
-        double* Wd = W_[a].data();
-        for (int c = 0; c < 3; ++c) {
-          Wd[6 * c + 0] = B[c][0];
-          Wd[6 * c + 1] = B[c][1];
-          Wd[6 * c + 2] = B[c][2];
-          Wd[6 * c + 3] = py * B[c][2] - pz * B[c][1];
-          Wd[6 * c + 4] = pz * B[c][0] - px * B[c][2];
-          Wd[6 * c + 5] = px * B[c][1] - py * B[c][0];
-        }
-        // K = M hat(p_c)^T = -M hat(p_c): column c is M (e_c x p_c).
-        //   e_0 x p = (0, -pz, py), e_1 x p = (pz, 0, -px), e_2 x p = (-py, px, 0).
-        const double k00 = m02 * py, k10 = m12 * py - m11 * pz, k20 = m22 * py - m12 * pz;
-        const double k01 = m00 * pz - m02 * px, k11 = -m12 * px, k21 = m02 * pz - m22 * px;
-        const double k02 = -m00 * py, k12 = m11 * px, k22 = m12 * px - m02 * py;
-        double* Ud = U_[o.pose].data();  // column-major: U(r, c) = Ud[6 c + r], r <= c kept
-        Ud[0] += m00;
-        Ud[12] += m02;
-        Ud[7] += m11;
-        Ud[13] += m12;
-        Ud[14] += m22;
-        // Top-right block U(0:3, 3:6) = K.
-        Ud[18] += k00;
-        Ud[19] += k10;
-        Ud[20] += k20;
-        Ud[24] += k01;
-        Ud[25] += k11;
-        Ud[26] += k21;
-        Ud[30] += k02;
-        Ud[31] += k12;
-        Ud[32] += k22;
-        // Bottom-right U(3:6, 3:6) = hat(p_c) K, upper triangle: (p x K(:, c))_r.
-        Ud[21] += py * k20 - pz * k10;    // (3,3)
-        Ud[27] += py * k21 - pz * k11;    // (3,4)
-        Ud[28] += pz * k01 - px * k21;    // (4,4)
-        Ud[33] += py * k22 - pz * k12;    // (3,5)
-        Ud[34] += pz * k02 - px * k22;    // (4,5)
-        Ud[35] += px * k12 - py * k02;    // (5,5)
-        double* gp = g_p_[o.pose].data();
-        gp[0] += j0;
-        gp[1] += j1;
-        gp[2] += j2;
-        gp[3] += py * j2 - pz * j1;
-        gp[4] += pz * j0 - px * j2;
-        gp[5] += px * j1 - py * j0;
-      }
-      obs_used_[a] = 1;
-    }
-    Mat3& V = V_[j];
-    V(0, 0) = v00;
-    V(0, 1) = V(1, 0) = v01;
-    V(0, 2) = V(2, 0) = v02;
-    V(1, 1) = v11;
-    V(1, 2) = V(2, 1) = v12;
-    V(2, 2) = v22;
-    g_l_[j] = Vec3(gl0, gl1, gl2);
-  }
-  // U was accumulated as its upper triangle: mirror it before the pose factors add theirs.
   for (std::uint32_t i = 0; i < p.num_poses; ++i) {
-    U_[i].triangularView<Eigen::StrictlyLower>() = U_[i].transpose();
+    const Mat3& R = R_[i];
+    const Vec3& t = p.poses[i].translation();
+    const bool free_pose = p.pose_fixed[i] == 0;
+    PoseLanes acc;
+    for (std::uint32_t s0 = slot_begin_[i]; s0 < slot_begin_[i + 1]; s0 += kLanes) {
+      LaneInput in[kLanes];
+      for (std::uint32_t l = 0; l < kLanes; ++l) {
+        const std::uint32_t a = slot_obs_[s0 + l];
+        if (a == kNoObservation || !p.observations[a].active) continue;  // zero input
+        const BaObservation& o = p.observations[a];
+        const Vec3& X = p.landmarks[slot_landmark_[s0 + l]];
+        in[l] = LaneInput{X(0), X(1), X(2), o.z(0), o.z(1), o.z(2), o.stereo ? 1.0 : 0.0, 1.0};
+      }
+      const Lanes X0 = {in[0].X0, in[1].X0, in[2].X0, in[3].X0};
+      const Lanes X1 = {in[0].X1, in[1].X1, in[2].X1, in[3].X1};
+      const Lanes X2 = {in[0].X2, in[1].X2, in[2].X2, in[3].X2};
+      const Lanes z0 = {in[0].z0, in[1].z0, in[2].z0, in[3].z0};
+      const Lanes z1 = {in[0].z1, in[1].z1, in[2].z1, in[3].z1};
+      const Lanes z2 = {in[0].z2, in[1].z2, in[2].z2, in[3].z2};
+      const Lanes stereo = {in[0].stereo, in[1].stereo, in[2].stereo, in[3].stereo};
+      const Lanes active = {in[0].valid, in[1].valid, in[2].valid, in[3].valid};
+      const Lanes px = R(0, 0) * X0 + R(0, 1) * X1 + R(0, 2) * X2 + t(0);
+      const Lanes py = R(1, 0) * X0 + R(1, 1) * X1 + R(1, 2) * X2 + t(1);
+      const Lanes pz_raw = R(2, 0) * X0 + R(2, 1) * X1 + R(2, 2) * X2 + t(2);
+      // Behind the camera (or NaN): skipped, like an inactive observation.
+      const LaneMask valid = (pz_raw > StereoPinhole::kMinDepth) & (active > 0.0);
+      const Lanes pz = valid ? pz_raw : 1.0;
+      const Lanes iz = 1.0 / pz;
+      const Lanes x = px * iz, y = py * iz, xr = (px - baseline) * iz;
+      const Lanes r0 = (fx * x + cx - z0) * inv_sigma;
+      const Lanes r1 = (fy * y + cy - z1) * inv_sigma;
+      const Lanes r2 = stereo * ((fx * xr + cx - z2) * inv_sigma);
+      Lanes rho, w;
+      const Lanes sq = r0 * r0 + r1 * r1 + r2 * r2;
+      LossLanes(p.loss, sq, &rho, &w);
+      rho = valid ? rho : 0.0;
+      w = valid ? w : 0.0;
+      cost += 0.5 * rho[0];
+      cost += 0.5 * rho[1];
+      cost += 0.5 * rho[2];
+      cost += 0.5 * rho[3];
+      Lanes sw;
+      SqrtLanes(w, &sw);
+      const Lanes rw0 = sw * r0, rw1 = sw * r1, rw2 = sw * r2;
+      const Lanes scale = sw * inv_sigma;
+      const Lanes ja = (scale * fx) * iz, jc = (scale * fy) * iz;
+      const Lanes ja2 = stereo * ja;  // J(2,0); zero for mono
+      const Lanes b0 = -ja * x, b1 = -jc * y, b2 = -ja2 * xr;
+      // M = J^T J (M01 = 0) and j = J^T r_w.
+      const Lanes m00 = ja * ja + ja2 * ja2, m02 = ja * b0 + ja2 * b2, m11 = jc * jc;
+      const Lanes m12 = jc * b1, m22 = b0 * b0 + b1 * b1 + b2 * b2;
+      const Lanes j0 = ja * rw0 + ja2 * rw2, j1 = jc * rw1, j2 = b0 * rw0 + b1 * rw1 + b2 * rw2;
+      // B = M R, column c in B[c][0..2].
+      Lanes B[3][3];
+      for (int c = 0; c < 3; ++c) {
+        B[c][0] = m00 * R(0, c) + m02 * R(2, c);
+        B[c][1] = m11 * R(1, c) + m12 * R(2, c);
+        B[c][2] = m02 * R(0, c) + m12 * R(1, c) + m22 * R(2, c);
+      }
+      // Landmark terms V += R^T B (symmetric), g_l += R^T j, scattered per lane.
+      Lanes h[9];
+      h[0] = R(0, 0) * B[0][0] + R(1, 0) * B[0][1] + R(2, 0) * B[0][2];
+      h[1] = R(0, 0) * B[1][0] + R(1, 0) * B[1][1] + R(2, 0) * B[1][2];
+      h[2] = R(0, 0) * B[2][0] + R(1, 0) * B[2][1] + R(2, 0) * B[2][2];
+      h[3] = R(0, 1) * B[1][0] + R(1, 1) * B[1][1] + R(2, 1) * B[1][2];
+      h[4] = R(0, 1) * B[2][0] + R(1, 1) * B[2][1] + R(2, 1) * B[2][2];
+      h[5] = R(0, 2) * B[2][0] + R(1, 2) * B[2][1] + R(2, 2) * B[2][2];
+      h[6] = R(0, 0) * j0 + R(1, 0) * j1 + R(2, 0) * j2;
+      h[7] = R(0, 1) * j0 + R(1, 1) * j1 + R(2, 1) * j2;
+      h[8] = R(0, 2) * j0 + R(1, 2) * j1 + R(2, 2) * j2;
+      for (std::uint32_t l = 0; l < kLanes; ++l) {
+        const std::uint32_t a = slot_obs_[s0 + l];
+        if (a == kNoObservation) continue;
+        obs_used_[a] = valid[l] != 0 ? 1 : 0;
+        if (obs_used_[a] == 0) continue;
+        const std::uint32_t j = slot_landmark_[s0 + l];
+        Mat3& V = V_[j];
+        V(0, 0) += h[0][l];
+        V(0, 1) += h[1][l];
+        V(0, 2) += h[2][l];
+        V(1, 1) += h[3][l];
+        V(1, 2) += h[4][l];
+        V(2, 2) += h[5][l];
+        g_l_[j](0) += h[6][l];
+        g_l_[j](1) += h[7][l];
+        g_l_[j](2) += h[8][l];
+      }
+      if (!free_pose) continue;
+      // W = [B; p_c x B] column by column, stored lane-interleaved for this group of slots.
+      LanesAlias* Wg = reinterpret_cast<LanesAlias*>(W_[s0 / kLanes].v);
+      for (int c = 0; c < 3; ++c) {
+        Wg[6 * c + 0] = B[c][0];
+        Wg[6 * c + 1] = B[c][1];
+        Wg[6 * c + 2] = B[c][2];
+        Wg[6 * c + 3] = py * B[c][2] - pz * B[c][1];
+        Wg[6 * c + 4] = pz * B[c][0] - px * B[c][2];
+        Wg[6 * c + 5] = px * B[c][1] - py * B[c][0];
+      }
+      // K = M hat(p_c)^T: column c is M (e_c x p_c), with
+      //   e_0 x p = (0, -pz, py), e_1 x p = (pz, 0, -px), e_2 x p = (-py, px, 0).
+      const Lanes k00 = m02 * py, k10 = m12 * py - m11 * pz, k20 = m22 * py - m12 * pz;
+      const Lanes k01 = m00 * pz - m02 * px, k11 = -m12 * px, k21 = m02 * pz - m22 * px;
+      const Lanes k02 = -m00 * py, k12 = m11 * px, k22 = m12 * px - m02 * py;
+      acc.u[0] += m00;
+      acc.u[1] += m02;
+      acc.u[2] += m11;
+      acc.u[3] += m12;
+      acc.u[4] += m22;
+      acc.u[5] += k00;
+      acc.u[6] += k10;
+      acc.u[7] += k20;
+      acc.u[8] += k01;
+      acc.u[9] += k11;
+      acc.u[10] += k21;
+      acc.u[11] += k02;
+      acc.u[12] += k12;
+      acc.u[13] += k22;
+      // hat(p_c) K, upper triangle: (p x K(:, c))_r.
+      acc.u[14] += py * k20 - pz * k10;
+      acc.u[15] += py * k21 - pz * k11;
+      acc.u[16] += pz * k01 - px * k21;
+      acc.u[17] += py * k22 - pz * k12;
+      acc.u[18] += pz * k02 - px * k22;
+      acc.u[19] += px * k12 - py * k02;
+      acc.u[20] += j0;
+      acc.u[21] += j1;
+      acc.u[22] += j2;
+      acc.u[23] += py * j2 - pz * j1;
+      acc.u[24] += pz * j0 - px * j2;
+      acc.u[25] += px * j1 - py * j0;
+    }
+    if (!free_pose) continue;
+    double u[PoseLanes::kSums];
+    for (int k = 0; k < PoseLanes::kSums; ++k) u[k] = (acc.u[k][0] + acc.u[k][1]) + (acc.u[k][2] + acc.u[k][3]);
+    Mat6& U = U_[i];
+    U(0, 0) = u[0];
+    U(0, 2) = u[1];
+    U(1, 1) = u[2];
+    U(1, 2) = u[3];
+    U(2, 2) = u[4];
+    for (int c = 0; c < 3; ++c)
+      for (int r = 0; r < 3; ++r) U(r, 3 + c) = u[5 + 3 * c + r];
+    U(3, 3) = u[14];
+    U(3, 4) = u[15];
+    U(4, 4) = u[16];
+    U(3, 5) = u[17];
+    U(4, 5) = u[18];
+    U(5, 5) = u[19];
+    U.triangularView<Eigen::StrictlyLower>() = U.transpose();
+    for (int r = 0; r < 6; ++r) g_p_[i](r) = u[20 + r];
+  }
+  for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
+    Mat3& V = V_[j];
+    V(1, 0) = V(0, 1);
+    V(2, 0) = V(0, 2);
+    V(2, 1) = V(1, 2);
   }
   for (std::uint32_t k = 0; k < p.num_relative; ++k) {
     const RelativePoseFactor& f = p.relative[k];
@@ -440,10 +555,11 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
       const int b = block_[p.observations[a].pose] - lo;
       if (b < 0) continue;
       present_[b] = 1;
-      const double* Wa = W_[a].data();
+      const std::uint32_t slot = obs_slot_[a];
+      const double* Wa = W_[slot / kLanes].v + slot % kLanes;
       double* dst = wbar_ + 6 * b;
       for (int k = 0; k < 3; ++k)
-        for (int i = 0; i < 6; ++i) dst[k * ld + i] += Wa[6 * k + i];
+        for (int i = 0; i < 6; ++i) dst[k * ld + i] += Wa[(6 * k + i) * static_cast<int>(kLanes)];
     }
     // Y = Wbar V^-1, once per landmark, reused by every block pair; rhs += Y g_l.
     Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3>> Wbar(wbar_, ld, 3);
@@ -529,7 +645,14 @@ bool BaSolver::SolveReducedSystem(const BaProblem& p) noexcept {
       if (obs_used_[a] == 0) continue;
       const std::uint32_t pose = p.observations[a].pose;
       if (block_[pose] < 0) continue;
-      t.noalias() -= W_[a].transpose() * dp_[pose];
+      const std::uint32_t slot = obs_slot_[a];
+      const double* Wa = W_[slot / kLanes].v + slot % kLanes;
+      const Vec6& d = dp_[pose];
+      for (int k = 0; k < 3; ++k) {
+        double dot = 0.0;
+        for (int i = 0; i < 6; ++i) dot += Wa[(6 * k + i) * static_cast<int>(kLanes)] * d(i);
+        t(k) -= dot;
+      }
     }
     dl_[j] = V_inv_[j] * t;
     if (!dl_[j].allFinite()) return false;
@@ -600,8 +723,38 @@ Status BaSolver::AssignBlocks(const BaProblem& p) noexcept {
   return Status::Ok();
 }
 
+Status BaSolver::OrderByPose(const BaProblem& p) noexcept {
+  // Counting sort of the observations by pose (stable: within a pose, observation order).
+  for (std::uint32_t i = 0; i <= p.num_poses; ++i) slot_begin_[i] = 0;
+  for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
+    if (p.landmark_begin[j] > p.landmark_begin[j + 1] || p.landmark_begin[j + 1] > p.num_observations) {
+      return Status(StatusCode::kInvalidArgument, "landmark_begin is not a partition of the observations");
+    }
+  }
+  for (std::uint32_t a = 0; a < p.num_observations; ++a) {
+    const std::uint32_t pose = p.observations[a].pose;
+    if (pose >= p.num_poses) return Status(StatusCode::kInvalidArgument, "observation of a pose out of range");
+    ++slot_begin_[pose + 1];
+  }
+  for (std::uint32_t i = 0; i < p.num_poses; ++i) {
+    const std::uint32_t padded = (slot_begin_[i + 1] + kLanes - 1) / kLanes * kLanes;
+    slot_begin_[i + 1] = slot_begin_[i] + padded;
+  }
+  for (std::uint32_t s = 0; s < slot_begin_[p.num_poses]; ++s) slot_obs_[s] = kNoObservation;
+  for (std::uint32_t i = 0; i < p.num_poses; ++i) slot_fill_[i] = slot_begin_[i];
+  for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
+    for (std::uint32_t a = p.landmark_begin[j]; a < p.landmark_begin[j + 1]; ++a) {
+      const std::uint32_t s = slot_fill_[p.observations[a].pose]++;
+      slot_obs_[s] = a;
+      slot_landmark_[s] = j;
+      obs_slot_[a] = s;
+    }
+  }
+  return Status::Ok();
+}
+
 bool BaSolver::ComputeStep(BaProblem* problem, double mu) noexcept {
-  if (!AssignBlocks(*problem).ok()) return false;
+  if (!AssignBlocks(*problem).ok() || !OrderByPose(*problem).ok()) return false;
   double cost = 0.0;
   if (!Linearize(*problem, &cost)) return false;
   BuildReducedSystem(*problem, mu);
@@ -612,6 +765,7 @@ SolverSummary BaSolver::Solve(BaProblem* problem, const SolverOptions& o) noexce
   SolverSummary sum;
   BaProblem& p = *problem;
   sum.status = AssignBlocks(p);
+  if (sum.status.ok()) sum.status = OrderByPose(p);
   if (!sum.status.ok()) {
     sum.termination = Termination::kNumericalFailure;
     return sum;

@@ -98,6 +98,7 @@ class BaSolver {
   bool StepSmall(const BaProblem& p, double tol) const noexcept;
   double GradientMaxNorm(const BaProblem& p) const noexcept;
   Status AssignBlocks(const BaProblem& p) noexcept;
+  Status OrderByPose(const BaProblem& p) noexcept;
   bool DeadlinePassed(const SolverOptions& o) const noexcept {
     return o.now != nullptr && o.now(o.now_ctx) >= o.deadline_ns;
   }
@@ -105,8 +106,22 @@ class BaSolver {
   SolverCapacity cap_;
   bool initialized_ = false;
 
-  // Per observation: W = F^T E (6x3), where F, E are the weighted 3x6 / 3x3 Jacobians.
-  Eigen::Matrix<double, 6, 3>* W_ = nullptr;
+  // Observations are linearized pose by pose, kLanes at a time (one per SIMD lane). Slots
+  // order them by pose, each pose's run padded to a multiple of kLanes with kNoObservation.
+  static constexpr std::uint32_t kLanes = 4;
+  static constexpr std::uint32_t kNoObservation = 0xFFFFFFFFu;
+  std::uint32_t* slot_begin_ = nullptr;     // per pose, + 1: its first slot
+  std::uint32_t* slot_obs_ = nullptr;       // per slot: observation index or kNoObservation
+  std::uint32_t* slot_landmark_ = nullptr;  // per slot: landmark (from landmark_begin)
+  std::uint32_t* obs_slot_ = nullptr;       // per observation: its slot
+  std::uint32_t* slot_fill_ = nullptr;      // per pose: next slot to fill (OrderByPose)
+  // W = F^T E (6x3) of the observations of kLanes consecutive slots, lane-interleaved:
+  // entry (i, k) of slot s at W_[s / kLanes].v[(6 k + i) kLanes + s % kLanes]. F, E are the
+  // weighted 3x6 / 3x3 Jacobians.
+  struct alignas(32) WLanes {
+    double v[18 * kLanes];
+  };
+  WLanes* W_ = nullptr;
   std::uint8_t* obs_used_ = nullptr;  // linearized this iteration
   // Per landmark: V = sum E^T E, g_l = sum E^T r, the damped inverse, the step, candidate.
   Mat3* V_ = nullptr;
