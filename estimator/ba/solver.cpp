@@ -65,15 +65,15 @@ struct Reprojection {
 };
 
 
-// S(0:kRows, 0:6) -= Y(0:kRows, 0:3) W(0:6, 0:3)^T for column-major S (leading dimension
-// lds), Y (ldy) and W (ldw): the rank-3 update of the Schur complement. Written with Eigen's
+// S(0:kRows, 0:6) += Y(0:kRows, 0:3) W(0:6, 0:3)^T for column-major S (leading dimension
+// lds), Y (ldy) and W (ldw): the rank-3 update of the Schur complement (Y = -W V^-1). Written with Eigen's
 // packet primitives so that every multiply-add is one FMA into S (an Eigen lazy product
 // would form the product and then add it: one more operation per packet), with Y held in
 // registers across the six columns. Packet, half packet and scalar tails make it portable
 // to any SIMD width (scalar on targets without double SIMD).
 template <int kRows>
-inline void SubtractRank3(double* s, Eigen::Index lds, const double* y, Eigen::Index ldy,
-                          const double* w, Eigen::Index ldw) {
+inline void AddRank3(double* s, Eigen::Index lds, const double* y, Eigen::Index ldy,
+                     const double* w, Eigen::Index ldw) {
   namespace ei = Eigen::internal;
   using Packet = ei::packet_traits<double>::type;
   using Half = ei::packet_traits<double>::half;
@@ -89,7 +89,7 @@ inline void SubtractRank3(double* s, Eigen::Index lds, const double* y, Eigen::I
     for (int h = 0; h < kHalves; ++h) yh[k][h] = ei::ploadu<Half>(y + k * ldy + kFull * kP + h * kH);
   }
   for (int col = 0; col < 6; ++col) {
-    const double w0 = -w[col], w1 = -w[ldw + col], w2 = -w[2 * ldw + col];
+    const double w0 = w[col], w1 = w[ldw + col], w2 = w[2 * ldw + col];
     double* sc = s + col * lds;
     if (kFull > 0) {
       const Packet p0 = ei::pset1<Packet>(w0), p1 = ei::pset1<Packet>(w1), p2 = ei::pset1<Packet>(w2);
@@ -124,8 +124,6 @@ inline void SubtractRank3(double* s, Eigen::Index lds, const double* y, Eigen::I
 // Passed by reference only: by value its ABI depends on whether AVX is enabled (-Wpsabi).
 typedef double Lanes __attribute__((vector_size(32)));
 typedef long long LaneMask __attribute__((vector_size(32)));
-// For storing lanes into double arrays (may_alias: the array is accessed as doubles too).
-typedef double LanesAlias __attribute__((vector_size(32), may_alias));
 
 inline void SqrtLanes(const Lanes& x, Lanes* out) {
 #if defined(__AVX__)
@@ -195,9 +193,8 @@ Status BaSolver::Init(const SolverCapacity& cap, Arena* arena) noexcept {
   slot_begin_ = arena->Allocate<std::uint32_t>(np + 1);
   slot_obs_ = arena->Allocate<std::uint32_t>(slots);
   slot_landmark_ = arena->Allocate<std::uint32_t>(slots);
-  obs_slot_ = arena->Allocate<std::uint32_t>(no);
   slot_fill_ = arena->Allocate<std::uint32_t>(np);
-  W_ = arena->Allocate<WLanes>((slots + kLanes - 1) / kLanes);
+  W_ = arena->Allocate<Mat63>(no);
   obs_used_ = arena->Allocate<std::uint8_t>(no);
   V_ = arena->Allocate<Mat3>(nl);
   g_l_ = arena->Allocate<Vec3>(nl);
@@ -214,8 +211,9 @@ Status BaSolver::Init(const SolverCapacity& cap, Arena* arena) noexcept {
   rel_cross_ = arena->Allocate<Mat6>(cap.max_relative);
   S_ = arena->Allocate<double>(36 * np * np);
   rhs_ = arena->Allocate<double>(6 * np);
-  wbar_ = arena->Allocate<double>(18 * np);
   ys_ = arena->Allocate<double>(18 * np);
+  wblock_ = arena->Allocate<const double*>(np);
+  wsum_ = arena->Allocate<Mat63>(np);
   present_ = arena->Allocate<std::uint8_t>(np);
   run_begin_ = arena->Allocate<std::int32_t>(np);
   run_end_ = arena->Allocate<std::int32_t>(np);
@@ -391,15 +389,21 @@ bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
         g_l_[j](2) += h[8][l];
       }
       if (!free_pose) continue;
-      // W = [B; p_c x B] column by column, stored lane-interleaved for this group of slots.
-      LanesAlias* Wg = reinterpret_cast<LanesAlias*>(W_[s0 / kLanes].v);
+      // W = [B; p_c x B] column by column, stored per observation (column-major 6x3).
+      Lanes Wl[18];
       for (int c = 0; c < 3; ++c) {
-        Wg[6 * c + 0] = B[c][0];
-        Wg[6 * c + 1] = B[c][1];
-        Wg[6 * c + 2] = B[c][2];
-        Wg[6 * c + 3] = py * B[c][2] - pz * B[c][1];
-        Wg[6 * c + 4] = pz * B[c][0] - px * B[c][2];
-        Wg[6 * c + 5] = px * B[c][1] - py * B[c][0];
+        Wl[6 * c + 0] = B[c][0];
+        Wl[6 * c + 1] = B[c][1];
+        Wl[6 * c + 2] = B[c][2];
+        Wl[6 * c + 3] = py * B[c][2] - pz * B[c][1];
+        Wl[6 * c + 4] = pz * B[c][0] - px * B[c][2];
+        Wl[6 * c + 5] = px * B[c][1] - py * B[c][0];
+      }
+      for (std::uint32_t l = 0; l < kLanes; ++l) {
+        const std::uint32_t a = slot_obs_[s0 + l];
+        if (a == kNoObservation) continue;
+        double* Wa = W_[a].data();
+        for (int e = 0; e < 18; ++e) Wa[e] = Wl[e][l];
       }
       // K = M hat(p_c)^T: column c is M (e_c x p_c), with
       //   e_0 x p = (0, -pz, py), e_1 x p = (pz, 0, -px), e_2 x p = (-py, px, 0).
@@ -543,29 +547,37 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
     V_inv_[j] = Vinv;
     lm_ok_[j] = 1;
     if (hi < 0) continue;  // seen by fixed poses only
-    // The landmark's W blocks summed per pose block and stacked over its span [lo, hi]
-    // (ld x 3, column-major). A pose seeing the point twice sums its W, since
-    // sum_ab W_a V^-1 W_b^T over observation pairs equals Wbar V^-1 Wbar^T.
+    // Per pose block b of the landmark's span [lo, hi]: its W (a pose seeing the point twice
+    // sums its W, since sum_ab W_a V^-1 W_b^T over observation pairs equals the same sum over
+    // blocks of the per-block sums) and Y_b = -W_b V^-1, stacked (ld x 3, column-major) so
+    // that the rows of consecutive blocks are contiguous like those of S. Blocks of the span
+    // that do not see the point are never read.
     const int span = hi - lo + 1;
     const Eigen::Index ld = 6 * span;
-    for (Eigen::Index k = 0; k < 3 * ld; ++k) wbar_[k] = 0.0;
     for (int b = 0; b < span; ++b) present_[b] = 0;
     for (std::uint32_t a = begin; a < end; ++a) {
       if (obs_used_[a] == 0) continue;
       const int b = block_[p.observations[a].pose] - lo;
       if (b < 0) continue;
-      present_[b] = 1;
-      const std::uint32_t slot = obs_slot_[a];
-      const double* Wa = W_[slot / kLanes].v + slot % kLanes;
-      double* dst = wbar_ + 6 * b;
-      for (int k = 0; k < 3; ++k)
-        for (int i = 0; i < 6; ++i) dst[k * ld + i] += Wa[(6 * k + i) * static_cast<int>(kLanes)];
+      if (present_[b] == 0) {
+        present_[b] = 1;
+        wblock_[b] = W_[a].data();
+      } else {  // a second observation from this pose
+        Mat63& sum = wsum_[b];
+        if (wblock_[b] != sum.data()) sum = Eigen::Map<const Mat63>(wblock_[b]);
+        sum += W_[a];
+        wblock_[b] = sum.data();
+      }
     }
-    // Y = Wbar V^-1, once per landmark, reused by every block pair; rhs += Y g_l.
-    Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3>> Wbar(wbar_, ld, 3);
-    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 3>> Y(ys_, ld, 3);
-    Y.noalias() = Wbar.lazyProduct(Vinv);
-    rhs.segment(6 * lo, ld).noalias() += Y.lazyProduct(g_l_[j]);
+    const Vec3 gl = g_l_[j];
+    const Mat3 minus_Vinv = -Vinv;
+    for (int b = 0; b < span; ++b) {
+      if (present_[b] == 0) continue;
+      Eigen::Map<const Mat63> Wb(wblock_[b]);
+      Eigen::Map<Mat63, 0, Eigen::OuterStride<>> Yb(ys_ + 6 * b, Eigen::OuterStride<>(ld));
+      Yb.noalias() = Wb * minus_Vinv;
+      rhs.segment<6>(6 * (lo + b)).noalias() -= Yb * gl;
+    }
     // Runs of consecutive present blocks: no update covers a pose that does not see it.
     int num_runs = 0;
     for (int b = 0; b < span; ++b) {
@@ -578,18 +590,18 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
         ++num_runs;
       }
     }
-    // Upper block triangle, by block column c: S(b, c) -= Y_b Wbar_c^T for the blocks b <= c
+    // Upper block triangle, by block column c: S(b, c) += Y_b W_c^T for the blocks b <= c
     // of each run, which are contiguous rows of S's column-major storage. Two blocks (12
     // rows) at a time fill whole SIMD packets (6 rows would leave a half packet).
     for (int c = 0; c < span; ++c) {
       if (present_[c] == 0) continue;
-      const double* wc = wbar_ + 6 * c;
+      const double* wc = wblock_[c];
       double* scol = S_ + static_cast<Eigen::Index>(6 * (lo + c)) * n + 6 * lo;
       for (int r = 0; r < num_runs && run_begin_[r] <= c; ++r) {
         const int e = run_end_[r] < c ? run_end_[r] : c;
         int b = run_begin_[r];
-        for (; b + 1 <= e; b += 2) SubtractRank3<12>(scol + 6 * b, n, ys_ + 6 * b, ld, wc, ld);
-        if (b == e) SubtractRank3<6>(scol + 6 * b, n, ys_ + 6 * b, ld, wc, ld);
+        for (; b + 1 <= e; b += 2) AddRank3<12>(scol + 6 * b, n, ys_ + 6 * b, ld, wc, 6);
+        if (b == e) AddRank3<6>(scol + 6 * b, n, ys_ + 6 * b, ld, wc, 6);
       }
     }
   }
@@ -645,14 +657,7 @@ bool BaSolver::SolveReducedSystem(const BaProblem& p) noexcept {
       if (obs_used_[a] == 0) continue;
       const std::uint32_t pose = p.observations[a].pose;
       if (block_[pose] < 0) continue;
-      const std::uint32_t slot = obs_slot_[a];
-      const double* Wa = W_[slot / kLanes].v + slot % kLanes;
-      const Vec6& d = dp_[pose];
-      for (int k = 0; k < 3; ++k) {
-        double dot = 0.0;
-        for (int i = 0; i < 6; ++i) dot += Wa[(6 * k + i) * static_cast<int>(kLanes)] * d(i);
-        t(k) -= dot;
-      }
+      t.noalias() -= W_[a].transpose() * dp_[pose];
     }
     dl_[j] = V_inv_[j] * t;
     if (!dl_[j].allFinite()) return false;
@@ -747,7 +752,6 @@ Status BaSolver::OrderByPose(const BaProblem& p) noexcept {
       const std::uint32_t s = slot_fill_[p.observations[a].pose]++;
       slot_obs_[s] = a;
       slot_landmark_[s] = j;
-      obs_slot_[a] = s;
     }
   }
   return Status::Ok();

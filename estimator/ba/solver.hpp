@@ -113,15 +113,9 @@ class BaSolver {
   std::uint32_t* slot_begin_ = nullptr;     // per pose, + 1: its first slot
   std::uint32_t* slot_obs_ = nullptr;       // per slot: observation index or kNoObservation
   std::uint32_t* slot_landmark_ = nullptr;  // per slot: landmark (from landmark_begin)
-  std::uint32_t* obs_slot_ = nullptr;       // per observation: its slot
   std::uint32_t* slot_fill_ = nullptr;      // per pose: next slot to fill (OrderByPose)
-  // W = F^T E (6x3) of the observations of kLanes consecutive slots, lane-interleaved:
-  // entry (i, k) of slot s at W_[s / kLanes].v[(6 k + i) kLanes + s % kLanes]. F, E are the
-  // weighted 3x6 / 3x3 Jacobians.
-  struct alignas(32) WLanes {
-    double v[18 * kLanes];
-  };
-  WLanes* W_ = nullptr;
+  // Per observation: W = F^T E (6x3), where F, E are the weighted 3x6 / 3x3 Jacobians.
+  Eigen::Matrix<double, 6, 3>* W_ = nullptr;
   std::uint8_t* obs_used_ = nullptr;  // linearized this iteration
   // Per landmark: V = sum E^T E, g_l = sum E^T r, the damped inverse, the step, candidate.
   Mat3* V_ = nullptr;
@@ -142,11 +136,13 @@ class BaSolver {
   // Reduced camera system S dx = rhs, dense, up to (6 max_poses)^2.
   double* S_ = nullptr;
   double* rhs_ = nullptr;
-  // Per landmark, reused: its W summed per pose block and stacked over its span of blocks
-  // (6 max_poses x 3, column-major), Y = Wbar V^-1 likewise, which blocks of the span see
-  // it, and the runs of consecutive such blocks.
-  double* wbar_ = nullptr;
+  // Per landmark, reused: -W V^-1 per pose block, stacked over the landmark's span of blocks
+  // (6 max_poses x 3, column-major); the W of each block (pointer into W_, or the sum in
+  // wsum_ when a pose sees the point twice); which blocks of the span see it, and the runs
+  // of consecutive such blocks.
   double* ys_ = nullptr;
+  const double** wblock_ = nullptr;
+  Eigen::Matrix<double, 6, 3>* wsum_ = nullptr;
   std::uint8_t* present_ = nullptr;
   std::int32_t* run_begin_ = nullptr;
   std::int32_t* run_end_ = nullptr;
