@@ -21,6 +21,7 @@
 
 #include <Eigen/Cholesky>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 namespace swba {
@@ -164,6 +165,61 @@ struct LaneInput {
   double X0 = 0.0, X1 = 0.0, X2 = 0.0, z0 = 0.0, z1 = 0.0, z2 = 0.0, stereo = 0.0, valid = 0.0;
 };
 
+// Camera-frame point and whitened residual of kLanes observations of one pose.
+struct LaneResidual {
+  Lanes px, py, pz, iz, x, y, xr, r0, r1, r2, sq, stereo, active;
+  LaneMask valid;  // active and in front of the camera (NaN depth: not valid)
+};
+inline void ResidualLanes(const Mat3& R, const Vec3& t, const LaneInput* in, double fx, double fy,
+                          double cx, double cy, double baseline, double inv_sigma,
+                          LaneResidual* o) {
+  const Lanes X0 = {in[0].X0, in[1].X0, in[2].X0, in[3].X0};
+  const Lanes X1 = {in[0].X1, in[1].X1, in[2].X1, in[3].X1};
+  const Lanes X2 = {in[0].X2, in[1].X2, in[2].X2, in[3].X2};
+  const Lanes z0 = {in[0].z0, in[1].z0, in[2].z0, in[3].z0};
+  const Lanes z1 = {in[0].z1, in[1].z1, in[2].z1, in[3].z1};
+  const Lanes z2 = {in[0].z2, in[1].z2, in[2].z2, in[3].z2};
+  o->stereo = Lanes{in[0].stereo, in[1].stereo, in[2].stereo, in[3].stereo};
+  o->active = Lanes{in[0].valid, in[1].valid, in[2].valid, in[3].valid};
+  o->px = R(0, 0) * X0 + R(0, 1) * X1 + R(0, 2) * X2 + t(0);
+  o->py = R(1, 0) * X0 + R(1, 1) * X1 + R(1, 2) * X2 + t(1);
+  const Lanes pz_raw = R(2, 0) * X0 + R(2, 1) * X1 + R(2, 2) * X2 + t(2);
+  // Behind the camera (or NaN): not valid, like an inactive observation.
+  o->valid = (pz_raw > StereoPinhole::kMinDepth) & (o->active > 0.0);
+  o->pz = o->valid ? pz_raw : 1.0;
+  o->iz = 1.0 / o->pz;
+  o->x = o->px * o->iz;
+  o->y = o->py * o->iz;
+  o->xr = (o->px - baseline) * o->iz;
+  o->r0 = (fx * o->x + cx - z0) * inv_sigma;
+  o->r1 = (fy * o->y + cy - z1) * inv_sigma;
+  o->r2 = o->stereo * ((fx * o->xr + cx - z2) * inv_sigma);
+  o->sq = o->r0 * o->r0 + o->r1 * o->r1 + o->r2 * o->r2;
+}
+
+// W of kLanes observations, entry-major (Wl[e][lane]), stored per observation: 4x4
+// transposes for entries 0-15 (one 4-double store per observation and 4 entries), scalar
+// stores for 16 and 17. Padding slots (kNoObservation) are not stored.
+inline void StoreTransposed(const Lanes* Wl, const std::uint32_t* obs, Eigen::Matrix<double, 6, 3>* W) {
+  const LaneMask lo = {0, 4, 2, 6}, hi = {1, 5, 3, 7}, first = {0, 1, 4, 5}, second = {2, 3, 6, 7};
+  for (int e = 0; e < 16; e += 4) {
+    const Lanes t0 = __builtin_shuffle(Wl[e], Wl[e + 1], lo);
+    const Lanes t1 = __builtin_shuffle(Wl[e], Wl[e + 1], hi);
+    const Lanes t2 = __builtin_shuffle(Wl[e + 2], Wl[e + 3], lo);
+    const Lanes t3 = __builtin_shuffle(Wl[e + 2], Wl[e + 3], hi);
+    const Lanes per_obs[4] = {__builtin_shuffle(t0, t2, first), __builtin_shuffle(t1, t3, first),
+                              __builtin_shuffle(t0, t2, second), __builtin_shuffle(t1, t3, second)};
+    for (int l = 0; l < 4; ++l) {
+      if (obs[l] != 0xFFFFFFFFu) std::memcpy(W[obs[l]].data() + e, &per_obs[l], sizeof(Lanes));
+    }
+  }
+  for (int l = 0; l < 4; ++l) {
+    if (obs[l] == 0xFFFFFFFFu) continue;
+    W[obs[l]](4, 2) = Wl[16][l];
+    W[obs[l]](5, 2) = Wl[17][l];
+  }
+}
+
 // Per-lane sums of one pose's U (upper triangle without U01 = 0: 5 of the top-left block,
 // 9 of the top-right, 6 of the bottom-right) and g_p (6) while its observations are
 // linearized.
@@ -247,6 +303,51 @@ bool BaSolver::CostOf(const BaProblem& p, const SE3* poses, const Vec3* landmark
     }
     cost += 0.5 * p.loss.Evaluate(r.squaredNorm());
   }
+  cost += PoseFactorCost(p, poses);
+  *cost_out = cost;
+  return std::isfinite(cost);
+}
+
+bool BaSolver::CandidateCost(const BaProblem& p, const SE3* poses, const Vec3* landmarks,
+                             double* cost_out) noexcept {
+  // As CostOf with the mask obs_used_, pose by pose on lanes (the slots of OrderByPose).
+  const double inv_sigma = 1.0 / p.sigma_px;
+  const double fx = p.camera.fx, fy = p.camera.fy, cx = p.camera.cx, cy = p.camera.cy;
+  const double baseline = p.camera.baseline;
+  double cost = 0.0;
+  for (std::uint32_t i = 0; i < p.num_poses; ++i) {
+    const Mat3 R = poses[i].rotation().Matrix();
+    const Vec3& t = poses[i].translation();
+    for (std::uint32_t s0 = slot_begin_[i]; s0 < slot_begin_[i + 1]; s0 += kLanes) {
+      LaneInput in[kLanes];
+      for (std::uint32_t l = 0; l < kLanes; ++l) {
+        const std::uint32_t a = slot_obs_[s0 + l];
+        if (a == kNoObservation || obs_used_[a] == 0) continue;  // zero input
+        const BaObservation& o = p.observations[a];
+        const Vec3& X = landmarks[slot_landmark_[s0 + l]];
+        in[l] = LaneInput{X(0), X(1), X(2), o.z(0), o.z(1), o.z(2), o.stereo ? 1.0 : 0.0, 1.0};
+      }
+      LaneResidual res;
+      ResidualLanes(R, t, in, fx, fy, cx, cy, baseline, inv_sigma, &res);
+      // A used observation behind its camera makes the candidate invalid.
+      const LaneMask behind = (res.active > 0.0) & ~res.valid;
+      if ((behind[0] | behind[1] | behind[2] | behind[3]) != 0) return false;
+      Lanes rho, w;
+      LossLanes(p.loss, res.sq, &rho, &w);
+      rho = res.valid ? rho : 0.0;
+      cost += 0.5 * rho[0];
+      cost += 0.5 * rho[1];
+      cost += 0.5 * rho[2];
+      cost += 0.5 * rho[3];
+    }
+  }
+  cost += PoseFactorCost(p, poses);
+  *cost_out = cost;
+  return std::isfinite(cost);
+}
+
+double BaSolver::PoseFactorCost(const BaProblem& p, const SE3* poses) const noexcept {
+  double cost = 0.0;
   for (std::uint32_t k = 0; k < p.num_relative; ++k) {
     const RelativePoseFactor& f = p.relative[k];
     if (!f.active) continue;
@@ -268,8 +369,7 @@ bool BaSolver::CostOf(const BaProblem& p, const SE3* poses, const Vec3* landmark
     }
     cost += 0.5 * quad + lin;
   }
-  *cost_out = cost;
-  return std::isfinite(cost);
+  return cost;
 }
 
 bool BaSolver::Cost(const BaProblem& p, double* cost) noexcept {
@@ -314,28 +414,14 @@ bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
         const Vec3& X = p.landmarks[slot_landmark_[s0 + l]];
         in[l] = LaneInput{X(0), X(1), X(2), o.z(0), o.z(1), o.z(2), o.stereo ? 1.0 : 0.0, 1.0};
       }
-      const Lanes X0 = {in[0].X0, in[1].X0, in[2].X0, in[3].X0};
-      const Lanes X1 = {in[0].X1, in[1].X1, in[2].X1, in[3].X1};
-      const Lanes X2 = {in[0].X2, in[1].X2, in[2].X2, in[3].X2};
-      const Lanes z0 = {in[0].z0, in[1].z0, in[2].z0, in[3].z0};
-      const Lanes z1 = {in[0].z1, in[1].z1, in[2].z1, in[3].z1};
-      const Lanes z2 = {in[0].z2, in[1].z2, in[2].z2, in[3].z2};
-      const Lanes stereo = {in[0].stereo, in[1].stereo, in[2].stereo, in[3].stereo};
-      const Lanes active = {in[0].valid, in[1].valid, in[2].valid, in[3].valid};
-      const Lanes px = R(0, 0) * X0 + R(0, 1) * X1 + R(0, 2) * X2 + t(0);
-      const Lanes py = R(1, 0) * X0 + R(1, 1) * X1 + R(1, 2) * X2 + t(1);
-      const Lanes pz_raw = R(2, 0) * X0 + R(2, 1) * X1 + R(2, 2) * X2 + t(2);
-      // Behind the camera (or NaN): skipped, like an inactive observation.
-      const LaneMask valid = (pz_raw > StereoPinhole::kMinDepth) & (active > 0.0);
-      const Lanes pz = valid ? pz_raw : 1.0;
-      const Lanes iz = 1.0 / pz;
-      const Lanes x = px * iz, y = py * iz, xr = (px - baseline) * iz;
-      const Lanes r0 = (fx * x + cx - z0) * inv_sigma;
-      const Lanes r1 = (fy * y + cy - z1) * inv_sigma;
-      const Lanes r2 = stereo * ((fx * xr + cx - z2) * inv_sigma);
+      LaneResidual res;
+      ResidualLanes(R, t, in, fx, fy, cx, cy, baseline, inv_sigma, &res);
+      const LaneMask valid = res.valid;
+      const Lanes &px = res.px, &py = res.py, &pz = res.pz, &iz = res.iz;
+      const Lanes &x = res.x, &y = res.y, &xr = res.xr, &stereo = res.stereo;
+      const Lanes &r0 = res.r0, &r1 = res.r1, &r2 = res.r2;
       Lanes rho, w;
-      const Lanes sq = r0 * r0 + r1 * r1 + r2 * r2;
-      LossLanes(p.loss, sq, &rho, &w);
+      LossLanes(p.loss, res.sq, &rho, &w);
       rho = valid ? rho : 0.0;
       w = valid ? w : 0.0;
       cost += 0.5 * rho[0];
@@ -399,12 +485,7 @@ bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
         Wl[6 * c + 4] = pz * B[c][0] - px * B[c][2];
         Wl[6 * c + 5] = px * B[c][1] - py * B[c][0];
       }
-      for (std::uint32_t l = 0; l < kLanes; ++l) {
-        const std::uint32_t a = slot_obs_[s0 + l];
-        if (a == kNoObservation) continue;
-        double* Wa = W_[a].data();
-        for (int e = 0; e < 18; ++e) Wa[e] = Wl[e][l];
-      }
+      StoreTransposed(Wl, slot_obs_ + s0, W_);
       // K = M hat(p_c)^T: column c is M (e_c x p_c), with
       //   e_0 x p = (0, -pz, py), e_1 x p = (pz, 0, -px), e_2 x p = (-py, px, 0).
       const Lanes k00 = m02 * py, k10 = m12 * py - m11 * pz, k20 = m22 * py - m12 * pz;
@@ -821,7 +902,7 @@ SolverSummary BaSolver::Solve(BaProblem* problem, const SolverOptions& o) noexce
     }
     for (std::uint32_t j = 0; j < p.num_landmarks; ++j) cand_landmarks_[j] = p.landmarks[j] + dl_[j];
     double new_cost = kInf;
-    const bool valid = CostOf(p, cand_poses_, cand_landmarks_, obs_used_, &new_cost);
+    const bool valid = CandidateCost(p, cand_poses_, cand_landmarks_, &new_cost);
     const double predicted = ModelDecrease(p, mu);
     const double actual = cost - new_cost;
     const double rho = predicted > 0.0 ? actual / predicted : -1.0;

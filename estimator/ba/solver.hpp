@@ -91,6 +91,10 @@ class BaSolver {
   // (use == null) a point behind its camera is skipped, with one it makes the state invalid.
   bool CostOf(const BaProblem& p, const SE3* poses, const Vec3* landmarks,
               const std::uint8_t* use, double* cost) noexcept;
+  // CostOf with use = obs_used_, vectorized over the slots of OrderByPose (Solve only).
+  bool CandidateCost(const BaProblem& p, const SE3* poses, const Vec3* landmarks,
+                     double* cost) noexcept;
+  double PoseFactorCost(const BaProblem& p, const SE3* poses) const noexcept;
   bool Linearize(const BaProblem& p, double* cost) noexcept;
   void BuildReducedSystem(const BaProblem& p, double mu) noexcept;
   bool SolveReducedSystem(const BaProblem& p) noexcept;
