@@ -2,6 +2,7 @@
 // equations, it converges on synthetic problems, honours its deadline, refuses bad
 // problems without touching the state, and never allocates.
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -126,6 +127,95 @@ TEST_CASE("Schur step equals the dense solve of the full normal equations") {
     INFO("mu = " << mu);
     CheckStepMatchesDense(sp, {}, {}, PosePriorView{}, mu);
   }
+}
+
+TEST_CASE("Schur step equals the dense solve with duplicate, unordered and gapped observations") {
+  // The reduced system is built per landmark over the span of pose blocks that see it
+  // (solver.cpp): a pose seeing a point twice sums its W blocks, a pose in the middle of the
+  // span that does not see it splits the span into runs, and the within-landmark order of
+  // the observations must not matter. Also: poses with an observation count that is not a
+  // multiple of the 4 SIMD lanes, and a landmark seen only by the fixed pose.
+  synth::Config cfg;
+  cfg.num_poses = 6;
+  cfg.num_landmarks = 30;
+  cfg.seed = 23;
+  synth::Problem sp = synth::Make(cfg);
+  std::vector<std::vector<BaObservation>> per(sp.landmarks.size());
+  for (std::size_t j = 0; j < sp.landmarks.size(); ++j)
+    for (std::uint32_t a = sp.landmark_begin[j]; a < sp.landmark_begin[j + 1]; ++a)
+      per[j].push_back(sp.observations[a]);
+  int duplicated = 0, gapped = 0, reversed = 0;
+  for (std::size_t j = 0; j < per.size(); ++j) {
+    std::vector<BaObservation>& obs = per[j];
+    if (j % 5 == 0) {  // a second, slightly different observation from the same pose
+      BaObservation twin = obs[obs.size() / 2];
+      twin.z += Vec3(0.7, -0.4, 0.5);
+      obs.insert(obs.begin() + static_cast<long>(obs.size() / 2) + 1, twin);
+      ++duplicated;
+    } else if (j % 5 == 1 && obs.size() >= 4) {  // drop an inner pose: a gap in the span
+      obs.erase(obs.end() - 2);
+      ++gapped;
+    } else if (j % 5 == 2) {  // observations not sorted by pose
+      std::reverse(obs.begin(), obs.end());
+      ++reversed;
+    } else if (j % 5 == 3) {  // mono
+      obs.back().stereo = false;
+    }
+  }
+  // Landmark 4: seen only by the fixed pose 0.
+  if (per[4].size() > 0) {
+    BaObservation only = per[4].front();
+    per[4].assign(1, only);
+    per[4][0].pose = 0;
+  }
+  sp.observations.clear();
+  sp.landmark_begin.clear();
+  for (std::size_t j = 0; j < per.size(); ++j) {
+    sp.landmark_begin.push_back(static_cast<std::uint32_t>(sp.observations.size()));
+    for (BaObservation o : per[j]) {
+      o.landmark = static_cast<std::uint32_t>(j);
+      sp.observations.push_back(o);
+    }
+  }
+  sp.landmark_begin.push_back(static_cast<std::uint32_t>(sp.observations.size()));
+  INFO(duplicated << " duplicated, " << gapped << " gapped, " << reversed << " reversed landmarks");
+  REQUIRE(duplicated > 0);
+  REQUIRE(gapped > 0);
+  REQUIRE(reversed > 0);
+  for (double mu : {1e-8, 1e-3, 1.0}) {
+    INFO("mu = " << mu);
+    CheckStepMatchesDense(sp, {}, {}, PosePriorView{}, mu);
+  }
+}
+
+TEST_CASE("Solve is deterministic and refuses an observation of a pose out of range") {
+  synth::Config cfg;
+  cfg.num_poses = 5;
+  cfg.num_landmarks = 60;
+  synth::Problem sp = synth::Make(cfg);
+  const std::vector<SE3> poses0 = sp.poses;
+  const std::vector<Vec3> landmarks0 = sp.landmarks;
+  SizedSolver s(SizedSolver::For(sp));
+  BaProblem p = sp.View();
+  p.loss = RobustLoss{LossType::kHuber, 1.0};
+  SolverOptions o;
+  o.max_iterations = 8;
+  const SolverSummary first = s.solver.Solve(&p, o);
+  const std::vector<SE3> poses1 = sp.poses;
+  const std::vector<Vec3> landmarks1 = sp.landmarks;
+  sp.poses = poses0;
+  sp.landmarks = landmarks0;
+  const SolverSummary second = s.solver.Solve(&p, o);
+  CHECK(first.final_cost == second.final_cost);  // bit for bit
+  for (std::size_t i = 0; i < sp.poses.size(); ++i) CHECK(sp.poses[i].Matrix() == poses1[i].Matrix());
+  for (std::size_t j = 0; j < sp.landmarks.size(); ++j) CHECK(sp.landmarks[j] == landmarks1[j]);
+
+  sp.observations[5].pose = 99;
+  const std::vector<SE3> before = sp.poses;
+  p = sp.View();
+  const SolverSummary bad = s.solver.Solve(&p, o);
+  CHECK(bad.status.code() == StatusCode::kInvalidArgument);
+  for (std::size_t i = 0; i < before.size(); ++i) CHECK(sp.poses[i].Matrix() == before[i].Matrix());
 }
 
 TEST_CASE("Schur step equals the dense solve with a dense pose prior and no fixed pose") {
