@@ -678,9 +678,10 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
       if (present_[c] == 0) continue;
       const double* wc = wblock_[c];
       double* scol = S_ + static_cast<Eigen::Index>(6 * (lo + c)) * n + 6 * lo;
-      for (int r = 0; r < num_runs && run_begin_[r] <= c; ++r) {
-        const int e = run_end_[r] < c ? run_end_[r] : c;
-        int b = run_begin_[r];
+      for (int r = 0; r < num_runs; ++r) {
+        if (run_end_[r] < c) continue;
+        const int e = run_end_[r];
+        int b = run_begin_[r] > c ? run_begin_[r] : c;
         for (; b + 1 <= e; b += 2) AddRank3<12>(scol + 6 * b, n, ys_ + 6 * b, ld, wc, 6);
         if (b == e) AddRank3<6>(scol + 6 * b, n, ys_ + 6 * b, ld, wc, 6);
       }
@@ -692,9 +693,9 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
     const int ba = block_[f.a], bb = block_[f.b];
     if (ba < 0 || bb < 0) continue;
     if (ba < bb) {
-      S.block<6, 6>(6 * ba, 6 * bb) += rel_cross_[k];
-    } else if (bb < ba) {
       S.block<6, 6>(6 * bb, 6 * ba) += rel_cross_[k].transpose();
+    } else if (bb < ba) {
+      S.block<6, 6>(6 * ba, 6 * bb) += rel_cross_[k];
     } else {
       S.block<6, 6>(6 * ba, 6 * ba) += rel_cross_[k] + rel_cross_[k].transpose();
     }
@@ -708,7 +709,7 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
       if (bk < 0) continue;
       for (std::uint32_t l = 0; l < pr.num_poses; ++l) {
         const int bl = block_[pr.pose_index[l]];
-        if (bl < 0 || l == k || bl < bk) continue;
+        if (bl < 0 || l == k || bl > bk) continue;
         S.block<6, 6>(6 * bk, 6 * bl) += H.block<6, 6>(Off6(k), Off6(l));
       }
     }
@@ -721,7 +722,7 @@ bool BaSolver::SolveReducedSystem(const BaProblem& p) noexcept {
     Eigen::Map<Eigen::MatrixXd> S(S_, n, n);
     Eigen::Map<Eigen::VectorXd> rhs(rhs_, n);
     // In-place Cholesky of the upper triangle: no copy, no allocation.
-    Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>, Eigen::Upper> llt(S);
+    Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>, Eigen::Lower> llt(S);
     if (llt.info() != Eigen::Success) return false;
     llt.solveInPlace(rhs);
     if (!rhs.allFinite()) return false;
