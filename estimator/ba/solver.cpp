@@ -12,11 +12,17 @@
 //   S dp = -g_p + sum_j W_j (V_j + mu D_j)^-1 g_j
 //   dl_j = (V_j + mu D_j)^-1 (-g_j - W_j^T dp)
 //
-// For landmark j seen by poses a < b < ..., the only blocks it touches are S_ab:
+// For landmark j seen by poses a < b < ..., the only blocks it touches are S_ab. With
+// Y_a = -W_aj (V_j + mu D_j)^-1 (6x3, once per landmark and pose) the lower triangle gets
 //
-//          a      b
-//   a [ Y_a W_a^T  Y_a W_b^T ]      Y_a = W_aj (V_j + mu D_j)^-1   (6x3)
-//   b [    .       Y_b W_b^T ]      upper triangle only; Cholesky reads Upper.
+//          a          b
+//   a [ Y_a W_a^T      .     ]       lower triangle only; LLT<Lower> reads only it.
+//   b [ Y_b W_a^T  Y_b W_b^T ]
+//
+// Stacking the Y_b of consecutive poses b = a, a+1, ... makes block column a one contiguous
+// run of rows, as in S's column-major storage, so the update of a block column is a rank-3
+// update of a tall column segment: AddRank3 below, 12 rows (two blocks) at a time.
+// Measurements and the alternatives tried: docs/solver_performance.md.
 #include "estimator/ba/solver.hpp"
 
 #include <Eigen/Cholesky>
@@ -30,15 +36,14 @@ namespace {
 // Eigen::Index is 32-bit on armhf: block offsets from uint32 counters go through this.
 inline Eigen::Index Off6(std::uint32_t k) { return 6 * static_cast<Eigen::Index>(k); }
 using Mat63 = Eigen::Matrix<double, 6, 3>;
-using Mat33 = Eigen::Matrix<double, 3, 3>;
-using RowJ = Eigen::Matrix<double, 3, 6>;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 inline double Clamp(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
 
 
-// Reprojection residual and Jacobians of one observation, kRows = 3 (stereo) or 2 (mono).
+// Reprojection residual of one observation, kRows = 3 (stereo) or 2 (mono) (Cost only;
+// the solver's own loops use the lane versions below).
 // Rows beyond kRows are zero so the stereo and mono paths share one 3-row storage.
 template <int kRows>
 struct Reprojection {
@@ -50,18 +55,6 @@ struct Reprojection {
     (*r)(1) = (c.fy * p_c.y() * iz + c.cy - z(1)) * inv_sigma;
     (*r)(2) = kRows == 3 ? (c.fx * (p_c.x() - c.baseline) * iz + c.cx - z(2)) * inv_sigma : 0.0;
     return true;
-  }
-  // J = d r / d p_c scaled by `scale` (= sqrt(rho') / sigma).
-  static void Jacobian(const StereoPinhole& c, const Vec3& p_c, double scale, Mat33* J) {
-    const double iz = 1.0 / p_c.z();
-    const double fxz = c.fx * iz * scale, fyz = c.fy * iz * scale;
-    (*J) << fxz, 0.0, -fxz * p_c.x() * iz,  //
-        0.0, fyz, -fyz * p_c.y() * iz,      //
-        0.0, 0.0, 0.0;
-    if (kRows == 3) {
-      (*J)(2, 0) = fxz;
-      (*J)(2, 2) = -fxz * (p_c.x() - c.baseline) * iz;
-    }
   }
 };
 
@@ -201,14 +194,16 @@ inline void ResidualLanes(const Mat3& R, const Vec3& t, const LaneInput* in, dou
 // transposes for entries 0-15 (one 4-double store per observation and 4 entries), scalar
 // stores for 16 and 17. Padding slots (kNoObservation) are not stored.
 inline void StoreTransposed(const Lanes* Wl, const std::uint32_t* obs, Eigen::Matrix<double, 6, 3>* W) {
-  const LaneMask lo = {0, 4, 2, 6}, hi = {1, 5, 3, 7}, first = {0, 1, 4, 5}, second = {2, 3, 6, 7};
+  // __builtin_shufflevector: GCC >= 12 and Clang.
   for (int e = 0; e < 16; e += 4) {
-    const Lanes t0 = __builtin_shuffle(Wl[e], Wl[e + 1], lo);
-    const Lanes t1 = __builtin_shuffle(Wl[e], Wl[e + 1], hi);
-    const Lanes t2 = __builtin_shuffle(Wl[e + 2], Wl[e + 3], lo);
-    const Lanes t3 = __builtin_shuffle(Wl[e + 2], Wl[e + 3], hi);
-    const Lanes per_obs[4] = {__builtin_shuffle(t0, t2, first), __builtin_shuffle(t1, t3, first),
-                              __builtin_shuffle(t0, t2, second), __builtin_shuffle(t1, t3, second)};
+    const Lanes t0 = __builtin_shufflevector(Wl[e], Wl[e + 1], 0, 4, 2, 6);
+    const Lanes t1 = __builtin_shufflevector(Wl[e], Wl[e + 1], 1, 5, 3, 7);
+    const Lanes t2 = __builtin_shufflevector(Wl[e + 2], Wl[e + 3], 0, 4, 2, 6);
+    const Lanes t3 = __builtin_shufflevector(Wl[e + 2], Wl[e + 3], 1, 5, 3, 7);
+    const Lanes per_obs[4] = {__builtin_shufflevector(t0, t2, 0, 1, 4, 5),
+                              __builtin_shufflevector(t1, t3, 0, 1, 4, 5),
+                              __builtin_shufflevector(t0, t2, 2, 3, 6, 7),
+                              __builtin_shufflevector(t1, t3, 2, 3, 6, 7)};
     for (int l = 0; l < 4; ++l) {
       if (obs[l] != 0xFFFFFFFFu) std::memcpy(W[obs[l]].data() + e, &per_obs[l], sizeof(Lanes));
     }
@@ -671,7 +666,7 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
         ++num_runs;
       }
     }
-    // Upper block triangle, by block column c: S(b, c) += Y_b W_c^T for the blocks b <= c
+    // Lower block triangle, by block column c: S(b, c) += Y_b W_c^T for the blocks b >= c
     // of each run, which are contiguous rows of S's column-major storage. Two blocks (12
     // rows) at a time fill whole SIMD packets (6 rows would leave a half packet).
     for (int c = 0; c < span; ++c) {
@@ -721,7 +716,7 @@ bool BaSolver::SolveReducedSystem(const BaProblem& p) noexcept {
   if (n > 0) {
     Eigen::Map<Eigen::MatrixXd> S(S_, n, n);
     Eigen::Map<Eigen::VectorXd> rhs(rhs_, n);
-    // In-place Cholesky of the upper triangle: no copy, no allocation.
+    // In-place Cholesky of the lower triangle: no copy, no allocation.
     Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>, Eigen::Lower> llt(S);
     if (llt.info() != Eigen::Success) return false;
     llt.solveInPlace(rhs);
