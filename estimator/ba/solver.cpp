@@ -12,15 +12,22 @@
 //   S dp = -g_p + sum_j W_j (V_j + mu D_j)^-1 g_j
 //   dl_j = (V_j + mu D_j)^-1 (-g_j - W_j^T dp)
 //
-// For landmark j seen by poses a < b < ..., the only blocks it touches are S_ab:
+// For landmark j seen by poses a < b < ..., the only blocks it touches are S_ab. With
+// Y_a = -W_aj (V_j + mu D_j)^-1 (6x3, once per landmark and pose) the lower triangle gets
 //
-//          a      b
-//   a [ Y_a W_a^T  Y_a W_b^T ]      Y_a = W_aj (V_j + mu D_j)^-1   (6x3)
-//   b [    .       Y_b W_b^T ]      upper triangle only; Cholesky reads Upper.
+//          a          b
+//   a [ Y_a W_a^T      .     ]       lower triangle only; LLT<Lower> reads only it.
+//   b [ Y_b W_a^T  Y_b W_b^T ]
+//
+// Stacking the Y_b of consecutive poses b = a, a+1, ... makes block column a one contiguous
+// run of rows, as in S's column-major storage, so the update of a block column is a rank-3
+// update of a tall column segment: AddRank3 below, 12 rows (two blocks) at a time.
+// Measurements and the alternatives tried: docs/solver_performance.md.
 #include "estimator/ba/solver.hpp"
 
 #include <Eigen/Cholesky>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 namespace swba {
@@ -29,15 +36,14 @@ namespace {
 // Eigen::Index is 32-bit on armhf: block offsets from uint32 counters go through this.
 inline Eigen::Index Off6(std::uint32_t k) { return 6 * static_cast<Eigen::Index>(k); }
 using Mat63 = Eigen::Matrix<double, 6, 3>;
-using Mat33 = Eigen::Matrix<double, 3, 3>;
-using RowJ = Eigen::Matrix<double, 3, 6>;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 inline double Clamp(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
 
 
-// Reprojection residual and Jacobians of one observation, kRows = 3 (stereo) or 2 (mono).
+// Reprojection residual of one observation, kRows = 3 (stereo) or 2 (mono) (Cost only;
+// the solver's own loops use the lane versions below).
 // Rows beyond kRows are zero so the stereo and mono paths share one 3-row storage.
 template <int kRows>
 struct Reprojection {
@@ -50,18 +56,171 @@ struct Reprojection {
     (*r)(2) = kRows == 3 ? (c.fx * (p_c.x() - c.baseline) * iz + c.cx - z(2)) * inv_sigma : 0.0;
     return true;
   }
-  // J = d r / d p_c scaled by `scale` (= sqrt(rho') / sigma).
-  static void Jacobian(const StereoPinhole& c, const Vec3& p_c, double scale, Mat33* J) {
-    const double iz = 1.0 / p_c.z();
-    const double fxz = c.fx * iz * scale, fyz = c.fy * iz * scale;
-    (*J) << fxz, 0.0, -fxz * p_c.x() * iz,  //
-        0.0, fyz, -fyz * p_c.y() * iz,      //
-        0.0, 0.0, 0.0;
-    if (kRows == 3) {
-      (*J)(2, 0) = fxz;
-      (*J)(2, 2) = -fxz * (p_c.x() - c.baseline) * iz;
+};
+
+
+// S(0:kRows, 0:6) += Y(0:kRows, 0:3) W(0:6, 0:3)^T for column-major S (leading dimension
+// lds), Y (ldy) and W (ldw): the rank-3 update of the Schur complement (Y = -W V^-1). Written with Eigen's
+// packet primitives so that every multiply-add is one FMA into S (an Eigen lazy product
+// would form the product and then add it: one more operation per packet), with Y held in
+// registers across the six columns. Packet, half packet and scalar tails make it portable
+// to any SIMD width (scalar on targets without double SIMD).
+template <int kRows>
+inline void AddRank3(double* s, Eigen::Index lds, const double* y, Eigen::Index ldy,
+                     const double* w, Eigen::Index ldw) {
+  namespace ei = Eigen::internal;
+  using Packet = ei::packet_traits<double>::type;
+  using Half = ei::packet_traits<double>::half;
+  constexpr int kP = static_cast<int>(sizeof(Packet) / sizeof(double));
+  constexpr int kH = static_cast<int>(sizeof(Half) / sizeof(double));
+  constexpr int kFull = kRows / kP;
+  constexpr int kHalves = kH < kP ? (kRows - kFull * kP) / kH : 0;
+  constexpr int kTail = kFull * kP + kHalves * kH;
+  Packet yf[3][kFull > 0 ? static_cast<std::size_t>(kFull) : 1u];
+  Half yh[3][kHalves > 0 ? static_cast<std::size_t>(kHalves) : 1u];
+  for (int k = 0; k < 3; ++k) {
+    for (int f = 0; f < kFull; ++f) yf[k][f] = ei::ploadu<Packet>(y + k * ldy + f * kP);
+    for (int h = 0; h < kHalves; ++h) yh[k][h] = ei::ploadu<Half>(y + k * ldy + kFull * kP + h * kH);
+  }
+  for (int col = 0; col < 6; ++col) {
+    const double w0 = w[col], w1 = w[ldw + col], w2 = w[2 * ldw + col];
+    double* sc = s + col * lds;
+    if (kFull > 0) {
+      const Packet p0 = ei::pset1<Packet>(w0), p1 = ei::pset1<Packet>(w1), p2 = ei::pset1<Packet>(w2);
+      for (int f = 0; f < kFull; ++f) {
+        Packet acc = ei::ploadu<Packet>(sc + f * kP);
+        acc = ei::pmadd(yf[0][f], p0, acc);
+        acc = ei::pmadd(yf[1][f], p1, acc);
+        acc = ei::pmadd(yf[2][f], p2, acc);
+        ei::pstoreu(sc + f * kP, acc);
+      }
+    }
+    if (kHalves > 0) {
+      const Half h0 = ei::pset1<Half>(w0), h1 = ei::pset1<Half>(w1), h2 = ei::pset1<Half>(w2);
+      for (int h = 0; h < kHalves; ++h) {
+        double* sh = sc + kFull * kP + h * kH;
+        Half acc = ei::ploadu<Half>(sh);
+        acc = ei::pmadd(yh[0][h], h0, acc);
+        acc = ei::pmadd(yh[1][h], h1, acc);
+        acc = ei::pmadd(yh[2][h], h2, acc);
+        ei::pstoreu(sh, acc);
+      }
+    }
+    for (int i = kTail; i < kRows; ++i) {
+      sc[i] = ei::pmadd(y[i], w0, ei::pmadd(y[ldy + i], w1, ei::pmadd(y[2 * ldy + i], w2, sc[i])));
     }
   }
+}
+
+// Four observations at a time, one per lane: a GCC/Clang vector of four doubles, which the
+// compiler maps onto one AVX register, two SSE/NEON registers or four scalars. (Eigen's
+// Array4d expressions in this loop were left as out-of-line assignment calls by the inliner.)
+// Passed by reference only: by value its ABI depends on whether AVX is enabled (-Wpsabi).
+typedef double Lanes __attribute__((vector_size(32)));
+typedef long long LaneMask __attribute__((vector_size(32)));
+
+inline void SqrtLanes(const Lanes& x, Lanes* out) {
+#if defined(__AVX__)
+  *out = __builtin_ia32_sqrtpd256(x);
+#else
+  for (int l = 0; l < 4; ++l) (*out)[l] = std::sqrt(x[l]);
+#endif
+}
+
+// rho and rho' of RobustLoss::Evaluate on lanes (Huber and none in SIMD; Cauchy per lane).
+inline void LossLanes(const RobustLoss& loss, const Lanes& s, Lanes* rho, Lanes* w) {
+  switch (loss.type) {
+    case LossType::kNone:
+      *rho = s;
+      *w = s * 0.0 + 1.0;
+      return;
+    case LossType::kHuber: {
+      const double d = loss.scale, d2 = d * d;
+      Lanes r;
+      SqrtLanes(s, &r);
+      const LaneMask inlier = s <= d2;
+      *rho = inlier ? s : 2.0 * d * r - d2;
+      *w = inlier ? s * 0.0 + 1.0 : d / r;
+      return;
+    }
+    case LossType::kCauchy:
+      break;
+  }
+  for (int l = 0; l < 4; ++l) {
+    double wl = 1.0;
+    (*rho)[l] = loss.Evaluate(s[l], &wl);
+    (*w)[l] = wl;
+  }
+}
+
+// One observation's inputs to a lane (all zero: padding or inactive).
+struct LaneInput {
+  double X0 = 0.0, X1 = 0.0, X2 = 0.0, z0 = 0.0, z1 = 0.0, z2 = 0.0, stereo = 0.0, valid = 0.0;
+};
+
+// Camera-frame point and whitened residual of kLanes observations of one pose.
+struct LaneResidual {
+  Lanes px, py, pz, iz, x, y, xr, r0, r1, r2, sq, stereo, active;
+  LaneMask valid;  // active and in front of the camera (NaN depth: not valid)
+};
+inline void ResidualLanes(const Mat3& R, const Vec3& t, const LaneInput* in, double fx, double fy,
+                          double cx, double cy, double baseline, double inv_sigma,
+                          LaneResidual* o) {
+  const Lanes X0 = {in[0].X0, in[1].X0, in[2].X0, in[3].X0};
+  const Lanes X1 = {in[0].X1, in[1].X1, in[2].X1, in[3].X1};
+  const Lanes X2 = {in[0].X2, in[1].X2, in[2].X2, in[3].X2};
+  const Lanes z0 = {in[0].z0, in[1].z0, in[2].z0, in[3].z0};
+  const Lanes z1 = {in[0].z1, in[1].z1, in[2].z1, in[3].z1};
+  const Lanes z2 = {in[0].z2, in[1].z2, in[2].z2, in[3].z2};
+  o->stereo = Lanes{in[0].stereo, in[1].stereo, in[2].stereo, in[3].stereo};
+  o->active = Lanes{in[0].valid, in[1].valid, in[2].valid, in[3].valid};
+  o->px = R(0, 0) * X0 + R(0, 1) * X1 + R(0, 2) * X2 + t(0);
+  o->py = R(1, 0) * X0 + R(1, 1) * X1 + R(1, 2) * X2 + t(1);
+  const Lanes pz_raw = R(2, 0) * X0 + R(2, 1) * X1 + R(2, 2) * X2 + t(2);
+  // Behind the camera (or NaN): not valid, like an inactive observation.
+  o->valid = (pz_raw > StereoPinhole::kMinDepth) & (o->active > 0.0);
+  o->pz = o->valid ? pz_raw : 1.0;
+  o->iz = 1.0 / o->pz;
+  o->x = o->px * o->iz;
+  o->y = o->py * o->iz;
+  o->xr = (o->px - baseline) * o->iz;
+  o->r0 = (fx * o->x + cx - z0) * inv_sigma;
+  o->r1 = (fy * o->y + cy - z1) * inv_sigma;
+  o->r2 = o->stereo * ((fx * o->xr + cx - z2) * inv_sigma);
+  o->sq = o->r0 * o->r0 + o->r1 * o->r1 + o->r2 * o->r2;
+}
+
+// W of kLanes observations, entry-major (Wl[e][lane]), stored per observation: 4x4
+// transposes for entries 0-15 (one 4-double store per observation and 4 entries), scalar
+// stores for 16 and 17. Padding slots (kNoObservation) are not stored.
+inline void StoreTransposed(const Lanes* Wl, const std::uint32_t* obs, Eigen::Matrix<double, 6, 3>* W) {
+  // __builtin_shufflevector: GCC >= 12 and Clang.
+  for (int e = 0; e < 16; e += 4) {
+    const Lanes t0 = __builtin_shufflevector(Wl[e], Wl[e + 1], 0, 4, 2, 6);
+    const Lanes t1 = __builtin_shufflevector(Wl[e], Wl[e + 1], 1, 5, 3, 7);
+    const Lanes t2 = __builtin_shufflevector(Wl[e + 2], Wl[e + 3], 0, 4, 2, 6);
+    const Lanes t3 = __builtin_shufflevector(Wl[e + 2], Wl[e + 3], 1, 5, 3, 7);
+    const Lanes per_obs[4] = {__builtin_shufflevector(t0, t2, 0, 1, 4, 5),
+                              __builtin_shufflevector(t1, t3, 0, 1, 4, 5),
+                              __builtin_shufflevector(t0, t2, 2, 3, 6, 7),
+                              __builtin_shufflevector(t1, t3, 2, 3, 6, 7)};
+    for (int l = 0; l < 4; ++l) {
+      if (obs[l] != 0xFFFFFFFFu) std::memcpy(W[obs[l]].data() + e, &per_obs[l], sizeof(Lanes));
+    }
+  }
+  for (int l = 0; l < 4; ++l) {
+    if (obs[l] == 0xFFFFFFFFu) continue;
+    W[obs[l]](4, 2) = Wl[16][l];
+    W[obs[l]](5, 2) = Wl[17][l];
+  }
+}
+
+// Per-lane sums of one pose's U (upper triangle without U01 = 0: 5 of the top-left block,
+// 9 of the top-right, 6 of the bottom-right) and g_p (6) while its observations are
+// linearized.
+struct PoseLanes {
+  static constexpr int kSums = 26;
+  Lanes u[kSums] = {};
 };
 
 }  // namespace
@@ -81,6 +240,11 @@ const char* TerminationName(Termination t) noexcept {
 Status BaSolver::Init(const SolverCapacity& cap, Arena* arena) noexcept {
   cap_ = cap;
   const std::size_t np = cap.max_poses, nl = cap.max_landmarks, no = cap.max_observations;
+  const std::size_t slots = no + (kLanes - 1) * np;
+  slot_begin_ = arena->Allocate<std::uint32_t>(np + 1);
+  slot_obs_ = arena->Allocate<std::uint32_t>(slots);
+  slot_landmark_ = arena->Allocate<std::uint32_t>(slots);
+  slot_fill_ = arena->Allocate<std::uint32_t>(np);
   W_ = arena->Allocate<Mat63>(no);
   obs_used_ = arena->Allocate<std::uint8_t>(no);
   V_ = arena->Allocate<Mat3>(nl);
@@ -98,6 +262,12 @@ Status BaSolver::Init(const SolverCapacity& cap, Arena* arena) noexcept {
   rel_cross_ = arena->Allocate<Mat6>(cap.max_relative);
   S_ = arena->Allocate<double>(36 * np * np);
   rhs_ = arena->Allocate<double>(6 * np);
+  ys_ = arena->Allocate<double>(18 * np);
+  wblock_ = arena->Allocate<const double*>(np);
+  wsum_ = arena->Allocate<Mat63>(np);
+  present_ = arena->Allocate<std::uint8_t>(np);
+  run_begin_ = arena->Allocate<std::int32_t>(np);
+  run_end_ = arena->Allocate<std::int32_t>(np);
   SWBA_RETURN_IF_ERROR(arena->Check("BaSolver"));
   initialized_ = true;
   return Status::Ok();
@@ -128,6 +298,51 @@ bool BaSolver::CostOf(const BaProblem& p, const SE3* poses, const Vec3* landmark
     }
     cost += 0.5 * p.loss.Evaluate(r.squaredNorm());
   }
+  cost += PoseFactorCost(p, poses);
+  *cost_out = cost;
+  return std::isfinite(cost);
+}
+
+bool BaSolver::CandidateCost(const BaProblem& p, const SE3* poses, const Vec3* landmarks,
+                             double* cost_out) noexcept {
+  // As CostOf with the mask obs_used_, pose by pose on lanes (the slots of OrderByPose).
+  const double inv_sigma = 1.0 / p.sigma_px;
+  const double fx = p.camera.fx, fy = p.camera.fy, cx = p.camera.cx, cy = p.camera.cy;
+  const double baseline = p.camera.baseline;
+  double cost = 0.0;
+  for (std::uint32_t i = 0; i < p.num_poses; ++i) {
+    const Mat3 R = poses[i].rotation().Matrix();
+    const Vec3& t = poses[i].translation();
+    for (std::uint32_t s0 = slot_begin_[i]; s0 < slot_begin_[i + 1]; s0 += kLanes) {
+      LaneInput in[kLanes];
+      for (std::uint32_t l = 0; l < kLanes; ++l) {
+        const std::uint32_t a = slot_obs_[s0 + l];
+        if (a == kNoObservation || obs_used_[a] == 0) continue;  // zero input
+        const BaObservation& o = p.observations[a];
+        const Vec3& X = landmarks[slot_landmark_[s0 + l]];
+        in[l] = LaneInput{X(0), X(1), X(2), o.z(0), o.z(1), o.z(2), o.stereo ? 1.0 : 0.0, 1.0};
+      }
+      LaneResidual res;
+      ResidualLanes(R, t, in, fx, fy, cx, cy, baseline, inv_sigma, &res);
+      // A used observation behind its camera makes the candidate invalid.
+      const LaneMask behind = (res.active > 0.0) & ~res.valid;
+      if ((behind[0] | behind[1] | behind[2] | behind[3]) != 0) return false;
+      Lanes rho, w;
+      LossLanes(p.loss, res.sq, &rho, &w);
+      rho = res.valid ? rho : 0.0;
+      cost += 0.5 * rho[0];
+      cost += 0.5 * rho[1];
+      cost += 0.5 * rho[2];
+      cost += 0.5 * rho[3];
+    }
+  }
+  cost += PoseFactorCost(p, poses);
+  *cost_out = cost;
+  return std::isfinite(cost);
+}
+
+double BaSolver::PoseFactorCost(const BaProblem& p, const SE3* poses) const noexcept {
+  double cost = 0.0;
   for (std::uint32_t k = 0; k < p.num_relative; ++k) {
     const RelativePoseFactor& f = p.relative[k];
     if (!f.active) continue;
@@ -149,8 +364,7 @@ bool BaSolver::CostOf(const BaProblem& p, const SE3* poses, const Vec3* landmark
     }
     cost += 0.5 * quad + lin;
   }
-  *cost_out = cost;
-  return std::isfinite(cost);
+  return cost;
 }
 
 bool BaSolver::Cost(const BaProblem& p, double* cost) noexcept {
@@ -163,6 +377,11 @@ bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
     U_[i].setZero();
     g_p_[i].setZero();
   }
+  for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
+    V_[j].setZero();
+    g_l_[j].setZero();
+  }
+  for (std::uint32_t a = 0; a < p.num_observations; ++a) obs_used_[a] = 0;
   const double inv_sigma = 1.0 / p.sigma_px;
   double cost = 0.0;
   // Per observation the Jacobians factor through the camera-frame point p_c:
@@ -171,61 +390,155 @@ bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
   // With M = J_pc^T J_pc (3x3) and j = J_pc^T r every block is a small product:
   //   V += R^T M R,  g_l += R^T j,  W = F^T E = [M R; hat(p_c) M R],
   //   U += [M, -M hat(p_c); hat(p_c) M, -hat(p_c) M hat(p_c)],  g_p += [j; p_c x j].
-  // This is ~170 multiply-adds per observation instead of ~300 for the dense products.
-  for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
-    Mat3 V = Mat3::Zero();
-    Vec3 g = Vec3::Zero();
-    const Vec3 X = p.landmarks[j];
-    for (std::uint32_t a = p.landmark_begin[j]; a < p.landmark_begin[j + 1]; ++a) {
-      const BaObservation& o = p.observations[a];
-      obs_used_[a] = 0;
-      if (!o.active) continue;
-      const Mat3& R = R_[o.pose];
-      const Vec3 p_c = R * X + p.poses[o.pose].translation();
-      if (!(p_c.z() > StereoPinhole::kMinDepth)) continue;
-      const double iz = 1.0 / p_c.z();
-      const double x = p_c.x() * iz, y = p_c.y() * iz;
-      Vec3 r;
-      r(0) = (p.camera.fx * x + p.camera.cx - o.z(0)) * inv_sigma;
-      r(1) = (p.camera.fy * y + p.camera.cy - o.z(1)) * inv_sigma;
-      const double xr = (p_c.x() - p.camera.baseline) * iz;
-      r(2) = o.stereo ? (p.camera.fx * xr + p.camera.cx - o.z(2)) * inv_sigma : 0.0;
-      double w = 1.0;
-      cost += 0.5 * p.loss.Evaluate(r.squaredNorm(), &w);
-      const double sw = std::sqrt(w);
-      const Vec3 rw = sw * r;
-      const double scale = sw * inv_sigma;
-      const double ja = scale * p.camera.fx * iz, jc = scale * p.camera.fy * iz;
-      const double b0 = -ja * x, b1 = -jc * y, b2 = o.stereo ? -ja * xr : 0.0;
-      const double ja2 = o.stereo ? ja : 0.0;  // J(2,0); zero for mono
-      Mat3 M;
-      M(0, 0) = ja * ja + ja2 * ja2;
-      M(0, 1) = M(1, 0) = 0.0;
-      M(0, 2) = M(2, 0) = ja * b0 + ja2 * b2;
-      M(1, 1) = jc * jc;
-      M(1, 2) = M(2, 1) = jc * b1;
-      M(2, 2) = b0 * b0 + b1 * b1 + b2 * b2;
-      const Vec3 jr(ja * rw(0) + ja2 * rw(2), jc * rw(1), b0 * rw(0) + b1 * rw(1) + b2 * rw(2));
-      const Mat3 B = M * R;
-      V.noalias() += R.transpose() * B;
-      g.noalias() += R.transpose() * jr;
-      if (p.pose_fixed[o.pose] == 0) {
-        const Mat3 P = Hat(p_c);
-        const Mat3 N = P * M;  // hat(p_c) M
-        Mat6& U = U_[o.pose];
-        U.topLeftCorner<3, 3>() += M;
-        U.bottomLeftCorner<3, 3>() += N;
-        U.topRightCorner<3, 3>() += N.transpose();
-        U.bottomRightCorner<3, 3>().noalias() += P * N.transpose();
-        g_p_[o.pose].head<3>() += jr;
-        g_p_[o.pose].tail<3>() += p_c.cross(jr);
-        W_[a].topRows<3>() = B;
-        W_[a].bottomRows<3>().noalias() = P * B;
+  // The observations are taken pose by pose, kLanes at a time, one per SIMD lane: R and t
+  // are shared by the lanes, U and g_p are summed per lane and reduced once per pose, only
+  // the landmark terms V, g_l are scattered. Padding and skipped observations have weight 0.
+  const double fx = p.camera.fx, fy = p.camera.fy, cx = p.camera.cx, cy = p.camera.cy;
+  const double baseline = p.camera.baseline;
+  for (std::uint32_t i = 0; i < p.num_poses; ++i) {
+    const Mat3& R = R_[i];
+    const Vec3& t = p.poses[i].translation();
+    const bool free_pose = p.pose_fixed[i] == 0;
+    PoseLanes acc;
+    for (std::uint32_t s0 = slot_begin_[i]; s0 < slot_begin_[i + 1]; s0 += kLanes) {
+      LaneInput in[kLanes];
+      for (std::uint32_t l = 0; l < kLanes; ++l) {
+        const std::uint32_t a = slot_obs_[s0 + l];
+        if (a == kNoObservation || !p.observations[a].active) continue;  // zero input
+        const BaObservation& o = p.observations[a];
+        const Vec3& X = p.landmarks[slot_landmark_[s0 + l]];
+        in[l] = LaneInput{X(0), X(1), X(2), o.z(0), o.z(1), o.z(2), o.stereo ? 1.0 : 0.0, 1.0};
       }
-      obs_used_[a] = 1;
+      LaneResidual res;
+      ResidualLanes(R, t, in, fx, fy, cx, cy, baseline, inv_sigma, &res);
+      const LaneMask valid = res.valid;
+      const Lanes &px = res.px, &py = res.py, &pz = res.pz, &iz = res.iz;
+      const Lanes &x = res.x, &y = res.y, &xr = res.xr, &stereo = res.stereo;
+      const Lanes &r0 = res.r0, &r1 = res.r1, &r2 = res.r2;
+      Lanes rho, w;
+      LossLanes(p.loss, res.sq, &rho, &w);
+      rho = valid ? rho : 0.0;
+      w = valid ? w : 0.0;
+      cost += 0.5 * rho[0];
+      cost += 0.5 * rho[1];
+      cost += 0.5 * rho[2];
+      cost += 0.5 * rho[3];
+      Lanes sw;
+      SqrtLanes(w, &sw);
+      const Lanes rw0 = sw * r0, rw1 = sw * r1, rw2 = sw * r2;
+      const Lanes scale = sw * inv_sigma;
+      const Lanes ja = (scale * fx) * iz, jc = (scale * fy) * iz;
+      const Lanes ja2 = stereo * ja;  // J(2,0); zero for mono
+      const Lanes b0 = -ja * x, b1 = -jc * y, b2 = -ja2 * xr;
+      // M = J^T J (M01 = 0) and j = J^T r_w.
+      const Lanes m00 = ja * ja + ja2 * ja2, m02 = ja * b0 + ja2 * b2, m11 = jc * jc;
+      const Lanes m12 = jc * b1, m22 = b0 * b0 + b1 * b1 + b2 * b2;
+      const Lanes j0 = ja * rw0 + ja2 * rw2, j1 = jc * rw1, j2 = b0 * rw0 + b1 * rw1 + b2 * rw2;
+      // B = M R, column c in B[c][0..2].
+      Lanes B[3][3];
+      for (int c = 0; c < 3; ++c) {
+        B[c][0] = m00 * R(0, c) + m02 * R(2, c);
+        B[c][1] = m11 * R(1, c) + m12 * R(2, c);
+        B[c][2] = m02 * R(0, c) + m12 * R(1, c) + m22 * R(2, c);
+      }
+      // Landmark terms V += R^T B (symmetric), g_l += R^T j, scattered per lane.
+      Lanes h[9];
+      h[0] = R(0, 0) * B[0][0] + R(1, 0) * B[0][1] + R(2, 0) * B[0][2];
+      h[1] = R(0, 0) * B[1][0] + R(1, 0) * B[1][1] + R(2, 0) * B[1][2];
+      h[2] = R(0, 0) * B[2][0] + R(1, 0) * B[2][1] + R(2, 0) * B[2][2];
+      h[3] = R(0, 1) * B[1][0] + R(1, 1) * B[1][1] + R(2, 1) * B[1][2];
+      h[4] = R(0, 1) * B[2][0] + R(1, 1) * B[2][1] + R(2, 1) * B[2][2];
+      h[5] = R(0, 2) * B[2][0] + R(1, 2) * B[2][1] + R(2, 2) * B[2][2];
+      h[6] = R(0, 0) * j0 + R(1, 0) * j1 + R(2, 0) * j2;
+      h[7] = R(0, 1) * j0 + R(1, 1) * j1 + R(2, 1) * j2;
+      h[8] = R(0, 2) * j0 + R(1, 2) * j1 + R(2, 2) * j2;
+      for (std::uint32_t l = 0; l < kLanes; ++l) {
+        const std::uint32_t a = slot_obs_[s0 + l];
+        if (a == kNoObservation) continue;
+        obs_used_[a] = valid[l] != 0 ? 1 : 0;
+        if (obs_used_[a] == 0) continue;
+        const std::uint32_t j = slot_landmark_[s0 + l];
+        Mat3& V = V_[j];
+        V(0, 0) += h[0][l];
+        V(0, 1) += h[1][l];
+        V(0, 2) += h[2][l];
+        V(1, 1) += h[3][l];
+        V(1, 2) += h[4][l];
+        V(2, 2) += h[5][l];
+        g_l_[j](0) += h[6][l];
+        g_l_[j](1) += h[7][l];
+        g_l_[j](2) += h[8][l];
+      }
+      if (!free_pose) continue;
+      // W = [B; p_c x B] column by column, stored per observation (column-major 6x3).
+      Lanes Wl[18];
+      for (int c = 0; c < 3; ++c) {
+        Wl[6 * c + 0] = B[c][0];
+        Wl[6 * c + 1] = B[c][1];
+        Wl[6 * c + 2] = B[c][2];
+        Wl[6 * c + 3] = py * B[c][2] - pz * B[c][1];
+        Wl[6 * c + 4] = pz * B[c][0] - px * B[c][2];
+        Wl[6 * c + 5] = px * B[c][1] - py * B[c][0];
+      }
+      StoreTransposed(Wl, slot_obs_ + s0, W_);
+      // K = M hat(p_c)^T: column c is M (e_c x p_c), with
+      //   e_0 x p = (0, -pz, py), e_1 x p = (pz, 0, -px), e_2 x p = (-py, px, 0).
+      const Lanes k00 = m02 * py, k10 = m12 * py - m11 * pz, k20 = m22 * py - m12 * pz;
+      const Lanes k01 = m00 * pz - m02 * px, k11 = -m12 * px, k21 = m02 * pz - m22 * px;
+      const Lanes k02 = -m00 * py, k12 = m11 * px, k22 = m12 * px - m02 * py;
+      acc.u[0] += m00;
+      acc.u[1] += m02;
+      acc.u[2] += m11;
+      acc.u[3] += m12;
+      acc.u[4] += m22;
+      acc.u[5] += k00;
+      acc.u[6] += k10;
+      acc.u[7] += k20;
+      acc.u[8] += k01;
+      acc.u[9] += k11;
+      acc.u[10] += k21;
+      acc.u[11] += k02;
+      acc.u[12] += k12;
+      acc.u[13] += k22;
+      // hat(p_c) K, upper triangle: (p x K(:, c))_r.
+      acc.u[14] += py * k20 - pz * k10;
+      acc.u[15] += py * k21 - pz * k11;
+      acc.u[16] += pz * k01 - px * k21;
+      acc.u[17] += py * k22 - pz * k12;
+      acc.u[18] += pz * k02 - px * k22;
+      acc.u[19] += px * k12 - py * k02;
+      acc.u[20] += j0;
+      acc.u[21] += j1;
+      acc.u[22] += j2;
+      acc.u[23] += py * j2 - pz * j1;
+      acc.u[24] += pz * j0 - px * j2;
+      acc.u[25] += px * j1 - py * j0;
     }
-    V_[j] = V;
-    g_l_[j] = g;
+    if (!free_pose) continue;
+    double u[PoseLanes::kSums];
+    for (int k = 0; k < PoseLanes::kSums; ++k) u[k] = (acc.u[k][0] + acc.u[k][1]) + (acc.u[k][2] + acc.u[k][3]);
+    Mat6& U = U_[i];
+    U(0, 0) = u[0];
+    U(0, 2) = u[1];
+    U(1, 1) = u[2];
+    U(1, 2) = u[3];
+    U(2, 2) = u[4];
+    for (int c = 0; c < 3; ++c)
+      for (int r = 0; r < 3; ++r) U(r, 3 + c) = u[5 + 3 * c + r];
+    U(3, 3) = u[14];
+    U(3, 4) = u[15];
+    U(4, 4) = u[16];
+    U(3, 5) = u[17];
+    U(4, 5) = u[18];
+    U(5, 5) = u[19];
+    U.triangularView<Eigen::StrictlyLower>() = U.transpose();
+    for (int r = 0; r < 6; ++r) g_p_[i](r) = u[20 + r];
+  }
+  for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
+    Mat3& V = V_[j];
+    V(1, 0) = V(0, 1);
+    V(2, 0) = V(0, 2);
+    V(2, 1) = V(1, 2);
   }
   for (std::uint32_t k = 0; k < p.num_relative; ++k) {
     const RelativePoseFactor& f = p.relative[k];
@@ -292,7 +605,15 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
     lm_ok_[j] = 0;
     dl_[j].setZero();
     bool any = false;
-    for (std::uint32_t a = begin; a < end; ++a) any = any || obs_used_[a] != 0;
+    int lo = n_blocks_, hi = -1;
+    for (std::uint32_t a = begin; a < end; ++a) {
+      if (obs_used_[a] == 0) continue;
+      any = true;
+      const int b = block_[p.observations[a].pose];
+      if (b < 0) continue;
+      lo = b < lo ? b : lo;
+      hi = b > hi ? b : hi;
+    }
     if (!any) continue;
     Mat3 Vd = V_[j];
     for (int d = 0; d < 3; ++d) Vd(d, d) += mu * Clamp(V_[j](d, d), 1e-6, 1e32);
@@ -301,28 +622,63 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
     const Mat3 Vinv = Vd.inverse();
     V_inv_[j] = Vinv;
     lm_ok_[j] = 1;
+    if (hi < 0) continue;  // seen by fixed poses only
+    // Per pose block b of the landmark's span [lo, hi]: its W (a pose seeing the point twice
+    // sums its W, since sum_ab W_a V^-1 W_b^T over observation pairs equals the same sum over
+    // blocks of the per-block sums) and Y_b = -W_b V^-1, stacked (ld x 3, column-major) so
+    // that the rows of consecutive blocks are contiguous like those of S. Blocks of the span
+    // that do not see the point are never read.
+    const int span = hi - lo + 1;
+    const Eigen::Index ld = 6 * span;
+    for (int b = 0; b < span; ++b) present_[b] = 0;
     for (std::uint32_t a = begin; a < end; ++a) {
       if (obs_used_[a] == 0) continue;
-      const int ba = block_[p.observations[a].pose];
-      if (ba < 0) continue;
-      const Mat63 Y = W_[a] * Vinv;
-      rhs.segment<6>(6 * ba).noalias() += Y * g_l_[j];
-      S.block<6, 6>(6 * ba, 6 * ba).noalias() -= Y * W_[a].transpose();
-      for (std::uint32_t c = a + 1; c < end; ++c) {
-        if (obs_used_[c] == 0) continue;
-        const int bc = block_[p.observations[c].pose];
-        if (bc < 0) continue;
-        if (bc > ba) {
-          S.block<6, 6>(6 * ba, 6 * bc).noalias() -= Y * W_[c].transpose();
-        } else {
-          // Two observations of one landmark by one pose (or out of order): symmetric sum.
-          const Mat6 B = Y * W_[c].transpose();
-          if (bc == ba) {
-            S.block<6, 6>(6 * ba, 6 * ba) -= B + B.transpose();
-          } else {
-            S.block<6, 6>(6 * bc, 6 * ba) -= B.transpose();
-          }
-        }
+      const int b = block_[p.observations[a].pose] - lo;
+      if (b < 0) continue;
+      if (present_[b] == 0) {
+        present_[b] = 1;
+        wblock_[b] = W_[a].data();
+      } else {  // a second observation from this pose
+        Mat63& sum = wsum_[b];
+        if (wblock_[b] != sum.data()) sum = Eigen::Map<const Mat63>(wblock_[b]);
+        sum += W_[a];
+        wblock_[b] = sum.data();
+      }
+    }
+    const Vec3 gl = g_l_[j];
+    const Mat3 minus_Vinv = -Vinv;
+    for (int b = 0; b < span; ++b) {
+      if (present_[b] == 0) continue;
+      Eigen::Map<const Mat63> Wb(wblock_[b]);
+      Eigen::Map<Mat63, 0, Eigen::OuterStride<>> Yb(ys_ + 6 * b, Eigen::OuterStride<>(ld));
+      Yb.noalias() = Wb * minus_Vinv;
+      rhs.segment<6>(6 * (lo + b)).noalias() -= Yb * gl;
+    }
+    // Runs of consecutive present blocks: no update covers a pose that does not see it.
+    int num_runs = 0;
+    for (int b = 0; b < span; ++b) {
+      if (present_[b] == 0) continue;
+      if (num_runs > 0 && run_end_[num_runs - 1] == b - 1) {
+        run_end_[num_runs - 1] = b;
+      } else {
+        run_begin_[num_runs] = b;
+        run_end_[num_runs] = b;
+        ++num_runs;
+      }
+    }
+    // Lower block triangle, by block column c: S(b, c) += Y_b W_c^T for the blocks b >= c
+    // of each run, which are contiguous rows of S's column-major storage. Two blocks (12
+    // rows) at a time fill whole SIMD packets (6 rows would leave a half packet).
+    for (int c = 0; c < span; ++c) {
+      if (present_[c] == 0) continue;
+      const double* wc = wblock_[c];
+      double* scol = S_ + static_cast<Eigen::Index>(6 * (lo + c)) * n + 6 * lo;
+      for (int r = 0; r < num_runs; ++r) {
+        if (run_end_[r] < c) continue;
+        const int e = run_end_[r];
+        int b = run_begin_[r] > c ? run_begin_[r] : c;
+        for (; b + 1 <= e; b += 2) AddRank3<12>(scol + 6 * b, n, ys_ + 6 * b, ld, wc, 6);
+        if (b == e) AddRank3<6>(scol + 6 * b, n, ys_ + 6 * b, ld, wc, 6);
       }
     }
   }
@@ -332,9 +688,9 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
     const int ba = block_[f.a], bb = block_[f.b];
     if (ba < 0 || bb < 0) continue;
     if (ba < bb) {
-      S.block<6, 6>(6 * ba, 6 * bb) += rel_cross_[k];
-    } else if (bb < ba) {
       S.block<6, 6>(6 * bb, 6 * ba) += rel_cross_[k].transpose();
+    } else if (bb < ba) {
+      S.block<6, 6>(6 * ba, 6 * bb) += rel_cross_[k];
     } else {
       S.block<6, 6>(6 * ba, 6 * ba) += rel_cross_[k] + rel_cross_[k].transpose();
     }
@@ -348,7 +704,7 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
       if (bk < 0) continue;
       for (std::uint32_t l = 0; l < pr.num_poses; ++l) {
         const int bl = block_[pr.pose_index[l]];
-        if (bl < 0 || l == k || bl < bk) continue;
+        if (bl < 0 || l == k || bl > bk) continue;
         S.block<6, 6>(6 * bk, 6 * bl) += H.block<6, 6>(Off6(k), Off6(l));
       }
     }
@@ -360,8 +716,8 @@ bool BaSolver::SolveReducedSystem(const BaProblem& p) noexcept {
   if (n > 0) {
     Eigen::Map<Eigen::MatrixXd> S(S_, n, n);
     Eigen::Map<Eigen::VectorXd> rhs(rhs_, n);
-    // In-place Cholesky of the upper triangle: no copy, no allocation.
-    Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>, Eigen::Upper> llt(S);
+    // In-place Cholesky of the lower triangle: no copy, no allocation.
+    Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>, Eigen::Lower> llt(S);
     if (llt.info() != Eigen::Success) return false;
     llt.solveInPlace(rhs);
     if (!rhs.allFinite()) return false;
@@ -449,8 +805,37 @@ Status BaSolver::AssignBlocks(const BaProblem& p) noexcept {
   return Status::Ok();
 }
 
+Status BaSolver::OrderByPose(const BaProblem& p) noexcept {
+  // Counting sort of the observations by pose (stable: within a pose, observation order).
+  for (std::uint32_t i = 0; i <= p.num_poses; ++i) slot_begin_[i] = 0;
+  for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
+    if (p.landmark_begin[j] > p.landmark_begin[j + 1] || p.landmark_begin[j + 1] > p.num_observations) {
+      return Status(StatusCode::kInvalidArgument, "landmark_begin is not a partition of the observations");
+    }
+  }
+  for (std::uint32_t a = 0; a < p.num_observations; ++a) {
+    const std::uint32_t pose = p.observations[a].pose;
+    if (pose >= p.num_poses) return Status(StatusCode::kInvalidArgument, "observation of a pose out of range");
+    ++slot_begin_[pose + 1];
+  }
+  for (std::uint32_t i = 0; i < p.num_poses; ++i) {
+    const std::uint32_t padded = (slot_begin_[i + 1] + kLanes - 1) / kLanes * kLanes;
+    slot_begin_[i + 1] = slot_begin_[i] + padded;
+  }
+  for (std::uint32_t s = 0; s < slot_begin_[p.num_poses]; ++s) slot_obs_[s] = kNoObservation;
+  for (std::uint32_t i = 0; i < p.num_poses; ++i) slot_fill_[i] = slot_begin_[i];
+  for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
+    for (std::uint32_t a = p.landmark_begin[j]; a < p.landmark_begin[j + 1]; ++a) {
+      const std::uint32_t s = slot_fill_[p.observations[a].pose]++;
+      slot_obs_[s] = a;
+      slot_landmark_[s] = j;
+    }
+  }
+  return Status::Ok();
+}
+
 bool BaSolver::ComputeStep(BaProblem* problem, double mu) noexcept {
-  if (!AssignBlocks(*problem).ok()) return false;
+  if (!AssignBlocks(*problem).ok() || !OrderByPose(*problem).ok()) return false;
   double cost = 0.0;
   if (!Linearize(*problem, &cost)) return false;
   BuildReducedSystem(*problem, mu);
@@ -461,6 +846,7 @@ SolverSummary BaSolver::Solve(BaProblem* problem, const SolverOptions& o) noexce
   SolverSummary sum;
   BaProblem& p = *problem;
   sum.status = AssignBlocks(p);
+  if (sum.status.ok()) sum.status = OrderByPose(p);
   if (!sum.status.ok()) {
     sum.termination = Termination::kNumericalFailure;
     return sum;
@@ -512,7 +898,7 @@ SolverSummary BaSolver::Solve(BaProblem* problem, const SolverOptions& o) noexce
     }
     for (std::uint32_t j = 0; j < p.num_landmarks; ++j) cand_landmarks_[j] = p.landmarks[j] + dl_[j];
     double new_cost = kInf;
-    const bool valid = CostOf(p, cand_poses_, cand_landmarks_, obs_used_, &new_cost);
+    const bool valid = CandidateCost(p, cand_poses_, cand_landmarks_, &new_cost);
     const double predicted = ModelDecrease(p, mu);
     const double actual = cost - new_cost;
     const double rho = predicted > 0.0 ? actual / predicted : -1.0;

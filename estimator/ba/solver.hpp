@@ -91,6 +91,10 @@ class BaSolver {
   // (use == null) a point behind its camera is skipped, with one it makes the state invalid.
   bool CostOf(const BaProblem& p, const SE3* poses, const Vec3* landmarks,
               const std::uint8_t* use, double* cost) noexcept;
+  // CostOf with use = obs_used_, vectorized over the slots of OrderByPose (Solve only).
+  bool CandidateCost(const BaProblem& p, const SE3* poses, const Vec3* landmarks,
+                     double* cost) noexcept;
+  double PoseFactorCost(const BaProblem& p, const SE3* poses) const noexcept;
   bool Linearize(const BaProblem& p, double* cost) noexcept;
   void BuildReducedSystem(const BaProblem& p, double mu) noexcept;
   bool SolveReducedSystem(const BaProblem& p) noexcept;
@@ -98,6 +102,7 @@ class BaSolver {
   bool StepSmall(const BaProblem& p, double tol) const noexcept;
   double GradientMaxNorm(const BaProblem& p) const noexcept;
   Status AssignBlocks(const BaProblem& p) noexcept;
+  Status OrderByPose(const BaProblem& p) noexcept;
   bool DeadlinePassed(const SolverOptions& o) const noexcept {
     return o.now != nullptr && o.now(o.now_ctx) >= o.deadline_ns;
   }
@@ -105,6 +110,14 @@ class BaSolver {
   SolverCapacity cap_;
   bool initialized_ = false;
 
+  // Observations are linearized pose by pose, kLanes at a time (one per SIMD lane). Slots
+  // order them by pose, each pose's run padded to a multiple of kLanes with kNoObservation.
+  static constexpr std::uint32_t kLanes = 4;
+  static constexpr std::uint32_t kNoObservation = 0xFFFFFFFFu;
+  std::uint32_t* slot_begin_ = nullptr;     // per pose, + 1: its first slot
+  std::uint32_t* slot_obs_ = nullptr;       // per slot: observation index or kNoObservation
+  std::uint32_t* slot_landmark_ = nullptr;  // per slot: landmark (from landmark_begin)
+  std::uint32_t* slot_fill_ = nullptr;      // per pose: next slot to fill (OrderByPose)
   // Per observation: W = F^T E (6x3), where F, E are the weighted 3x6 / 3x3 Jacobians.
   Eigen::Matrix<double, 6, 3>* W_ = nullptr;
   std::uint8_t* obs_used_ = nullptr;  // linearized this iteration
@@ -127,6 +140,16 @@ class BaSolver {
   // Reduced camera system S dx = rhs, dense, up to (6 max_poses)^2.
   double* S_ = nullptr;
   double* rhs_ = nullptr;
+  // Per landmark, reused: -W V^-1 per pose block, stacked over the landmark's span of blocks
+  // (6 max_poses x 3, column-major); the W of each block (pointer into W_, or the sum in
+  // wsum_ when a pose sees the point twice); which blocks of the span see it, and the runs
+  // of consecutive such blocks.
+  double* ys_ = nullptr;
+  const double** wblock_ = nullptr;
+  Eigen::Matrix<double, 6, 3>* wsum_ = nullptr;
+  std::uint8_t* present_ = nullptr;
+  std::int32_t* run_begin_ = nullptr;
+  std::int32_t* run_end_ = nullptr;
   std::int32_t n_blocks_ = 0;
 };
 
