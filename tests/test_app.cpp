@@ -40,6 +40,9 @@ AppConfig SimConfig(const char* out, std::uint64_t frames) {
   c.loop.progress_period_s = 0.0;
   c.output.quiet = true;
   c.output.record_capacity = 10000;
+  // Under qemu every frame takes longer than the budget: charging that to the virtual clock
+  // would make the tests about the emulator's speed.
+  c.loop.charge_processing_time = !kEmulated;
   std::snprintf(c.output.directory, sizeof(c.output.directory), "%s", out);
   return c;
 }
@@ -116,6 +119,9 @@ void StallHook(void* ctx, App& app, const FrameRecord&) {
 TEST_CASE("GIVEN a stall of 230 ms on the sim board WHEN the frames queued behind it arrive THEN they are dropped, not queued") {
   auto app = std::make_unique<App>();
   AppConfig c = SimConfig("test_app_out/stall", Frames(120, 40));
+  // Only the injected stall makes frames late (not this machine's speed: under qemu every
+  // frame takes longer than the budget).
+  c.loop.charge_processing_time = false;
   Stall stall{Frames(50, 15), 230000000};
   app->SetFrameHook(StallHook, &stall);
   REQUIRE_OK(app->Init(c));
@@ -141,6 +147,7 @@ TEST_CASE("GIVEN a stall of 230 ms in a replay THEN the frames behind it are dro
   AppConfig c = SimConfig("test_app_out/stall_replay", 0);
   c.board = BoardKind::kReplay;
   std::snprintf(c.replay.root, sizeof(c.replay.root), "%s", root.c_str());
+  c.loop.charge_processing_time = false;  // only the injected stall makes frames late
   Stall stall{30, 230000000};
   app->SetFrameHook(StallHook, &stall);
   REQUIRE_OK(app->Init(c));

@@ -103,6 +103,13 @@ TEST_CASE("swba_timing: quick run reports every stage and the bounds cover the c
 }
 
 TEST_CASE("memory budget: docs/memory_budget.md holds the generated table") {
+#ifdef SWBA_TEST_EMULATED
+  // The doc is the host build's table (x86-64-v3: Eigen aligns to 32 bytes); other targets
+  // differ by alignment padding. Print this target's table, check only on the host.
+  std::printf("%s", memory_budget::MarkdownTable().c_str());
+  std::printf("SWBA-SKIP: the doc holds the host build's table; this target's table is printed above\n");
+  return;
+#endif
   const std::string doc = ReadFile(Source("docs/memory_budget.md"));
   const std::string generated = memory_budget::MarkdownTable();
   std::printf("%s", generated.c_str());

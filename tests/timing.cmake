@@ -13,6 +13,7 @@ if(TARGET swba_timing)
   add_test(NAME swba_timing_quick COMMAND swba_timing --quick --report-only)
   set_tests_properties(swba_timing_quick PROPERTIES PASS_REGULAR_EXPRESSION "\"verdict\":\"(PASS|FAIL|N/A)\"}" TIMEOUT 600)
 endif()
-if(TARGET swba_memory_budget)
+if(TARGET swba_memory_budget AND NOT CMAKE_CROSSCOMPILING)
+  # The doc holds the host build's table (alignment padding differs on other targets).
   add_test(NAME memory_budget_doc COMMAND swba_memory_budget --check ${CMAKE_SOURCE_DIR}/docs/memory_budget.md)
 endif()

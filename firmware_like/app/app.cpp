@@ -307,7 +307,10 @@ void App::ProcessPair(const hal::StereoFrame& f, bool draining) noexcept {
                static_cast<double>(r.total_ms), static_cast<double>(r.age_ms));
   if (record_count_ < record_capacity_) records_[record_count_++] = r;
   else ++health_.records_full;
-  if (board_->virtual_time() && config_.loop.charge_processing_time) board_->ChargeProcessing(t3 - t0);
+  // Deterministic runs keep virtual time independent of how fast this machine is.
+  if (board_->virtual_time() && config_.loop.charge_processing_time && !config_.loop.deterministic) {
+    board_->ChargeProcessing(t3 - t0);
+  }
 
   // Health and progress lines, paced by stream time.
   if (first_stamp_ns_ < 0) {

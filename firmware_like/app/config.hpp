@@ -49,7 +49,8 @@ struct LoopConfig {
   bool drop_late_frames = true;        // drop a frame older than the budget instead of queueing
   bool charge_processing_time = true;  // virtual-time boards: advance their clock by the processing time
   bool realtime = false;               // replay: pace frames at the recording's rate
-  bool deterministic = false;          // no wall-clock deadline in the solver (iteration caps only)
+  bool deterministic = false;          // no wall-clock deadline in the solver (iteration caps only), no
+                                       // processing time charged to virtual clocks: output depends on input only
   bool mlockall = false;               // lock memory at Init (reported when not permitted)
   int realtime_priority = 0;           // SCHED_FIFO priority of the loop (0: leave as is)
   std::uint32_t max_consecutive_errors = 100;  // camera errors in a row before a reset of the device (Stop/Start)
