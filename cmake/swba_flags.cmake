@@ -15,7 +15,10 @@ target_compile_options(swba_product INTERFACE -fno-exceptions -fno-rtti)
 target_link_libraries(swba_product INTERFACE swba_warnings)
 
 if(SWBA_SANITIZE)
-  add_compile_options(-fsanitize=${SWBA_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  # vptr checks need RTTI on both sides; product code is built with -fno-rtti, so a test
+  # (with RTTI) calling a virtual of an object constructed in product code is a false report.
+  add_compile_options(-fsanitize=${SWBA_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all
+                      $<$<COMPILE_LANGUAGE:CXX>:-fno-sanitize=vptr>)
   add_link_options(-fsanitize=${SWBA_SANITIZE})
   add_compile_definitions(SWBA_SANITIZER_BUILD=1)
 endif()

@@ -19,17 +19,18 @@ namespace {
 using swba::test::ReadFile;
 
 struct Parsed {
-  Status status;
+  Status status;  // its key may point into the tree: the tree lives as long as this
   AppConfig config;
   std::string error;
+  std::unique_ptr<ConfigTree> tree;
 };
 
 Parsed ParseText(const std::string& yaml) {
-  auto tree = std::make_unique<ConfigTree>();
   Parsed p;
+  p.tree = std::make_unique<ConfigTree>();
   ConfigError err;
-  p.status = tree->LoadFromString(yaml.c_str());
-  if (p.status.ok()) p.status = ParseConfig(*tree, &p.config, &err);
+  p.status = p.tree->LoadFromString(yaml.c_str());
+  if (p.status.ok()) p.status = ParseConfig(*p.tree, &p.config, &err);
   p.error = err.text;
   return p;
 }

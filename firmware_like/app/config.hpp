@@ -120,7 +120,8 @@ struct ConfigError {
 };
 
 // Parses a loaded tree into `out` (defaults for absent keys). Nothing is half-applied: on
-// error `out` is untouched.
+// error `out` is untouched. The returned Status's key may point into `tree` (an unknown
+// key): keep the tree while the Status is used (ConfigError::text is a copy).
 Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) noexcept;
 // Loads and parses `path`. `tree` is caller storage (large: ConfigTree::kMaxEntries entries).
 Status LoadConfig(const char* path, ConfigTree* tree, AppConfig* out, ConfigError* error) noexcept;
