@@ -17,3 +17,8 @@ if(TARGET swba_app)
             "-DEMU=${CMAKE_CROSSCOMPILING_EMULATOR}" -P ${CMAKE_CURRENT_SOURCE_DIR}/check_fw_cli.cmake)
 endif()
 add_test(NAME config_keys_documented COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_config_keys.sh ${CMAKE_SOURCE_DIR})
+if(TARGET swba_app)
+  # Same input, same config -> byte-identical trajectory (sim with faults, EuRoC, KITTI replay).
+  swba_add_test(test_determinism SOURCES test_determinism.cpp LIBS swba_app)
+  target_compile_definitions(test_determinism PRIVATE SWBA_EMULATED_TESTS=${_swba_emulated})
+endif()

@@ -2,11 +2,13 @@
 // naming its key and the allowed range. Kalibr camchain.yaml against the EuRoC files.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "firmware_like/app/config.hpp"
 #include "test_support.hpp"
@@ -221,5 +223,112 @@ TEST_CASE("broken Kalibr files name the key") {
     REQUIRE_FALSE(s.ok());
     REQUIRE(s.key() != nullptr);
     CHECK(std::string(s.key()) == c.key);
+  }
+}
+
+namespace {
+
+// One row of the rejected-config table in docs/reliability.md:
+// | `a.b: v; a.c: w` | `key` | `message` |
+struct DocRow {
+  std::string lines, key, message;
+};
+
+std::string StripTicks(std::string s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '`')) s.erase(s.begin());
+  while (!s.empty() && (s.back() == ' ' || s.back() == '`')) s.pop_back();
+  return s;
+}
+
+std::vector<DocRow> ReadRejectedConfigTable() {
+  const std::string doc = ReadFile(std::string(SWBA_SOURCE_DIR) + "/docs/reliability.md");
+  const std::string begin = "<!-- rejected-configs:begin -->", end = "<!-- rejected-configs:end -->";
+  const std::size_t b = doc.find(begin), e = doc.find(end);
+  std::vector<DocRow> rows;
+  if (b == std::string::npos || e == std::string::npos || e < b) return rows;
+  std::size_t at = b + begin.size();
+  while (at < e) {
+    const std::size_t nl = std::min(doc.find('\n', at), e);
+    const std::string line = doc.substr(at, nl - at);
+    at = nl + 1;
+    if (line.size() < 2 || line[0] != '|' || line.find("---") != std::string::npos) continue;
+    // Cells are separated by " | " (messages contain no pipes).
+    std::vector<std::string> cells;
+    std::size_t from = 1;
+    for (;;) {
+      const std::size_t bar = line.find(" | ", from);
+      if (bar == std::string::npos) {
+        std::string last = line.substr(from);
+        if (!last.empty() && last.back() == '|') last.pop_back();
+        cells.push_back(StripTicks(last));
+        break;
+      }
+      cells.push_back(StripTicks(line.substr(from, bar - from)));
+      from = bar + 3;
+    }
+    if (cells.size() != 3 || cells[0] == "config lines") continue;
+    rows.push_back({cells[0], cells[1], cells[2]});
+  }
+  return rows;
+}
+
+// "window.loss: cauchy; window.loss_scale: 0" -> nested YAML, sections opened once.
+std::string DottedToYaml(const std::string& lines) {
+  std::string yaml = "%YAML:1.0\n";
+  std::vector<std::string> open;
+  std::size_t at = 0;
+  while (at <= lines.size()) {
+    std::size_t semi = lines.find("; ", at);
+    if (semi == std::string::npos) semi = lines.size();
+    const std::string item = lines.substr(at, semi - at);
+    at = semi + 2;
+    const std::size_t colon = item.find(": ");
+    if (colon == std::string::npos) continue;
+    std::vector<std::string> path;
+    std::size_t p = 0;
+    const std::string dotted = item.substr(0, colon);
+    while (p <= dotted.size()) {
+      std::size_t dot = dotted.find('.', p);
+      if (dot == std::string::npos) dot = dotted.size();
+      path.push_back(dotted.substr(p, dot - p));
+      p = dot + 1;
+    }
+    std::size_t common = 0;
+    while (common + 1 < path.size() && common < open.size() && open[common] == path[common]) ++common;
+    open.resize(common);
+    for (std::size_t i = common; i + 1 < path.size(); ++i) {
+      yaml += std::string(2 * i, ' ') + path[i] + ":\n";
+      open.push_back(path[i]);
+    }
+    yaml += std::string(2 * (path.size() - 1), ' ') + path.back() + ": " + item.substr(colon + 2) + "\n";
+  }
+  return yaml;
+}
+
+}  // namespace
+
+TEST_CASE("every rejected config listed in docs/reliability.md gives exactly the listed key and message") {
+  const std::vector<DocRow> rows = ReadRejectedConfigTable();
+  REQUIRE(rows.size() >= 30);
+  for (const DocRow& row : rows) {
+    const std::string yaml = DottedToYaml(row.lines);
+    Parsed p = ParseText(yaml);
+    // App::Init resolves the calibration next (files named by the config are read there).
+    std::unique_ptr<ConfigTree> scratch = std::make_unique<ConfigTree>();
+    if (p.status.ok()) {
+      ConfigError err;
+      p.status = ResolveCalibration(&p.config, scratch.get(), &err);
+      p.error = err.text;
+    }
+    // The source name comes first in every message (swba_fw: the config file's path); the
+    // table lists what follows it.
+    const std::string source = "(string): ";
+    const std::string message = p.error.compare(0, source.size(), source) == 0 ? p.error.substr(source.size()) : p.error;
+    INFO(row.lines << "\n" << yaml << "-> key " << (p.status.key() ? p.status.key() : "(none)") << ", message:\n| `"
+                   << row.lines << "` | `" << (p.status.key() ? p.status.key() : "") << "` | `" << message << "` |");
+    CHECK_FALSE(p.status.ok());
+    CHECK(p.status.key() != nullptr);
+    CHECK(std::string(p.status.key() ? p.status.key() : "") == row.key);
+    CHECK(message == row.message);
   }
 }

@@ -26,6 +26,24 @@ export SWBA_GPIO_SIM_LINE1=/sys/devices/platform/$dev/$chip/sim_gpio1/pull
 echo "swba-vm: gpio-sim chip $chip ($dev), line 1 pull at $SWBA_GPIO_SIM_LINE1"
 /swba_kernel_contract --durations yes
 rc=$?
+echo "swba-vm: contract suite rc=$rc"
+# ThreadSanitizer over the same suite: the trigger thread, its ring, the capture path.
+TSAN_OPTIONS="halt_on_error=1 exitcode=66 second_deadlock_stack=1" /swba_kernel_contract_tsan
+rc_tsan=$?
+echo "swba-vm: contract suite under TSan rc=$rc_tsan"
+[ $rc_tsan -ne 0 ] && rc=$((rc + 100))
+# The on-board program itself on the vivid pair: Init, Arm, 100 frames, report.
+mkdir -p /tmp/fw
+/swba_fw --config /fw/vivid.yaml --out /tmp/fw > /tmp/fw/stdout.txt
+rc_fw=$?
+tail -n 12 /tmp/fw/stdout.txt
+json=$(tail -n 1 /tmp/fw/stdout.txt)
+echo "swba-vm: swba_fw rc=$rc_fw"
+case "$json" in
+  *'"frames": 100,'*'"allocs_after_init": 0,'*) echo "swba-vm: swba_fw ran 100 frames, 0 allocations after init" ;;
+  *) echo "swba-vm: swba_fw report not as expected"; rc_fw=1 ;;
+esac
+[ $rc_fw -ne 0 ] && rc=$((rc + 1000))
 # The trigger line (0) loops back through gpio-sim: its value attribute must read 0 when idle.
 echo "swba-vm: trigger line value after the suite: $(cat /sys/devices/platform/$dev/$chip/sim_gpio0/value)"
 echo "SWBA-KERNEL-RESULT $rc"
