@@ -15,6 +15,8 @@ class SimClock final : public hal::Clock {
   void Set(std::int64_t t_ns) noexcept {
     if (t_ns > now_ns_) now_ns_ = t_ns;
   }
+  // Starts time over (a board initialised again must not inherit the previous run's time).
+  void Reset(std::int64_t t_ns) noexcept { now_ns_ = t_ns; }
   void Advance(std::int64_t dt_ns) noexcept {
     if (dt_ns > 0) now_ns_ += dt_ns;
   }

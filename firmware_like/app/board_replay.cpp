@@ -25,6 +25,7 @@ class PacedReplay final : public hal::StereoCamera {
     replay_ = replay;
     clock_ = clock;
     realtime_ = realtime;
+    first_stamp_ = -1;  // pacing starts over with the next recording
   }
   Status Open() noexcept override { return replay_->Open(); }
   Status Configure(const hal::CameraConfig& c) noexcept override { return replay_->Configure(c); }
@@ -91,6 +92,7 @@ class ReplayBoardImpl final : public Board {
     c.ground_truth_path = gt_path_[0] != '\0' ? gt_path_ : nullptr;
     drivers::DatasetReplay& replay = replay_.Emplace(c);
     replay_ptr_ = &replay;
+    clock_.Reset(0);  // this object is static: a second Init must not inherit the last run's time
     paced_.Bind(&replay, &clock_, config.loop.realtime);
     SWBA_RETURN_IF_ERROR(replay.Open());
     SWBA_RETURN_IF_ERROR(replay.Configure(replay.NativeConfig()));

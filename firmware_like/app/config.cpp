@@ -23,6 +23,17 @@ const char* BoardName(BoardKind kind) noexcept {
 
 namespace {
 
+const char* CalibrationSourceName(CalibrationSource source) noexcept {
+  switch (source) {
+    case CalibrationSource::kBoard: return "board";
+    case CalibrationSource::kInline: return "inline";
+    case CalibrationSource::kKalibr: return "kalibr";
+    case CalibrationSource::kEuroc: return "euroc";
+    case CalibrationSource::kKitti: return "kitti";
+  }
+  return "?";
+}
+
 // Reads typed values out of the tree; the first problem is kept (with its full text) and
 // every later call is a no-op, so a parser reads as a flat list of keys.
 class Reader {
@@ -45,7 +56,11 @@ class Reader {
     const ConfigEntry* e = Scalar(key);
     if (e == nullptr) return;
     const double v = e->numbers[0];
-    if (!std::isfinite(v) || v != std::floor(v) || v < lo || v > hi) {
+    if (std::isfinite(v) && v != std::floor(v)) {
+      Fail(Status(StatusCode::kInvalidArgument, "not an integer", key), e, "an integer in [%.0f, %.0f]", lo, hi);
+      return;
+    }
+    if (!std::isfinite(v) || v < lo || v > hi) {
       Fail(Status(StatusCode::kOutOfRange, "out of range", key), e, "an integer in [%.0f, %.0f]", lo, hi);
       return;
     }
@@ -126,7 +141,15 @@ class Reader {
       if (e->kind == ConfigEntry::Kind::kText) {
         FormatTo(value, sizeof(value), " = '%.80s'", e->text);
       } else if (e->count == 1 && !e->is_sequence) {
-        FormatTo(value, sizeof(value), " = %g", e->numbers[0]);
+        // Whole numbers in full (20000000, not 2e+07); others in the shortest exact form.
+        const double v = e->numbers[0];
+        if (std::isnan(v)) {
+          FormatTo(value, sizeof(value), " = nan");
+        } else if (std::isfinite(v) && v == std::floor(v) && std::fabs(v) < 1e15) {
+          FormatTo(value, sizeof(value), " = %.0f", v);
+        } else {
+          FormatTo(value, sizeof(value), " = %.15g", v);
+        }
       } else {
         FormatTo(value, sizeof(value), " = [%u numbers]", e->count);
       }
@@ -470,6 +493,27 @@ Status LoadKalibrCamchain(const char* path, ConfigTree* scratch, StereoCalibrati
 
 Status ResolveCalibration(AppConfig* config, ConfigTree* scratch, ConfigError* error) noexcept {
   CalibrationConfig& cal = config->calibration;
+  auto fail = [&](const Status& st, const char* what, const char* detail) {
+    if (error != nullptr) {
+      FormatTo(error->text, sizeof(error->text), "%s: %s%s%s", what, st.key() ? st.key() : "",
+               st.key() ? ": " : "", detail);
+    }
+    return st;
+  };
+  const char* source = CalibrationSourceName(cal.source);
+  if (cal.source != CalibrationSource::kBoard && cal.source != CalibrationSource::kInline) {
+    const bool euroc = cal.source == CalibrationSource::kEuroc;
+    if (cal.file[0] == '\0' || (euroc && cal.file_right[0] == '\0')) {
+      const char* key = cal.file[0] == '\0' ? "calibration.file" : "calibration.file_right";
+      if (error != nullptr) {
+        FormatTo(error->text, sizeof(error->text), "%s: calibration.source '%s' needs %s", key, source,
+                 euroc ? "calibration.file and calibration.file_right (cam0 and cam1 sensor.yaml)"
+                       : cal.source == CalibrationSource::kKalibr ? "calibration.file (a Kalibr camchain.yaml)"
+                                                                 : "calibration.file (a KITTI calib.txt)");
+      }
+      return Status(StatusCode::kInvalidArgument, "missing calibration file", key);
+    }
+  }
   StereoCalibration c;
   Status s;
   switch (cal.source) {
@@ -477,10 +521,22 @@ Status ResolveCalibration(AppConfig* config, ConfigTree* scratch, ConfigError* e
       return Status::Ok();
     case CalibrationSource::kInline:
       c = cal.inline_calibration;
+      s = c.left.Validate();
+      if (!s.ok()) return fail(s, "calibration.left", s.message());
+      s = c.right.Validate();
+      if (!s.ok()) return fail(s, "calibration.right", s.message());
       s = c.Validate();
+      if (!s.ok()) return fail(s, "calibration", s.message());
       break;
     case CalibrationSource::kKalibr:
+      if (error != nullptr) error->text[0] = '\0';
       s = LoadKalibrCamchain(cal.file, scratch, &c, error);
+      if (s.code() == StatusCode::kNotFound && s.key() == nullptr) {
+        if (error != nullptr) {
+          FormatTo(error->text, sizeof(error->text), "calibration.file = '%.200s': cannot open the file", cal.file);
+        }
+        return Status(StatusCode::kNotFound, "cannot open the calibration file", "calibration.file");
+      }
       if (!s.ok()) return s;
       c.rate_hz = config->fps;
       break;
@@ -492,11 +548,12 @@ Status ResolveCalibration(AppConfig* config, ConfigTree* scratch, ConfigError* e
       break;
   }
   if (!s.ok()) {
-    if (error != nullptr && error->text[0] == '\0') {
-      FormatTo(error->text, sizeof(error->text), "calibration (%s): %s%s%s", cal.file, s.key() ? s.key() : "",
-                    s.key() ? ": " : "", s.message());
-    }
-    return s;
+    char what[320];
+    FormatTo(what, sizeof(what), "calibration.file = '%.200s' (%s)", cal.file, source);
+    (void)fail(s, what, s.message());
+    // The file loader's key names the field inside the file (in the text); the config's key
+    // is calibration.file.
+    return Status(s.code(), s.message(), "calibration.file");
   }
   cal.inline_calibration = c;
   return Status::Ok();
