@@ -5,13 +5,16 @@
 #   make test-arm   cross-build for aarch64 and run the same tests under qemu-aarch64
 #   make build-armhf cross-build the product for 32-bit ARM (Cortex-A7, NEON)
 #   make sanitize   ASan + UBSan build of the tests, run
+#   make tsan       ThreadSanitizer build of the threaded parts' tests (the SPSC ring with a
+#                   producer thread, sync, sim rig, HAL contracts), run; the libgpiod trigger
+#                   thread itself runs under TSan inside make test-kernel (needs gpio-sim)
 #   make clean
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 BUILD ?= build
 CMAKE_FLAGS ?=
 CTEST_FLAGS ?= --output-on-failure
 
-.PHONY: all deps run test bench test-arm build-armhf sanitize clean configure
+.PHONY: all deps run test bench test-arm build-armhf sanitize tsan clean configure
 
 all: configure
 	cmake --build $(BUILD) -j $(JOBS)
@@ -56,8 +59,19 @@ sanitize:
 	cd build-sanitize && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest $(CTEST_FLAGS) -j $(JOBS)
 
+TSAN_TESTS = test_common test_sync test_sim test_hal_contract
+tsan:
+	@tools/install_deps.sh host
+	@cmake -S . -B build-tsan -DSWBA_SANITIZE=thread -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DSWBA_BUILD_TOOLS=OFF > build-tsan.configure.log 2>&1 || (cat build-tsan.configure.log; exit 1)
+	cmake --build build-tsan -j $(JOBS) --target $(TSAN_TESTS)
+	cd build-tsan && TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
+	  ctest $(CTEST_FLAGS) -j $(JOBS) -R '^($(subst $(space),|,$(TSAN_TESTS)))$$'
+
+space := $(empty) $(empty)
+
 clean:
-	rm -rf build build-arm64 build-armhf build-sanitize build-kernel build*.configure.log out
+	rm -rf build build-arm64 build-armhf build-sanitize build-tsan build-kernel build-kernel-tsan build*.configure.log out
 
 # The HAL contract suite on the kernel's vivid + gpio-sim in a qemu VM (see tests/kernel/run.sh).
 .PHONY: test-kernel
