@@ -208,7 +208,7 @@ TEST_CASE("GIVEN a textureless stretch WHEN tracking is lost THEN degraded poses
   CHECK(good_after_loss);
 }
 
-TEST_CASE("GIVEN black frames (a covered lens) THEN the front-end errors are counted and the loop goes on") {
+TEST_CASE("GIVEN black frames (a covered lens) THEN they are counted as uninformative and the loop goes on") {
   auto app = std::make_unique<App>();
   AppConfig c = SimConfig("test_app_out/black", Frames(300, 40));
   c.sim.black_frame = 0.2;  // one side all black on 20% of the frames
@@ -217,10 +217,11 @@ TEST_CASE("GIVEN black frames (a covered lens) THEN the front-end errors are cou
   CHECK(app->Run() == RunEnd::kMaxFrames);
   REQUIRE_OK(app->Shutdown());
   const LoopHealth& h = app->health();
-  INFO("front-end errors " << h.frontend_errors << " degraded " << h.degraded);
+  INFO("uninformative " << h.uninformative << " degraded " << h.degraded);
   CHECK(h.frames == c.loop.max_frames);
-  CHECK(h.frontend_errors > c.loop.max_frames / 15);
-  CHECK(h.degraded > 0);
+  CHECK(h.uninformative > c.loop.max_frames / 15);
+  CHECK(h.frontend_errors == 0);
+  CHECK(h.degraded >= h.uninformative);  // each published as a flagged motion-prior pose
   CHECK(AllFinite(*app));
   CHECK(MaxPositionError(*app) < 2.0);
   CHECK(app->allocations_after_init() == 0);

@@ -265,7 +265,7 @@ TEST_CASE("EuRoC: same input gives bit-identical output") {
   }
 }
 
-TEST_CASE("EuRoC: a bad frame in the middle of the sequence is refused and tracking recovers") {
+TEST_CASE("EuRoC: uninformative and bad frames in the middle of the sequence are refused and tracking recovers") {
   SWBA_REQUIRE_DATA(EurocRoot());
   const auto pairs = LoadEuroc(12);
   StereoFrontend fe;
@@ -276,16 +276,20 @@ TEST_CASE("EuRoC: a bad frame in the middle of the sequence is refused and track
   FrameObservations o;
   alloc_guard::NoAllocScope scope;
   for (std::size_t k = 0; k < pairs.size(); ++k) {
-    if (k == 4) CHECK_FALSE(fe.ProcessFrame(bv, bv, 1, &o).ok());
-    if (k == 5) CHECK_FALSE(fe.ProcessFrame(pairs[k].left.View(), sv, 2, &o).ok());
-    if (k == 6) CHECK_FALSE(fe.ProcessFrame(wrong, wrong, 3, &o).ok());
+    // A black pair and a saturated right image: skipped, the tracks survive (the frame
+    // after is tracked against the last good one). A wrong size: every track dropped.
+    if (k == 4) CHECK(fe.ProcessFrame(bv, bv, pairs[k].timestamp_ns - 1, &o).code() == StatusCode::kDataLoss);
+    if (k == 5) CHECK(fe.ProcessFrame(pairs[k].left.View(), sv, pairs[k].timestamp_ns - 1, &o).code() == StatusCode::kDataLoss);
+    if (k == 6) CHECK(fe.ProcessFrame(wrong, wrong, 3, &o).code() == StatusCode::kInvalidArgument);
     REQUIRE_OK(fe.ProcessFrame(pairs[k].left.View(), pairs[k].right.View(), pairs[k].timestamp_ns, &o));
     CHECK(o.observations.size() > 100);
-    if (k == 4 || k == 5 || k == 6) CHECK(fe.health().last.tracked == 0);  // re-detected
+    if (k == 4 || k == 5) CHECK(fe.health().last.tracked > 100);  // tracked through
+    if (k == 6) CHECK(fe.health().last.tracked == 0);              // re-detected
     if (k == 8) CHECK(fe.health().last.tracked > 100);
   }
   REQUIRE_NO_ALLOCATIONS(scope);
   CHECK(fe.health().totals.bad_contrast == 2);
+  CHECK(fe.health().totals.uninformative == 2);
   CHECK(fe.health().totals.bad_size == 1);
 }
 

@@ -333,21 +333,51 @@ TEST_CASE("bad input gives a Status and counters, and the next good frame tracks
   REQUIRE(obs.observations.size() > 30);
   const std::uint32_t first_id = obs.observations[0].track_id;
 
+  // Uninformative images (black, saturated, uniform, mostly clipped) on either side: the
+  // frame is skipped with kDataLoss, every track and the reference image are kept.
+  const std::size_t first_count = obs.observations.size();
   std::vector<std::uint8_t> black(kW * kH, 0), white(kW * kH, 255), grey(kW * kH, 117);
+  std::vector<std::uint8_t> clipped = s.left;  // over-exposed: 95% of the rows at 255
+  std::fill(clipped.begin(), clipped.begin() + static_cast<std::ptrdiff_t>(kW * (kH * 95 / 100)), std::uint8_t{255});
   Status st = fe.ProcessFrame(test::View(black, kW, kH), s.R(), 2, &obs);
-  CHECK(st.code() == StatusCode::kInvalidArgument);
+  CHECK(st.code() == StatusCode::kDataLoss);
   CHECK(obs.observations.empty());
   CHECK(obs.timestamp_ns == 2);
-  CHECK(fe.ProcessFrame(test::View(white, kW, kH), test::View(white, kW, kH), 3, &obs).code() == StatusCode::kInvalidArgument);
-  CHECK(fe.ProcessFrame(s.L(), test::View(grey, kW, kH), 4, &obs).code() == StatusCode::kInvalidArgument);
+  CHECK(fe.ProcessFrame(test::View(white, kW, kH), test::View(white, kW, kH), 3, &obs).code() == StatusCode::kDataLoss);
+  CHECK(fe.ProcessFrame(s.L(), test::View(grey, kW, kH), 4, &obs).code() == StatusCode::kDataLoss);
+  CHECK(fe.ProcessFrame(test::View(clipped, kW, kH), s.R(), 4, &obs).code() == StatusCode::kDataLoss);
   CHECK(fe.health().totals.bad_contrast == 3);
+  CHECK(fe.health().totals.clipped == 1);
+  CHECK(fe.health().totals.uninformative == 4);
+  CHECK(fe.health().totals.resets == 0);
+  // The next good frame is tracked against the last good one: the same ids, moved.
+  REQUIRE_OK(fe.ProcessFrame(s.L2(), s.R2(), 5, &obs));
+  CHECK(fe.health().last.tracked > static_cast<int>(first_count) * 8 / 10);
+  bool first_id_kept = false;
+  for (const StereoObservation& o : obs.observations) first_id_kept |= o.track_id == first_id;
+  CHECK(first_id_kept);
+  // Thresholds: with the checks off (contrast 0, clipped fraction 1) the clipped image
+  // passes; a negative or > 1 threshold is refused at Init.
+  {
+    StereoFrontend lax;
+    FrontendConfig fc;
+    fc.min_contrast = 0.0f;
+    fc.max_clipped_fraction = 1.0f;
+    REQUIRE_OK(lax.Init(test::RectifiedCalibration(kW, kH, 300.0, 0.1), fc));
+    CHECK(lax.ProcessFrame(test::View(clipped, kW, kH), s.R(), 1, &obs).ok());
+    fc.max_clipped_fraction = 1.5f;
+    CHECK(lax.Init(test::RectifiedCalibration(kW, kH, 300.0, 0.1), fc).code() == StatusCode::kOutOfRange);
+    fc.max_clipped_fraction = 0.9f;
+    fc.min_contrast = -1.0f;
+    CHECK(lax.Init(test::RectifiedCalibration(kW, kH, 300.0, 0.1), fc).code() == StatusCode::kOutOfRange);
+  }
   // Wrong size, and a pair of different sizes.
   std::vector<std::uint8_t> small(100 * 80, 50);
   CHECK(fe.ProcessFrame(test::View(small, 100, 80), test::View(small, 100, 80), 5, &obs).code() == StatusCode::kInvalidArgument);
   CHECK(fe.ProcessFrame(s.L(), test::View(small, 100, 80), 6, &obs).code() == StatusCode::kInvalidArgument);
   CHECK(fe.ProcessFrame(ImageView{}, s.R(), 7, &obs).code() == StatusCode::kInvalidArgument);
   CHECK(fe.health().totals.bad_size == 3);
-  CHECK(fe.health().totals.resets >= 6);
+  CHECK(fe.health().totals.resets >= 3);
 
   // Recovery: a good frame re-detects from scratch (new ids), the next one tracks them.
   REQUIRE_OK(fe.ProcessFrame(s.L(), s.R(), 8, &obs));

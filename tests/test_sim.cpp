@@ -178,9 +178,11 @@ TEST_CASE("sim: ground truth poses follow the corridor at 1 m/s and observations
 }
 
 TEST_CASE("sim: every scenario renders trackable texture, the textureless stretch does not") {
-  const SimScenario all[] = {SimScenario::kCorridorLoop, SimScenario::kOutdoorDrive,
+  const SimScenario all[] = {SimScenario::kCorridorLoop,  SimScenario::kOutdoorDrive,
                              SimScenario::kAggressiveRotation, SimScenario::kPureRotation,
-                             SimScenario::kTextureless};
+                             SimScenario::kTextureless,   SimScenario::kStandingStill,
+                             SimScenario::kLeaveView,     SimScenario::kSpin180,
+                             SimScenario::kTextureRich};
   for (SimScenario sc : all) {
     INFO(SimScenarioName(sc));
     SimWorld world;
@@ -195,7 +197,36 @@ TEST_CASE("sim: every scenario renders trackable texture, the textureless stretc
       world.Render(world.PoseAt(2.0), 0, 0, im);
       CHECK(sd < 0.5 * StdDev(im.View()));
     }
+    if (sc == SimScenario::kLeaveView) {
+      world.Render(world.PoseAt(6.5), 0, 0, im);  // tilted up to 85 degrees: only sky
+      CHECK(StdDev(im.View()) < 12.0);            // the sky's vertical ramp, nothing else
+    }
   }
+}
+
+TEST_CASE("sim: the degenerate scenarios move as their names say") {
+  const auto cal = SmallConfig().calibration;
+  SimWorld still;
+  REQUIRE_OK(still.Build(SimScenario::kStandingStill, 1, cal));
+  CHECK(still.DurationS() >= 60.0);
+  for (double t = 0; t < 90; t += 7.3) {
+    CHECK((still.PoseAt(t).position_w - still.PoseAt(0).position_w).norm() == 0.0);
+    CHECK(still.PoseAt(t).rotation_wc.angularDistance(still.PoseAt(0).rotation_wc) == 0.0);
+  }
+  SimWorld spin;
+  REQUIRE_OK(spin.Build(SimScenario::kSpin180, 1, cal));
+  CHECK(spin.PoseAt(1.0).rotation_wc.angularDistance(spin.PoseAt(5.0).rotation_wc) == Approx(3.14159265).margin(1e-6));
+  CHECK(spin.PoseAt(1.0).rotation_wc.angularDistance(spin.PoseAt(10.0).rotation_wc) < 1e-9);
+  double peak = 0.0;
+  for (double t = 0; t < 14; t += 0.05) {
+    CHECK((spin.PoseAt(t).position_w - spin.PoseAt(0).position_w).norm() == 0.0);  // in place
+    peak = std::fmax(peak, spin.PoseAt(t).rotation_wc.angularDistance(spin.PoseAt(t + 0.05).rotation_wc) / 0.05);
+  }
+  CHECK(peak > 2.4);  // [rad/s]
+  SimWorld rich, corridor;
+  REQUIRE_OK(rich.Build(SimScenario::kTextureRich, 1, cal));
+  REQUIRE_OK(corridor.Build(SimScenario::kCorridorLoop, 1, cal));
+  CHECK(rich.plane_count() > corridor.plane_count());
 }
 
 TEST_CASE("sim: rotation scenarios rotate, pure rotation does not translate") {

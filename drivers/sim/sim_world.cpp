@@ -102,6 +102,10 @@ const char* SimScenarioName(SimScenario scenario) noexcept {
     case SimScenario::kAggressiveRotation: return "aggressive_rotation";
     case SimScenario::kPureRotation: return "pure_rotation";
     case SimScenario::kTextureless: return "textureless";
+    case SimScenario::kStandingStill: return "standing_still";
+    case SimScenario::kLeaveView: return "leave_view";
+    case SimScenario::kSpin180: return "spin_180";
+    case SimScenario::kTextureRich: return "texture_rich";
   }
   return "unknown";
 }
@@ -190,7 +194,9 @@ Status SimWorld::Build(SimScenario scenario, std::uint64_t seed,
       break;
     }
     case SimScenario::kAggressiveRotation:
-    case SimScenario::kPureRotation: {
+    case SimScenario::kPureRotation:
+    case SimScenario::kStandingStill:
+    case SimScenario::kSpin180: {
       wall({-5, -4, 0}, ex, 10, ez, 3, 1.0f, true, 100);
       wall({-5, 4, 0}, ex, 10, ez, 3, 0.9f, true, 100);
       wall({-5, -4, 0}, ey, 8, ez, 3, 0.95f, true, 100);
@@ -219,6 +225,38 @@ Status SimWorld::Build(SimScenario scenario, std::uint64_t seed,
       }
       wall({0, -1, 0}, ey, 2, ez, h, 1.0f, true, 100);
       wall({60, -1, 0}, ey, 2, ez, h, 1.0f, true, 100);
+      break;
+    }
+    case SimScenario::kLeaveView: {
+      // A 16 m x 16 m courtyard open to the sky: walls 3 m tall, so from the centre at
+      // 1.5 m their tops are 11 degrees above the horizon, far below the tilted view.
+      const double h = 3.0;
+      wall({-8, -8, 0}, ex, 16, ez, h, 1.0f, true, 100);
+      wall({-8, 8, 0}, ex, 16, ez, h, 0.9f, true, 100);
+      wall({-8, -8, 0}, ey, 16, ez, h, 0.95f, true, 100);
+      wall({8, -8, 0}, ey, 16, ez, h, 0.85f, true, 100);
+      wall({-8, -8, 0}, ex, 16, ey, 16, 0.7f, true, 60);
+      for (int i = 0; i < 4; ++i) {
+        const double a = 2.0 * kPi * (i + 0.5) / 4.0;
+        AddBox({4.5 * std::cos(a) - 0.4, 4.5 * std::sin(a) - 0.4, 0}, {0.8, 0.8, 1.2}, 0.8f, true, 100.0f);
+      }
+      break;
+    }
+    case SimScenario::kTextureRich: {
+      // A 2 m wide corridor, walls at 1 m: dense texture (3x the usual density) on every
+      // surface, and boxes along both walls; driven at 2 m/s, so most features are new
+      // within a few frames and every keyframe brings a full set of new landmarks.
+      const double h = 2.4, len = 80.0;
+      wall({-2, -1, 0}, ex, len, ez, h, 1.0f, true, 300);
+      wall({-2, 1, 0}, ex, len, ez, h, 0.9f, true, 300);
+      wall({-2, -1, 0}, ex, len, ey, 2, 0.75f, true, 200);
+      wall({-2, -1, h}, ex, len, ey, 2, 0.65f, true, 200);
+      wall({-2, -1, 0}, ey, 2, ez, h, 1.0f, true, 300);
+      wall({len - 2, -1, 0}, ey, 2, ez, h, 1.0f, true, 300);
+      for (double x = 2.0; x < len - 4.0; x += rng.Uniform(2.0, 4.0)) {
+        const double side = rng.Uniform(0.0, 1.0) < 0.5 ? -1.0 : 0.75;
+        AddBox({x, side, 0}, {rng.Uniform(0.2, 0.5), 0.25, rng.Uniform(0.4, 1.8)}, 0.85f, true, 300.0f);
+      }
       break;
     }
   }
@@ -307,6 +345,10 @@ double SimWorld::DurationS() const noexcept {
     case SimScenario::kAggressiveRotation: return 30.0;
     case SimScenario::kPureRotation: return 30.0;
     case SimScenario::kTextureless: return 55.0;
+    case SimScenario::kStandingStill: return 90.0;
+    case SimScenario::kLeaveView: return 16.0;
+    case SimScenario::kSpin180: return 14.0;
+    case SimScenario::kTextureRich: return 35.0;
   }
   return 0.0;
 }
@@ -348,6 +390,42 @@ RigPose SimWorld::PoseAt(double t) const noexcept {
       const double x = 1.5 + 1.0 * t;
       pose.position_w = Eigen::Vector3d(x, 0.1 * std::sin(0.3 * t), 1.2);
       pose.rotation_wc = Orientation(0.03 * std::cos(0.3 * t), 0.02 * std::sin(w * 0.4 * t), 0.0, 0.0);
+      break;
+    }
+    case SimScenario::kStandingStill: {
+      // Exactly the same pose at every instant (the images differ only by the sensor noise).
+      pose.position_w = Eigen::Vector3d(0.3, -0.2, 1.4);
+      pose.rotation_wc = Orientation(0.4, 0.05, 0.0, 0.0);
+      break;
+    }
+    case SimScenario::kLeaveView: {
+      // A slow walk along y, facing +x; from 3 s to 5 s the view tilts up to 85 degrees
+      // (only sky in the image from about 4 s), stays there until 8 s, and comes back down
+      // by 10 s. Tilt profile: half-cosine ramps (peak rate 1.1 rad/s).
+      const double up = 85.0 * kPi / 180.0;
+      double pitch = 0.0;
+      if (t >= 3.0 && t < 5.0) pitch = up * 0.5 * (1.0 - std::cos(kPi * (t - 3.0) / 2.0));
+      else if (t >= 5.0 && t < 8.0) pitch = up;
+      else if (t >= 8.0 && t < 10.0) pitch = up * 0.5 * (1.0 + std::cos(kPi * (t - 8.0) / 2.0));
+      pose.position_w = Eigen::Vector3d(-1.0, -2.0 + 0.25 * t, 1.5);
+      pose.rotation_wc = Orientation(0.1 * std::sin(0.4 * t), pitch, 0.0, 0.0);
+      break;
+    }
+    case SimScenario::kSpin180: {
+      // Still until 2 s, a 180-degree yaw in 2 s (half-cosine: peak 2.47 rad/s), still
+      // until 7 s, the same spin back by 9 s, then still. The camera centre never moves.
+      double yaw = 0.0;
+      if (t >= 2.0 && t < 4.0) yaw = kPi * 0.5 * (1.0 - std::cos(kPi * (t - 2.0) / 2.0));
+      else if (t >= 4.0 && t < 7.0) yaw = kPi;
+      else if (t >= 7.0 && t < 9.0) yaw = kPi * 0.5 * (1.0 + std::cos(kPi * (t - 7.0) / 2.0));
+      pose.position_w = Eigen::Vector3d(0.0, 0.0, 1.5);
+      pose.rotation_wc = Orientation(0.5 + yaw, 0.05, 0.0, 0.0);
+      break;
+    }
+    case SimScenario::kTextureRich: {
+      const double x = 1.0 + 2.0 * t;
+      pose.position_w = Eigen::Vector3d(x, 0.15 * std::sin(0.5 * t), 1.2 + 0.05 * std::sin(w * 0.3 * t));
+      pose.rotation_wc = Orientation(0.15 * std::sin(w * 0.1 * t), 0.03 * std::sin(w * 0.25 * t), 0.0, 0.0);
       break;
     }
   }

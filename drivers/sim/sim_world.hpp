@@ -27,6 +27,11 @@ enum class SimScenario : std::uint8_t {
   kAggressiveRotation,  // in a room, fast rotation (peaks ~3 rad/s) on a slow path
   kPureRotation,        // in a room, rotation about a fixed camera centre
   kTextureless,         // a straight corridor whose middle 20 m have no texture
+  kStandingStill,       // in the room, the rig does not move at all (90 s)
+  kLeaveView,           // an open courtyard: the rig tilts up to the empty sky and back
+  kSpin180,             // in the room, two fast 180-degree spins in place (yaw, ~2.5 rad/s)
+  kTextureRich,         // a narrow, densely textured corridor driven fast: more corners
+                        // than the landmark pool holds (exhausts it, exercises eviction)
 };
 const char* SimScenarioName(SimScenario scenario) noexcept;
 

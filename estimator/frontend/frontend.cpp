@@ -64,6 +64,11 @@ Status StereoFrontend::Init(const StereoCalibration& calib, const FrontendConfig
       config.rescue_min_failed < 1 || config.rescue_max_shift_px < 1) {
     return Status(StatusCode::kOutOfRange, "fraction in [0, 1], counts >= 1", "rescue");
   }
+  if (!(config.min_contrast >= 0.0f && config.min_contrast <= 128.0f) ||
+      !(config.max_clipped_fraction >= 0.0f && config.max_clipped_fraction <= 1.0f)) {
+    return Status(StatusCode::kOutOfRange, "contrast in [0, 128] grey, clipped fraction in [0, 1]",
+                  "min_contrast");
+  }
   if (config.stereo.max_disparity_px < 1 || config.stereo.max_disparity_px > 511) {
     return Status(StatusCode::kOutOfRange, "must be in [1, 511] px", "stereo.max_disparity_px");
   }
@@ -174,16 +179,27 @@ Status StereoFrontend::CheckInput(const ImageView& left, const ImageView& right)
     return Status(StatusCode::kInvalidArgument, "image size differs from the calibration",
                   "image");
   }
-  // Contrast on a sparse grid (every 8th pixel of every 8th row): a black, saturated or
-  // uniform frame has (almost) no variance and would only feed garbage to the tracker.
+  return Status::Ok();
+}
+
+Status StereoFrontend::CheckContent(const ImageView& left, const ImageView& right) noexcept {
+  // A sparse sample (every 8th pixel of every 8th row: 5640 of 752x480) decides whether an
+  // image carries anything to track, before any work is spent on it. Flat: a black,
+  // saturated or uniform frame has (almost) no variance. Clipped: an over- or under-exposed
+  // frame whose few unclipped pixels (a bright window's frame, noise) give it some variance
+  // but no trackable area. Both would only feed garbage to the tracker and cost the tracks.
+  constexpr int kStride = 8;
+  constexpr int kClipGrey = 4;  // within this many grey levels of 0 or 255: clipped
   const ImageView views[2] = {left, right};
   for (const ImageView& img : views) {
-    std::int64_t sum = 0, sum_sq = 0, count = 0;
-    for (int y = 0; y < img.height; y += 8) {
+    std::int64_t sum = 0, sum_sq = 0, count = 0, clipped = 0;
+    for (int y = 0; y < img.height; y += kStride) {
       const std::uint8_t* r = img.Row(y);
-      for (int x = 0; x < img.width; x += 8) {
-        sum += r[x];
-        sum_sq += r[x] * r[x];
+      for (int x = 0; x < img.width; x += kStride) {
+        const int p = r[x];
+        sum += p;
+        sum_sq += p * p;
+        clipped += (p <= kClipGrey || p >= 255 - kClipGrey) ? 1 : 0;
         ++count;
       }
     }
@@ -191,8 +207,15 @@ Status StereoFrontend::CheckInput(const ImageView& left, const ImageView& right)
     const double var = static_cast<double>(sum_sq) / static_cast<double>(count) - mean * mean;
     if (!(var >= static_cast<double>(config_.min_contrast * config_.min_contrast))) {
       ++health_.totals.bad_contrast;
-      return Status(StatusCode::kInvalidArgument,
-                    "image has no contrast (black, saturated or uniform)", "image");
+      ++health_.totals.uninformative;
+      return Status(StatusCode::kDataLoss,
+                    "uninformative image (no contrast: black, saturated or uniform); tracks kept", "image");
+    }
+    if (static_cast<double>(clipped) > static_cast<double>(config_.max_clipped_fraction) * static_cast<double>(count)) {
+      ++health_.totals.clipped;
+      ++health_.totals.uninformative;
+      return Status(StatusCode::kDataLoss,
+                    "uninformative image (mostly clipped: under- or over-exposed); tracks kept", "image");
     }
   }
   return Status::Ok();
@@ -228,6 +251,11 @@ Status StereoFrontend::ProcessFrame(const ImageView& left, const ImageView& righ
     Reset();
     return input;
   }
+  // Nothing of the state changes on an uninformative frame: the tracks, the previous
+  // pyramid, the motion and the last timestamp stay, so the next good frame is tracked
+  // from the last good one with the prior scaled by the interval ratio (two periods).
+  const Status content = CheckContent(left, right);
+  if (!content.ok()) return content;
   const std::int64_t t0 = Now();
   // The previous frame's buffers become "prev"; this frame writes the other set.
   cur_ = 1 - cur_;

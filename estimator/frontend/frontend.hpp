@@ -58,7 +58,12 @@ struct FrontendConfig {
   StereoParams stereo;
   double ransac_threshold_px = 2.0;  // max reprojection error of an inlier [px]
   double epipolar_min_translation_m = 0.02;  // below this the epipolar check is skipped [m]
-  float min_contrast = 3.0f;       // std dev of a usable image [grey]
+  // Uninformative images (a covered lens, a black or saturated exposure, a blank view)
+  // are recognised before tracking from a sparse sample (every 8th pixel of every 8th
+  // row): the frame is skipped with the tracks and the reference image kept, so the next
+  // good frame tracks against the last good one (docs/frontend.md, "Uninformative frames").
+  float min_contrast = 3.0f;          // std dev of the sample below this: flat [grey]
+  float max_clipped_fraction = 0.9f;  // samples within 4 grey of 0 or 255 above this: clipped
   NowNsFn now_ns = nullptr;
 };
 
@@ -69,7 +74,10 @@ struct StageTimes {  // [ns] of the last frame; 0 without a clock
 
 struct FrontendCounters {  // running totals since Init
   std::uint64_t frames_in = 0, frames_ok = 0;
-  std::uint64_t bad_size = 0, bad_contrast = 0, not_initialised = 0, resets = 0;
+  std::uint64_t bad_size = 0, not_initialised = 0, resets = 0;
+  std::uint64_t uninformative = 0;     // frames skipped (tracks kept): one of the two below
+  std::uint64_t bad_contrast = 0;      // ... an image's sampled std dev < min_contrast
+  std::uint64_t clipped = 0;           // ... an image's clipped fraction > max_clipped_fraction
   std::uint64_t detected = 0, detect_cap_drops = 0, nms_suppressed = 0;
   std::uint64_t tracked = 0, lk_out_of_image = 0, lk_low_texture = 0, lk_diverged = 0,
                 fb_rejected = 0, left_valid_area = 0, motion_prior_used = 0;
@@ -101,9 +109,13 @@ class StereoFrontend {
   // Computes the rectification, allocates every buffer. The only call that allocates.
   Status Init(const StereoCalibration& calib, const FrontendConfig& config = {}) noexcept;
 
-  // One stereo pair (8-bit grey, the calibration's size). Bad input returns a Status,
-  // counts it, drops every track (the next good frame re-detects from scratch) and
-  // leaves `out` empty with its timestamp and index set.
+  // One stereo pair (8-bit grey, the calibration's size). Bad input (wrong size, empty
+  // view) returns kInvalidArgument, counts it, drops every track (the next good frame
+  // re-detects from scratch). An uninformative image on either side (flat: black,
+  // saturated, uniform; or mostly clipped) returns kDataLoss and counts it, keeping every
+  // track, the reference image and the motion prior: the next good frame tracks against
+  // the last good one with the prior scaled to the longer interval. Either way `out` is
+  // left empty with its timestamp and index set.
   Status ProcessFrame(const ImageView& left, const ImageView& right, std::int64_t timestamp_ns,
                       FrameObservations* out) noexcept;
 
@@ -142,6 +154,7 @@ class StereoFrontend {
 
   std::int64_t Now() const noexcept { return config_.now_ns ? config_.now_ns() : 0; }
   Status CheckInput(const ImageView& left, const ImageView& right) noexcept;
+  Status CheckContent(const ImageView& left, const ImageView& right) noexcept;
   void TrackPrevious() noexcept;
   void DetectNew() noexcept;
   void MatchStereo() noexcept;

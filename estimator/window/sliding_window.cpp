@@ -547,6 +547,16 @@ void SlidingWindowEstimator::InsertKeyframe(const FrameObservations& f, const SE
 
 // ---- the frame ---------------------------------------------------------------------
 
+FrameResult SlidingWindowEstimator::SkipFrame(std::int64_t timestamp_ns) noexcept {
+  FrameResult res;
+  res.timestamp_ns = timestamp_ns;
+  res.quality = PoseQuality::kDegraded;
+  ++health_.frames;
+  ++health_.skipped_frames;
+  if (initialized_) res.T_wc = PredictPose(timestamp_ns);
+  return res;
+}
+
 FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, NowFn now,
                                                  void* now_ctx, std::int64_t deadline_ns) noexcept {
   FrameResult res;

@@ -97,6 +97,7 @@ struct WindowHealth {
   std::uint64_t outliers_removed = 0;       // window observations flagged by the gate
   std::uint64_t tracking_outliers = 0;
   std::uint64_t degraded_frames = 0;        // fell back to the motion model
+  std::uint64_t skipped_frames = 0;         // SkipFrame: no image content, prediction only
   std::uint64_t marginalizations = 0;
   std::uint64_t keyframes_dropped = 0;      // fixed mode
   std::uint64_t solver_deadline = 0;
@@ -125,6 +126,12 @@ class SlidingWindowEstimator {
 
   // Fuses an external relative-pose measurement (wheel odometry) between the last keyframe
   // and the next one: T_prev_next in camera coordinates, with its square-root information.
+  // A frame without usable image content (the front-end found it uninformative: black,
+  // saturated, flat): the constant-velocity prediction at its time, flagged degraded and
+  // counted in skipped_frames. The state is not touched, so the next frame is predicted
+  // and tracked from the last informative one over the longer interval.
+  FrameResult SkipFrame(std::int64_t timestamp_ns) noexcept;
+
   void AddOdometry(const SE3& T_prev_next, const Mat6& sqrt_info) noexcept;
 
   const WindowHealth& health() const noexcept { return health_; }

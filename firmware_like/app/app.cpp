@@ -235,7 +235,11 @@ void App::ProcessPair(const hal::StereoFrame& f, bool draining) noexcept {
   r.has_truth = board_->GroundTruth(f, &truth);  // while the frame is held
   if (r.has_truth) r.T_wc_truth = truth;
   FrameObservations& obs = *obs_.get();
-  if (!fe_->ProcessFrame(f.left, f.right, stamp, &obs).ok()) ++health_.frontend_errors;
+  const Status fs = fe_->ProcessFrame(f.left, f.right, stamp, &obs);
+  // kDataLoss: an uninformative image, recognised before tracking; the front-end kept its
+  // tracks and the estimator only predicts (below).
+  const bool uninformative = fs.code() == StatusCode::kDataLoss;
+  if (!fs.ok() && !uninformative) ++health_.frontend_errors;
   (void)board_->camera().Release(f);  // the images are no longer needed
   obs.frame_index = frame_index_++;
   r.observations = static_cast<std::uint32_t>(obs.observations.size());
@@ -246,8 +250,9 @@ void App::ProcessPair(const hal::StereoFrame& f, bool draining) noexcept {
   }
   const std::int64_t t1 = WallNs();
   const std::int64_t deadline = t0 + budget_ns - static_cast<std::int64_t>(config_.loop.solver_reserve_ms * 1e6);
-  const FrameResult res = config_.loop.deterministic ? est_->ProcessFrame(obs)
-                                                     : est_->ProcessFrame(obs, WallNsCtx, nullptr, deadline);
+  const FrameResult res = uninformative                ? est_->SkipFrame(stamp)
+                          : config_.loop.deterministic ? est_->ProcessFrame(obs)
+                                                       : est_->ProcessFrame(obs, WallNsCtx, nullptr, deadline);
   r.T_wc = res.T_wc * T_rect_raw_;
   r.keyframe = res.keyframe;
   r.tracked = res.tracked;
@@ -263,7 +268,16 @@ void App::ProcessPair(const hal::StereoFrame& f, bool draining) noexcept {
   // one; while it lasts the map is re-initialised after reinit_after_degraded degraded
   // frames, then after twice, four times ... as many (at most 16x): a long blind stretch
   // (covered lens, a textureless wall) does not thrash the map or the log.
-  if (r.quality == FrameQuality::kDegraded) {
+  if (uninformative) {
+    // Not a tracking loss (re-initialising could not help: there is nothing to initialise
+    // from); it neither starts nor ends a loss episode. Logged at the first and every 100th.
+    ++health_.degraded;
+    if (health_.uninformative++ % 100 == 0) {
+      Log("frame %llu: uninformative image (%s): motion-prior pose published, tracks kept (%llu so far)",
+          static_cast<unsigned long long>(health_.frames), fs.message(),
+          static_cast<unsigned long long>(health_.uninformative));
+    }
+  } else if (r.quality == FrameQuality::kDegraded) {
     ++health_.degraded;
     ++degraded_run_;
     if (episode_frames_++ == 0) {
@@ -377,10 +391,11 @@ void App::FormatHealth(char* out, std::size_t n) const noexcept {
                static_cast<U>(cs.sync.pairs), static_cast<U>(cs.sync.dropped_left),
                static_cast<U>(cs.sync.dropped_right), static_cast<U>(health_.timeouts),
                static_cast<U>(health_.device_lost)));
-  put(FormatTo(out + used, n - used, "fe_errors=%llu outliers=%llu evicted=%llu solver_deadline=%llu heap_after_init=%llu",
-               static_cast<U>(health_.frontend_errors), static_cast<U>(w.outliers_removed + w.tracking_outliers),
-               static_cast<U>(w.landmarks_evicted), static_cast<U>(w.solver_deadline),
-               static_cast<U>(allocations_after_init())));
+  put(FormatTo(out + used, n - used, "fe_errors=%llu uninformative_frames=%llu outliers=%llu evicted=%llu ",
+               static_cast<U>(health_.frontend_errors), static_cast<U>(health_.uninformative),
+               static_cast<U>(w.outliers_removed + w.tracking_outliers), static_cast<U>(w.landmarks_evicted)));
+  put(FormatTo(out + used, n - used, "solver_deadline=%llu heap_after_init=%llu",
+               static_cast<U>(w.solver_deadline), static_cast<U>(allocations_after_init())));
 }
 
 Status App::Shutdown() noexcept {

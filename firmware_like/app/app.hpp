@@ -17,7 +17,10 @@
 // build-up); the solver gets what is left after the front-end; a frame that ends over
 // budget is a deadline miss. Recovery: after `reinit_after_degraded` degraded frames in a
 // row the map is re-initialised at the last pose (then with a doubling back-off while the
-// loss lasts); degraded poses are still published, flagged.
+// loss lasts); degraded poses are still published, flagged. An uninformative image
+// (black, saturated, flat: the front-end's content check) is not a tracking loss: that
+// frame gets the estimator's prediction, flagged degraded and counted, the front-end keeps
+// its tracks, and it neither starts nor ends a loss episode.
 #pragma once
 
 #include <csignal>
@@ -65,7 +68,9 @@ struct LoopHealth {
   std::uint64_t device_lost = 0;        // WaitPair: a camera vanished (the driver reopens it)
   std::uint64_t camera_errors = 0;      // other WaitPair errors (sync, decode)
   std::uint64_t camera_restarts = 0;    // Stop/Start after max_consecutive_errors in a row
-  std::uint64_t frontend_errors = 0;    // bad images (black, saturated, flat, wrong size)
+  std::uint64_t frontend_errors = 0;    // bad images (wrong size, empty view): tracks dropped
+  std::uint64_t uninformative = 0;      // black, saturated, flat or clipped images: tracks kept,
+                                        // motion-prior pose published (counted in degraded too)
   std::uint64_t records_full = 0;       // frames not recorded for the report (buffer full)
   std::uint64_t drained = 0;            // frames processed after the stop request
   double frontend_ms_max = 0.0, estimator_ms_max = 0.0, total_ms_max = 0.0;  // [ms]
@@ -102,6 +107,7 @@ class App {
   Board& board() noexcept { return *board_; }
   const LoopHealth& health() const noexcept { return health_; }
   const WindowHealth& estimator_health() const noexcept { return est_->health(); }
+  const SlidingWindowEstimator& estimator() const noexcept { return *est_.get(); }
   const frontend::FrontendHealth& frontend_health() const noexcept { return fe_->health(); }
   const FrameRecord* records() const noexcept { return records_; }
   std::size_t record_count() const noexcept { return record_count_; }

@@ -30,6 +30,7 @@ class SimBoardImpl final : public Board {
     f.missed_pulse = config.sim.missed_pulse;
     f.duplicate_buffer = config.sim.duplicate_buffer;
     f.black_frame = config.sim.black_frame;
+    f.saturated_frame = config.sim.saturated_frame;
     f.timestamp_jump = config.sim.timestamp_jump;
     f.timestamp_jitter_ns = config.sim.timestamp_jitter_ns;
     f.vanish_at_pulse = config.sim.vanish_at_pulse;

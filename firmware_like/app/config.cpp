@@ -275,6 +275,11 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
   r.Integer("frontend.pyramid_levels", 1, frontend::kMaxPyramidLevels, &f.pyramid_levels);
   r.Integer("frontend.max_disparity_px", 8, 512, &f.stereo.max_disparity_px);
   r.Number("frontend.ransac_threshold_px", 0.1, 50.0, &f.ransac_threshold_px);
+  double contrast = f.min_contrast, clipped = f.max_clipped_fraction;
+  r.Number("frontend.min_contrast", 0.0, 128.0, &contrast);
+  r.Number("frontend.max_clipped_fraction", 0.0, 1.0, &clipped);
+  f.min_contrast = static_cast<float>(contrast);
+  f.max_clipped_fraction = static_cast<float>(clipped);
 
   LoopConfig& l = c.loop;
   r.Integer("loop.max_frames", 0, 1e12, &l.max_frames);
@@ -301,7 +306,8 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
 
   SimBoardConfig& s = c.sim;
   static const char* const kScenarios[] = {"corridor_loop", "outdoor_drive", "aggressive_rotation",
-                                           "pure_rotation", "textureless", nullptr};
+                                           "pure_rotation", "textureless", "standing_still", "leave_view",
+                                           "spin_180", "texture_rich", nullptr};
   r.Choice("sim.scenario", kScenarios, &s.scenario);
   r.Integer("sim.world_seed", 0, kMaxU32, &s.world_seed);
   r.Integer("sim.noise_amplitude", 0, 64, &s.noise_amplitude);
@@ -313,6 +319,7 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
   r.Number("sim.faults.missed_pulse", 0.0, 1.0, &s.missed_pulse);
   r.Number("sim.faults.duplicate_buffer", 0.0, 1.0, &s.duplicate_buffer);
   r.Number("sim.faults.black_frame", 0.0, 1.0, &s.black_frame);
+  r.Number("sim.faults.saturated_frame", 0.0, 1.0, &s.saturated_frame);
   r.Number("sim.faults.timestamp_jump", 0.0, 1.0, &s.timestamp_jump);
   r.Integer("sim.faults.timestamp_jitter_ns", 0, 10000000, &s.timestamp_jitter_ns);
   r.Integer("sim.faults.vanish_at_pulse", -1, 1e9, &s.vanish_at_pulse);

@@ -70,7 +70,7 @@ struct SimBoardConfig {
   int noise_amplitude = 0;          // [grey levels]
   std::uint64_t fault_seed = 42;
   double drop_left = 0.0, drop_right = 0.0, drop_both = 0.0;
-  double missed_pulse = 0.0, duplicate_buffer = 0.0, black_frame = 0.0;
+  double missed_pulse = 0.0, duplicate_buffer = 0.0, black_frame = 0.0, saturated_frame = 0.0;
   double timestamp_jump = 0.0;
   std::int64_t timestamp_jitter_ns = 0;      // [ns]
   std::int64_t vanish_at_pulse = -1;
