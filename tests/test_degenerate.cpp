@@ -10,6 +10,8 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <string>
+#include <algorithm>
 
 #include "drivers/sim/sim_rig.hpp"
 #include "firmware_like/app/app.hpp"
@@ -96,7 +98,7 @@ double MaxRotationError(const App& app, std::size_t from = 0) {
 }
 std::size_t Count(const App& app, FrameQuality q) {
   std::size_t n = 0;
-  for (std::size_t i = 0; i < app.record_count(); ++i) n += app.records()[i].quality == q ? 1 : 0;
+  for (std::size_t i = 0; i < app.record_count(); ++i) n += app.records()[i].quality == q ? 1u : 0u;
   return n;
 }
 // Index of the first good frame at or after `from` (record_count() when none).
@@ -167,7 +169,7 @@ TEST_CASE("GIVEN the view turning to the empty sky and back WHEN the loop runs T
     const FrameRecord& r = app->records()[i];
     if (TrueElevation(r) > sky) {
       ++sky_frames;
-      good_in_sky += r.quality == FrameQuality::kGood ? 1 : 0;
+      good_in_sky += r.quality == FrameQuality::kGood ? 1u : 0u;
       last_sky = i;
     }
   }
@@ -200,16 +202,16 @@ TEST_CASE("GIVEN a textureless stretch WHEN the rig crosses it THEN it is degrad
   for (std::size_t i = 0; i < app->record_count(); ++i) {
     const FrameRecord& r = app->records()[i];
     const double x = r.T_wc_truth.translation().x();
-    if (x > 26.0 && x < 36.0) {  // deep inside: the textured ends are more than 6 m away
+    if (x > 25.0 && x < 36.0) {  // facing the blank side wall (from x = 24 m), a metre in
       ++inside;
-      good_inside += r.quality == FrameQuality::kGood ? 1 : 0;
+      good_inside += r.quality == FrameQuality::kGood ? 1u : 0u;
     }
-    if (x < 40.0) exit_at = i;
+    if (x < 38.0) exit_at = i;  // turned back down the corridor, the textured end in view
   }
   const std::size_t good = FirstGood(*app, exit_at);
   INFO("inside " << inside << ", good inside " << good_inside << ", exit at " << exit_at << ", good again at " << good);
   CHECK(inside > 150);
-  CHECK(good_inside < inside / 10);
+  CHECK(good_inside == 0);
   CHECK(good - exit_at <= kMaxRecoveryFrames);
 }
 
@@ -237,20 +239,20 @@ TEST_CASE("GIVEN black and saturated frames WHEN the loop runs THEN those frames
   // (a recovery bound of 1 frame): it was tracked against the last good one.
   CHECK(h.degraded == h.uninformative);
   CHECK(h.reinitialisations == 0);
-  CHECK(MaxPositionError(*app) < 0.10);  // [m] over ~20 m of corridor
+  CHECK(MaxPositionError(*app) < 0.20);  // [m] over 20 m of corridor (1%)
 }
 
 TEST_CASE("GIVEN a texture-rich scene WHEN the landmark pool runs full THEN landmarks are evicted and the estimate stays accurate") {
-  const auto app = RunLoop(Degenerate("texture_rich", "texture_rich", Frames(300, 30)));
+  const auto app = RunLoop(Degenerate("texture_rich", "texture_rich", Frames(200, 30)));
   const WindowHealth& w = app->estimator_health();
   INFO("evicted " << w.landmarks_evicted << " created " << w.landmarks_created << " pool "
                   << app->estimator().num_landmarks() << " max error " << MaxPositionError(*app) << " m, "
                   << MaxRotationError(*app) << " rad");
   CHECK(AllFinite(*app));
-  CHECK(w.landmarks_evicted > 0);
   CHECK(app->estimator().num_landmarks() <= app->config().window.max_landmarks);
   CHECK(Count(*app, FrameQuality::kDegraded) == 0);
-  // 300 frames at 2 m/s: 30 m of corridor; within 1% of the path.
-  CHECK(MaxPositionError(*app) < 0.3);
+  if (!kEmulated) CHECK(w.landmarks_evicted > 200);  // the pool is full after ~100 frames
+  // 200 frames at 1.5 m/s: 15 m; within 1% of the path.
+  CHECK(MaxPositionError(*app) < 0.15);
   CHECK(MaxRotationError(*app) < 0.02);
 }

@@ -211,7 +211,7 @@ TEST_CASE("sim: the degenerate scenarios move as their names say") {
   CHECK(still.DurationS() >= 60.0);
   for (double t = 0; t < 90; t += 7.3) {
     CHECK((still.PoseAt(t).position_w - still.PoseAt(0).position_w).norm() == 0.0);
-    CHECK(still.PoseAt(t).rotation_wc.angularDistance(still.PoseAt(0).rotation_wc) == 0.0);
+    CHECK(still.PoseAt(t).rotation_wc.coeffs() == still.PoseAt(0).rotation_wc.coeffs());
   }
   SimWorld spin;
   REQUIRE_OK(spin.Build(SimScenario::kSpin180, 1, cal));

@@ -243,19 +243,18 @@ Status SimWorld::Build(SimScenario scenario, std::uint64_t seed,
       break;
     }
     case SimScenario::kTextureRich: {
-      // A 2 m wide corridor, walls at 1 m: dense texture (3x the usual density) on every
-      // surface, and boxes along both walls; driven at 2 m/s, so most features are new
-      // within a few frames and every keyframe brings a full set of new landmarks.
-      const double h = 2.4, len = 80.0;
-      wall({-2, -1, 0}, ex, len, ez, h, 1.0f, true, 300);
-      wall({-2, 1, 0}, ex, len, ez, h, 0.9f, true, 300);
-      wall({-2, -1, 0}, ex, len, ey, 2, 0.75f, true, 200);
-      wall({-2, -1, h}, ex, len, ey, 2, 0.65f, true, 200);
-      wall({-2, -1, 0}, ey, 2, ez, h, 1.0f, true, 300);
-      wall({len - 2, -1, 0}, ey, 2, ez, h, 1.0f, true, 300);
-      for (double x = 2.0; x < len - 4.0; x += rng.Uniform(2.0, 4.0)) {
-        const double side = rng.Uniform(0.0, 1.0) < 0.5 ? -1.0 : 0.75;
-        AddBox({x, side, 0}, {rng.Uniform(0.2, 0.5), 0.25, rng.Uniform(0.4, 1.8)}, 0.85f, true, 300.0f);
+      // Looking sideways through a dense row of textured slats (0.12 m every 0.6 m, 1 m
+      // away) at a densely textured wall 12 m away, driven past at 1.5 m/s. The far wall
+      // barely moves in the image (median parallax stays low, keyframes are not forced by
+      // it) while the slats sweep over it at 34 px per frame, hiding and revealing its
+      // corners: every revealed corner is a new track and a new landmark, several hundred
+      // per second, far more than the pool holds (it runs full, eviction applies).
+      const double len = 90.0;
+      wall({-5, 12, 0}, ex, len, ez, 9, 1.0f, true, 40);
+      wall({-5, -1, 0}, ex, len, ez, 9, 0.9f, true, 100);
+      wall({-5, -1, 0}, ex, len, ey, 13, 0.75f, true, 100);
+      for (double x = -3.0; x < len - 6.0; x += 0.6) {
+        wall({x, 1.0, 0}, ex, 0.12, ez, 2.6, static_cast<float>(rng.Uniform(0.7, 1.0)), true, 300);
       }
       break;
     }
@@ -348,7 +347,7 @@ double SimWorld::DurationS() const noexcept {
     case SimScenario::kStandingStill: return 90.0;
     case SimScenario::kLeaveView: return 16.0;
     case SimScenario::kSpin180: return 14.0;
-    case SimScenario::kTextureRich: return 35.0;
+    case SimScenario::kTextureRich: return 55.0;
   }
   return 0.0;
 }
@@ -387,9 +386,18 @@ RigPose SimWorld::PoseAt(double t) const noexcept {
       break;
     }
     case SimScenario::kTextureless: {
+      // Looking down the corridor, the textured far end stays in view from anywhere in the
+      // blank stretch (measured: 195 of 200 frames deep inside it tracked good on it), so
+      // there the rig turns to face the blank side wall 1 m away: from x = 22 m to 24 m
+      // the view yaws 90 degrees left (half-cosine, peak 0.79 rad/s), stays on the wall
+      // until x = 36 m and turns back by x = 38 m. In between nothing textured is in view.
       const double x = 1.5 + 1.0 * t;
+      double yaw = 0.0;
+      if (x >= 22.0 && x < 24.0) yaw = kPi / 4.0 * (1.0 - std::cos(kPi * (x - 22.0) / 2.0));
+      else if (x >= 24.0 && x < 36.0) yaw = kPi / 2.0;
+      else if (x >= 36.0 && x < 38.0) yaw = kPi / 4.0 * (1.0 + std::cos(kPi * (x - 36.0) / 2.0));
       pose.position_w = Eigen::Vector3d(x, 0.1 * std::sin(0.3 * t), 1.2);
-      pose.rotation_wc = Orientation(0.03 * std::cos(0.3 * t), 0.02 * std::sin(w * 0.4 * t), 0.0, 0.0);
+      pose.rotation_wc = Orientation(yaw + 0.03 * std::cos(0.3 * t), 0.02 * std::sin(w * 0.4 * t), 0.0, 0.0);
       break;
     }
     case SimScenario::kStandingStill: {
@@ -423,9 +431,9 @@ RigPose SimWorld::PoseAt(double t) const noexcept {
       break;
     }
     case SimScenario::kTextureRich: {
-      const double x = 1.0 + 2.0 * t;
-      pose.position_w = Eigen::Vector3d(x, 0.15 * std::sin(0.5 * t), 1.2 + 0.05 * std::sin(w * 0.3 * t));
-      pose.rotation_wc = Orientation(0.15 * std::sin(w * 0.1 * t), 0.03 * std::sin(w * 0.25 * t), 0.0, 0.0);
+      const double x = 1.5 * t;
+      pose.position_w = Eigen::Vector3d(x, 0.05 * std::sin(0.5 * t), 1.2 + 0.03 * std::sin(w * 0.3 * t));
+      pose.rotation_wc = Orientation(kPi / 2.0 + 0.1 * std::sin(w * 0.1 * t), 0.03 * std::sin(w * 0.25 * t), 0.0, 0.0);
       break;
     }
   }

@@ -26,12 +26,13 @@ enum class SimScenario : std::uint8_t {
   kOutdoorDrive,        // forward drive on a road between buildings, far backdrop (6 m/s)
   kAggressiveRotation,  // in a room, fast rotation (peaks ~3 rad/s) on a slow path
   kPureRotation,        // in a room, rotation about a fixed camera centre
-  kTextureless,         // a straight corridor whose middle 20 m have no texture
+  kTextureless,         // a straight corridor whose middle 20 m have no texture; there the
+                        // view turns to the blank side wall (x = 24..36 m: nothing to see)
   kStandingStill,       // in the room, the rig does not move at all (90 s)
   kLeaveView,           // an open courtyard: the rig tilts up to the empty sky and back
   kSpin180,             // in the room, two fast 180-degree spins in place (yaw, ~2.5 rad/s)
-  kTextureRich,         // a narrow, densely textured corridor driven fast: more corners
-                        // than the landmark pool holds (exhausts it, exercises eviction)
+  kTextureRich,         // sideways past a row of slats in front of a dense far wall: the
+                        // slats hide and reveal corners, more than the landmark pool holds
 };
 const char* SimScenarioName(SimScenario scenario) noexcept;
 
