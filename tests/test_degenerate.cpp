@@ -29,7 +29,9 @@ constexpr bool kEmulated = SWBA_EMULATED_TESTS != 0;
 std::uint64_t Frames(std::uint64_t host, std::uint64_t emulated) { return kEmulated ? emulated : host; }
 
 // Frames from the end of an impossible stretch to the first good pose. Measured on the
-// host: leave_view 4, textureless 2, an uninformative frame 1 (the next one); the bound
+// host: leave_view 0 (good at the first frame whose view is below 20 degrees of elevation,
+// after 2 re-initialisations in the sky), textureless 0 (good at the first frame turned
+// back down the corridor), an uninformative frame 1 (the next frame is good); the bound
 // leaves room for a re-initialisation (loop.reinit_after_degraded = 20) and one keyframe.
 constexpr std::size_t kMaxRecoveryFrames = 30;
 
@@ -62,8 +64,9 @@ std::unique_ptr<App> RunLoop(const AppConfig& c) {
   INFO(err.text);
   REQUIRE_OK(s);
   REQUIRE_OK(app->Arm());
-  CHECK(app->Run() == RunEnd::kMaxFrames);
+  const RunEnd end = app->Run();  // no test macro while the heap is forbidden (a reporter allocates)
   REQUIRE_OK(app->Shutdown());
+  CHECK(end == RunEnd::kMaxFrames);
   CHECK(app->allocations_after_init() == 0);
   CHECK(app->violations_after_init() == 0);
   CHECK(app->health().frames == c.loop.max_frames);
