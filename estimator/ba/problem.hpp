@@ -38,6 +38,8 @@ struct BaProblem {
   const RelativePoseFactor* relative = nullptr;
   std::uint32_t num_relative = 0;
   PosePriorView prior;
+  // Optional: one LandmarkPrior per landmark (null: none); inactive entries are skipped.
+  const LandmarkPrior* landmark_prior = nullptr;
 
   StereoPinhole camera;
   double sigma_px = 1.0;  // reprojection noise [px]

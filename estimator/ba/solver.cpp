@@ -298,7 +298,7 @@ bool BaSolver::CostOf(const BaProblem& p, const SE3* poses, const Vec3* landmark
     }
     cost += 0.5 * p.loss.Evaluate(r.squaredNorm());
   }
-  cost += PoseFactorCost(p, poses);
+  cost += PoseFactorCost(p, poses) + LandmarkPriorCost(p, landmarks);
   *cost_out = cost;
   return std::isfinite(cost);
 }
@@ -336,9 +336,19 @@ bool BaSolver::CandidateCost(const BaProblem& p, const SE3* poses, const Vec3* l
       cost += 0.5 * rho[3];
     }
   }
-  cost += PoseFactorCost(p, poses);
+  cost += PoseFactorCost(p, poses) + LandmarkPriorCost(p, landmarks);
   *cost_out = cost;
   return std::isfinite(cost);
+}
+
+double BaSolver::LandmarkPriorCost(const BaProblem& p, const Vec3* landmarks) const noexcept {
+  if (p.landmark_prior == nullptr) return 0.0;
+  double cost = 0.0;
+  for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
+    const LandmarkPrior& lp = p.landmark_prior[j];
+    if (lp.active) cost += lp.Cost(landmarks[j]);
+  }
+  return cost;
 }
 
 double BaSolver::PoseFactorCost(const BaProblem& p, const SE3* poses) const noexcept {
@@ -539,6 +549,16 @@ bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
     V(1, 0) = V(0, 1);
     V(2, 0) = V(0, 2);
     V(2, 1) = V(1, 2);
+  }
+  if (p.landmark_prior != nullptr) {
+    // Landmark priors (anchors) add to the landmark's own 3x3 block only: V += H, g += H dX + b.
+    for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
+      const LandmarkPrior& lp = p.landmark_prior[j];
+      if (!lp.active) continue;
+      V_[j] += lp.H;
+      g_l_[j] += lp.Gradient(p.landmarks[j]);
+      cost += lp.Cost(p.landmarks[j]);
+    }
   }
   for (std::uint32_t k = 0; k < p.num_relative; ++k) {
     const RelativePoseFactor& f = p.relative[k];

@@ -95,6 +95,7 @@ class BaSolver {
   bool CandidateCost(const BaProblem& p, const SE3* poses, const Vec3* landmarks,
                      double* cost) noexcept;
   double PoseFactorCost(const BaProblem& p, const SE3* poses) const noexcept;
+  double LandmarkPriorCost(const BaProblem& p, const Vec3* landmarks) const noexcept;
   bool Linearize(const BaProblem& p, double* cost) noexcept;
   void BuildReducedSystem(const BaProblem& p, double mu) noexcept;
   bool SolveReducedSystem(const BaProblem& p) noexcept;

@@ -62,6 +62,7 @@ std::size_t SlidingWindowEstimator::ArenaBytes() noexcept {
   (void)s.Init(WindowSolverCapacity(), &a);
   (void)a.Allocate<Vec3>(kMaxLandmarks);
   (void)a.Allocate<Handle>(kMaxLandmarks);
+  (void)a.Allocate<LandmarkPrior>(kMaxLandmarks);
   (void)a.Allocate<BaObservation>(kMaxObservations);
   (void)a.Allocate<std::uint32_t>(kMaxLandmarks + 1);
   for (int i = 0; i < 2; ++i) {
@@ -84,6 +85,7 @@ Status SlidingWindowEstimator::Init(const WindowConfig& config, const StereoPinh
   SWBA_RETURN_IF_ERROR(solver_.Init(WindowSolverCapacity(), arena));
   prob_landmarks_ = arena->Allocate<Vec3>(kMaxLandmarks);
   prob_handles_ = arena->Allocate<Handle>(kMaxLandmarks);
+  prob_anchor_ = arena->Allocate<LandmarkPrior>(kMaxLandmarks);
   prob_obs_ = arena->Allocate<BaObservation>(kMaxObservations);
   prob_begin_ = arena->Allocate<std::uint32_t>(kMaxLandmarks + 1);
   prior_H_ = arena->Allocate<double>(static_cast<std::size_t>(kMaxDim) * kMaxDim);
@@ -266,14 +268,46 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
     }
     if (!seen_by_0) return;
     if (keep_tracked && seen_by_newest && lm.obs.size() > 1) {
-      // Still tracked: keep the landmark (and its refined position), drop the leaving
-      // keyframe's observation of it.
+      // Still tracked: keep the landmark (and its refined position) and fold the leaving
+      // keyframe's observation of it into the landmark's anchor, a 3x3 prior conditional on
+      // keyframe 0 (the window's gauge, held constant in every solve it took part in).
+      // Dropping that observation instead (as before) lost the information that ties a
+      // long track to the keyframes that left (docs/estimator.md, "Anchors").
+      for (const LandmarkObs& o : lm.obs) {
+        if (o.kf_id != id0) continue;
+        Vec3 uvu;
+        Mat36 Jp;
+        Mat3 Jx;
+        if (!cam_.ProjectWorld(kf_[0].T_cw, lm.X, &uvu, &Jp, &Jx).ok()) continue;
+        Vec3 r = (uvu - o.z) * inv_sigma;
+        if (!o.stereo) {
+          r(2) = 0.0;
+          Jx.row(2).setZero();
+        }
+        double w = 1.0;
+        cfg_.loss.Evaluate(r.squaredNorm(), &w);
+        const double s = std::sqrt(w);
+        Jx *= s * inv_sigma;
+        r *= s;
+        if (lm.anchor.active) {
+          lm.anchor.MoveTo(lm.X);
+        } else {
+          lm.anchor.X0 = lm.X;
+          lm.anchor.active = true;
+        }
+        lm.anchor.H.noalias() += Jx.transpose() * Jx;
+        lm.anchor.b.noalias() += Jx.transpose() * r;
+      }
       lm.obs.erase_if_not([&](const LandmarkObs& o) { return o.kf_id != id0; });
       ++health_.observations_dropped;
       return;
     }
     Mat3 V = Mat3::Zero();
     Vec3 g = Vec3::Zero();
+    if (lm.anchor.active) {  // the landmark's anchor is eliminated with it
+      V = lm.anchor.H;
+      g = lm.anchor.Gradient(lm.X);
+    }
     Mat63 W[kMaxKeyframes];
     int idx[kMaxKeyframes];
     int m = 0;
@@ -391,6 +425,7 @@ void SlidingWindowEstimator::BuildProblem() noexcept {
     }
     prob_landmarks_[nl] = lm.X;
     prob_handles_[nl] = h;
+    prob_anchor_[nl] = lm.anchor;
     ++nl;
   });
   prob_begin_[nl] = no;
@@ -423,6 +458,7 @@ void SlidingWindowEstimator::BuildProblem() noexcept {
   problem_.camera = cam_;
   problem_.sigma_px = cfg_.sigma_px;
   problem_.loss = cfg_.loss;
+  problem_.landmark_prior = prob_anchor_;
   if (cfg_.mode == WindowMode::kMarginalize && prior_n_ > 0) {
     problem_.prior.num_poses = prior_n_;
     problem_.prior.pose_index = prior_index_;

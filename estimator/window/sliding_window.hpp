@@ -92,7 +92,8 @@ struct WindowHealth {
   std::uint64_t landmarks_not_triangulated = 0;  // outside [min_depth, max_depth] or mono
   std::uint64_t landmarks_evicted = 0;      // pool full: evicted by score
   std::uint64_t landmarks_marginalized = 0;
-  std::uint64_t observations_dropped = 0;   // leaving keyframe's view of a still-tracked landmark
+  std::uint64_t observations_dropped = 0;   // leaving keyframe's view of a still-tracked landmark,
+                                            // folded into the landmark's anchor (marginalize mode)
   std::uint64_t landmarks_dropped = 0;      // lost their last keyframe (fixed mode) / no obs
   std::uint64_t outliers_removed = 0;       // window observations flagged by the gate
   std::uint64_t tracking_outliers = 0;
@@ -157,6 +158,9 @@ class SlidingWindowEstimator {
     Vec3 X = Vec3::Zero();
     std::uint64_t last_seen_frame = 0;
     StaticVector<LandmarkObs, kMaxKeyframes> obs;
+    // Marginalize mode: the information of the observations by keyframes that left the
+    // window while the landmark stayed tracked (docs/estimator.md, "anchors").
+    LandmarkPrior anchor;
   };
   using Handle = Pool<Landmark, kMaxLandmarks>::Handle;
 
@@ -225,6 +229,7 @@ class SlidingWindowEstimator {
   std::uint8_t prob_fixed_[kMaxKeyframes];
   Vec3* prob_landmarks_ = nullptr;
   Handle* prob_handles_ = nullptr;
+  LandmarkPrior* prob_anchor_ = nullptr;
   BaObservation* prob_obs_ = nullptr;
   std::uint32_t* prob_begin_ = nullptr;
   RelativePoseFactor prob_rel_[2 * kMaxKeyframes];
