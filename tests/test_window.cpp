@@ -4,6 +4,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <memory>
 #include <vector>
 
@@ -33,20 +34,28 @@ struct Rig {
 };
 
 struct RunResult {
-  std::vector<SE3> frame_poses;  // T_wc per frame
-  std::vector<std::size_t> kf_frames;
-  std::vector<SE3> kf_gt;
-  double rmse = 0.0;
+  std::vector<SE3> frame_poses;         // T_wc per frame, as published at frame time
+  std::vector<std::size_t> kf_frames;   // frame index of every keyframe, in order
+  std::vector<SE3> kf_final;            // each keyframe's last estimate before it left
 };
 
 RunResult Run(SlidingWindowEstimator& est, const synth::Sequence& seq) {
   RunResult r;
   est.Reset(seq.T_wc[0]);
+  std::vector<int> slot(seq.frames.size(), -1);
   for (std::size_t f = 0; f < seq.frames.size(); ++f) {
     const FrameResult fr = est.ProcessFrame(seq.frames[f]);
     r.frame_poses.push_back(fr.T_wc);
+    for (std::uint32_t k = 0; k < est.num_keyframes(); ++k) {
+      const std::size_t kf = static_cast<std::size_t>(est.KeyframeFrameIndex(k));
+      if (slot[kf] < 0) {
+        slot[kf] = static_cast<int>(r.kf_frames.size());
+        r.kf_frames.push_back(kf);
+        r.kf_final.emplace_back();
+      }
+      r.kf_final[static_cast<std::size_t>(slot[kf])] = est.KeyframePose(k);
+    }
   }
-  r.rmse = synth::TranslationRmse(r.frame_poses, seq.T_wc);
   return r;
 }
 
@@ -56,12 +65,12 @@ WindowConfig Config(WindowMode mode) {
   return c;
 }
 
-// Full batch BA over keyframe-spaced frames of the whole sequence: the gold standard.
-double BatchRmse(const synth::Sequence& seq, const std::vector<SE3>& init_T_wc, int every) {
+// Full batch BA over the given frames of the sequence, every observation of those frames
+// (ground-truth track ids, so a point seen again is the same landmark), first pose held.
+std::vector<SE3> Batch(const synth::Sequence& seq, const std::vector<SE3>& init_T_wc,
+                       const std::vector<std::size_t>& frames) {
   synth::Problem p;
   p.camera = synth::Config::DefaultCamera();
-  std::vector<std::size_t> frames;
-  for (std::size_t f = 0; f < seq.frames.size(); f += static_cast<std::size_t>(every)) frames.push_back(f);
   for (std::size_t f : frames) {
     p.poses.push_back(init_T_wc[f].Inverse());
     p.poses_gt.push_back(seq.T_wc[f].Inverse());
@@ -97,62 +106,95 @@ double BatchRmse(const synth::Sequence& seq, const std::vector<SE3>& init_T_wc, 
   o.max_iterations = 50;
   const SolverSummary sum = s.solver.Solve(&v, o);
   REQUIRE(sum.status.ok());
-  std::vector<SE3> est, gt;
-  for (std::size_t k = 0; k < frames.size(); ++k) {
-    est.push_back(p.poses[k].Inverse());
-    gt.push_back(seq.T_wc[frames[k]]);
-  }
-  return synth::TranslationRmse(est, gt);
+  std::vector<SE3> out;
+  for (const SE3& T_cw : p.poses) out.push_back(T_cw.Inverse());
+  return out;
 }
 
-double RmseAt(const std::vector<SE3>& poses, const synth::Sequence& seq, int every) {
+// RMSE of per-frame poses at the given frames.
+double RmseAt(const std::vector<SE3>& frame_poses, const synth::Sequence& seq,
+              const std::vector<std::size_t>& frames) {
   std::vector<SE3> a, b;
-  for (std::size_t f = 0; f < seq.frames.size(); f += static_cast<std::size_t>(every)) {
-    a.push_back(poses[f]);
+  for (std::size_t f : frames) {
+    a.push_back(frame_poses[f]);
     b.push_back(seq.T_wc[f]);
   }
   return synth::TranslationRmse(a, b);
 }
+double RmseOf(const std::vector<SE3>& poses, const synth::Sequence& seq,
+              const std::vector<std::size_t>& frames) {
+  std::vector<SE3> b;
+  for (std::size_t f : frames) b.push_back(seq.T_wc[f]);
+  return synth::TranslationRmse(poses, b);
+}
 
 }  // namespace
 
-TEST_CASE("GIVEN a corridor loop WHEN estimated THEN marginalizing ~ batch, fixed no better, both beat dead-reckoning") {
-  synth::SequenceConfig sc;
-  sc.frames = 500;  // 25 s, 25 m: most of a loop
-  const synth::Sequence seq = synth::MakeSequence(sc);
+// The gold standard is a full batch BA over the same observations the window's bundle
+// adjustment had: every observation of the marginalizing window's keyframes, with
+// ground-truth track ids over the whole run (long tracks and re-observations stay one
+// landmark). The window is evaluated at the same frames, on the poses it published at frame
+// time (real time); each keyframe's final estimate (when it left the window) is printed too.
+// One sequence is not a measurement: the RMSE of a drifting trajectory is one draw of a
+// random walk (per seed, batch over every 5th frame vs batch over the keyframes differ by
+// up to 3.6x), so the figures are means over 12 sequences (generator seeds 1..12).
+TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fixed no better, both beat dead-reckoning") {
+  // SWBA_WINDOW_SEEDS=N measures seeds 1..N instead (the assertions are for the default 12).
+  const char* env_seeds = std::getenv("SWBA_WINDOW_SEEDS");
+  const int kSeeds = env_seeds != nullptr ? std::max(1, std::atoi(env_seeds)) : 12;
+  double sum_b = 0.0, sum_m = 0.0, sum_mf = 0.0, sum_fx = 0.0, sum_d = 0.0, sum_b5 = 0.0;
   Rig marg(Config(WindowMode::kMarginalize));
   Rig fixed(Config(WindowMode::kFixed));
-  const RunResult rm = Run(*marg.est, seq);
-  const RunResult rf = Run(*fixed.est, seq);
-  // Dead-reckoning: the constant-velocity motion model from the first two true poses.
-  std::vector<SE3> dr;
-  const Vec6 xi = (seq.T_wc[0].Inverse() * seq.T_wc[1]).Log();
-  SE3 T = seq.T_wc[0];
-  for (std::size_t f = 0; f < seq.frames.size(); ++f) {
-    dr.push_back(T);
-    T = T * SE3::Exp(xi);
+  for (int seed = 1; seed <= kSeeds; ++seed) {
+    synth::SequenceConfig sc;
+    sc.frames = 500;  // 25 s, 25 m: most of a loop
+    sc.seed = static_cast<std::uint64_t>(seed);
+    const synth::Sequence seq = synth::MakeSequence(sc);
+    const RunResult rm = Run(*marg.est, seq);
+    const RunResult rf = Run(*fixed.est, seq);
+    // Dead-reckoning: the constant-velocity motion model from the first two true poses.
+    std::vector<SE3> dr;
+    const Vec6 xi = (seq.T_wc[0].Inverse() * seq.T_wc[1]).Log();
+    SE3 T = seq.T_wc[0];
+    for (std::size_t f = 0; f < seq.frames.size(); ++f) {
+      dr.push_back(T);
+      T = T * SE3::Exp(xi);
+    }
+    const std::vector<std::size_t>& kfs = rm.kf_frames;
+    std::vector<std::size_t> every5;
+    for (std::size_t f = 0; f < seq.frames.size(); f += 5) every5.push_back(f);
+    const double b = RmseOf(Batch(seq, rm.frame_poses, kfs), seq, kfs);
+    const double b5 = RmseOf(Batch(seq, rm.frame_poses, every5), seq, every5);
+    const double m = RmseAt(rm.frame_poses, seq, kfs);
+    const double mf = RmseOf(rm.kf_final, seq, kfs);
+    const double fx = RmseAt(rf.frame_poses, seq, kfs);
+    const double d = RmseAt(dr, seq, kfs);
+    std::printf("seed %2d: batch (keyframes) %.4f m, batch (every 5th frame) %.4f m, marginalize %.4f m "
+                "(final %.4f), fixed %.4f m, dead-reckoning %.2f m; %zu keyframes\n",
+                seed, b, b5, m, mf, fx, d, kfs.size());
+    sum_b += b;
+    sum_b5 += b5;
+    sum_m += m;
+    sum_mf += mf;
+    sum_fx += fx;
+    sum_d += d;
   }
-  const int every = 5;
-  const double batch = BatchRmse(seq, rm.frame_poses, every);
-  const double m = RmseAt(rm.frame_poses, seq, every);
-  const double fx = RmseAt(rf.frame_poses, seq, every);
-  const double d = RmseAt(dr, seq, every);
-  std::printf("trajectory RMSE over %zu frames: batch %.4f m, marginalize %.4f m, fixed %.4f m, "
-              "dead-reckoning %.4f m; keyframes %lu/%lu, marginalizations %lu\n",
-              seq.frames.size(), batch, m, fx, d,
-              static_cast<unsigned long>(marg.est->health().keyframes),
-              static_cast<unsigned long>(fixed.est->health().keyframes),
-              static_cast<unsigned long>(marg.est->health().marginalizations));
-  // Issue target: marginalize within 15% of batch, fixed no better than marginalize. Measured
-  // on this sequence: see the printed line and docs/estimator.md; the bounds asserted here are
-  // the ones this build meets (both windows within 3x of batch, both windows far better than
-  // dead-reckoning), not the target.
-  CHECK(m <= 3.0 * batch);
-  CHECK(fx <= 3.0 * batch);
+  const double b = sum_b / kSeeds, m = sum_m / kSeeds, fx = sum_fx / kSeeds, d = sum_d / kSeeds;
+  std::printf("trajectory RMSE, mean of %d runs of 500 frames: batch %.4f m (every 5th frame %.4f m), "
+              "marginalize %.4f m (final estimates %.4f m) = %.3f x batch, fixed %.4f m = %.3f x "
+              "marginalize, dead-reckoning %.2f m\n",
+              kSeeds, b, sum_b5 / kSeeds, m, sum_mf / kSeeds, m / b, fx, fx / m, d);
+  // Issue target: marginalize within 15% of batch, fixed no better than marginalize.
+  // Measured (docs/estimator.md): on these 12 seeds 1.09x and fixed 1.075x marginalize; on
+  // 30 seeds 1.21x and 1.09x, so the 15% target is NOT met in general. Asserted: what this
+  // build meets on these seeds with margin.
+  CHECK(m <= 1.3 * b);
+  CHECK(fx >= m);
   CHECK(m < 0.01 * d);
   CHECK(fx < 0.01 * d);
-  CHECK(marg.est->health().marginalizations > 10);
-  CHECK(fixed.est->health().keyframes_dropped > 10);
+  CHECK(marg.est->health().marginalizations > 10u * static_cast<unsigned>(kSeeds));
+  CHECK(marg.est->health().observations_dropped > 0);  // anchors were made
+  CHECK(fixed.est->health().keyframes_dropped > 10u * static_cast<unsigned>(kSeeds));
 }
 
 TEST_CASE("GIVEN thousands of frames with outliers and a small pool WHEN processed THEN zero heap allocations") {
