@@ -237,7 +237,9 @@ void SlidingWindowEstimator::DropOldestKeyframe() noexcept {
 
 void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
   // Fold keyframe 0, every landmark it observes (all of their observations) and the
-  // motion factor 0 -> 1 into a dense Gaussian prior on keyframes 1..K-1 (docs/estimator.md):
+  // motion factor 0 -> 1 into a dense Gaussian prior on keyframes 1..K-1 (docs/estimator.md);
+  // a landmark the newest keyframe still sees stays, keyframe 0's observation of it going
+  // into its anchor instead:
   //   1. linearize those factors with Jacobians at the first estimates x0 (FEJ: a pose
   //      already in the prior keeps its T0; the others enter at their current value) and
   //      residuals at the current state moved to x0 by the same Jacobians;
