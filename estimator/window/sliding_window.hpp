@@ -8,7 +8,8 @@
 //      prediction, flagged degraded);
 //   3. decide on a keyframe (tracked ratio, parallax, maximum interval, tracking loss);
 //   4. for a keyframe: make room (fixed mode: drop the oldest keyframe; marginalize mode:
-//      fold it and its landmarks into the dense prior), insert it with a motion-model
+//      fold it and its landmarks into the dense prior, except landmarks still tracked, which
+//      keep its observation in their anchor), insert it with a motion-model
 //      factor to the previous keyframe, attach observations, create landmarks from new
 //      stereo matches (evicting by score when the pool is full), solve the window with a
 //      deadline, and remove the observations the chi-square gate flags.
