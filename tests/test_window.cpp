@@ -143,7 +143,14 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
   const char* env_seeds = std::getenv("SWBA_WINDOW_SEEDS");
   const int kSeeds = env_seeds != nullptr ? std::max(1, std::atoi(env_seeds)) : 12;
   double sum_b = 0.0, sum_m = 0.0, sum_mf = 0.0, sum_fx = 0.0, sum_d = 0.0, sum_b5 = 0.0;
-  Rig marg(Config(WindowMode::kMarginalize));
+  double sum_m0 = 0.0;
+  // The marginalizing window with landmark anchors (window.landmark_anchors), and as
+  // configured by default (anchors off: the leaving keyframe's view of a tracked landmark
+  // is dropped).
+  WindowConfig anchored = Config(WindowMode::kMarginalize);
+  anchored.landmark_anchors = true;
+  Rig marg(anchored);
+  Rig marg_default(Config(WindowMode::kMarginalize));
   Rig fixed(Config(WindowMode::kFixed));
   for (int seed = 1; seed <= kSeeds; ++seed) {
     synth::SequenceConfig sc;
@@ -152,6 +159,7 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
     const synth::Sequence seq = synth::MakeSequence(sc);
     const RunResult rm = Run(*marg.est, seq);
     const RunResult rf = Run(*fixed.est, seq);
+    const RunResult r0 = Run(*marg_default.est, seq);
     // Dead-reckoning: the constant-velocity motion model from the first two true poses.
     std::vector<SE3> dr;
     const Vec6 xi = (seq.T_wc[0].Inverse() * seq.T_wc[1]).Log();
@@ -168,28 +176,34 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
     const double m = RmseAt(rm.frame_poses, seq, kfs);
     const double mf = RmseOf(rm.kf_final, seq, kfs);
     const double fx = RmseAt(rf.frame_poses, seq, kfs);
+    const double m0 = RmseAt(r0.frame_poses, seq, kfs);
     const double d = RmseAt(dr, seq, kfs);
     std::printf("seed %2d: batch (keyframes) %.4f m, batch (every 5th frame) %.4f m, marginalize %.4f m "
-                "(final %.4f), fixed %.4f m, dead-reckoning %.2f m; %zu keyframes\n",
-                seed, b, b5, m, mf, fx, d, kfs.size());
+                "(final %.4f; without anchors %.4f m), fixed %.4f m, dead-reckoning %.2f m; %zu keyframes\n",
+                seed, b, b5, m, mf, m0, fx, d, kfs.size());
     sum_b += b;
     sum_b5 += b5;
     sum_m += m;
     sum_mf += mf;
     sum_fx += fx;
+    sum_m0 += m0;
     sum_d += d;
   }
   const double b = sum_b / kSeeds, m = sum_m / kSeeds, fx = sum_fx / kSeeds, d = sum_d / kSeeds;
   std::printf("trajectory RMSE, mean of %d runs of 500 frames: batch %.4f m (every 5th frame %.4f m), "
               "marginalize %.4f m (final estimates %.4f m) = %.3f x batch, fixed %.4f m = %.3f x "
-              "marginalize, dead-reckoning %.2f m\n",
-              kSeeds, b, sum_b5 / kSeeds, m, sum_mf / kSeeds, m / b, fx, fx / m, d);
+              "marginalize, dead-reckoning %.2f m; marginalize without anchors (default) %.4f m = "
+              "%.3f x batch\n",
+              kSeeds, b, sum_b5 / kSeeds, m, sum_mf / kSeeds, m / b, fx, fx / m, d, sum_m0 / kSeeds,
+              sum_m0 / kSeeds / b);
   // Issue target: marginalize within 15% of batch, fixed no better than marginalize.
-  // Measured (docs/estimator.md): on these 12 seeds 1.09x and fixed 1.075x marginalize; on
-  // 30 seeds 1.21x and 1.09x, so the 15% target is NOT met in general. Asserted: what this
-  // build meets on these seeds with margin.
+  // Measured with anchors (docs/estimator.md): on these 12 seeds 1.07x and fixed 1.08x
+  // marginalize; on 30 seeds 1.19x and 1.09x, so the 15% target is NOT met in general.
+  // Without anchors (the default, see sliding_window.hpp) 1.20x, fixed ~ marginalize.
+  // Asserted: what this build meets on these seeds with margin.
   CHECK(m <= 1.3 * b);
   CHECK(fx >= m);
+  CHECK(sum_m0 / kSeeds <= 1.5 * b);
   CHECK(m < 0.01 * d);
   CHECK(fx < 0.01 * d);
   CHECK(marg.est->health().marginalizations > 10u * static_cast<unsigned>(kSeeds));

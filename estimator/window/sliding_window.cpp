@@ -261,6 +261,7 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
   const std::uint32_t id0 = kf_[0].id;
   const double inv_sigma = 1.0 / cfg_.sigma_px;
   const bool keep_tracked = cfg_.keep_tracked_landmarks;
+  const bool anchors = cfg_.landmark_anchors;
 
   pool_.ForEach([&](Handle h, Landmark& lm) {
     bool seen_by_0 = false, seen_by_newest = false;
@@ -276,7 +277,7 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
       // Dropping that observation instead (as before) lost the information that ties a
       // long track to the keyframes that left (docs/estimator.md, "Anchors").
       for (const LandmarkObs& o : lm.obs) {
-        if (o.kf_id != id0) continue;
+        if (!anchors || o.kf_id != id0) continue;
         Vec3 uvu;
         Mat36 Jp;
         Mat3 Jx;

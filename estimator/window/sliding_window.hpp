@@ -60,6 +60,12 @@ struct WindowConfig {
   // sees is kept (the leaving keyframe's observation of it is dropped) instead of being
   // marginalized with it. Keeps long tracks; costs that one observation's information.
   bool keep_tracked_landmarks = true;
+  // ... and the leaving keyframe's observation of such a landmark is folded into the
+  // landmark's anchor (a 3x3 prior) instead of being dropped. Off by default: on the
+  // synthetic corridor (perfect tracks) it brings the marginalizing window from 1.20x to
+  // 1.07x a batch BA, but the full pipeline on the simulated rig (LK tracks) got worse,
+  // ATE 0.037 -> 0.055 m over 3000 frames (docs/estimator.md, "Anchors").
+  bool landmark_anchors = false;
   int tracking_iterations = 10;
 
   Status Validate() const noexcept;

@@ -265,6 +265,7 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
   r.Number("window.motion_sigma_r", 1e-4, 100.0, &w.motion_sigma_r);
   r.Integer("window.tracking_iterations", 1, 100, &w.tracking_iterations);
   r.Bool("window.keep_tracked_landmarks", &w.keep_tracked_landmarks);
+  r.Bool("window.landmark_anchors", &w.landmark_anchors);
   r.Integer("solver.max_iterations", 1, 100, &w.window_solver.max_iterations);
 
   frontend::FrontendConfig& f = c.frontend;
