@@ -216,8 +216,10 @@ TEST_CASE("GIVEN thousands of frames with outliers and a small pool WHEN process
   sc.frames = 2400;  // two minutes at 20 Hz: keyframes, marginalization, eviction, outlier removal
   sc.outlier_fraction = 0.03;
   const synth::Sequence seq = synth::MakeSequence(sc);
-  for (WindowMode mode : {WindowMode::kMarginalize, WindowMode::kFixed}) {
+  for (int variant = 0; variant < 3; ++variant) {
+    const WindowMode mode = variant == 2 ? WindowMode::kFixed : WindowMode::kMarginalize;
     WindowConfig cfg = Config(mode);
+    cfg.landmark_anchors = variant == 1;
     cfg.max_landmarks = 300;  // forces the eviction policy
     Rig rig(cfg);
     rig.est->Reset(seq.T_wc[0]);
@@ -226,7 +228,7 @@ TEST_CASE("GIVEN thousands of frames with outliers and a small pool WHEN process
     for (const FrameObservations& f : seq.frames) last = rig.est->ProcessFrame(f);
     REQUIRE_NO_ALLOCATIONS(scope);
     const WindowHealth& h = rig.est->health();
-    INFO("mode " << static_cast<int>(mode));
+    INFO("mode " << static_cast<int>(mode) << ", anchors " << cfg.landmark_anchors);
     CHECK(h.frames == 2400);
     CHECK(h.keyframes > 300);
     CHECK(h.landmarks_evicted > 0);
@@ -245,21 +247,26 @@ TEST_CASE("The marginalization prior stays symmetric positive semi-definite") {
   synth::SequenceConfig sc;
   sc.frames = 300;
   const synth::Sequence seq = synth::MakeSequence(sc);
-  Rig rig(Config(WindowMode::kMarginalize));
-  rig.est->Reset(seq.T_wc[0]);
-  std::uint64_t checked = 0, last_marg = 0;
-  for (const FrameObservations& f : seq.frames) {
-    (void)rig.est->ProcessFrame(f);
-    if (rig.est->health().marginalizations == last_marg) continue;
-    last_marg = rig.est->health().marginalizations;
-    const int n = 6 * static_cast<int>(rig.est->prior_poses());
-    Eigen::Map<const Eigen::MatrixXd> H(rig.est->prior_H(), n, n);
-    CHECK((H - H.transpose()).cwiseAbs().maxCoeff() <= 1e-9 * H.cwiseAbs().maxCoeff());
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H);
-    CHECK(es.eigenvalues().minCoeff() >= -1e-9 * es.eigenvalues().maxCoeff());
-    ++checked;
+  for (const bool anchors : {false, true}) {
+    INFO("anchors " << anchors);
+    WindowConfig cfg = Config(WindowMode::kMarginalize);
+    cfg.landmark_anchors = anchors;
+    Rig rig(cfg);
+    rig.est->Reset(seq.T_wc[0]);
+    std::uint64_t checked = 0, last_marg = 0;
+    for (const FrameObservations& f : seq.frames) {
+      (void)rig.est->ProcessFrame(f);
+      if (rig.est->health().marginalizations == last_marg) continue;
+      last_marg = rig.est->health().marginalizations;
+      const int n = 6 * static_cast<int>(rig.est->prior_poses());
+      Eigen::Map<const Eigen::MatrixXd> H(rig.est->prior_H(), n, n);
+      CHECK((H - H.transpose()).cwiseAbs().maxCoeff() <= 1e-9 * H.cwiseAbs().maxCoeff());
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H);
+      CHECK(es.eigenvalues().minCoeff() >= -1e-9 * es.eigenvalues().maxCoeff());
+      ++checked;
+    }
+    CHECK(checked > 20);
   }
-  CHECK(checked > 20);
 }
 
 TEST_CASE("Bad input: each case is counted, the state stays finite, the next frame proceeds") {
