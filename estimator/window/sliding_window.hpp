@@ -8,7 +8,8 @@
 //      prediction, flagged degraded);
 //   3. decide on a keyframe (tracked ratio, parallax, maximum interval, tracking loss);
 //   4. for a keyframe: make room (fixed mode: drop the oldest keyframe; marginalize mode:
-//      fold it and its landmarks into the dense prior), insert it with a motion-model
+//      fold it and its landmarks into the dense prior, except landmarks still tracked, which
+//      keep its observation in their anchor), insert it with a motion-model
 //      factor to the previous keyframe, attach observations, create landmarks from new
 //      stereo matches (evicting by score when the pool is full), solve the window with a
 //      deadline, and remove the observations the chi-square gate flags.
@@ -59,6 +60,12 @@ struct WindowConfig {
   // sees is kept (the leaving keyframe's observation of it is dropped) instead of being
   // marginalized with it. Keeps long tracks; costs that one observation's information.
   bool keep_tracked_landmarks = true;
+  // ... and the leaving keyframe's observation of such a landmark is folded into the
+  // landmark's anchor (a 3x3 prior) instead of being dropped. Off by default: on the
+  // synthetic corridor (perfect tracks) it brings the marginalizing window from 1.20x to
+  // 1.07x a batch BA, but the full pipeline on the simulated rig (LK tracks) got worse,
+  // ATE 0.037 -> 0.055 m over 3000 frames (docs/estimator.md, "Anchors").
+  bool landmark_anchors = false;
   int tracking_iterations = 10;
 
   Status Validate() const noexcept;
@@ -92,7 +99,8 @@ struct WindowHealth {
   std::uint64_t landmarks_not_triangulated = 0;  // outside [min_depth, max_depth] or mono
   std::uint64_t landmarks_evicted = 0;      // pool full: evicted by score
   std::uint64_t landmarks_marginalized = 0;
-  std::uint64_t observations_dropped = 0;   // leaving keyframe's view of a still-tracked landmark
+  std::uint64_t observations_dropped = 0;   // leaving keyframe's view of a still-tracked landmark,
+                                            // folded into the landmark's anchor (marginalize mode)
   std::uint64_t landmarks_dropped = 0;      // lost their last keyframe (fixed mode) / no obs
   std::uint64_t outliers_removed = 0;       // window observations flagged by the gate
   std::uint64_t tracking_outliers = 0;
@@ -164,6 +172,9 @@ class SlidingWindowEstimator {
     Vec3 X = Vec3::Zero();
     std::uint64_t last_seen_frame = 0;
     StaticVector<LandmarkObs, kMaxKeyframes> obs;
+    // Marginalize mode: the information of the observations by keyframes that left the
+    // window while the landmark stayed tracked (docs/estimator.md, "anchors").
+    LandmarkPrior anchor;
   };
   using Handle = Pool<Landmark, kMaxLandmarks>::Handle;
 
@@ -232,6 +243,7 @@ class SlidingWindowEstimator {
   std::uint8_t prob_fixed_[kMaxKeyframes];
   Vec3* prob_landmarks_ = nullptr;
   Handle* prob_handles_ = nullptr;
+  LandmarkPrior* prob_anchor_ = nullptr;
   BaObservation* prob_obs_ = nullptr;
   std::uint32_t* prob_begin_ = nullptr;
   RelativePoseFactor prob_rel_[2 * kMaxKeyframes];
