@@ -66,7 +66,7 @@ tsan:
 	  -DSWBA_BUILD_TOOLS=OFF > build-tsan.configure.log 2>&1 || (cat build-tsan.configure.log; exit 1)
 	cmake --build build-tsan -j $(JOBS) --target $(TSAN_TESTS)
 	cd build-tsan && TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
-	  ctest $(CTEST_FLAGS) -j $(JOBS) -R '^($(subst $(space),|,$(TSAN_TESTS)))$$'
+	  ctest $(CTEST_FLAGS) -j $(JOBS) -R '^($(subst $(space),|,$(TSAN_TESTS))):'
 
 space := $(empty) $(empty)
 

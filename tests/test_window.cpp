@@ -140,8 +140,11 @@ double RmseOf(const std::vector<SE3>& poses, const synth::Sequence& seq,
 // up to 3.6x), so the figures are means over 12 sequences (generator seeds 1..12).
 TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fixed no better, both beat dead-reckoning") {
   // SWBA_WINDOW_SEEDS=N measures seeds 1..N instead (the assertions are for the default 12).
+  // Under qemu (make test-arm, ~50x slower) one seed runs: the code path there, the
+  // accuracy ratios (means over the 12 seeds) on the host.
+  const bool emulated = SWBA_EMULATED_TESTS != 0;
   const char* env_seeds = std::getenv("SWBA_WINDOW_SEEDS");
-  const int kSeeds = env_seeds != nullptr ? std::max(1, std::atoi(env_seeds)) : 12;
+  const int kSeeds = env_seeds != nullptr ? std::max(1, std::atoi(env_seeds)) : emulated ? 1 : 12;
   double sum_b = 0.0, sum_m = 0.0, sum_mf = 0.0, sum_fx = 0.0, sum_d = 0.0, sum_b5 = 0.0;
   double sum_m0 = 0.0;
   // The marginalizing window with landmark anchors (window.landmark_anchors), and as
@@ -201,9 +204,11 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
   // marginalize; on 30 seeds 1.19x and 1.09x, so the 15% target is NOT met in general.
   // Without anchors (the default, see sliding_window.hpp) 1.20x, fixed ~ marginalize.
   // Asserted: what this build meets on these seeds with margin.
-  CHECK(m <= 1.3 * b);
-  CHECK(fx >= m);
-  CHECK(sum_m0 / kSeeds <= 1.5 * b);
+  if (!emulated) {
+    CHECK(m <= 1.3 * b);
+    CHECK(fx >= m);
+    CHECK(sum_m0 / kSeeds <= 1.5 * b);
+  }
   CHECK(m < 0.01 * d);
   CHECK(fx < 0.01 * d);
   CHECK(marg.est->health().marginalizations > 10u * static_cast<unsigned>(kSeeds));
