@@ -7,7 +7,8 @@
 // the iteration caps, marginalization on every keyframe), measures p50 / p99.9 / max,
 // computes an operation-count bound from the capacities, projects both onto the target
 // CPU and prints PASS/FAIL with the margin. The last stdout line is one JSON object.
-// Exit: 0 PASS (or --report-only, or emulated), 1 FAIL, 2 bad arguments.
+// Exit: 0 PASS (or --report-only, or emulated), 1 FAIL, 2 bad arguments, 3 a bound does not
+// hold (bound < max or > 2 max for a stage or the frame; the projection is then not trusted).
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -169,5 +170,9 @@ int main(int argc, char** argv) {
   std::fprintf(stdout, "%s\n", r.json.c_str());
   std::fflush(stdout);
   if (report_only || r.emulated) return 0;
+  if (!r.bounds_valid) {
+    std::fprintf(stderr, "swba_timing: bound violated (see the notes): exit 3\n");
+    return 3;
+  }
   return r.pass ? 0 : 1;
 }

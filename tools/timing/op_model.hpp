@@ -10,6 +10,7 @@
 // Time bound = ops / (sustained rate of this machine for that kind of op), see main.cpp.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 
 namespace swba::timing {
@@ -155,85 +156,81 @@ inline double KeyframeBookkeepingFlops(const KeyframeShape& s) {
   return validate + fold + prior + evict + rest + decide;
 }
 
-// ---- front-end (estimator/frontend/*.cpp), scalar pixel ops ---------------------------
+// ---- front-end (estimator/frontend/*.cpp): work units at the capacities ---------------
+//
+// The front-end's cost is not FLOPs: it is byte loads, integer and f32 work per pixel,
+// per feature and per iteration. Each stage is counted in the work unit of its inner loop,
+// and each unit's cost is measured by a micro-kernel of the same loop (kernels.hpp) in the
+// same run. Every count below is the most the code can do per frame at the capacities.
 
-struct FrontendShape {
+struct FrontendCapacity {
   double width = 752, height = 480;
-  double levels = 3;            // pyramid levels (LK uses the same number)
-  bool remap = true;            // raw calibration: both images go through the remap table
-  double searched_pixels = 0;   // pixels the detector scores (cells searched x their area)
-  double candidates = 0;        // cells that produced a candidate (NMS, sub-pixel, sort)
-  double lk_calls = 0;          // TrackPoint calls (forward, retry, backward)
-  double lk_iterations = 10;    // per level (the cap; epsilon 0 makes every call hit it)
-  double match_features = 0;    // features matched along their row
-  double match_probes = 0;      // ZNCC windows scored, both directions, all features
-  double ransac_pairs = 0;      // 3D-3D pairs (f64 FLOPs, counted apart)
-  double other_tracks = 0;      // tracks checked against the motion (reprojection/epipolar)
+  double levels = 4;            // pyramid levels = LK levels (FrontendConfig)
+  bool remap = true;            // raw calibration: both images through the remap table
+  double cell_px = 32;          // detection grid
+  double features = 300;        // kMaxFeatures: tracks, new features, matches, RANSAC pairs
+  double lk_calls_per_track = 5;  // see TrackCalls
+  double max_disparity = 96;    // full search range of a new feature [px]
+  double shift_samples = 0;     // SAD samples of one global-shift search (ShiftSamples)
 };
 
-inline double RectifyOps(const FrontendShape& s) {
-  // Remap: per pixel 4 taps, 4 mul, 3 add, 2 sub, shifts/round (2), tap/frac decode (3);
-  // pass-through: a memcpy (1 per byte). Two images. CheckInput's contrast sample is the
-  // same in both (every 64th pixel, ~5 ops).
-  const double px = s.width * s.height;
-  const double per_px = s.remap ? 14 : 1;
-  return 2 * px * per_px + 2 * px / 64 * 5;
-}
+// Rectify: a remap of both images (2 W H output pixels); the pass-through path copies the
+// same pixels, cheaper per pixel (counted with the remap cost: an upper bound).
+inline double RectifyUnits(const FrontendCapacity& c) { return 2 * c.width * c.height; }
 
-inline double PyramidOps(const FrontendShape& s) {
-  double ops = 0, w = s.width, h = s.height;
-  for (int l = 1; l < static_cast<int>(s.levels); ++l) {
-    w = static_cast<double>(static_cast<long>(w) / 2);
-    h = static_cast<double>(static_cast<long>(h) / 2);
-    ops += w * h * 6;  // 3 adds, round, shift, store
+// Pyramid: output pixels of levels 1..L-1 (level l is (W >> l) x (H >> l)).
+inline double PyramidUnits(const FrontendCapacity& c) {
+  double px = 0;
+  for (int l = 1; l < static_cast<int>(c.levels); ++l) {
+    px += static_cast<double>(static_cast<long>(c.width) >> l) * static_cast<double>(static_cast<long>(c.height) >> l);
   }
-  return ops;
+  return px;
 }
 
-inline double DetectOps(const FrontendShape& s) {
-  // FAST-9 per searched pixel, full path: centre and thresholds (3), the four compass
-  // tests (12), 16 circle pixels with two compares and two mask updates each (64), two
-  // 9-arc tests of 8 shift-and steps (2 x 18), the score over the arc (16 x 3), the mask
-  // test and best-score update in BestCornerInRect (4).
-  const double per_px = 3 + 12 + 64 + 36 + 48 + 4;
-  // Per candidate: 8 neighbour scores for NMS, two parabolas (~12), sort (log2 360 ~ 9
-  // compares each), track creation (~10).
-  const double per_candidate = 8 * per_px + 12 + 9 * 3 + 10;
-  return s.searched_pixels * per_px + s.candidates * per_candidate;
+// TrackPrevious, LK calls per previous track at most: the first attempt's forward call
+// fails (1; an attempt whose forward call succeeds ends kOk or kFbRejected, and neither is
+// retried), the zero-motion retry runs forward and backward (2) and fails the round trip,
+// the rescue attempt from the global shift runs forward and backward (2): 5. Each call at
+// full depth (every level to the iteration cap: the unit of the LK kernel).
+inline double TrackCalls(const FrontendCapacity& c) { return c.features * c.lk_calls_per_track; }
+
+// The rescue's exhaustive search on the top level (EstimateGlobalShift): (2r+1)^2 shifts
+// of the mean absolute difference over the level minus the r border, every stride-th pixel.
+inline double ShiftSamples(double top_w, double top_h, int r, int stride) {
+  double n = 0;
+  const int w = static_cast<int>(top_w), h = static_cast<int>(top_h);
+  for (int y = r; y < h - r; y += stride) {
+    for (int x = r; x < w - r; x += stride) n += 1;
+  }
+  return n * (2 * r + 1) * (2 * r + 1);
 }
 
-inline double LkCallOps(double levels, double iterations) {
-  // lk_tracker.cpp TrackPoint, per level: the 11x11 template sample (121 x 11: 4 mul,
-  // 3 add, 4 converts), gradients / Hessian / mean over 9x9 (81 x 12), eigenvalue test (12);
-  // per iteration the 9x9 target sample (81 x 11), its mean (81), the residual and the
-  // gradient projections (81 x 8), the update and its tests (~20).
-  const double per_level = 121 * 11 + 81 * 12 + 12;
-  const double per_iteration = 81 * 11 + 81 + 81 * 8 + 20;
-  return levels * (per_level + iterations * per_iteration);
+// DetectNew: every cell searched (after a reset or a total loss no cell is occupied, none
+// cools down on textured images): every pixel through FAST (W H, border pixels included
+// though the mask skips them), plus per cell the 8 neighbour scores of the non-maximum
+// suppression (360 x 8 FAST pixels). The sort of <= 360 candidates and the track creation
+// are ~50 compares per candidate, well below one FAST pixel each: counted as 1 pixel per cell.
+inline double DetectUnits(const FrontendCapacity& c) {
+  const double cells = std::ceil(c.width / c.cell_px) * std::ceil(c.height / c.cell_px);
+  return c.width * c.height + cells * (8 + 1);
 }
 
-inline double TrackOps(const FrontendShape& s) {
-  // Per call also the motion-prior prediction (triangulate + project, ~40) and the bookkeeping.
-  return s.lk_calls * (LkCallOps(s.levels, s.lk_iterations) + 40);
+// MatchStereo: every feature new (full range [1, max]) and through the left-right search
+// (the same range back): 2 x max probes, plus the two 7x7 patch loads (~1 probe each).
+inline double MatchProbes(const FrontendCapacity& c) {
+  return c.features * (2 * c.max_disparity + 2);
 }
 
-inline double MatchOps(const FrontendShape& s) {
-  // stereo_matcher.cpp: per probe one 7x7 ZNCC (49 x 5 int ops + ~15 for the
-  // normalization and square root) and the three passes over the scores (3 compares);
-  // per feature the two 7x7 patch loads (49 x 4 each), range clipping and the parabola (~30).
-  return s.match_probes * (49 * 5 + 15 + 3) + s.match_features * (2 * 49 * 4 + 30);
-}
-
-inline double RejectFlops(const FrontendShape& s) {
+inline double RejectFlops(double ransac_pairs, double other_tracks) {
   // ransac.cpp: triangulation of both points per pair (~30); 64 hypotheses, each a
   // 6-point rigid fit (centroids, 3x3 covariance, SVD ~ 1500) and scoring every pair
   // (R p + t, projection, max-abs error: ~35); 3 refinement rounds of a fit on the
   // inliers (~25 per pair + 1500), 5 Gauss-Newton steps (ProjectWorld + J^T J + J^T r:
   // ~330 per pair, LDLT + Exp ~450) and a rescoring; the tracks outside RANSAC
   // (reprojection or Sampson distance, ~60 each).
-  const double n = s.ransac_pairs;
+  const double n = ransac_pairs;
   return 30 * n + 64 * (1500 + 35 * n) + 3 * (25 * n + 1500 + 5 * (330 * n + 450) + 35 * n) +
-         60 * s.other_tracks;
+         60 * other_tracks;
 }
 
 }  // namespace swba::timing

@@ -10,12 +10,14 @@
 #include <random>
 #include <sstream>
 #include <ctime>
+#include <sys/resource.h>
 
 #include "estimator/ba/marginalization.hpp"
 #include "estimator/ba/solver.hpp"
 #include "estimator/frontend/frontend.hpp"
 #include "estimator/window/pose_tracker.hpp"
 #include "estimator/window/sliding_window.hpp"
+#include "kernels.hpp"
 #include "op_model.hpp"
 #include "sequence.hpp"
 #include "synthetic_ba.hpp"
@@ -40,81 +42,63 @@ std::int64_t ThreadCpuNs() noexcept {
 }
 bool g_wall_clock = false;
 std::int64_t NowNs() noexcept { return g_wall_clock ? SteadyNs() : ThreadCpuNs(); }
-double MsSince(std::int64_t t0) { return static_cast<double>(NowNs() - t0) * 1e-6; }
+std::int64_t CpuNow() noexcept { return ThreadCpuNs(); }
+
+// Context switches of this thread so far (voluntary + involuntary).
+long Switches() noexcept {
+  rusage ru{};
+  getrusage(RUSAGE_THREAD, &ru);
+  return ru.ru_nvcsw + ru.ru_nivcsw;
+}
+
+// Both clocks and the switch count at one instant.
+struct Mark {
+  std::int64_t cpu = 0, wall = 0;
+  long sw = 0;
+};
+Mark MarkNow() noexcept { return Mark{ThreadCpuNs(), SteadyNs(), Switches()}; }
+// Adds the interval [a, b] to a stage.
+void AddSample(StageResult* s, const Mark& a, const Mark& b) {
+  s->Add(static_cast<double>(b.cpu - a.cpu) * 1e-6, static_cast<double>(b.wall - a.wall) * 1e-6, b.sw != a.sw);
+}
+
+// The front-end's clock hook: records both clocks at each of its stage boundaries (eight
+// calls per frame, t0..t7) and returns the CPU time.
+Mark g_marks[16];
+int g_num_marks = 0;
+std::int64_t FrontendHook() noexcept {
+  const Mark m = MarkNow();
+  g_marks[g_num_marks & 15] = m;
+  ++g_num_marks;
+  return m.cpu;
+}
 
 volatile double g_sink = 0.0;  // keeps the calibration kernels from being optimised away
 
-// ---- machine rates ----------------------------------------------------------------------
-
-// Sustained f64 rate: the in-place Cholesky of the reduced camera system at its full size
-// (54x54: nine free keyframes), exactly the call the solver makes (Eigen::LLT on a Ref,
-// upper triangle), n^3 / 3 FLOPs. Dense Eigen GEMM of the same size runs ~7x faster on
-// this machine (43 GFLOP/s measured vs ~6), far above what the solver's small blocks
-// sustain, so it would understate every bound. Median of repetitions, 20 factorizations each.
-double MeasureFlopRate(int reps) {
-  constexpr int kN = 6 * static_cast<int>(kMaxKeyframes - 1);
-  std::mt19937_64 rng(7);
-  std::normal_distribution<double> g(0.0, 1.0);
-  Eigen::MatrixXd A(kN + 10, kN);
-  for (Eigen::Index i = 0; i < A.size(); ++i) A.data()[i] = g(rng);
-  const Eigen::MatrixXd spd = A.transpose() * A + Eigen::MatrixXd::Identity(kN, kN);
-  Eigen::MatrixXd S(kN, kN);
-  constexpr int kInner = 20;
-  const double flops = kInner * static_cast<double>(kN) * kN * kN / 3.0;
-  std::vector<double> rates;
-  for (int r = 0; r < reps; ++r) {
-    double ns = 0;
-    for (int k = 0; k < kInner; ++k) {
-      S = spd;
-      const std::int64_t t0 = NowNs();
-      Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>, Eigen::Upper> llt(S);
-      ns += static_cast<double>(NowNs() - t0);
-      g_sink = g_sink + S(kN - 1, kN - 1) + (llt.info() == Eigen::Success ? 1.0 : 0.0);
-    }
-    rates.push_back(flops / (ns * 1e-9));
-  }
-  std::sort(rates.begin(), rates.end());
-  return rates[rates.size() / 2];
+// Runs a kernel repetition and records its cost per unit.
+template <typename F>
+void Rep(KernelResult* k, F&& f) {
+  const KernelRep r = f();
+  if (r.units > 0) k->ns_per_unit.push_back(r.ns / r.units);
 }
-
-// Sustained scalar pixel rate: 7x7 integer correlation sums (sum, sum of squares, cross)
-// along image rows, the inner loop shape of the ZNCC matcher and the patch samplers;
-// 5 ops per pixel pair. Median of repetitions.
-double MeasurePixelRate(int reps) {
-  constexpr int kW = 752, kH = 480, kFeatures = 300, kRange = 96;
-  std::vector<std::uint8_t> img(static_cast<std::size_t>(kW * kH));
-  std::mt19937_64 rng(11);
-  for (auto& p : img) p = static_cast<std::uint8_t>(rng() & 0xff);
-  int pv[49];
-  for (int i = 0; i < 49; ++i) pv[i] = static_cast<int>(rng() & 0xff);
-  const double ops = static_cast<double>(kFeatures) * kRange * 49 * 5;
+void SummarizeKernel(KernelResult* k) {
+  std::vector<double> v = k->ns_per_unit;
+  k->reps = static_cast<int>(v.size());
+  if (v.empty()) return;
+  std::sort(v.begin(), v.end());
+  k->median = v[v.size() / 2];
+  k->worst = v.back();
+}
+// Median rate [units/s] of a reference kernel run `reps` times back to back.
+template <typename F>
+double MedianRate(int reps, F&& f) {
   std::vector<double> rates;
   for (int r = 0; r < reps; ++r) {
-    const std::int64_t t0 = NowNs();
-    long acc = 0;
-    for (int f = 0; f < kFeatures; ++f) {
-      const int y = 8 + (f * 37) % (kH - 16), x0 = 110 + (f * 53) % (kW - 230);
-      for (int d = 0; d < kRange; ++d) {
-        int sum = 0, sum_sq = 0, cross = 0;
-        for (int rr = 0; rr < 7; ++rr) {
-          const std::uint8_t* row = img.data() + static_cast<std::ptrdiff_t>((y - 3 + rr) * kW + x0 - d - 3);
-          const int* p = pv + rr * 7;
-          for (int c = 0; c < 7; ++c) {
-            const int v = row[c];
-            sum += v;
-            sum_sq += v * v;
-            cross += v * p[c];
-          }
-        }
-        acc += sum + sum_sq + cross;
-      }
-    }
-    const double ns = static_cast<double>(NowNs() - t0);
-    g_sink = g_sink + static_cast<double>(acc);
-    rates.push_back(ops / (ns * 1e-9));
+    const KernelRep k = f();
+    if (k.ns > 0) rates.push_back(k.units / (k.ns * 1e-9));
   }
   std::sort(rates.begin(), rates.end());
-  return rates[rates.size() / 2];
+  return rates.empty() ? 0.0 : rates[rates.size() / 2];
 }
 
 // ---- statistics -------------------------------------------------------------------------
@@ -132,13 +116,35 @@ void Summarize(StageResult* s) {
   s->p50_ms = at(0.5);
   s->p999_ms = at(0.999);
   s->max_ms = v.back();
+  std::vector<double> w = s->wall_ms;
+  std::sort(w.begin(), w.end());
+  if (!w.empty()) {
+    const std::size_t n = w.size();
+    const auto wat = [&](double q) {
+      std::size_t k = static_cast<std::size_t>(std::ceil(q * static_cast<double>(n)));
+      k = k == 0 ? 0 : k - 1;
+      return w[std::min(k, n - 1)];
+    };
+    s->wall_p50_ms = wat(0.5);
+    s->wall_p999_ms = wat(0.999);
+    s->wall_max_ms = w.back();
+  }
+  s->clean_max_ms = 0;
+  s->switched_samples = 0;
+  for (std::size_t i = 0; i < s->ms.size(); ++i) {
+    if (i < s->switched.size() && s->switched[i]) {
+      ++s->switched_samples;
+    } else {
+      s->clean_max_ms = std::max(s->clean_max_ms, s->ms[i]);
+    }
+  }
 }
 
 // ---- front-end --------------------------------------------------------------------------
 
 constexpr int kWidth = 752, kHeight = 480;
 constexpr int kDisparityPx = 24;  // constant disparity of the synthetic pair [px]
-constexpr int kMoveX = 24, kMoveY = 8;  // alternating image motion [px]
+constexpr int kJumpX = 64, kJumpY = 16;  // image jump between consecutive frames [px]
 
 // A texture that keeps every stage on its long path: random 2x2 blocks (FAST's early
 // rejections rarely fire, so nearly every pixel takes the full 16-pixel test) plus a
@@ -165,34 +171,59 @@ struct Texture {
   }
 };
 
-FrontendShape FrontendBoundShape(bool remap) {
-  FrontendShape s;
-  s.width = kWidth;
-  s.height = kHeight;
-  s.levels = 3;
-  s.remap = remap;
-  const double cells = std::ceil(kWidth / 32.0) * std::ceil(kHeight / 32.0);
-  s.searched_pixels = static_cast<double>(kWidth) * kHeight;  // every cell empty (a reset)
-  s.candidates = cells;
-  s.lk_calls = 3.0 * static_cast<double>(kMaxFeatures);     // forward, retry, backward
-  s.lk_iterations = 10;
-  s.match_features = static_cast<double>(kMaxFeatures);
-  s.match_probes = static_cast<double>(kMaxFeatures) * 2 * 96;  // d in [1, 96], both ways
-  s.ransac_pairs = static_cast<double>(kMaxFeatures);
-  s.other_tracks = 0;  // a pair costs more than an outside track: all-pairs is the worst
-  return s;
+// The capacities of the front-end as the tool configures it (FrontendConfig defaults,
+// lk.epsilon_px = 0), for the bound.
+FrontendCapacity FrontendBoundCapacity(const frontend::FrontendConfig& cfg) {
+  FrontendCapacity c;
+  c.width = kWidth;
+  c.height = kHeight;
+  c.levels = cfg.pyramid_levels;
+  c.remap = true;
+  c.cell_px = cfg.grid_cell_px;
+  c.features = static_cast<double>(kMaxFeatures);
+  c.lk_calls_per_track = 5;
+  c.max_disparity = cfg.stereo.max_disparity_px;
+  return c;
+}
+
+// StereoFrontend::TrackPrevious' search radius and stride of the rescue (same formulas).
+void RescueSearch(const frontend::FrontendConfig& cfg, int* r, int* stride, int* top_w, int* top_h) {
+  const int top = cfg.pyramid_levels - 1, scale = 1 << top;
+  *top_w = kWidth >> top;
+  *top_h = kHeight >> top;
+  *r = std::clamp(std::min((cfg.rescue_max_shift_px + scale - 1) / scale, (std::min(*top_w, *top_h) - 8) / 4), 1,
+                  frontend::kMaxGlobalShift);
+  *stride = std::max(1, static_cast<int>(std::sqrt(static_cast<double>(*top_w * *top_h) / 3000.0)));
 }
 
 struct FrontendSeries {
   StageResult rectify, pyramid, track, detect, match, reject, total;
   double tracked_max = 0, detected_max = 0, stereo_max = 0, output_max = 0;
+  std::uint64_t rescue_runs = 0, rescue_recovered = 0, lk_diverged = 0, fb_rejected = 0;
+  KernelResult remap, pyr, fast, lk, shift, zncc;
 };
 
-void RunFrontend(const RunOptions& o, FrontendSeries* fs, std::vector<std::string>* notes) {
-  const Texture tex(kWidth + 64 + kMoveX + kDisparityPx, kHeight + 32 + kMoveY, 5);
+frontend::FrontendConfig ToolFrontendConfig() {
   frontend::FrontendConfig cfg;
-  cfg.now_ns = &NowNs;
+  cfg.now_ns = &FrontendHook;
   cfg.lk.epsilon_px = 0.0f;  // every LK level runs to the iteration cap
+  return cfg;
+}
+
+// The driver. Cycles of 8 frames, alternately through an instance with a rectified
+// calibration and one with the raw EuRoC calibration (remap rectification of both images):
+//   - frame 0 of a cycle: Reset, so every cell is searched (all pixels through FAST) and
+//     300 new features are matched over the full disparity range with the left-right search;
+//   - frames 1..7: the image jumps by (64, 16) px, alternating in sign. The motion prior
+//     predicts the previous jump (128 px wrong) and the zero-motion retry is 64 px off (LK at
+//     4 levels converges from about 24 px): both diverge after every level's 10 iterations;
+//     more than a quarter fail, so the rescue's global-shift search runs and the retry from
+//     the shift tracks them (forward and backward). 4 of the 5 possible LK calls per track.
+// Between frames, one repetition of each front-end kernel (kernels.hpp), so the per-unit
+// costs are measured under the same load as the stages.
+void RunFrontend(const RunOptions& o, FrontendSeries* fs, std::vector<std::string>* notes) {
+  const Texture tex(kWidth + kJumpX + kDisparityPx + 16, kHeight + kJumpY + 16, 5);
+  const frontend::FrontendConfig cfg = ToolFrontendConfig();
   frontend::StereoFrontend fe_rect, fe_raw;
   const Status s1 = fe_rect.Init(test::RectifiedCalibration(kWidth, kHeight, 458.0, 0.11), cfg);
   const Status s2 = fe_raw.Init(test::RawCalibration(), cfg);
@@ -200,35 +231,62 @@ void RunFrontend(const RunOptions& o, FrontendSeries* fs, std::vector<std::strin
     notes->push_back(std::string("front-end Init failed: ") + (s1.ok() ? s2 : s1).ToText().c_str);
     return;
   }
+  int r = 0, stride = 0, top_w = 0, top_h = 0;
+  RescueSearch(cfg, &r, &stride, &top_w, &top_h);
+  FrontendKernels kern;
+  kern.Init(kWidth, kHeight, cfg.pyramid_levels, cfg.lk.max_iterations, frontend::kLkPatch,
+            frontend::kStereoHalfWindow, cfg.stereo.max_disparity_px, r, stride);
+  fs->remap = {"k_remap", "px", {}, 0, 0, 0};
+  fs->pyr = {"k_pyramid", "px", {}, 0, 0, 0};
+  fs->fast = {"k_fast", "px", {}, 0, 0, 0};
+  fs->lk = {"k_lk", "call", {}, 0, 0, 0};
+  fs->shift = {"k_shift", "sample", {}, 0, 0, 0};
+  fs->zncc = {"k_zncc", "probe", {}, 0, 0, 0};
   FrameObservations out;
   const int frames = o.frontend_frames;
   for (int k = 0; k < frames; ++k) {
-    // Every 8th frame starts over (all cells searched, 300 fresh features matched over
-    // the full disparity range); between, the motion alternates so that the motion
-    // prior's guess is wrong and LK retries from zero motion.
+    const int cycle = k / 8, in_cycle = k % 8;
     const bool odd = (k % 2) == 1;
-    const int x0 = 32 + (odd ? kMoveX : 0), y0 = 16 + (odd ? kMoveY : 0);
+    const int x0 = 8 + (odd ? kJumpX : 0), y0 = 8 + (odd ? kJumpY : 0);
     const ImageView left = tex.Crop(x0, y0), right = tex.Crop(x0 + kDisparityPx, y0);
-    frontend::StereoFrontend* fe = (k % 4 == 3) ? &fe_raw : &fe_rect;
-    if (k % 8 == 0) fe->Reset();
+    frontend::StereoFrontend* fe = (cycle % 2 == 1) ? &fe_raw : &fe_rect;
+    if (in_cycle == 0) fe->Reset();
+    g_num_marks = 0;
     const Status st = fe->ProcessFrame(left, right, static_cast<std::int64_t>(k) * 50000000, &out);
     if (!st.ok()) {
       notes->push_back(std::string("front-end frame failed: ") + st.ToText().c_str);
       continue;
     }
+    if (g_num_marks == 8) {
+      const Mark* m = g_marks;
+      AddSample(&fs->rectify, m[0], m[1]);
+      AddSample(&fs->pyramid, m[1], m[2]);
+      AddSample(&fs->track, m[2], m[3]);
+      AddSample(&fs->detect, m[3], m[4]);
+      AddSample(&fs->match, m[4], m[5]);
+      AddSample(&fs->reject, m[5], m[6]);
+      AddSample(&fs->total, m[0], m[7]);
+    } else {
+      notes->push_back("front-end: unexpected number of clock reads per frame");
+    }
     const frontend::FrameStats& last = fe->health().last;
-    const frontend::StageTimes& t = last.times;
-    fs->rectify.ms.push_back(static_cast<double>(t.rectify_ns) * 1e-6);
-    fs->pyramid.ms.push_back(static_cast<double>(t.pyramid_ns) * 1e-6);
-    fs->track.ms.push_back(static_cast<double>(t.track_ns) * 1e-6);
-    fs->detect.ms.push_back(static_cast<double>(t.detect_ns) * 1e-6);
-    fs->match.ms.push_back(static_cast<double>(t.match_ns) * 1e-6);
-    fs->reject.ms.push_back(static_cast<double>(t.reject_ns) * 1e-6);
-    fs->total.ms.push_back(static_cast<double>(t.total_ns) * 1e-6);
     fs->tracked_max = std::max(fs->tracked_max, static_cast<double>(last.tracked));
     fs->detected_max = std::max(fs->detected_max, static_cast<double>(last.detected));
     fs->stereo_max = std::max(fs->stereo_max, static_cast<double>(last.stereo));
     fs->output_max = std::max(fs->output_max, static_cast<double>(last.output));
+    // One repetition of each kernel (CPU time, like the stages).
+    Rep(&fs->remap, [&] { return kern.Remap(&CpuNow); });
+    Rep(&fs->pyr, [&] { return kern.Pyramid(&CpuNow); });
+    Rep(&fs->fast, [&] { return kern.Fast(&CpuNow, 60); });
+    Rep(&fs->lk, [&] { return kern.Lk(&CpuNow, 150); });
+    Rep(&fs->shift, [&] { return kern.Shift(&CpuNow); });
+    Rep(&fs->zncc, [&] { return kern.Zncc(&CpuNow, 150); });
+  }
+  for (const frontend::StereoFrontend* fe : {&fe_rect, &fe_raw}) {
+    fs->rescue_runs += fe->health().totals.rescue_runs;
+    fs->rescue_recovered += fe->health().totals.rescue_recovered;
+    fs->lk_diverged += fe->health().totals.lk_diverged;
+    fs->fb_rejected += fe->health().totals.fb_rejected;
   }
 }
 
@@ -442,6 +500,8 @@ bool LoadTarget(const std::string& path, Target* t, std::string* error) {
       have_flops = true;
     } else if (key == "pixel_ops_per_s") {
       ok = number(&r.pixel_ops_per_s);
+    } else if (key == "mem_bytes_per_s") {
+      ok = number(&r.mem_bytes_per_s);
     } else {
       *error = path + ":" + std::to_string(n) + ": unknown key " + key;
       return false;
@@ -462,7 +522,7 @@ bool LoadTarget(const std::string& path, Target* t, std::string* error) {
 Report Run(const RunOptions& o) {
   g_wall_clock = o.wall_clock;
   Report rep;
-  rep.clock = o.wall_clock ? "steady_clock (wall)" : "thread CPU time";
+  rep.clock = o.wall_clock ? "wall clock (steady_clock)" : "thread CPU time (CLOCK_THREAD_CPUTIME_ID)";
   rep.budget_ms = o.budget_ms;
   rep.rate_hz = o.rate_hz;
   rep.emulated = o.emulated;
@@ -470,63 +530,30 @@ Report Run(const RunOptions& o) {
     if (o.verbose) std::fprintf(stderr, "swba_timing: %s\n", what);
   };
 
-  log("measuring this machine's rates");
+  // Reference rates of this machine (the target files' units), medians of back-to-back runs.
+  log("measuring this machine's reference rates");
   const int cal_reps = o.quick ? 5 : 41;
-  rep.host_flops_per_s = MeasureFlopRate(cal_reps);
-  rep.host_pixel_ops_per_s = MeasurePixelRate(cal_reps);
+  std::vector<std::uint8_t> copy_a, copy_b;
+  rep.host_flops_per_s = MedianRate(cal_reps, [] { return CholeskyRef(&CpuNow); });
+  rep.host_pixel_ops_per_s = MedianRate(cal_reps, [] { return CorrelationRef(&CpuNow, 300); });
+  rep.host_mem_bytes_per_s = MedianRate(cal_reps, [&] { return CopyRef(&CpuNow, &copy_a, &copy_b); });
   rep.target = o.target;
   if (rep.target.flops_per_s <= 0) rep.target.flops_per_s = rep.host_flops_per_s;
   if (rep.target.pixel_ops_per_s <= 0) rep.target.pixel_ops_per_s = rep.host_pixel_ops_per_s;
-  const double hf = rep.host_flops_per_s, hp = rep.host_pixel_ops_per_s;
+  if (rep.target.mem_bytes_per_s <= 0) rep.target.mem_bytes_per_s = rep.host_mem_bytes_per_s;
+  const auto target_factor = [&](const std::string& kind) {
+    if (kind == "f64") return rep.host_flops_per_s / rep.target.flops_per_s;
+    if (kind == "mem") return rep.host_mem_bytes_per_s / rep.target.mem_bytes_per_s;
+    return rep.host_pixel_ops_per_s / rep.target.pixel_ops_per_s;
+  };
+  // The f64 kernel interleaved with the estimator's samples: worst cost per FLOP.
+  KernelResult chol{"k_cholesky54", "flop", {}, 0, 0, 0};
 
   // 1. Front-end.
   log("front-end");
   FrontendSeries fs;
   RunFrontend(o, &fs, &rep.notes);
-  const FrontendShape fb_raw = FrontendBoundShape(true);
-  struct FeRow {
-    StageResult* s;
-    const char* name;
-    const char* unit;
-    double ops;
-  };
-  const FeRow fe_rows[] = {
-      {&fs.rectify, "fe_rectify", "pixop", RectifyOps(fb_raw)},
-      {&fs.pyramid, "fe_pyramid", "pixop", PyramidOps(fb_raw)},
-      {&fs.track, "fe_track", "pixop", TrackOps(fb_raw)},
-      {&fs.detect, "fe_detect", "pixop", DetectOps(fb_raw)},
-      {&fs.match, "fe_match", "pixop", MatchOps(fb_raw)},
-      {&fs.reject, "fe_reject", "flop", RejectFlops(fb_raw)},
-  };
-  double fe_bound_ms = 0, fe_target_ms = 0;
-  for (const FeRow& row : fe_rows) {
-    StageResult& s = *row.s;
-    s.name = row.name;
-    s.unit = row.unit;
-    s.bound_ops = row.ops;
-    const bool flop = s.unit == "flop";
-    s.bound_ms = MsOf(s.bound_ops, flop ? hf : hp);
-    Summarize(&s);
-    const double scale = flop ? hf / rep.target.flops_per_s : hp / rep.target.pixel_ops_per_s;
-    s.target_ms = std::max(MsOf(s.bound_ops, flop ? rep.target.flops_per_s : rep.target.pixel_ops_per_s),
-                           s.max_ms * scale);
-    fe_bound_ms += s.bound_ms;
-    fe_target_ms += s.target_ms;
-  }
-  fs.total.name = "fe_total";
-  fs.total.unit = "mixed";
-  fs.total.bound_ops = -1;
-  fs.total.bound_ms = fe_bound_ms;
-  Summarize(&fs.total);
-  fs.total.target_ms = std::max(fe_target_ms, fs.total.max_ms * hp / rep.target.pixel_ops_per_s);
-  for (const FeRow& row : fe_rows) rep.stages.push_back(*row.s);
-  rep.stages.push_back(fs.total);
-  {
-    char b[200];
-    std::snprintf(b, sizeof(b), "front-end: at most %.0f tracked, %.0f detected, %.0f stereo, %.0f out per frame",
-                  fs.tracked_max, fs.detected_max, fs.stereo_max, fs.output_max);
-    rep.notes.push_back(b);
-  }
+  for (KernelResult* k : {&fs.remap, &fs.pyr, &fs.fast, &fs.lk, &fs.shift, &fs.zncc}) SummarizeKernel(k);
 
   // 2. Pose-only tracking, 300 observations.
   log("pose-only tracking");
@@ -546,10 +573,11 @@ Report Run(const RunOptions& o) {
     for (int k = 0; k < o.tracking_solves; ++k) {
       TrackingCase& c = cases[static_cast<std::size_t>(k) % cases.size()];
       SE3 T = c.T_start;
-      const std::int64_t t0 = NowNs();
+      const Mark m0 = MarkNow();
       const PoseTrackerResult r =
           TrackPose(cam, c.obs.data(), static_cast<std::uint32_t>(c.obs.size()), c.T_pred, L, po, &T);
-      tracking.ms.push_back(MsSince(t0));
+      AddSample(&tracking, m0, MarkNow());
+      if (k % 8 == 0) Rep(&chol, [&] { return CholeskyRef(&CpuNow); });
       it_max = std::max(it_max, r.iterations);
       TrackShape ts;
       ts.observations = static_cast<double>(c.obs.size());
@@ -592,9 +620,10 @@ Report Run(const RunOptions& o) {
       BaCase& c = cases[static_cast<std::size_t>(k) % cases.size()];
       std::copy(c.poses0.begin(), c.poses0.end(), c.p.poses.begin());
       std::copy(c.landmarks0.begin(), c.landmarks0.end(), c.p.landmarks.begin());
-      const std::int64_t t0 = NowNs();
+      const Mark m0 = MarkNow();
       const SolverSummary sum = solver.Solve(&c.view, so);
-      ba.ms.push_back(MsSince(t0));
+      AddSample(&ba, m0, MarkNow());
+      Rep(&chol, [&] { return CholeskyRef(&CpuNow); });
       capped += sum.termination == Termination::kIterationCap ? 1 : 0;
       BaShape s = c.shape;
       s.iterations = sum.iterations;
@@ -633,9 +662,10 @@ Report Run(const RunOptions& o) {
     std::vector<double> b(kDim, 0.1), Hp(static_cast<std::size_t>(kDim * kDim)), bp(kDim);
     for (int k = 0; k < o.marginalizations; ++k) {
       const std::vector<double>& H = Hs[static_cast<std::size_t>(k) % Hs.size()];
-      const std::int64_t t0 = NowNs();
+      const Mark m0 = MarkNow();
       const MarginalizeResult r = MarginalizeLeading(H.data(), b.data(), kDim, 6, Hp.data(), bp.data());
-      marg.ms.push_back(MsSince(t0));
+      AddSample(&marg, m0, MarkNow());
+      if (k % 8 == 0) Rep(&chol, [&] { return CholeskyRef(&CpuNow); });
       g_sink = g_sink + r.min_eigenvalue;
     }
     marg.case_ops_max = MarginalizeDenseFlops(kDim, 6);
@@ -671,10 +701,13 @@ Report Run(const RunOptions& o) {
     std::uint32_t pool_max = 0, features_max = 0;
     for (std::size_t f = 0; f < seq.frames.size() && st.ok(); ++f) {
       const bool full = est.num_keyframes() >= kMaxKeyframes;
-      const std::int64_t t0 = NowNs();
+      const Mark m0 = MarkNow();
       const FrameResult r = est.ProcessFrame(seq.frames[f]);
-      const double ms = MsSince(t0);
-      if (full && r.keyframe) kf.ms.push_back(ms);
+      const Mark m1 = MarkNow();
+      if (full && r.keyframe) {
+        AddSample(&kf, m0, m1);
+        Rep(&chol, [&] { return CholeskyRef(&CpuNow); });
+      }
       pool_max = std::max(pool_max, est.num_landmarks());
       features_max = std::max(features_max, static_cast<std::uint32_t>(seq.frames[f].observations.size()));
     }
@@ -695,11 +728,93 @@ Report Run(const RunOptions& o) {
   kf.bound_ops = KeyframeBookkeepingFlops(KeyframeBoundShape()) + tracking.bound_ops +
                  marg.bound_ops + ba.bound_ops;
 
+
+  SummarizeKernel(&chol);
+  const double ns_per_flop = chol.worst;
+  rep.kernels = {fs.remap, fs.pyr, fs.fast, fs.lk, fs.shift, fs.zncc, chol};
+
+  // Bounds: work at the capacities x the worst per-unit cost of the kernel of that loop.
+  const frontend::FrontendConfig fcfg = ToolFrontendConfig();
+  const FrontendCapacity cap = FrontendBoundCapacity(fcfg);
+  int sr = 0, sstride = 0, top_w = 0, top_h = 0;
+  RescueSearch(fcfg, &sr, &sstride, &top_w, &top_h);
+  const double shift_samples = ShiftSamples(top_w, top_h, sr, sstride);
+  const auto ms_of = [](double units, double ns_per_unit) { return units * ns_per_unit * 1e-6; };
+  const auto set = [](StageResult* s, const char* name, const char* unit, const char* kind) {
+    s->name = name;
+    s->unit = unit;
+    s->kind = kind;
+  };
+  char b[400];
+  set(&fs.rectify, "fe_rectify", "px", "mem");
+  fs.rectify.bound_ops = RectifyUnits(cap);
+  fs.rectify.bound_ms = ms_of(fs.rectify.bound_ops, fs.remap.worst);
+  std::snprintf(b, sizeof(b), "%.0f remapped px x %.3f ns", fs.rectify.bound_ops, fs.remap.worst);
+  fs.rectify.model = b;
+  set(&fs.pyramid, "fe_pyramid", "px", "mem");
+  fs.pyramid.bound_ops = PyramidUnits(cap);
+  fs.pyramid.bound_ms = ms_of(fs.pyramid.bound_ops, fs.pyr.worst);
+  std::snprintf(b, sizeof(b), "%.0f output px x %.3f ns", fs.pyramid.bound_ops, fs.pyr.worst);
+  fs.pyramid.model = b;
+  set(&fs.track, "fe_track", "call", "int");
+  fs.track.bound_ops = TrackCalls(cap);
+  fs.track.bound_ms = ms_of(fs.track.bound_ops, fs.lk.worst) + ms_of(shift_samples, fs.shift.worst);
+  std::snprintf(b, sizeof(b), "%.0f full-depth LK calls x %.0f ns + %.0f shift samples x %.3f ns",
+                fs.track.bound_ops, fs.lk.worst, shift_samples, fs.shift.worst);
+  fs.track.model = b;
+  set(&fs.detect, "fe_detect", "px", "int");
+  fs.detect.bound_ops = DetectUnits(cap);
+  fs.detect.bound_ms = ms_of(fs.detect.bound_ops, fs.fast.worst);
+  std::snprintf(b, sizeof(b), "%.0f FAST px x %.3f ns", fs.detect.bound_ops, fs.fast.worst);
+  fs.detect.model = b;
+  set(&fs.match, "fe_match", "probe", "int");
+  fs.match.bound_ops = MatchProbes(cap);
+  fs.match.bound_ms = ms_of(fs.match.bound_ops, fs.zncc.worst);
+  std::snprintf(b, sizeof(b), "%.0f ZNCC probes x %.2f ns", fs.match.bound_ops, fs.zncc.worst);
+  fs.match.model = b;
+  set(&fs.reject, "fe_reject", "flop", "f64");
+  fs.reject.bound_ops = RejectFlops(cap.features, 0);
+  fs.reject.bound_ms = ms_of(fs.reject.bound_ops, ns_per_flop);
+  std::snprintf(b, sizeof(b), "%.3g FLOP x %.3f ns", fs.reject.bound_ops, ns_per_flop);
+  fs.reject.model = b;
+  StageResult* fe_rows[] = {&fs.rectify, &fs.pyramid, &fs.track, &fs.detect, &fs.match, &fs.reject};
+  double fe_bound_ms = 0, fe_target_ms = 0;
+  for (StageResult* s : fe_rows) {
+    fe_bound_ms += s->bound_ms;
+  }
+  set(&fs.total, "fe_total", "sum", "int");
+  fs.total.bound_ops = -1;
+  fs.total.bound_ms = fe_bound_ms;
+  fs.total.model = "sum of the front-end stages";
+
+  tracking.bound_ms = ms_of(tracking.bound_ops, ns_per_flop);
+  ba.bound_ms = ms_of(ba.bound_ops, ns_per_flop);
+  marg.bound_ms = ms_of(marg.bound_ops, ns_per_flop);
+  kf.bound_ms = ms_of(kf.bound_ops, ns_per_flop);
   for (StageResult* s : {&tracking, &ba, &marg, &kf}) {
-    s->bound_ms = MsOf(s->bound_ops, hf);
+    s->kind = "f64";
+    std::snprintf(b, sizeof(b), "%.3g FLOP x %.3f ns", s->bound_ops, ns_per_flop);
+    s->model = b;
+  }
+
+  std::vector<StageResult*> all = {&fs.rectify, &fs.pyramid, &fs.track, &fs.detect, &fs.match,
+                                   &fs.reject, &fs.total, &tracking, &ba, &marg, &kf};
+  for (StageResult* s : all) {
+    if (o.wall_clock) std::swap(s->ms, s->wall_ms);  // check against wall time (on the board)
     Summarize(s);
-    s->target_ms = std::max(MsOf(s->bound_ops, rep.target.flops_per_s), s->max_ms * hf / rep.target.flops_per_s);
-    rep.stages.push_back(*s);
+    s->target_ms = std::max(s->bound_ms, s->max_ms) * target_factor(s->kind);
+  }
+  for (StageResult* s : fe_rows) fe_target_ms += s->target_ms;
+  fs.total.target_ms = std::max(fe_target_ms, fs.total.max_ms * target_factor("int"));
+  for (StageResult* s : all) rep.stages.push_back(*s);
+  {
+    std::snprintf(b, sizeof(b),
+                  "front-end: at most %.0f tracked, %.0f detected, %.0f stereo, %.0f out per frame; "
+                  "%llu rescue runs recovering %llu tracks, %llu LK divergences, %llu round-trip rejections",
+                  fs.tracked_max, fs.detected_max, fs.stereo_max, fs.output_max,
+                  static_cast<unsigned long long>(fs.rescue_runs), static_cast<unsigned long long>(fs.rescue_recovered),
+                  static_cast<unsigned long long>(fs.lk_diverged), static_cast<unsigned long long>(fs.fb_rejected));
+    rep.notes.push_back(b);
   }
 
   // The worst-case frame: the front-end's worst plus the estimator's worst keyframe.
@@ -708,17 +823,27 @@ Report Run(const RunOptions& o) {
   rep.frame_target_ms = fs.total.target_ms + kf.target_ms;
   rep.margin_ms = rep.budget_ms - rep.frame_target_ms;
   rep.pass = !o.emulated && rep.margin_ms >= 0.0;
-
+  rep.bounds_valid = true;
   for (const StageResult& s : rep.stages) {
     if (s.max_ms <= 0) continue;
-    char b[200];
     if (!s.bound_holds()) {
-      std::snprintf(b, sizeof(b), "%s: bound %.3f ms is BELOW the measured max %.3f ms (ratio %.2f)",
+      rep.bounds_valid = false;
+      std::snprintf(b, sizeof(b), "BOUND VIOLATED: %s: bound %.3f ms is below the measured max %.3f ms (ratio %.2f)",
                     s.name.c_str(), s.bound_ms, s.max_ms, s.ratio());
       rep.notes.push_back(b);
-    } else if (s.ratio() > 2.0) {
-      std::snprintf(b, sizeof(b), "%s: bound %.3f ms is %.2fx the measured max %.3f ms (above 2x)",
+    } else if (!s.bound_tight()) {
+      rep.bounds_valid = false;
+      std::snprintf(b, sizeof(b), "BOUND VIOLATED: %s: bound %.3f ms is %.2fx the measured max %.3f ms (more than 2x)",
                     s.name.c_str(), s.bound_ms, s.ratio(), s.max_ms);
+      rep.notes.push_back(b);
+    }
+  }
+  {
+    const double fr = rep.frame_measured_max_ms > 0 ? rep.frame_bound_ms / rep.frame_measured_max_ms : 0;
+    if (fr < 1.0 || fr > 2.0) {
+      rep.bounds_valid = false;
+      std::snprintf(b, sizeof(b), "BOUND VIOLATED: frame: bound %.3f ms against the measured max %.3f ms (ratio %.2f)",
+                    rep.frame_bound_ms, rep.frame_measured_max_ms, fr);
       rep.notes.push_back(b);
     }
   }
@@ -730,21 +855,34 @@ Report Run(const RunOptions& o) {
   std::ostringstream js;
   js << "{\"tool\":\"swba_timing\",\"quick\":" << (o.quick ? "true" : "false")
      << ",\"emulated\":" << (o.emulated ? "true" : "false") << ",\"clock\":\"" << rep.clock << "\""
-     << ",\"host_flops_per_s\":" << Num(hf) << ",\"host_pixel_ops_per_s\":" << Num(hp)
+     << ",\"host_flops_per_s\":" << Num(rep.host_flops_per_s)
+     << ",\"host_pixel_ops_per_s\":" << Num(rep.host_pixel_ops_per_s)
+     << ",\"host_mem_bytes_per_s\":" << Num(rep.host_mem_bytes_per_s)
      << ",\"target\":{\"name\":\"" << rep.target.name << "\",\"clock_hz\":" << Num(rep.target.clock_hz)
      << ",\"flops_per_s\":" << Num(rep.target.flops_per_s)
-     << ",\"pixel_ops_per_s\":" << Num(rep.target.pixel_ops_per_s) << "}"
+     << ",\"pixel_ops_per_s\":" << Num(rep.target.pixel_ops_per_s)
+     << ",\"mem_bytes_per_s\":" << Num(rep.target.mem_bytes_per_s) << "}"
      << ",\"budget_ms\":" << Num(rep.budget_ms) << ",\"rate_hz\":" << Num(rep.rate_hz) << ",\"stages\":[";
   for (std::size_t i = 0; i < rep.stages.size(); ++i) {
     const StageResult& s = rep.stages[i];
     js << (i ? "," : "") << "{\"name\":\"" << s.name << "\",\"unit\":\"" << s.unit
        << "\",\"samples\":" << s.ms.size() << ",\"p50_ms\":" << Num(s.p50_ms)
+       << ",\"kind\":\"" << s.kind << "\""
        << ",\"p999_ms\":" << Num(s.p999_ms) << ",\"max_ms\":" << Num(s.max_ms)
+       << ",\"wall_p50_ms\":" << Num(s.wall_p50_ms) << ",\"wall_p999_ms\":" << Num(s.wall_p999_ms)
+       << ",\"wall_max_ms\":" << Num(s.wall_max_ms) << ",\"clean_max_ms\":" << Num(s.clean_max_ms)
+       << ",\"switched_samples\":" << s.switched_samples
        << ",\"bound_ops\":" << Num(s.bound_ops) << ",\"bound_ms\":" << Num(s.bound_ms)
        << ",\"bound_over_max\":" << Num(s.ratio()) << ",\"case_ops_max\":" << Num(s.case_ops_max)
        << ",\"target_ms\":" << Num(s.target_ms) << "}";
   }
-  js << "],\"frame\":{\"measured_max_ms\":" << Num(rep.frame_measured_max_ms)
+  js << "],\"kernels\":[";
+  for (std::size_t i = 0; i < rep.kernels.size(); ++i) {
+    const KernelResult& k = rep.kernels[i];
+    js << (i ? "," : "") << "{\"name\":\"" << k.name << "\",\"unit\":\"" << k.unit << "\",\"reps\":" << k.reps
+       << ",\"median_ns\":" << Num(k.median) << ",\"worst_ns\":" << Num(k.worst) << "}";
+  }
+  js << "],\"bounds_valid\":" << (rep.bounds_valid ? "true" : "false") << ",\"frame\":{\"measured_max_ms\":" << Num(rep.frame_measured_max_ms)
      << ",\"bound_ms\":" << Num(rep.frame_bound_ms) << ",\"target_ms\":" << Num(rep.frame_target_ms)
      << ",\"margin_ms\":" << Num(rep.margin_ms) << "},\"verdict\":\""
      << (o.emulated ? "N/A" : (rep.pass ? "PASS" : "FAIL")) << "\"}";
@@ -754,32 +892,52 @@ Report Run(const RunOptions& o) {
 
 std::string FormatReport(const Report& r) {
   std::ostringstream os;
-  char b[400];
+  char b[600];
   std::snprintf(b, sizeof(b),
                 "swba_timing: worst-case frame budget%s\n"
-                "clock: %s\n"
-                "this machine: %.3g FLOP/s (f64 small blocks), %.3g pixel op/s (scalar)\n"
-                "target %s (%s): clock %.3g Hz, %.3g FLOP/s, %.3g pixel op/s\n\n",
+                "samples: thread CPU time and wall clock; bounds checked against: %s\n"
+                "this machine (reference kernels): %.3g FLOP/s (f64 Cholesky 54), %.3g pixel op/s (int 7x7 "
+                "correlation), %.3g B/s (image copy)\n"
+                "target %s (%s): clock %.3g Hz, %.3g FLOP/s, %.3g pixel op/s, %.3g B/s\n\n",
                 r.emulated ? " [EMULATED: timings meaningless]" : "", r.clock.c_str(), r.host_flops_per_s,
-                r.host_pixel_ops_per_s, r.target.name.c_str(),
+                r.host_pixel_ops_per_s, r.host_mem_bytes_per_s, r.target.name.c_str(),
                 r.target.source.empty() ? "measured" : r.target.source.c_str(), r.target.clock_hz,
-                r.target.flops_per_s, r.target.pixel_ops_per_s);
+                r.target.flops_per_s, r.target.pixel_ops_per_s, r.target.mem_bytes_per_s);
   os << b;
-  std::snprintf(b, sizeof(b), "%-19s %5s %7s %9s %9s %9s %11s %9s %7s %10s\n", "stage", "unit", "samples",
-                "p50[ms]", "p99.9[ms]", "max[ms]", "bound[ops]", "bound[ms]", "b/max", "target[ms]");
+  os << "calibration kernels (cost per unit, repetitions interleaved with the stages):\n";
+  for (const KernelResult& k : r.kernels) {
+    std::snprintf(b, sizeof(b), "  %-13s %-7s reps %5d  median %9.3f ns  worst %9.3f ns  (%.2fx)\n", k.name.c_str(),
+                  k.unit.c_str(), k.reps, k.median, k.worst, k.median > 0 ? k.worst / k.median : 0.0);
+    os << b;
+  }
+  os << "\n";
+  std::snprintf(b, sizeof(b), "%-19s %4s %7s %8s %9s %8s %8s %9s %9s %6s %10s\n", "stage", "kind", "samples",
+                "p50[ms]", "p99.9[ms]", "max[ms]", "wall_max", "sw/clean", "bound[ms]", "b/max", "target[ms]");
   os << b;
   for (const StageResult& s : r.stages) {
-    std::snprintf(b, sizeof(b), "%-19s %5s %7zu %9.3f %9.3f %9.3f %11.4g %9.3f %7.2f %10.3f%s\n",
-                  s.name.c_str(), s.unit.c_str(), s.ms.size(), s.p50_ms, s.p999_ms, s.max_ms,
-                  s.bound_ops, s.bound_ms, s.ratio(), s.target_ms,
-                  s.max_ms <= 0 ? "" : (!s.bound_holds() ? "  bound < max" : (s.ratio() > 2.0 ? "  bound > 2x" : "")));
+    char clean[32];
+    std::snprintf(clean, sizeof(clean), "%d/%.2f", s.switched_samples, s.clean_max_ms);
+    std::snprintf(b, sizeof(b), "%-19s %4s %7zu %8.3f %9.3f %8.3f %8.3f %9s %9.3f %6.2f %10.3f%s\n",
+                  s.name.c_str(), s.kind.c_str(), s.ms.size(), s.p50_ms, s.p999_ms, s.max_ms, s.wall_max_ms, clean,
+                  s.bound_ms, s.ratio(), s.target_ms,
+                  s.max_ms <= 0 ? "" : (!s.bound_holds() ? "  BOUND < MAX" : (!s.bound_tight() ? "  BOUND > 2x" : "  ok")));
+    os << b;
+  }
+  os << "\nbounds (work at the capacities x worst measured cost per unit):\n";
+  for (const StageResult& s : r.stages) {
+    std::snprintf(b, sizeof(b), "  %-19s %s\n", s.name.c_str(), s.model.c_str());
     os << b;
   }
   std::snprintf(b, sizeof(b),
                 "\nworst-case frame (fe_total + estimator_keyframe): measured max %.3f ms, bound %.3f ms "
-                "on this machine\nprojected to %s: %.3f ms against a budget of %.1f ms (%.0f Hz): ",
-                r.frame_measured_max_ms, r.frame_bound_ms, r.target.name.c_str(), r.frame_target_ms,
-                r.budget_ms, r.rate_hz);
+                "(ratio %.2f) on this machine\n",
+                r.frame_measured_max_ms, r.frame_bound_ms,
+                r.frame_measured_max_ms > 0 ? r.frame_bound_ms / r.frame_measured_max_ms : 0.0);
+  os << b;
+  os << (r.bounds_valid ? "bounds: VALID (max <= bound <= 2 max for every stage and the frame)\n"
+                        : "bounds: INVALID (see the BOUND VIOLATED notes): the projection below is not trustworthy\n");
+  std::snprintf(b, sizeof(b), "projected to %s: %.3f ms against a budget of %.1f ms (%.0f Hz, wall time): ",
+                r.target.name.c_str(), r.frame_target_ms, r.budget_ms, r.rate_hz);
   os << b;
   if (r.emulated) {
     os << "N/A (emulated)\n";

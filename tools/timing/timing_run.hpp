@@ -14,6 +14,7 @@ struct Target {
   double clock_hz = 0.0;        // 0: unknown
   double flops_per_s = 0.0;     // sustained f64 FLOP/s on small dense blocks; 0: measure
   double pixel_ops_per_s = 0.0; // sustained scalar 8-bit/int/f32 ops/s; 0: measure
+  double mem_bytes_per_s = 0.0; // byte copy rate (read + written); 0: measure
   std::string source;           // the file it came from
 };
 // Parses a target file; false with `error` set on a malformed line or missing key.
@@ -36,20 +37,44 @@ struct RunOptions {
 
 struct StageResult {
   std::string name;
-  std::string unit;             // "flop" (f64) or "pixop" (scalar pixel ops)
-  std::vector<double> ms;       // every measured sample [ms]
-  double p50_ms = 0, p999_ms = 0, max_ms = 0;
-  double bound_ops = 0;         // operation count at the capacities
-  double bound_ms = 0;          // bound_ops / this machine's rate
+  std::string unit;             // the work unit(s) of the bound ("flop", "px", "call", ...)
+  std::string kind;             // which target rate projects it: "f64", "int" or "mem"
+  std::string model;            // the bound as counts x unit costs, in words
+  std::vector<double> ms;       // thread CPU time per sample [ms]
+  std::vector<double> wall_ms;  // wall-clock time of the same samples [ms]
+  std::vector<char> switched;   // the thread was context-switched during the sample
+  double p50_ms = 0, p999_ms = 0, max_ms = 0;            // CPU time
+  double wall_p50_ms = 0, wall_p999_ms = 0, wall_max_ms = 0;
+  double clean_max_ms = 0;      // CPU-time max of the samples without a context switch
+  int switched_samples = 0;
+  double bound_ops = 0;         // work at the capacities, in `unit` (-1: a sum of stages)
+  double bound_ms = 0;          // bound_ops x the measured worst cost per unit
   double case_ops_max = -1;     // largest op count of a measured case (-1: not observable)
-  double target_ms = 0;         // projected onto the target: max(bound, scaled measured)
+  double target_ms = 0;         // projected onto the target
+  void Add(double cpu, double wall, bool sw) {
+    ms.push_back(cpu);
+    wall_ms.push_back(wall);
+    switched.push_back(sw ? 1 : 0);
+  }
+  // The bound is checked against the thread-CPU-time maximum of all samples.
   bool bound_holds() const { return bound_ms >= max_ms; }
+  bool bound_tight() const { return bound_ms <= 2.0 * max_ms; }
   double ratio() const { return max_ms > 0 ? bound_ms / max_ms : 0.0; }
+};
+
+// One calibration kernel: cost per work unit of every repetition [ns/unit].
+struct KernelResult {
+  std::string name, unit;
+  std::vector<double> ns_per_unit;
+  double median = 0, worst = 0;  // worst: the largest of all repetitions (used by the bound)
+  int reps = 0;
 };
 
 struct Report {
   double host_flops_per_s = 0;      // measured at start-up
   double host_pixel_ops_per_s = 0;
+  double host_mem_bytes_per_s = 0;
+  std::vector<KernelResult> kernels;  // per-unit costs measured in this run
   Target target;
   double budget_ms = 0, rate_hz = 0;
   std::string clock;                // what the samples measure
@@ -59,6 +84,7 @@ struct Report {
   double frame_target_ms = 0;       // projected onto the target
   double margin_ms = 0;             // budget - frame_target_ms
   bool pass = false;
+  bool bounds_valid = false;        // every stage: max <= bound <= 2 max
   bool emulated = false;
   std::vector<std::string> notes;   // what did not hold, and by how much
   std::string json;                 // one line, the figures
