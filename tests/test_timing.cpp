@@ -34,6 +34,7 @@ TEST_CASE("swba_timing: target files parse") {
       CHECK(t.clock_hz > 0.0);
       CHECK(t.flops_per_s > 0.0);
       CHECK(t.pixel_ops_per_s > 0.0);
+      CHECK(t.mem_bytes_per_s > 0.0);
     }
   }
   timing::Target t;
@@ -59,6 +60,15 @@ TEST_CASE("swba_timing: quick run reports every stage and the bounds cover the c
   const timing::Report r = timing::Run(o);
   CHECK(r.host_flops_per_s > 0.0);
   CHECK(r.host_pixel_ops_per_s > 0.0);
+  CHECK(r.host_mem_bytes_per_s > 0.0);
+  // Every calibration kernel ran and measured a cost per unit.
+  REQUIRE(r.kernels.size() == 11);
+  for (const timing::KernelResult& k : r.kernels) {
+    INFO(k.name);
+    CHECK(k.reps > 0);
+    CHECK(k.median > 0.0);
+    CHECK(k.worst >= k.median);
+  }
   const std::set<std::string> expected = {"fe_rectify", "fe_pyramid", "fe_track", "fe_detect",
                                           "fe_match", "fe_reject", "fe_total", "tracking",
                                           "window_ba", "marginalization", "estimator_keyframe"};
@@ -67,6 +77,11 @@ TEST_CASE("swba_timing: quick run reports every stage and the bounds cover the c
     INFO(s.name);
     seen.insert(s.name);
     CHECK(!s.ms.empty());
+    CHECK(s.wall_ms.size() == s.ms.size());
+    CHECK(s.switched.size() == s.ms.size());
+    CHECK((s.kind == "f64" || s.kind == "int" || s.kind == "mem"));
+    CHECK(!s.model.empty());
+    CHECK(s.clean_max_ms <= s.max_ms);
     CHECK(s.max_ms >= s.p999_ms);
     CHECK(s.p999_ms >= s.p50_ms);
     CHECK(s.bound_ms > 0.0);
@@ -81,6 +96,15 @@ TEST_CASE("swba_timing: quick run reports every stage and the bounds cover the c
   for (const timing::StageResult& s : r.stages) counted += s.case_ops_max > 0.0 ? 1 : 0;
   CHECK(counted >= 3);
   CHECK(r.frame_bound_ms > 0.0);
+  // The validity verdict is exactly "max <= bound <= 2 max" for every stage and the frame,
+  // and an invalid bound is said loudly in the report.
+  bool valid = true;
+  for (const timing::StageResult& s : r.stages) {
+    if (s.max_ms > 0.0 && (s.bound_ms < s.max_ms || s.bound_ms > 2.0 * s.max_ms)) valid = false;
+  }
+  const double fr = r.frame_bound_ms / r.frame_measured_max_ms;
+  if (fr < 1.0 || fr > 2.0) valid = false;
+  CHECK(r.bounds_valid == valid);
   CHECK(r.frame_target_ms > 0.0);
   // The JSON line: one object with the figures.
   REQUIRE(!r.json.empty());
@@ -89,13 +113,15 @@ TEST_CASE("swba_timing: quick run reports every stage and the bounds cover the c
   CHECK(r.json.find('\n') == std::string::npos);
   for (const char* key : {"\"host_flops_per_s\"", "\"target\"", "\"budget_ms\"", "\"stages\"",
                           "\"p50_ms\"", "\"p999_ms\"", "\"max_ms\"", "\"bound_ops\"", "\"bound_ms\"",
-                          "\"bound_over_max\"", "\"target_ms\"", "\"frame\"", "\"margin_ms\"",
+                          "\"bound_over_max\"", "\"target_ms\"", "\"wall_max_ms\"", "\"kernels\"", "\"frame\"", "\"margin_ms\"",
                           "\"verdict\""}) {
     INFO(key);
     CHECK(r.json.find(key) != std::string::npos);
   }
   const std::string table = timing::FormatReport(r);
   CHECK(table.find("estimator_keyframe") != std::string::npos);
+  CHECK((table.find("BOUND VIOLATED") != std::string::npos) == !r.bounds_valid);
+  CHECK(r.json.find(r.bounds_valid ? "\"bounds_valid\":true" : "\"bounds_valid\":false") != std::string::npos);
 #ifdef SWBA_TEST_EMULATED
   CHECK(table.find("EMULATED") != std::string::npos);
   CHECK(r.json.find("\"verdict\":\"N/A\"") != std::string::npos);

@@ -1,6 +1,11 @@
-// Calibration micro-kernels (kernels.hpp). Each loop below mirrors the named front-end
-// function on its longest path; keep them in step when those loops change.
+// Calibration kernels (kernels.hpp): the front-end's own inner functions on inputs that force
+// their longest path, plus the reference kernels of the target files' rates.
 #include "kernels.hpp"
+
+#include "estimator/frontend/image_ops.hpp"
+#include "estimator/frontend/lk_tracker.hpp"
+#include "estimator/frontend/rectifier.hpp"
+#include "estimator/frontend/stereo_matcher.hpp"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
@@ -14,6 +19,28 @@ namespace swba::timing {
 volatile double g_kernel_sink = 0.0;
 
 namespace {
+
+// Evicts a buffer from every cache level (outside the timed region): each repetition starts
+// with its inputs in memory, as a frame does on the board after the estimator ran over its
+// arena (megabytes: more than an A72's 1 MB L2). Without a user-level flush instruction the
+// repetition runs warm (a lower cost, said in docs/timing_budget.md).
+void Evict(const void* p, std::size_t bytes) {
+  const char* c = static_cast<const char*>(p);
+#if defined(__x86_64__) || defined(__i386__)
+  for (std::size_t i = 0; i < bytes; i += 64) __builtin_ia32_clflush(c + i);
+  __builtin_ia32_mfence();
+#elif defined(__aarch64__)
+  for (std::size_t i = 0; i < bytes; i += 64) asm volatile("dc civac, %0" ::"r"(c + i) : "memory");
+  asm volatile("dsb ish" ::: "memory");
+#else
+  (void)c;
+  (void)bytes;
+#endif
+}
+template <typename T>
+void Evict(const std::vector<T>& v) {
+  Evict(v.data(), v.size() * sizeof(T));
+}
 
 void Noise(std::vector<std::uint8_t>* img, std::size_t n, std::uint64_t seed) {
   img->resize(n);
@@ -37,413 +64,186 @@ void Texture(std::vector<std::uint8_t>* img, int w, int h, std::uint64_t seed) {
   }
 }
 
-constexpr int kCircle[16][2] = {{0, -3}, {1, -3}, {2, -2}, {3, -1}, {3, 0},  {3, 1},
-                                {2, 2},  {1, 3},  {0, 3},  {-1, 3}, {-2, 2}, {-3, 1},
-                                {-3, 0}, {-3, -1}, {-2, -2}, {-1, -3}};
-
-inline bool Arc9(std::uint32_t mask) {
-  const std::uint32_t m = mask | (mask << 16);
-  std::uint32_t r = m;
-  for (int i = 0; i < 8; ++i) r &= (m >> (i + 1));
-  return r != 0;
-}
-
-// image_ops.cpp FastScoreInline without its two early rejections and with both arc tests
-// (the path of a pixel that passes the compass tests, is not a bright corner and is
-// scored as a dark one).
-inline int FastFull(const std::uint8_t* c, int s, int threshold) {
-  const int v = c[0];
-  const int hi = v + threshold, lo = v - threshold;
-  const int p0 = c[-3 * s], p8 = c[3 * s], p4 = c[3], p12 = c[-3];
-  const int n_hi = (p0 > hi) + (p4 > hi) + (p8 > hi) + (p12 > hi);
-  const int n_lo = (p0 < lo) + (p4 < lo) + (p8 < lo) + (p12 < lo);
-  std::uint32_t bright = 0, dark = 0;
-  int p[16];
-  for (int i = 0; i < 16; ++i) {
-    p[i] = c[kCircle[i][1] * s + kCircle[i][0]];
-    if (p[i] > hi) bright |= 1u << i;
-    if (p[i] < lo) dark |= 1u << i;
-  }
-  const bool b9 = Arc9(bright);
-  const bool d9 = Arc9(dark);
-  const std::uint32_t sel = b9 ? bright : dark;
-  const int ref = b9 ? hi : lo, sign = b9 ? 1 : -1;
-  int score = 0;
-  for (int i = 0; i < 16; ++i) {
-    if ((sel >> i) & 1u) score += sign * (p[i] - ref);
-  }
-  if (n_hi + n_lo > 8) return -1;  // never: the compass counts of the early rejection
-  return (b9 || d9) ? score + 1 : 0;
-}
-
-// lk_tracker.cpp SamplePatch.
-template <int N>
-inline void Sample(const std::uint8_t* img, int stride, float x, float y, float* out) {
-  constexpr int kHalf = N / 2;
-  const float fx = std::floor(x), fy = std::floor(y);
-  const int x0 = static_cast<int>(fx) - kHalf, y0 = static_cast<int>(fy) - kHalf;
-  const float ax = x - fx, ay = y - fy;
-  const float w00 = (1.0f - ax) * (1.0f - ay), w01 = ax * (1.0f - ay);
-  const float w10 = (1.0f - ax) * ay, w11 = ax * ay;
-  for (int r = 0; r < N; ++r) {
-    const std::uint8_t* a = img + static_cast<std::ptrdiff_t>((y0 + r) * stride + x0);
-    const std::uint8_t* b = a + stride;
-    float* o = out + r * N;
-    for (int c = 0; c < N; ++c) {
-      o[c] = w00 * static_cast<float>(a[c]) + w01 * static_cast<float>(a[c + 1]) +
-             w10 * static_cast<float>(b[c]) + w11 * static_cast<float>(b[c + 1]);
-    }
-  }
-}
-
-// lk_tracker.cpp TrackPoint, every level and every iteration (epsilon 0, no failure).
-template <int kN>
-float LkCall(const std::uint8_t* const* from, const std::uint8_t* const* to, const int* widths,
-             const int* heights, int levels, int iterations, float x, float y, float gx, float gy) {
-  constexpr int kBig = kN + 2;
-  float dx = 0.0f, dy = 0.0f, last = 0.0f;
-  for (int l = levels - 1; l >= 0; --l) {
-    const float scale = 1.0f / static_cast<float>(1 << l);
-    if (l == levels - 1) {
-      dx = (gx - x) * scale;
-      dy = (gy - y) * scale;
-    } else {
-      dx *= 2.0f;
-      dy *= 2.0f;
-    }
-    const float px = (x + 0.5f) * scale - 0.5f, py = (y + 0.5f) * scale - 0.5f;
-    float big[kBig * kBig];
-    Sample<kBig>(from[l], widths[l], px, py, big);
-    float t[kN * kN], jx[kN * kN], jy[kN * kN];
-    float hxx = 0.0f, hxy = 0.0f, hyy = 0.0f, t_mean = 0.0f;
-    for (int r = 0; r < kN; ++r) {
-      for (int c = 0; c < kN; ++c) {
-        const int i = r * kN + c;
-        const float* b = big + (r + 1) * kBig + (c + 1);
-        t[i] = b[0];
-        jx[i] = 0.5f * (b[1] - b[-1]);
-        jy[i] = 0.5f * (b[kBig] - b[-kBig]);
-        hxx += jx[i] * jx[i];
-        hxy += jx[i] * jy[i];
-        hyy += jy[i] * jy[i];
-        t_mean += t[i];
-      }
-    }
-    t_mean /= static_cast<float>(kN * kN);
-    const float det = hxx * hyy - hxy * hxy;
-    const float half_tr = 0.5f * (hxx + hyy);
-    const float min_eig = half_tr - std::sqrt(std::fmax(half_tr * half_tr - det, 0.0f));
-    if (!(min_eig > -1.0f)) return -2.0f;  // never: the eigenvalue test
-    const float inv_det = 1.0f / (det + 1e-3f);
-    for (int it = 0; it < iterations; ++it) {
-      float w[kN * kN];
-      // Keep the probe inside the level (the real code fails instead; same work).
-      const float qx = std::clamp(px + dx, static_cast<float>(kN), static_cast<float>(widths[l] - kN - 2));
-      const float qy = std::clamp(py + dy, static_cast<float>(kN), static_cast<float>(heights[l] - kN - 2));
-      Sample<kN>(to[l], widths[l], qx, qy, w);
-      float w_mean = 0.0f;
-      for (int i = 0; i < kN * kN; ++i) w_mean += w[i];
-      w_mean /= static_cast<float>(kN * kN);
-      const float bias = w_mean - t_mean;
-      float bx = 0.0f, by = 0.0f, abs_sum = 0.0f;
-      for (int i = 0; i < kN * kN; ++i) {
-        const float e = w[i] - t[i] - bias;
-        bx += jx[i] * e;
-        by += jy[i] * e;
-        abs_sum += std::fabs(e);
-      }
-      last = abs_sum / static_cast<float>(kN * kN);
-      const float ux = inv_det * (hyy * bx - hxy * by);
-      const float uy = inv_det * (hxx * by - hxy * bx);
-      dx -= std::clamp(ux, -0.5f, 0.5f);
-      dy -= std::clamp(uy, -0.5f, 0.5f);
-      if (!std::isfinite(dx) || !std::isfinite(dy)) return -1.0f;
-      if (ux * ux + uy * uy < 0.0f) break;  // epsilon 0: never
-    }
-  }
-  return last + dx + dy;
-}
-
 }  // namespace
 
-void FrontendKernels::Init(int width, int height, int levels, int lk_iterations, int lk_patch,
-                           int stereo_half, int max_disparity, int shift_radius, int shift_stride) {
-  w_ = width;
-  h_ = height;
-  levels_ = levels;
-  lk_iterations_ = lk_iterations;
-  lk_patch_ = lk_patch;
-  half_ = stereo_half;
-  max_d_ = max_disparity;
-  shift_r_ = shift_radius;
-  shift_stride_ = shift_stride;
-  const std::size_t n = static_cast<std::size_t>(w_) * static_cast<std::size_t>(h_);
-  // Remap: a smooth table like a real distortion + rectification map (every pixel valid:
-  // the longest path), source images of the same size.
-  for (int i = 0; i < 2; ++i) {
-    Texture(&src_[i], w_, h_, 40 + static_cast<std::uint64_t>(i));
-    dst_[i].assign(n, 0);
+struct FrontendKernels::Impl {
+  int w = 0, h = 0, levels = 0;
+  frontend::FrontendConfig cfg;
+  frontend::RemapTable remap_left, remap_right;
+  std::vector<std::uint8_t> tex;  // (w + 64) x (h + 8)
+  int tex_stride = 0;
+  std::vector<std::uint8_t> rect_left, rect_right;
+  frontend::ImagePyramid from, to, scratch;
+  std::vector<std::uint8_t> right;  // the right image for the matcher: left shifted by 24 px
+  std::vector<std::uint8_t> mask;
+  std::size_t pyramid_bytes = 0;
+  int phase = 0;
+  ImageView Crop(int x0, int y0) const {
+    return ImageView{tex.data() + static_cast<std::ptrdiff_t>(y0 * tex_stride + x0), w, h, tex_stride};
   }
-  tap_.resize(n);
-  frac_.resize(n);
-  const double cx = 0.5 * w_, cy = 0.5 * h_;
-  for (int v = 0; v < h_; ++v) {
-    for (int u = 0; u < w_; ++u) {
-      const double xn = (u - cx) / cx, yn = (v - cy) / cx, r2 = xn * xn + yn * yn;
-      double xs = cx + (u - cx) * (0.92 + 0.05 * r2) + 2.0, ys = cy + (v - cy) * (0.92 + 0.05 * r2) - 1.5;
-      xs = std::clamp(xs, 0.0, w_ - 2.0);
-      ys = std::clamp(ys, 0.0, h_ - 2.0);
-      const int x0 = static_cast<int>(xs), y0 = static_cast<int>(ys);
-      const int ax = static_cast<int>((xs - x0) * 255.0), ay = static_cast<int>((ys - y0) * 255.0);
-      const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(w_) + static_cast<std::size_t>(u);
-      tap_[i] = y0 * w_ + x0;
-      frac_[i] = static_cast<std::uint16_t>((ax << 8) | ay);
-    }
+};
+
+FrontendKernels::FrontendKernels() : impl_(new Impl) {}
+FrontendKernels::~FrontendKernels() = default;
+
+namespace {
+void CopyInto(const ImageView& src, const MutableImageView& dst) {
+  for (int y = 0; y < dst.height; ++y) std::memcpy(dst.Row(y), src.Row(y), static_cast<std::size_t>(dst.width));
+}
+}  // namespace
+
+Status FrontendKernels::Init(const StereoCalibration& raw, const frontend::FrontendConfig& cfg, int width,
+                             int height) {
+  Impl& m = *impl_;
+  m.w = width;
+  m.h = height;
+  m.levels = cfg.pyramid_levels;
+  m.cfg = cfg;
+  m.cfg.lk.epsilon_px = 0.0f;  // every level to the iteration cap
+  frontend::StereoRectification rect;
+  SWBA_RETURN_IF_ERROR(frontend::ComputeStereoRectification(raw, &rect));
+  SWBA_RETURN_IF_ERROR(m.remap_left.Init(rect.model, rect.R_rect_left, raw.left));
+  SWBA_RETURN_IF_ERROR(m.remap_right.Init(rect.model, rect.R_rect_right, raw.right));
+  m.tex_stride = width + 64;
+  Texture(&m.tex, m.tex_stride, height + 8, 77);
+  m.rect_left.assign(static_cast<std::size_t>(width * height), 0);
+  m.rect_right.assign(static_cast<std::size_t>(width * height), 0);
+  SWBA_RETURN_IF_ERROR(m.from.Init(width, height, m.levels));
+  SWBA_RETURN_IF_ERROR(m.to.Init(width, height, m.levels));
+  SWBA_RETURN_IF_ERROR(m.scratch.Init(width, height, m.levels));
+  CopyInto(m.Crop(16, 2), m.from.Level(0));
+  CopyInto(m.Crop(19, 4), m.to.Level(0));  // the LK target: moved by (3, 2) px
+  CopyInto(m.Crop(16, 2), m.scratch.Level(0));
+  m.from.Build();
+  m.to.Build();
+  m.right.assign(static_cast<std::size_t>(width * height), 0);
+  const MutableImageView rv{m.right.data(), width, height, width};
+  CopyInto(m.Crop(16 + 24, 2), rv);
+  m.mask.assign(static_cast<std::size_t>(width * height), 0);
+  for (int y = 3; y < height - 3; ++y) {
+    for (int x = 3; x < width - 3; ++x) m.mask[static_cast<std::size_t>(y * width + x)] = 1;
   }
-  // Two pyramids of textured images, the second shifted.
-  level_offset_.assign(static_cast<std::size_t>(levels_) + 1, 0);
-  for (int l = 0; l < levels_; ++l) {
-    level_offset_[static_cast<std::size_t>(l) + 1] =
-        level_offset_[static_cast<std::size_t>(l)] + (w_ >> l) * (h_ >> l);
-  }
-  for (int k = 0; k < 2; ++k) {
-    std::vector<std::uint8_t> base;
-    Texture(&base, w_, h_, 60 + static_cast<std::uint64_t>(k));
-    pyr_[k].assign(static_cast<std::size_t>(level_offset_.back()), 0);
-    std::memcpy(pyr_[k].data(), base.data(), n);
-    for (int l = 1; l < levels_; ++l) {
-      const int sw = w_ >> (l - 1), dw = w_ >> l, dh = h_ >> l;
-      const std::uint8_t* s = pyr_[k].data() + level_offset_[static_cast<std::size_t>(l) - 1];
-      std::uint8_t* d = pyr_[k].data() + level_offset_[static_cast<std::size_t>(l)];
-      for (int y = 0; y < dh; ++y) {
-        for (int x = 0; x < dw; ++x) {
-          const int sum = s[2 * y * sw + 2 * x] + s[2 * y * sw + 2 * x + 1] + s[(2 * y + 1) * sw + 2 * x] +
-                          s[(2 * y + 1) * sw + 2 * x + 1];
-          d[y * dw + x] = static_cast<std::uint8_t>((sum + 2) >> 2);
-        }
-      }
-    }
-  }
-  mask_.assign(n, 0);
-  for (int y = 3; y < h_ - 3; ++y) {
-    for (int x = 3; x < w_ - 3; ++x) mask_[static_cast<std::size_t>(y * w_ + x)] = 1;
-  }
-  scores_.assign(1024, 0.0f);
+  for (int l = 0; l < m.levels; ++l) m.pyramid_bytes += static_cast<std::size_t>((width >> l) * (height >> l));
+  return Status::Ok();
 }
 
 KernelRep FrontendKernels::Remap(NowFn now) {
-  // rectifier.cpp RemapTable::Apply, dense source, both images.
+  Impl& m = *impl_;
+  const ImageView left = m.Crop(8 + (m.phase & 7), 1), right = m.Crop(40 - (m.phase & 7), 3);
+  ++m.phase;
+  const MutableImageView dl{m.rect_left.data(), m.w, m.h, m.w}, dr{m.rect_right.data(), m.w, m.h, m.w};
+  Evict(m.tex);
+  Evict(m.rect_left);
+  Evict(m.rect_right);
   const std::int64_t t0 = now();
-  for (int k = 0; k < 2; ++k) {
-    const std::uint8_t* src = src_[k].data();
-    const int stride = w_;
-    for (int v = 0; v < h_; ++v) {
-      std::uint8_t* out = dst_[k].data() + static_cast<std::ptrdiff_t>(v) * w_;
-      const std::size_t row = static_cast<std::size_t>(v) * static_cast<std::size_t>(w_);
-      const std::int32_t* tr = tap_.data() + row;
-      const std::uint16_t* fr = frac_.data() + row;
-      for (int u = 0; u < w_; ++u) {
-        const std::int32_t tap = tr[u];
-        if (tap < 0) {
-          out[u] = 0;
-          continue;
-        }
-        const std::uint8_t* p = src + tap;
-        const int ax = fr[u] >> 8, ay = fr[u] & 0xff;
-        const int top = p[0] * (256 - ax) + p[1] * ax;
-        const int bottom = p[stride] * (256 - ax) + p[stride + 1] * ax;
-        out[u] = static_cast<std::uint8_t>((top * (256 - ay) + bottom * ay + (1 << 15)) >> 16);
-      }
-    }
-  }
+  m.remap_left.Apply(left, dl);
+  m.remap_right.Apply(right, dr);
   const std::int64_t t1 = now();
-  g_kernel_sink = g_kernel_sink + dst_[0][static_cast<std::size_t>(phase_++ % (w_ * h_))] + dst_[1][7];
-  return {static_cast<double>(t1 - t0), 2.0 * w_ * h_};
+  g_kernel_sink = g_kernel_sink + m.rect_left[static_cast<std::size_t>(m.w * m.h / 2)];
+  return {static_cast<double>(t1 - t0), 2.0 * m.w * m.h};
 }
 
 KernelRep FrontendKernels::Pyramid(NowFn now) {
-  // image_ops.cpp ImagePyramid::Build.
-  double units = 0;
+  Impl& m = *impl_;
+  Evict(m.scratch.Level(0).data, m.pyramid_bytes);
   const std::int64_t t0 = now();
-  std::uint8_t* base = pyr_[phase_ & 1].data();
-  for (int l = 1; l < levels_; ++l) {
-    const int sw = w_ >> (l - 1), dw = w_ >> l, dh = h_ >> l;
-    const std::uint8_t* s = base + level_offset_[static_cast<std::size_t>(l) - 1];
-    std::uint8_t* d = base + level_offset_[static_cast<std::size_t>(l)];
-    for (int y = 0; y < dh; ++y) {
-      const std::uint8_t* a = s + static_cast<std::ptrdiff_t>(2 * y) * sw;
-      const std::uint8_t* b = a + sw;
-      std::uint8_t* o = d + static_cast<std::ptrdiff_t>(y) * dw;
-      for (int x = 0; x < dw; ++x) {
-        const int sum = a[2 * x] + a[2 * x + 1] + b[2 * x] + b[2 * x + 1];
-        o[x] = static_cast<std::uint8_t>((sum + 2) >> 2);
-      }
-    }
-    units += static_cast<double>(dw) * dh;
-  }
+  m.scratch.Build();
   const std::int64_t t1 = now();
-  ++phase_;
-  g_kernel_sink = g_kernel_sink + base[level_offset_[1] + 5];
+  double units = 0;
+  for (int l = 1; l < m.levels; ++l) units += static_cast<double>((m.w >> l) * (m.h >> l));
+  g_kernel_sink = g_kernel_sink + m.scratch.Level(m.levels - 1).Row(3)[3];
   return {static_cast<double>(t1 - t0), units};
 }
 
-KernelRep FrontendKernels::Fast(NowFn now, int rows) {
-  // image_ops.cpp BestCornerInRect (mask test, best-score update) over FastFull.
-  const std::uint8_t* img = pyr_[0].data();
-  const int y_begin = 3 + (phase_++ * 37) % std::max(1, h_ - 6 - rows);
-  const int y_end = std::min(h_ - 3, y_begin + rows);
+KernelRep FrontendKernels::Fast(NowFn now) {
+  // DetectNew's search with every cell empty: BestCornerInRect per 32x32 cell.
+  Impl& m = *impl_;
+  const ImageView img = m.from.Level(0).View();
+  const int cell = m.cfg.grid_cell_px;
+  Evict(img.data, static_cast<std::size_t>(m.w * m.h));
+  Evict(m.mask);
+  float acc = 0.0f;
   const std::int64_t t0 = now();
-  float best = 0.0f;
-  int bx = -1, by = -1;
-  for (int y = y_begin; y < y_end; ++y) {
-    const std::uint8_t* m = mask_.data() + static_cast<std::ptrdiff_t>(y) * w_;
-    for (int x = 0; x < w_; ++x) {
-      if (!m[x]) continue;
-      const float s = static_cast<float>(FastFull(img + static_cast<std::ptrdiff_t>(y) * w_ + x, w_, 12));
-      if (s > best) {
-        best = s;
-        bx = x;
-        by = y;
-      }
+  for (int y0 = 0; y0 < m.h; y0 += cell) {
+    for (int x0 = 0; x0 < m.w; x0 += cell) {
+      int bx = -1, by = -1;
+      acc += frontend::BestCornerInRect(img, m.mask.data(), x0, y0, std::min(x0 + cell, m.w), std::min(y0 + cell, m.h),
+                                        0, m.cfg.fast_threshold, m.cfg.shi_tomasi_min, &bx, &by);
     }
   }
   const std::int64_t t1 = now();
-  g_kernel_sink = g_kernel_sink + best + bx + by;
-  return {static_cast<double>(t1 - t0), static_cast<double>(y_end - y_begin) * w_};
+  g_kernel_sink = g_kernel_sink + static_cast<double>(acc);
+  return {static_cast<double>(t1 - t0), static_cast<double>(m.w) * m.h};
 }
 
 KernelRep FrontendKernels::Lk(NowFn now, int calls) {
-  const std::uint8_t* from[8];
-  const std::uint8_t* to[8];
-  int widths[8], heights[8];
-  for (int l = 0; l < levels_; ++l) {
-    from[l] = pyr_[0].data() + level_offset_[static_cast<std::size_t>(l)];
-    to[l] = pyr_[1].data() + level_offset_[static_cast<std::size_t>(l)];
-    widths[l] = w_ >> l;
-    heights[l] = h_ >> l;
-  }
-  const int margin = 4 * (1 << levels_) + 8;
+  Impl& m = *impl_;
+  Evict(m.from.Level(0).data, m.pyramid_bytes);
+  Evict(m.to.Level(0).data, m.pyramid_bytes);
+  const int margin = 16 * (1 << (m.levels - 1));  // every level's patch inside the image
   float acc = 0.0f;
+  int done = 0;
   const std::int64_t t0 = now();
   for (int k = 0; k < calls; ++k) {
-    const int i = k + phase_ * 131;
-    const float x = static_cast<float>(margin + (i * 53) % (w_ - 2 * margin)) + 0.3f;
-    const float y = static_cast<float>(margin + (i * 29) % (h_ - 2 * margin)) + 0.6f;
-    acc += lk_patch_ == 9 ? LkCall<9>(from, to, widths, heights, levels_, lk_iterations_, x, y, x + 3.0f, y - 2.0f)
-                          : LkCall<7>(from, to, widths, heights, levels_, lk_iterations_, x, y, x + 3.0f, y - 2.0f);
+    const int i = k + m.phase * 131;
+    const float x = static_cast<float>(margin + (i * 53) % (m.w - 2 * margin)) + 0.3f;
+    const float y = static_cast<float>(margin + (i * 29) % (m.h - 2 * margin)) + 0.6f;
+    float u = 0.0f, v = 0.0f;
+    const frontend::LkOutcome r = frontend::TrackPoint(m.from, m.to, x, y, x + 1.0f, y + 1.0f, m.cfg.lk, &u, &v);
+    done += r == frontend::LkOutcome::kOk || r == frontend::LkOutcome::kDiverged ? 1 : 0;
+    acc += u + v;
   }
   const std::int64_t t1 = now();
-  ++phase_;
-  g_kernel_sink = g_kernel_sink + acc;
-  return {static_cast<double>(t1 - t0), static_cast<double>(calls)};
+  ++m.phase;
+  g_kernel_sink = g_kernel_sink + static_cast<double>(acc);
+  // Only the calls that ran every level count (an early failure would be a cheaper unit).
+  return {static_cast<double>(t1 - t0), static_cast<double>(done)};
 }
 
 KernelRep FrontendKernels::Shift(NowFn now) {
-  // image_ops.cpp EstimateGlobalShift on the top level: the bias pass and the (2r+1)^2
-  // SAD sums; units are the SAD samples (the bias pass and the argmin are counted in them).
-  const int l = levels_ - 1, w = w_ >> l, h = h_ >> l, r = shift_r_, stride = shift_stride_;
-  const std::uint8_t* a = pyr_[0].data() + level_offset_[static_cast<std::size_t>(l)];
-  const std::uint8_t* b = pyr_[1].data() + level_offset_[static_cast<std::size_t>(l)];
+  Impl& m = *impl_;
+  const int top = m.levels - 1, scale = 1 << top;
+  const ImageView a = m.from.Level(top).View(), b = m.to.Level(top).View();
+  const int r = std::clamp(std::min((m.cfg.rescue_max_shift_px + scale - 1) / scale, (std::min(a.width, a.height) - 8) / 4),
+                           1, frontend::kMaxGlobalShift);
+  const int stride = std::max(1, static_cast<int>(std::sqrt(static_cast<double>(a.width * a.height) / 3000.0)));
+  Evict(a.data, static_cast<std::size_t>(a.width * a.height));
+  Evict(b.data, static_cast<std::size_t>(b.width * b.height));
+  float dx = 0.0f, dy = 0.0f;
   const std::int64_t t0 = now();
-  std::int64_t sum_a = 0, sum_b = 0, count = 0;
-  for (int y = 0; y < h; y += stride) {
-    for (int x = 0; x < w; x += stride) {
-      sum_a += a[y * w + x];
-      sum_b += b[y * w + x];
-      ++count;
-    }
-  }
-  const int bias = static_cast<int>(std::lround(static_cast<double>(sum_b - sum_a) / static_cast<double>(count)));
-  double units = 0, best = 1e30, total = 0;
-  for (int sy = -r; sy <= r; ++sy) {
-    for (int sx = -r; sx <= r; ++sx) {
-      std::int64_t sad = 0, n = 0;
-      for (int y = r; y < h - r; y += stride) {
-        const std::uint8_t* pa = a + static_cast<std::ptrdiff_t>(y) * w;
-        const std::uint8_t* pb = b + static_cast<std::ptrdiff_t>(y + sy) * w + sx;
-        for (int x = r; x < w - r; x += stride) {
-          const int e = static_cast<int>(pb[x]) - static_cast<int>(pa[x]) - bias;
-          sad += e < 0 ? -e : e;
-          ++n;
-        }
-      }
-      const double c = static_cast<double>(sad) / static_cast<double>(n);
-      total += c;
-      best = std::min(best, c);
-      units += static_cast<double>(n);
-    }
-  }
+  const bool ok = frontend::EstimateGlobalShift(a, b, r, stride, &dx, &dy);
   const std::int64_t t1 = now();
-  g_kernel_sink = g_kernel_sink + best + total;
-  return {static_cast<double>(t1 - t0), units};
+  double n = 0;
+  for (int y = r; y < a.height - r; y += stride) {
+    for (int x = r; x < a.width - r; x += stride) n += 1;
+  }
+  g_kernel_sink = g_kernel_sink + static_cast<double>(dx + dy) + (ok ? 1 : 0);
+  return {static_cast<double>(t1 - t0), n * (2 * r + 1) * (2 * r + 1)};
 }
 
-KernelRep FrontendKernels::Zncc(NowFn now, int features) {
-  // stereo_matcher.cpp LoadPatch, Zncc and Scan (one direction of MatchAlongRow, full range).
-  constexpr int kW = 7, kN = 49;
-  const std::uint8_t* left = pyr_[0].data();
-  const std::uint8_t* right = pyr_[1].data();
-  double acc = 0;
-  double probes = 0;
+KernelRep FrontendKernels::Match(NowFn now, int calls) {
+  Impl& m = *impl_;
+  const ImageView left = m.from.Level(0).View();
+  const ImageView right{m.right.data(), m.w, m.h, m.w};
+  const int d_max = m.cfg.stereo.max_disparity_px;
+  Evict(left.data, static_cast<std::size_t>(m.w * m.h));
+  Evict(m.right);
+  float acc = 0.0f;
   const std::int64_t t0 = now();
-  for (int f = 0; f < features; ++f) {
-    const int i = f + phase_ * 97;
-    const int y = 8 + (i * 37) % (h_ - 16), x = max_d_ + 8 + (i * 53) % (w_ - max_d_ - 16);
-    int pv[kN];
-    std::int64_t psum = 0, psq = 0;
-    for (int r = 0; r < kW; ++r) {
-      const std::uint8_t* row = left + static_cast<std::ptrdiff_t>(y - 3 + r) * w_ + x - 3;
-      for (int c = 0; c < kW; ++c) {
-        const int v = row[c];
-        pv[r * kW + c] = v;
-        psum += v;
-        psq += v * v;
-      }
-    }
-    const double n = kN;
-    const double var_p = n * static_cast<double>(psq) - static_cast<double>(psum * psum);
-    for (int d = 1; d <= max_d_; ++d) {
-      int sum = 0, sum_sq = 0, cross = 0;
-      for (int r = 0; r < kW; ++r) {
-        const std::uint8_t* row = right + static_cast<std::ptrdiff_t>(y - 3 + r) * w_ + x - d - 3;
-        const int* p = pv + r * kW;
-        for (int c = 0; c < kW; ++c) {
-          const int v = row[c];
-          sum += v;
-          sum_sq += v * v;
-          cross += v * p[c];
-        }
-      }
-      const double var_r = n * sum_sq - static_cast<double>(sum) * sum;
-      float z = -1.0f;
-      if (var_r > 0.0 && var_p > 0.0) {
-        const double cov = n * cross - static_cast<double>(psum) * sum;
-        z = static_cast<float>(cov / std::sqrt(var_p * var_r));
-      }
-      scores_[static_cast<std::size_t>(d)] = z;
-    }
-    float best = -2.0f, second = -2.0f;
-    int best_d = -1;
-    for (int d = 1; d <= max_d_; ++d) {
-      if (scores_[static_cast<std::size_t>(d)] > best) {
-        best = scores_[static_cast<std::size_t>(d)];
-        best_d = d;
-      }
-    }
-    for (int d = 1; d <= max_d_; ++d) {
-      if (d >= best_d - 1 && d <= best_d + 1) continue;
-      if (scores_[static_cast<std::size_t>(d)] > second) second = scores_[static_cast<std::size_t>(d)];
-    }
-    acc += best + second + best_d;
-    probes += max_d_;
+  for (int k = 0; k < calls; ++k) {
+    const int i = k + m.phase * 97;
+    const int y = 8 + (i * 37) % (m.h - 16), x = d_max + 8 + (i * 53) % (m.w - d_max - 16);
+    float d = 0.0f;
+    (void)frontend::MatchAlongRow(left, right, x, y, 1, d_max, m.cfg.stereo, &d);
+    acc += d;
   }
   const std::int64_t t1 = now();
-  ++phase_;
-  g_kernel_sink = g_kernel_sink + acc;
-  return {static_cast<double>(t1 - t0), probes};
+  ++m.phase;
+  g_kernel_sink = g_kernel_sink + static_cast<double>(acc);
+  return {static_cast<double>(t1 - t0), static_cast<double>(calls)};
 }
 
-KernelRep CholeskyRef(NowFn now) {
+KernelRep CholeskyRef(NowFn now, int inner) {
   constexpr int kN = 54;
   static Eigen::MatrixXd spd;
   if (spd.rows() != kN) {
@@ -454,7 +254,7 @@ KernelRep CholeskyRef(NowFn now) {
     spd = A.transpose() * A + Eigen::MatrixXd::Identity(kN, kN);
   }
   static Eigen::MatrixXd S(kN, kN);
-  constexpr int kInner = 20;
+  const int kInner = inner;
   double ns = 0;
   for (int k = 0; k < kInner; ++k) {
     S = spd;
@@ -504,7 +304,7 @@ KernelRep CopyRef(NowFn now, std::vector<std::uint8_t>* a, std::vector<std::uint
   if (a->size() != 2 * n) Noise(a, 2 * n, 3);
   if (b->size() != 2 * n) b->assign(2 * n, 0);
   const std::int64_t t0 = now();
-  for (int k = 0; k < 2; ++k) {
+  for (std::size_t k = 0; k < 2; ++k) {
     for (int y = 0; y < kH; ++y) {
       std::memcpy(b->data() + k * n + static_cast<std::size_t>(y) * kW,
                   a->data() + k * n + static_cast<std::size_t>(y) * kW, kW);

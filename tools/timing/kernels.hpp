@@ -1,21 +1,28 @@
-// Calibration micro-kernels of swba_timing (docs/timing_budget.md).
+// Calibration kernels of swba_timing (docs/timing_budget.md).
 //
-// Each front-end kernel is a copy of the shape of one stage's inner loop (same data types,
-// same loads and arithmetic, same memory layout), forced onto its longest path (no early
-// exits: every FAST pixel through the full circle, every LK level to the iteration cap,
-// every ZNCC probe with its normalization). It measures the cost of one work unit of that
-// stage (a remapped pixel, a FAST pixel, a full-depth LK call, a ZNCC probe, ...) on this
-// machine, in the same run and under the same load as the stage itself. The bound of a
-// stage is then (units at the capacities) x (cost per unit), see op_model.hpp.
+// The front-end's work is not FLOPs: it is byte loads, integer and f32 work per pixel, per
+// feature and per iteration. Each front-end kernel measures the cost of one work unit of a
+// stage (a remapped pixel, a FAST pixel, a full-depth LK call, a global-shift sample, a
+// full-range stereo match) by running that stage's own inner function (RemapTable::Apply,
+// ImagePyramid::Build, BestCornerInRect, TrackPoint, EstimateGlobalShift, MatchAlongRow) on
+// synthetic input that forces its longest path (textured everywhere, every LK level to the
+// iteration cap, the whole disparity range and the left-right search), with its inputs
+// evicted from the caches first. The repetitions run interleaved with the measured frames,
+// in the same run and under the same load. The bound of a stage is then
+// (units at the capacities, op_model.hpp) x (the worst measured cost per unit).
 //
 // The reference kernels (f64 Cholesky, integer correlation, byte copy) measure the generic
-// rates that a target file gives for another CPU (FLOP/s, pixel op/s, bytes/s): the
-// projection assumes a stage runs at the same fraction of its kind's reference rate there.
+// rates that a target file gives for another CPU (FLOP/s, pixel op/s, bytes/s).
 // Host tool code: std::vector allowed.
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <vector>
+
+#include "common/status.hpp"
+#include "estimator/camera/calibration.hpp"
+#include "estimator/frontend/frontend.hpp"
 
 namespace swba::timing {
 
@@ -29,44 +36,33 @@ struct KernelRep {
 
 class FrontendKernels {
  public:
-  // Image size of the stage (752x480 in the tool), pyramid levels, LK patch iterations.
-  void Init(int width, int height, int levels, int lk_iterations, int lk_patch, int stereo_half,
-            int max_disparity, int shift_radius, int shift_stride);
+  FrontendKernels();
+  ~FrontendKernels();
+  // `raw`: a calibration that needs the remap (both tables are built from it).
+  Status Init(const StereoCalibration& raw, const frontend::FrontendConfig& cfg, int width, int height);
 
-  // Units: output pixels of a full remap of two images (Rectifier::Apply, dense table).
+  // Units: output pixels of the remap of both images (strided sources: the non-dense path).
   KernelRep Remap(NowFn now);
-  // Units: output pixels of levels 1..L-1 (ImagePyramid::Build).
+  // Units: output pixels of levels 1..L-1.
   KernelRep Pyramid(NowFn now);
-  // Units: pixels through the full FAST-9 test and BestCornerInRect's update; one rep
-  // scores `rows` image rows.
-  KernelRep Fast(NowFn now, int rows);
-  // Units: TrackPoint calls at full depth (every level, every iteration).
+  // Units: pixels visited by BestCornerInRect over every cell of the image (FAST).
+  KernelRep Fast(NowFn now);
+  // Units: TrackPoint calls at full depth (every level to the iteration cap).
   KernelRep Lk(NowFn now, int calls);
-  // Units: samples of the exhaustive global-shift search (EstimateGlobalShift): one rep
-  // is one full search on the top level.
+  // Units: samples of one EstimateGlobalShift search on the top level.
   KernelRep Shift(NowFn now);
-  // Units: ZNCC probes (7x7 integer sums + the double normalization + the score passes).
-  KernelRep Zncc(NowFn now, int features);
-
-  int width() const { return w_; }
-  int height() const { return h_; }
+  // Units: MatchAlongRow calls over the full range with the left-right search.
+  KernelRep Match(NowFn now, int calls);
 
  private:
-  int w_ = 0, h_ = 0, levels_ = 0, lk_iterations_ = 0, lk_patch_ = 0, half_ = 0, max_d_ = 0;
-  int shift_r_ = 0, shift_stride_ = 0;
-  int phase_ = 0;  // varies the positions between reps
-  std::vector<std::uint8_t> src_[2], dst_[2];
-  std::vector<std::int32_t> tap_;
-  std::vector<std::uint16_t> frac_;
-  std::vector<std::uint8_t> pyr_[2];  // two pyramids (from / to), levels contiguous
-  std::vector<int> level_offset_;
-  std::vector<std::uint8_t> mask_;
-  std::vector<float> scores_;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 // Reference rates (the target file's units).
-// f64 FLOP/s: in-place Cholesky of the 54x54 reduced camera system (n^3/3 FLOPs).
-KernelRep CholeskyRef(NowFn now);
+// f64 FLOP/s: in-place Cholesky of the 54x54 reduced camera system (n^3/3 FLOPs), `inner`
+// factorizations per repetition.
+KernelRep CholeskyRef(NowFn now, int inner = 20);
 // Pixel op/s: 7x7 integer correlation along rows, 5 ops per pixel pair.
 KernelRep CorrelationRef(NowFn now, int features);
 // Bytes/s: copy of two 752x480 images row by row (the pass-through path), bytes read + written.

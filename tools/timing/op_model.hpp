@@ -30,46 +30,57 @@ struct BaShape {
   double accepted = 0;       // accepted steps (each relinearizes)
 };
 
-// One Linearize (solver.cpp BaSolver::Linearize).
+// One Linearize (solver.cpp BaSolver::Linearize: pose by pose, four observations per lane
+// vector; each pose's run of slots is padded to a multiple of 4 with zero-weight lanes,
+// which cost the same as observations).
 inline double LinearizeFlops(const BaShape& s) {
-  // Per observation: p_c = R X + t (18), 1/z (1), residual (14), loss + sqrt (6), scaled
-  // Jacobian entries (14), M (12), j (10), B = M R (45), V += R^T B (54), g_l (18).
-  const double per_obs = 18 + 1 + 14 + 6 + 14 + 12 + 10 + 45 + 54 + 18;
-  // Free pose only: N = hat(p_c) M (45), U blocks (9 + 9 + 9 + 54), g_p (15), W = P B (45).
-  const double per_free_obs = 45 + 81 + 15 + 45;
-  const double per_pose = 30 + 42;  // rotation matrix from the quaternion, zeroing U, g
+  // Per slot (ResidualLanes, LossLanes, the landmark terms): p_c = R X + t (18), validity
+  // (2), 1/z (1), x, y, x_r (4), whitened residual (13), squared norm (5), Huber with its
+  // square root and division (6), masks and the cost sum (4), sqrt(w) and the scaled
+  // Jacobian entries (16), M = J^T J (13) and j = J^T r (9), B = M R (33), V = R^T B and
+  // g_l = R^T j (45), the scatter into V and g_l (9).
+  const double per_slot = 18 + 2 + 1 + 4 + 13 + 5 + 6 + 4 + 16 + 13 + 9 + 33 + 45 + 9;
+  // Free pose only: W = [B; hat(p_c) B] (27), K = M hat(p_c)^T (19), the 26 lane sums of
+  // U (upper triangle) and g_p (14 + 24 + 3 + 12).
+  const double per_free_slot = 27 + 19 + 53;
+  // Per pose: R from the quaternion (30), zeroing U, g (42), the reduction of the 26 lane
+  // sums (78) and the symmetrization; per landmark zeroing and symmetrizing V, g_l (15).
+  const double per_pose = 30 + 42 + 78 + 36;
+  const double slots = s.observations + 3 * s.poses, free_slots = s.free_observations + 3 * s.free_poses;
   // Relative factor: Log / J_l^-1 / adjoints (~700), J^T J twice and the cross block
   // (3 x 432), gradients (144).
   const double per_relative = 700 + 3 * 432 + 144;
   // Prior: for each of n^2 block pairs a Log of T T0^-1 (~200) and a 6x6 mat-vec (72),
   // plus the diagonal blocks into U (36 each).
   const double prior = s.prior_poses * s.prior_poses * (200 + 72 + 12) + s.prior_poses * (200 + 36);
-  return s.observations * per_obs + s.free_observations * per_free_obs + s.poses * per_pose +
+  return slots * per_slot + free_slots * per_free_slot + s.poses * per_pose + s.landmarks * 15 +
          s.relative * per_relative + prior;
 }
 
-// One BuildReducedSystem + SolveReducedSystem + candidate + CostOf + ModelDecrease +
+// One BuildReducedSystem + SolveReducedSystem + candidate + CandidateCost + ModelDecrease +
 // StepSmall + GradientMaxNorm (everything per linear solve except the relinearization).
 inline double IterationFlops(const BaShape& s) {
   const double n = 6 * s.free_poses;
   const double zero_s = n * n;                        // S.setZero (stores, counted as ops)
   const double per_free_pose = 12 + 42;               // damping, copies into S and rhs
-  const double per_landmark = 15 + 14 + 40;           // damped V, determinant, 3x3 inverse
-  // Per free observation: Y = W V^-1 (108), rhs += Y g (36), S_aa -= Y W^T (216);
-  // per pair: one 6x6 block S_ab -= Y_a W_b^T (216).
+  const double per_landmark = 6 + 14 + 30 + 9 + 20;   // damped V, det, inverse, -V^-1, span scan
+  // Per free observation (one pose block of the landmark's span): Y_b = -W_b V^-1 (108),
+  // rhs -= Y_b g (36), the diagonal block S_bb += Y_b W_b^T (AddRank3: 108 FMA = 216);
+  // per pair b > c of the span: the block S_bc += Y_b W_c^T (216), lower triangle only.
   const double per_free_obs = 108 + 36 + 216;
   const double per_pair = 216;
   const double relative = s.relative * 36;
-  const double prior_blocks = s.prior_poses * s.prior_poses * 36;
-  // Cholesky of the 6 N_f system n^3 / 3 and the two triangular solves 2 n^2.
+  const double prior_blocks = s.prior_poses * (s.prior_poses - 1) / 2 * 36;
+  // In-place LLT of the lower triangle n^3 / 3 and the two triangular solves 2 n^2.
   const double cholesky = n * n * n / 3 + 2 * n * n;
   // Landmark back-substitution: W^T dp per free observation (36), V^-1 t per landmark (15+3).
   const double back = s.free_observations * 36 + s.landmarks * 18;
   // Candidate: SE3::Exp and compose per free pose (~150), landmark + step (3).
   const double candidate = s.free_poses * 150 + s.landmarks * 3;
-  // CostOf at the candidate: per observation p_c (18), projection and residual (16), loss
-  // and squared norm (8); relative factors (~300 each); the prior's n^2 Logs again.
-  const double cost = s.poses * 30 + s.observations * 42 + s.relative * 300 +
+  // CandidateCost on lanes: per slot p_c, residual, norm, loss and sum (~51); relative
+  // factors (~300 each); the prior's n^2 Logs again.
+  const double slots = s.observations + 3 * s.poses;
+  const double cost = s.poses * 30 + slots * 51 + s.relative * 300 +
                       s.prior_poses * s.prior_poses * (200 + 72 + 12);
   const double model = s.free_poses * 36 + s.landmarks * 18;  // ModelDecrease
   const double small = s.poses * 12 + s.landmarks * 6 + s.free_poses * 6 + s.landmarks * 3;
@@ -215,11 +226,10 @@ inline double DetectUnits(const FrontendCapacity& c) {
   return c.width * c.height + cells * (8 + 1);
 }
 
-// MatchStereo: every feature new (full range [1, max]) and through the left-right search
-// (the same range back): 2 x max probes, plus the two 7x7 patch loads (~1 probe each).
-inline double MatchProbes(const FrontendCapacity& c) {
-  return c.features * (2 * c.max_disparity + 2);
-}
+// MatchStereo: every feature new, so MatchAlongRow over the full range [1, max] (max ZNCC
+// probes) and through the left-right search over the same range back (max more), plus the
+// two 7x7 patch loads: one full-range match per feature (the unit of the match kernel).
+inline double MatchCalls(const FrontendCapacity& c) { return c.features; }
 
 inline double RejectFlops(double ransac_pairs, double other_tracks) {
   // ransac.cpp: triangulation of both points per pair (~30); 64 hypotheses, each a

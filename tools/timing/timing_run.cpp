@@ -41,7 +41,6 @@ std::int64_t ThreadCpuNs() noexcept {
   return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
 }
 bool g_wall_clock = false;
-std::int64_t NowNs() noexcept { return g_wall_clock ? SteadyNs() : ThreadCpuNs(); }
 std::int64_t CpuNow() noexcept { return ThreadCpuNs(); }
 
 // Context switches of this thread so far (voluntary + involuntary).
@@ -234,14 +233,17 @@ void RunFrontend(const RunOptions& o, FrontendSeries* fs, std::vector<std::strin
   int r = 0, stride = 0, top_w = 0, top_h = 0;
   RescueSearch(cfg, &r, &stride, &top_w, &top_h);
   FrontendKernels kern;
-  kern.Init(kWidth, kHeight, cfg.pyramid_levels, cfg.lk.max_iterations, frontend::kLkPatch,
-            frontend::kStereoHalfWindow, cfg.stereo.max_disparity_px, r, stride);
+  const Status sk = kern.Init(test::RawCalibration(), cfg, kWidth, kHeight);
+  if (!sk.ok()) notes->push_back(std::string("kernel Init failed: ") + sk.ToText().c_str);
   fs->remap = {"k_remap", "px", {}, 0, 0, 0};
   fs->pyr = {"k_pyramid", "px", {}, 0, 0, 0};
   fs->fast = {"k_fast", "px", {}, 0, 0, 0};
   fs->lk = {"k_lk", "call", {}, 0, 0, 0};
   fs->shift = {"k_shift", "sample", {}, 0, 0, 0};
-  fs->zncc = {"k_zncc", "probe", {}, 0, 0, 0};
+  fs->zncc = {"k_match", "match", {}, 0, 0, 0};
+  // Each repetition does the work of the stage at its capacity (the same duration, so the
+  // same exposure to interference per repetition as per stage sample).
+  const int lk_calls = static_cast<int>(TrackCalls(FrontendBoundCapacity(cfg)));
   FrameObservations out;
   const int frames = o.frontend_frames;
   for (int k = 0; k < frames; ++k) {
@@ -274,13 +276,14 @@ void RunFrontend(const RunOptions& o, FrontendSeries* fs, std::vector<std::strin
     fs->detected_max = std::max(fs->detected_max, static_cast<double>(last.detected));
     fs->stereo_max = std::max(fs->stereo_max, static_cast<double>(last.stereo));
     fs->output_max = std::max(fs->output_max, static_cast<double>(last.output));
-    // One repetition of each kernel (CPU time, like the stages).
+    // One repetition of each kernel every other frame (CPU time, like the stages).
+    if (k % 2 == 1 && !o.quick) continue;
     Rep(&fs->remap, [&] { return kern.Remap(&CpuNow); });
     Rep(&fs->pyr, [&] { return kern.Pyramid(&CpuNow); });
-    Rep(&fs->fast, [&] { return kern.Fast(&CpuNow, 60); });
-    Rep(&fs->lk, [&] { return kern.Lk(&CpuNow, 150); });
+    Rep(&fs->fast, [&] { return kern.Fast(&CpuNow); });
+    Rep(&fs->lk, [&] { return kern.Lk(&CpuNow, lk_calls); });
     Rep(&fs->shift, [&] { return kern.Shift(&CpuNow); });
-    Rep(&fs->zncc, [&] { return kern.Zncc(&CpuNow, 150); });
+    Rep(&fs->zncc, [&] { return kern.Match(&CpuNow, static_cast<int>(kMaxFeatures)); });
   }
   for (const frontend::StereoFrontend* fe : {&fe_rect, &fe_raw}) {
     fs->rescue_runs += fe->health().totals.rescue_runs;
@@ -344,10 +347,10 @@ struct BaCase {
 // 300 landmarks each seen by every keyframe (3000 observations: the frame capacity times
 // the window, the most 6x6 block pairs), motion and odometry factors between every
 // consecutive pair, and a dense prior over the nine free keyframes.
-void MakeBaCase(std::uint64_t seed, BaCase* c) {
+void MakeBaCase(std::uint64_t seed, BaCase* c, int landmarks = static_cast<int>(kMaxFeatures)) {
   synth::Config cfg;
   cfg.num_poses = static_cast<int>(kMaxKeyframes);
-  cfg.num_landmarks = static_cast<int>(kMaxFeatures);
+  cfg.num_landmarks = landmarks;
   cfg.min_track = cfg.max_track = static_cast<int>(kMaxKeyframes);
   cfg.spacing_m = 0.05;
   cfg.min_depth_m = 4.0;
@@ -449,7 +452,6 @@ KeyframeShape KeyframeBoundShape() {
   return k;
 }
 
-double MsOf(double ops, double rate) { return rate > 0 ? ops / rate * 1e3 : 0.0; }
 
 std::string Num(double v) {
   char b[64];
@@ -547,7 +549,15 @@ Report Run(const RunOptions& o) {
     return rep.host_pixel_ops_per_s / rep.target.pixel_ops_per_s;
   };
   // The f64 kernel interleaved with the estimator's samples: worst cost per FLOP.
-  KernelResult chol{"k_cholesky54", "flop", {}, 0, 0, 0};
+  // Two repetition sizes: 20 factorizations (~ a tracking solve or a marginalization) and
+  // 300 (~ a window solve or a keyframe frame).
+  KernelResult chol{"k_chol54x20", "flop", {}, 0, 0, 0};
+  KernelResult chol_big{"k_chol54x300", "flop", {}, 0, 0, 0};
+  // The estimator stages' own code on smaller shapes (FLOPs from op_model.hpp): the bound
+  // extrapolates the cost per FLOP to the capacities through the op model.
+  KernelResult trk_cal{"k_track150", "flop", {}, 0, 0, 0};
+  KernelResult ba_cal{"k_ba10x150", "flop", {}, 0, 0, 0};
+  KernelResult marg_cal{"k_marg48", "flop", {}, 0, 0, 0};
 
   // 1. Front-end.
   log("front-end");
@@ -569,6 +579,7 @@ Report Run(const RunOptions& o) {
     po.max_iterations = 10;
     po.sigma_px = 0.5;
     const Mat6 L = SqrtInfoFromSigmas(0.5 * 0.05, 0.5 * 0.05);
+    const std::uint32_t kHalf = static_cast<std::uint32_t>(kMaxFeatures / 2);
     int it_max = 0;
     for (int k = 0; k < o.tracking_solves; ++k) {
       TrackingCase& c = cases[static_cast<std::size_t>(k) % cases.size()];
@@ -578,6 +589,21 @@ Report Run(const RunOptions& o) {
           TrackPose(cam, c.obs.data(), static_cast<std::uint32_t>(c.obs.size()), c.T_pred, L, po, &T);
       AddSample(&tracking, m0, MarkNow());
       if (k % 8 == 0) Rep(&chol, [&] { return CholeskyRef(&CpuNow); });
+      // Calibration: the same solver on half the observations of another case; its FLOPs
+      // counted with the lower count (accepted attempts only), so the cost per FLOP is
+      // over- rather than underestimated.
+      Rep(&trk_cal, [&] {
+        TrackingCase& cc = cases[static_cast<std::size_t>(k + 7) % cases.size()];
+        SE3 Tc = cc.T_start;
+        const std::int64_t c0 = CpuNow();
+        const PoseTrackerResult rc = TrackPose(cam, cc.obs.data(), kHalf, cc.T_pred, L, po, &Tc);
+        const std::int64_t c1 = CpuNow();
+        TrackShape cs;
+        cs.observations = kHalf;
+        cs.iterations = std::min(10.0, rc.iterations + 1.0);
+        cs.cost_evals = 2.0 + rc.iterations;
+        return KernelRep{static_cast<double>(c1 - c0), TrackFlops(cs)};
+      });
       it_max = std::max(it_max, r.iterations);
       TrackShape ts;
       ts.observations = static_cast<double>(c.obs.size());
@@ -609,6 +635,8 @@ Report Run(const RunOptions& o) {
     if (!st.ok()) rep.notes.push_back(std::string("BaSolver::Init: ") + st.ToText().c_str);
     std::vector<BaCase> cases(o.quick ? 2 : 8);
     for (std::size_t i = 0; i < cases.size(); ++i) MakeBaCase(100 + i, &cases[i]);
+    std::vector<BaCase> cal(2);  // 150 landmarks x 10 keyframes: the calibration shape
+    for (std::size_t i = 0; i < cal.size(); ++i) MakeBaCase(200 + i, &cal[i], static_cast<int>(kMaxFeatures / 2));
     SolverOptions so;
     so.max_iterations = 10;
     so.gradient_tolerance = 0.0;  // no early termination: the cap is the worst case
@@ -623,7 +651,19 @@ Report Run(const RunOptions& o) {
       const Mark m0 = MarkNow();
       const SolverSummary sum = solver.Solve(&c.view, so);
       AddSample(&ba, m0, MarkNow());
-      Rep(&chol, [&] { return CholeskyRef(&CpuNow); });
+      Rep(&chol_big, [&] { return CholeskyRef(&CpuNow, 300); });
+      Rep(&ba_cal, [&] {
+        BaCase& cc = cal[static_cast<std::size_t>(k) % cal.size()];
+        std::copy(cc.poses0.begin(), cc.poses0.end(), cc.p.poses.begin());
+        std::copy(cc.landmarks0.begin(), cc.landmarks0.end(), cc.p.landmarks.begin());
+        const std::int64_t c0 = CpuNow();
+        const SolverSummary cs = solver.Solve(&cc.view, so);
+        const std::int64_t c1 = CpuNow();
+        BaShape sh = cc.shape;
+        sh.iterations = cs.iterations;
+        sh.accepted = cs.accepted;
+        return KernelRep{static_cast<double>(c1 - c0), SolveFlops(sh)};
+      });
       capped += sum.termination == Termination::kIterationCap ? 1 : 0;
       BaShape s = c.shape;
       s.iterations = sum.iterations;
@@ -659,6 +699,14 @@ Report Run(const RunOptions& o) {
       const Eigen::MatrixXd H = A.transpose() * A;
       Hs.emplace_back(H.data(), H.data() + H.size());
     }
+    constexpr int kCal = 48;
+    std::vector<std::vector<double>> Hs_cal;
+    for (int i = 0; i < 4; ++i) {
+      Eigen::MatrixXd A(kCal + 6, kCal);
+      for (Eigen::Index j = 0; j < A.size(); ++j) A.data()[j] = gauss(rng);
+      const Eigen::MatrixXd H = A.transpose() * A;
+      Hs_cal.emplace_back(H.data(), H.data() + H.size());
+    }
     std::vector<double> b(kDim, 0.1), Hp(static_cast<std::size_t>(kDim * kDim)), bp(kDim);
     for (int k = 0; k < o.marginalizations; ++k) {
       const std::vector<double>& H = Hs[static_cast<std::size_t>(k) % Hs.size()];
@@ -666,6 +714,15 @@ Report Run(const RunOptions& o) {
       const MarginalizeResult r = MarginalizeLeading(H.data(), b.data(), kDim, 6, Hp.data(), bp.data());
       AddSample(&marg, m0, MarkNow());
       if (k % 8 == 0) Rep(&chol, [&] { return CholeskyRef(&CpuNow); });
+      // Calibration: the same function on the 48x48 system of an 8-keyframe window.
+      Rep(&marg_cal, [&] {
+        const std::vector<double>& Hc = Hs_cal[static_cast<std::size_t>(k) % Hs_cal.size()];
+        const std::int64_t c0 = CpuNow();
+        const MarginalizeResult rc = MarginalizeLeading(Hc.data(), b.data(), kCal, 6, Hp.data(), bp.data());
+        const std::int64_t c1 = CpuNow();
+        g_sink = g_sink + rc.min_eigenvalue;
+        return KernelRep{static_cast<double>(c1 - c0), MarginalizeDenseFlops(kCal, 6)};
+      });
       g_sink = g_sink + r.min_eigenvalue;
     }
     marg.case_ops_max = MarginalizeDenseFlops(kDim, 6);
@@ -683,7 +740,7 @@ Report Run(const RunOptions& o) {
     sc.frames = o.window_frames + static_cast<int>(kMaxKeyframes) + 2;
     sc.max_features = static_cast<int>(kMaxFeatures);
     sc.points = 12000;
-    sc.speed_mps = 1.5;
+    sc.speed_mps = 0.3;  // slow: landmarks stay in view, seen by every keyframe of the window
     sc.outlier_fraction = 0.02;
     const synth::Sequence seq = synth::MakeSequence(sc);
     WindowConfig wc;
@@ -706,7 +763,7 @@ Report Run(const RunOptions& o) {
       const Mark m1 = MarkNow();
       if (full && r.keyframe) {
         AddSample(&kf, m0, m1);
-        Rep(&chol, [&] { return CholeskyRef(&CpuNow); });
+        Rep(&chol_big, [&] { return CholeskyRef(&CpuNow, 300); });
       }
       pool_max = std::max(pool_max, est.num_landmarks());
       features_max = std::max(features_max, static_cast<std::uint32_t>(seq.frames[f].observations.size()));
@@ -729,9 +786,9 @@ Report Run(const RunOptions& o) {
                  marg.bound_ops + ba.bound_ops;
 
 
-  SummarizeKernel(&chol);
+  for (KernelResult* k : {&chol, &chol_big, &trk_cal, &ba_cal, &marg_cal}) SummarizeKernel(k);
   const double ns_per_flop = chol.worst;
-  rep.kernels = {fs.remap, fs.pyr, fs.fast, fs.lk, fs.shift, fs.zncc, chol};
+  rep.kernels = {fs.remap, fs.pyr, fs.fast, fs.lk, fs.shift, fs.zncc, chol, chol_big, trk_cal, ba_cal, marg_cal};
 
   // Bounds: work at the capacities x the worst per-unit cost of the kernel of that loop.
   const frontend::FrontendConfig fcfg = ToolFrontendConfig();
@@ -767,10 +824,11 @@ Report Run(const RunOptions& o) {
   fs.detect.bound_ms = ms_of(fs.detect.bound_ops, fs.fast.worst);
   std::snprintf(b, sizeof(b), "%.0f FAST px x %.3f ns", fs.detect.bound_ops, fs.fast.worst);
   fs.detect.model = b;
-  set(&fs.match, "fe_match", "probe", "int");
-  fs.match.bound_ops = MatchProbes(cap);
+  set(&fs.match, "fe_match", "match", "int");
+  fs.match.bound_ops = MatchCalls(cap);
   fs.match.bound_ms = ms_of(fs.match.bound_ops, fs.zncc.worst);
-  std::snprintf(b, sizeof(b), "%.0f ZNCC probes x %.2f ns", fs.match.bound_ops, fs.zncc.worst);
+  std::snprintf(b, sizeof(b), "%.0f full-range matches (%.0f ZNCC probes each) x %.0f ns", fs.match.bound_ops,
+                2 * cap.max_disparity, fs.zncc.worst);
   fs.match.model = b;
   set(&fs.reject, "fe_reject", "flop", "f64");
   fs.reject.bound_ops = RejectFlops(cap.features, 0);
@@ -787,15 +845,23 @@ Report Run(const RunOptions& o) {
   fs.total.bound_ms = fe_bound_ms;
   fs.total.model = "sum of the front-end stages";
 
-  tracking.bound_ms = ms_of(tracking.bound_ops, ns_per_flop);
-  ba.bound_ms = ms_of(ba.bound_ops, ns_per_flop);
-  marg.bound_ms = ms_of(marg.bound_ops, ns_per_flop);
-  kf.bound_ms = ms_of(kf.bound_ops, ns_per_flop);
-  for (StageResult* s : {&tracking, &ba, &marg, &kf}) {
+  tracking.bound_ms = ms_of(tracking.bound_ops, trk_cal.worst);
+  ba.bound_ms = ms_of(ba.bound_ops, ba_cal.worst);
+  marg.bound_ms = ms_of(marg.bound_ops, marg_cal.worst);
+  const double bookkeeping = KeyframeBookkeepingFlops(KeyframeBoundShape());
+  kf.bound_ms = ms_of(bookkeeping, ns_per_flop) + tracking.bound_ms + marg.bound_ms + ba.bound_ms;
+  const auto flop_model = [&](StageResult* s, const KernelResult& k) {
     s->kind = "f64";
-    std::snprintf(b, sizeof(b), "%.3g FLOP x %.3f ns", s->bound_ops, ns_per_flop);
+    std::snprintf(b, sizeof(b), "%.3g FLOP x %.4f ns (%s)", s->bound_ops, k.worst, k.name.c_str());
     s->model = b;
-  }
+  };
+  flop_model(&tracking, trk_cal);
+  flop_model(&ba, ba_cal);
+  flop_model(&marg, marg_cal);
+  kf.kind = "f64";
+  std::snprintf(b, sizeof(b), "bookkeeping %.3g FLOP x %.4f ns (k_chol54x20) + the tracking, marginalization and window_ba bounds",
+                bookkeeping, ns_per_flop);
+  kf.model = b;
 
   std::vector<StageResult*> all = {&fs.rectify, &fs.pyramid, &fs.track, &fs.detect, &fs.match,
                                    &fs.reject, &fs.total, &tracking, &ba, &marg, &kf};
