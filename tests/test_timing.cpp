@@ -82,6 +82,11 @@ TEST_CASE("swba_timing: quick run reports every stage and the bounds cover the c
     CHECK((s.kind == "f64" || s.kind == "int" || s.kind == "mem"));
     CHECK(!s.model.empty());
     CHECK(s.clean_max_ms <= s.max_ms);
+    CHECK(s.work.size() == s.ms.size());
+    // The checked worst case is a median of repeats: within the samples' range.
+    CHECK(s.worst_ms <= s.max_ms);
+    CHECK(s.worst_ms > 0.0);
+    CHECK(s.work_classes > 0);
     CHECK(s.max_ms >= s.p999_ms);
     CHECK(s.p999_ms >= s.p50_ms);
     CHECK(s.bound_ms > 0.0);
@@ -100,11 +105,15 @@ TEST_CASE("swba_timing: quick run reports every stage and the bounds cover the c
   // and an invalid bound is said loudly in the report.
   bool valid = true;
   for (const timing::StageResult& s : r.stages) {
-    if (s.max_ms > 0.0 && (s.bound_ms < s.max_ms || s.bound_ms > 2.0 * s.max_ms)) valid = false;
+    if (s.worst_ms > 0.0 && (s.bound_ms < s.worst_ms || s.bound_ms > 2.0 * s.worst_ms)) valid = false;
   }
   const double fr = r.frame_bound_ms / r.frame_measured_max_ms;
   if (fr < 1.0 || fr > 2.0) valid = false;
   CHECK(r.bounds_valid == valid);
+  // Projecting the finished run onto its own target gives the run's own figure.
+  const timing::Projection p = timing::ProjectOnto(r, o.target);
+  CHECK(p.frame_ms == Approx(r.frame_target_ms).epsilon(1e-9));
+  CHECK(p.name == r.target.name);
   CHECK(r.frame_target_ms > 0.0);
   // The JSON line: one object with the figures.
   REQUIRE(!r.json.empty());

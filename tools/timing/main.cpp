@@ -1,7 +1,7 @@
 // swba_timing: the worst-case timing budget check to run before deploying.
 //
-//   swba_timing [--quick] [--budget-ms 50] [--rate-hz 20] [--target FILE] [--plot FILE.svg]
-//               [--report-only] [--emulated] [--wall-clock]
+//   swba_timing [--quick] [--budget-ms 50] [--rate-hz 20] [--target FILE] [--also-target FILE]...
+//               [--plot FILE.svg] [--report-only] [--emulated] [--wall-clock]
 //
 // Drives every stage at its worst case (full window, full landmark pool, 300 features,
 // the iteration caps, marginalization on every keyframe), measures p50 / p99.9 / max,
@@ -94,7 +94,8 @@ bool WritePlot(const swba::timing::Report& r, const std::string& path) {
 void Usage() {
   std::fprintf(stderr,
                "usage: swba_timing [--quick] [--budget-ms MS] [--rate-hz HZ] [--target FILE]\n"
-               "                   [--plot FILE.svg] [--report-only] [--emulated] [--wall-clock]\n"
+               "                   [--also-target FILE]... [--plot FILE.svg] [--report-only] [--emulated]\n"
+               "                   [--wall-clock]\n"
                "  targets: %s/config/targets/{host,cortex-a72-1.5ghz,cortex-a53-1.2ghz}.txt\n",
                SWBA_SOURCE_DIR);
 }
@@ -105,6 +106,7 @@ int main(int argc, char** argv) {
   swba::timing::RunOptions o;
   std::string target_path = std::string(SWBA_SOURCE_DIR) + "/config/targets/cortex-a72-1.5ghz.txt";
   std::string plot_path;
+  std::vector<std::string> also_targets;
   bool report_only = false, budget_given = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -124,6 +126,8 @@ int main(int argc, char** argv) {
       o.rate_hz = std::atof(value());
     } else if (a == "--target") {
       target_path = value();
+    } else if (a == "--also-target") {
+      also_targets.push_back(value());
     } else if (a == "--plot") {
       plot_path = value();
     } else if (a == "--report-only") {
@@ -161,8 +165,23 @@ int main(int argc, char** argv) {
   CPU_SET(0, &set);
   (void)sched_setaffinity(0, sizeof(set), &set);
 
+  std::vector<swba::timing::Target> extra;
+  for (const std::string& path : also_targets) {
+    swba::timing::Target t;
+    if (!swba::timing::LoadTarget(path, &t, &error)) {
+      std::fprintf(stderr, "swba_timing: %s\n", error.c_str());
+      return 2;
+    }
+    extra.push_back(t);
+  }
   const swba::timing::Report r = swba::timing::Run(o);
   std::fputs(swba::timing::FormatReport(r).c_str(), stdout);
+  for (const swba::timing::Target& t : extra) {
+    const swba::timing::Projection p = swba::timing::ProjectOnto(r, t);
+    std::fprintf(stdout, "also projected to %s: %.3f ms against a budget of %.1f ms: %s, margin %.3f ms (%.0f%% of the budget)\n",
+                 p.name.c_str(), p.frame_ms, r.budget_ms, r.emulated ? "N/A (emulated)" : (p.pass ? "PASS" : "FAIL"),
+                 p.margin_ms, 100.0 * p.margin_ms / r.budget_ms);
+  }
   if (!plot_path.empty()) {
     const bool ok = WritePlot(r, plot_path);
     std::fprintf(stdout, "plot: %s %s\n", plot_path.c_str(), ok ? "written" : "FAILED");

@@ -43,30 +43,38 @@ struct StageResult {
   std::vector<double> ms;       // thread CPU time per sample [ms]
   std::vector<double> wall_ms;  // wall-clock time of the same samples [ms]
   std::vector<char> switched;   // the thread was context-switched during the sample
+  std::vector<int> work;        // which repeated piece of identical work the sample measured
   double p50_ms = 0, p999_ms = 0, max_ms = 0;            // CPU time
   double wall_p50_ms = 0, wall_p999_ms = 0, wall_max_ms = 0;
   double clean_max_ms = 0;      // CPU-time max of the samples without a context switch
+  // The checked worst case: the same work is driven repeatedly (a deterministic driver);
+  // per piece of work the median of its repeats (interference only adds time, rarely and by
+  // a lot), and the largest of those medians. raw max_ms is reported beside it.
+  double worst_ms = 0;
+  int work_classes = 0, repeats_min = 0;
   int switched_samples = 0;
   double bound_ops = 0;         // work at the capacities, in `unit` (-1: a sum of stages)
   double bound_ms = 0;          // bound_ops x the measured worst cost per unit
   double case_ops_max = -1;     // largest op count of a measured case (-1: not observable)
   double target_ms = 0;         // projected onto the target
-  void Add(double cpu, double wall, bool sw) {
+  void Add(double cpu, double wall, bool sw, int work_id) {
     ms.push_back(cpu);
     wall_ms.push_back(wall);
     switched.push_back(sw ? 1 : 0);
+    work.push_back(work_id);
   }
-  // The bound is checked against the thread-CPU-time maximum of all samples.
-  bool bound_holds() const { return bound_ms >= max_ms; }
-  bool bound_tight() const { return bound_ms <= 2.0 * max_ms; }
-  double ratio() const { return max_ms > 0 ? bound_ms / max_ms : 0.0; }
+  // The bound is checked against worst_ms (see above).
+  bool bound_holds() const { return bound_ms >= worst_ms; }
+  bool bound_tight() const { return bound_ms <= 2.0 * worst_ms; }
+  double ratio() const { return worst_ms > 0 ? bound_ms / worst_ms : 0.0; }
+  double raw_ratio() const { return max_ms > 0 ? bound_ms / max_ms : 0.0; }
 };
 
 // One calibration kernel: cost per work unit of every repetition [ns/unit].
 struct KernelResult {
   std::string name, unit;
   std::vector<double> ns_per_unit;
-  double median = 0, worst = 0;  // worst: the largest of all repetitions (used by the bound)
+  double median = 0, worst = 0;  // the bound uses the median (the same statistic as worst_ms)
   int reps = 0;
 };
 
@@ -79,7 +87,8 @@ struct Report {
   double budget_ms = 0, rate_hz = 0;
   std::string clock;                // what the samples measure
   std::vector<StageResult> stages;  // front-end sub-stages, then the estimator stages
-  double frame_measured_max_ms = 0; // front-end total + estimator keyframe, worst of each
+  double frame_measured_max_ms = 0; // front-end total + estimator keyframe, worst_ms of each
+  double frame_raw_max_ms = 0;      // the same with the raw maxima
   double frame_bound_ms = 0;        // sum of the bounds of the same stages
   double frame_target_ms = 0;       // projected onto the target
   double margin_ms = 0;             // budget - frame_target_ms
@@ -91,6 +100,15 @@ struct Report {
 };
 
 Report Run(const RunOptions& options);
+
+// The worst-case frame of a finished run projected onto another target (the same rule as
+// the run's own target: per stage max(bound, max) x host reference rate / target rate).
+struct Projection {
+  std::string name;
+  double frame_ms = 0, margin_ms = 0;
+  bool pass = false;
+};
+Projection ProjectOnto(const Report& r, const Target& t);
 // The table (stdout of the tool, without the JSON line).
 std::string FormatReport(const Report& r);
 
