@@ -67,7 +67,8 @@ TEST_CASE("swba_timing: quick run reports every stage and the bounds cover the c
     INFO(k.name);
     CHECK(k.reps > 0);
     CHECK(k.median > 0.0);
-    CHECK(k.worst >= k.median);
+    CHECK(k.upper >= k.median);
+    CHECK(k.worst >= k.upper);
   }
   const std::set<std::string> expected = {"fe_rectify", "fe_pyramid", "fe_track", "fe_detect",
                                           "fe_match", "fe_reject", "fe_total", "tracking",

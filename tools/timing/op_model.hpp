@@ -1,13 +1,14 @@
 // Operation-count model of every stage of one worst-case frame (docs/timing_budget.md).
 //
-// Each function counts the arithmetic operations the implemented code performs for a
-// problem of the given shape, read off the loops of the sources named beside it:
+// Each function counts the work the implemented code does for a problem of the given shape,
+// read off the loops of the sources named beside it:
 //   - estimator stages count f64 FLOPs (an FMA is 2, a division or square root 1),
-//   - front-end stages count scalar operations on 8-bit / int / f32 pixels (add, mul,
-//     compare, convert: 1 each), loads and index arithmetic not counted.
-// The same function gives the bound (shape = the capacities) and the count of a measured
-// case (shape = what that case actually had), so bound >= case is checked like for like.
-// Time bound = ops / (sustained rate of this machine for that kind of op), see main.cpp.
+//   - front-end stages count the work units of their inner loops (remapped pixels, pyramid
+//     pixels, full-depth LK calls, global-shift samples, FAST pixels, full-range matches).
+// The same function gives the bound (shape = the capacities) and, where the shape is
+// observable, the count of a measured case, so bound >= case is checked like for like.
+// Time bound = work x the cost per unit measured by the calibration kernel of that loop in
+// the same run (kernels.hpp, timing_run.cpp).
 #pragma once
 
 #include <cmath>

@@ -86,6 +86,7 @@ void SummarizeKernel(KernelResult* k) {
   if (v.empty()) return;
   std::sort(v.begin(), v.end());
   k->median = v[v.size() / 2];
+  k->upper = v[(v.size() * 3) / 4];
   k->worst = v.back();
 }
 // Median rate [units/s] of a reference kernel run `reps` times back to back.
@@ -834,7 +835,7 @@ Report Run(const RunOptions& o) {
 
 
   for (KernelResult* k : {&chol, &chol_big, &trk_cal, &ba_cal, &marg_cal}) SummarizeKernel(k);
-  const double ns_per_flop = chol.median;
+  const double ns_per_flop = chol.upper;
   rep.kernels = {fs.remap, fs.pyr, fs.fast, fs.lk, fs.shift, fs.zncc, chol, chol_big, trk_cal, ba_cal, marg_cal};
 
   // Bounds: work at the capacities x the worst per-unit cost of the kernel of that loop.
@@ -852,30 +853,30 @@ Report Run(const RunOptions& o) {
   char b[400];
   set(&fs.rectify, "fe_rectify", "px", "mem");
   fs.rectify.bound_ops = RectifyUnits(cap);
-  fs.rectify.bound_ms = ms_of(fs.rectify.bound_ops, fs.remap.median);
-  std::snprintf(b, sizeof(b), "%.0f remapped px x %.3f ns", fs.rectify.bound_ops, fs.remap.median);
+  fs.rectify.bound_ms = ms_of(fs.rectify.bound_ops, fs.remap.upper);
+  std::snprintf(b, sizeof(b), "%.0f remapped px x %.3f ns", fs.rectify.bound_ops, fs.remap.upper);
   fs.rectify.model = b;
   set(&fs.pyramid, "fe_pyramid", "px", "mem");
   fs.pyramid.bound_ops = PyramidUnits(cap);
-  fs.pyramid.bound_ms = ms_of(fs.pyramid.bound_ops, fs.pyr.median);
-  std::snprintf(b, sizeof(b), "%.0f output px x %.3f ns", fs.pyramid.bound_ops, fs.pyr.median);
+  fs.pyramid.bound_ms = ms_of(fs.pyramid.bound_ops, fs.pyr.upper);
+  std::snprintf(b, sizeof(b), "%.0f output px x %.3f ns", fs.pyramid.bound_ops, fs.pyr.upper);
   fs.pyramid.model = b;
   set(&fs.track, "fe_track", "call", "int");
   fs.track.bound_ops = TrackCalls(cap);
-  fs.track.bound_ms = ms_of(fs.track.bound_ops, fs.lk.median) + ms_of(shift_samples, fs.shift.median);
+  fs.track.bound_ms = ms_of(fs.track.bound_ops, fs.lk.upper) + ms_of(shift_samples, fs.shift.upper);
   std::snprintf(b, sizeof(b), "%.0f full-depth LK calls x %.0f ns + %.0f shift samples x %.3f ns",
-                fs.track.bound_ops, fs.lk.median, shift_samples, fs.shift.median);
+                fs.track.bound_ops, fs.lk.upper, shift_samples, fs.shift.upper);
   fs.track.model = b;
   set(&fs.detect, "fe_detect", "px", "int");
   fs.detect.bound_ops = DetectUnits(cap);
-  fs.detect.bound_ms = ms_of(fs.detect.bound_ops, fs.fast.median);
-  std::snprintf(b, sizeof(b), "%.0f FAST px x %.3f ns", fs.detect.bound_ops, fs.fast.median);
+  fs.detect.bound_ms = ms_of(fs.detect.bound_ops, fs.fast.upper);
+  std::snprintf(b, sizeof(b), "%.0f FAST px x %.3f ns", fs.detect.bound_ops, fs.fast.upper);
   fs.detect.model = b;
   set(&fs.match, "fe_match", "match", "int");
   fs.match.bound_ops = MatchCalls(cap);
-  fs.match.bound_ms = ms_of(fs.match.bound_ops, fs.zncc.median);
+  fs.match.bound_ms = ms_of(fs.match.bound_ops, fs.zncc.upper);
   std::snprintf(b, sizeof(b), "%.0f full-range matches (%.0f ZNCC probes each) x %.0f ns", fs.match.bound_ops,
-                2 * cap.max_disparity, fs.zncc.median);
+                2 * cap.max_disparity, fs.zncc.upper);
   fs.match.model = b;
   set(&fs.reject, "fe_reject", "flop", "f64");
   fs.reject.bound_ops = RejectFlops(cap.features, 0);
@@ -892,14 +893,14 @@ Report Run(const RunOptions& o) {
   fs.total.bound_ms = fe_bound_ms;
   fs.total.model = "sum of the front-end stages";
 
-  tracking.bound_ms = ms_of(tracking.bound_ops, trk_cal.median);
-  ba.bound_ms = ms_of(ba.bound_ops, ba_cal.median);
-  marg.bound_ms = ms_of(marg.bound_ops, marg_cal.median);
+  tracking.bound_ms = ms_of(tracking.bound_ops, trk_cal.upper);
+  ba.bound_ms = ms_of(ba.bound_ops, ba_cal.upper);
+  marg.bound_ms = ms_of(marg.bound_ops, marg_cal.upper);
   const double bookkeeping = KeyframeBookkeepingFlops(KeyframeBoundShape());
   kf.bound_ms = ms_of(bookkeeping, ns_per_flop) + tracking.bound_ms + marg.bound_ms + ba.bound_ms;
   const auto flop_model = [&](StageResult* s, const KernelResult& k) {
     s->kind = "f64";
-    std::snprintf(b, sizeof(b), "%.3g FLOP x %.4f ns (%s)", s->bound_ops, k.median, k.name.c_str());
+    std::snprintf(b, sizeof(b), "%.3g FLOP x %.4f ns (%s)", s->bound_ops, k.upper, k.name.c_str());
     s->model = b;
   };
   flop_model(&tracking, trk_cal);
@@ -995,7 +996,8 @@ Report Run(const RunOptions& o) {
   for (std::size_t i = 0; i < rep.kernels.size(); ++i) {
     const KernelResult& k = rep.kernels[i];
     js << (i ? "," : "") << "{\"name\":\"" << k.name << "\",\"unit\":\"" << k.unit << "\",\"reps\":" << k.reps
-       << ",\"median_ns\":" << Num(k.median) << ",\"worst_ns\":" << Num(k.worst) << "}";
+       << ",\"median_ns\":" << Num(k.median) << ",\"upper_quartile_ns\":" << Num(k.upper)
+       << ",\"worst_ns\":" << Num(k.worst) << "}";
   }
   js << "],\"bounds_valid\":" << (rep.bounds_valid ? "true" : "false") << ",\"frame\":{\"measured_max_ms\":" << Num(rep.frame_measured_max_ms) << ",\"raw_max_ms\":" << Num(rep.frame_raw_max_ms)
      << ",\"bound_ms\":" << Num(rep.frame_bound_ms) << ",\"target_ms\":" << Num(rep.frame_target_ms)
@@ -1047,10 +1049,10 @@ std::string FormatReport(const Report& r) {
                 r.target.source.empty() ? "measured" : r.target.source.c_str(), r.target.clock_hz,
                 r.target.flops_per_s, r.target.pixel_ops_per_s, r.target.mem_bytes_per_s);
   os << b;
-  os << "calibration kernels (cost per unit, repetitions interleaved with the stages):\n";
+  os << "calibration kernels (cost per unit, repetitions interleaved with the stages; the bound uses p75):\n";
   for (const KernelResult& k : r.kernels) {
-    std::snprintf(b, sizeof(b), "  %-13s %-7s reps %5d  median %9.3f ns  worst %9.3f ns  (%.2fx)\n", k.name.c_str(),
-                  k.unit.c_str(), k.reps, k.median, k.worst, k.median > 0 ? k.worst / k.median : 0.0);
+    std::snprintf(b, sizeof(b), "  %-13s %-7s reps %5d  median %10.3f  p75 %10.3f  worst %10.3f ns/unit\n",
+                  k.name.c_str(), k.unit.c_str(), k.reps, k.median, k.upper, k.worst);
     os << b;
   }
   os << "\n";
@@ -1071,7 +1073,7 @@ std::string FormatReport(const Report& r) {
                   s.name.c_str(), s.work_classes, s.repeats_min, s.switched_samples, s.ms.size(), s.clean_max_ms);
     os << b;
   }
-  os << "\nbounds (work at the capacities x worst measured cost per unit):\n";
+  os << "\nbounds (work at the capacities x the kernel's upper-quartile cost per unit):\n";
   for (const StageResult& s : r.stages) {
     std::snprintf(b, sizeof(b), "  %-19s %s\n", s.name.c_str(), s.model.c_str());
     os << b;

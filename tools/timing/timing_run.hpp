@@ -74,7 +74,8 @@ struct StageResult {
 struct KernelResult {
   std::string name, unit;
   std::vector<double> ns_per_unit;
-  double median = 0, worst = 0;  // the bound uses the median (the same statistic as worst_ms)
+  double median = 0, worst = 0;
+  double upper = 0;  // the upper quartile: the cost per unit the bound uses
   int reps = 0;
 };
 
