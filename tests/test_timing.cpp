@@ -62,7 +62,7 @@ TEST_CASE("swba_timing: quick run reports every stage and the bounds cover the c
   CHECK(r.host_pixel_ops_per_s > 0.0);
   CHECK(r.host_mem_bytes_per_s > 0.0);
   // Every calibration kernel ran and measured a cost per unit.
-  REQUIRE(r.kernels.size() == 11);
+  REQUIRE(r.kernels.size() == 12);
   for (const timing::KernelResult& k : r.kernels) {
     INFO(k.name);
     CHECK(k.reps > 0);

@@ -15,6 +15,7 @@
 #include "estimator/ba/marginalization.hpp"
 #include "estimator/ba/solver.hpp"
 #include "estimator/frontend/frontend.hpp"
+#include "estimator/frontend/ransac.hpp"
 #include "estimator/window/pose_tracker.hpp"
 #include "estimator/window/sliding_window.hpp"
 #include "kernels.hpp"
@@ -221,7 +222,7 @@ struct FrontendSeries {
   StageResult rectify, pyramid, track, detect, match, reject, total;
   double tracked_max = 0, detected_max = 0, stereo_max = 0, output_max = 0;
   std::uint64_t rescue_runs = 0, rescue_recovered = 0, lk_diverged = 0, fb_rejected = 0;
-  KernelResult remap, pyr, fast, lk, shift, zncc;
+  KernelResult remap, pyr, fast, lk, shift, zncc, ransac;
 };
 
 frontend::FrontendConfig ToolFrontendConfig() {
@@ -263,6 +264,30 @@ void RunFrontend(const RunOptions& o, FrontendSeries* fs, std::vector<std::strin
   fs->lk = {"k_lk", "call", {}, 0, 0, 0};
   fs->shift = {"k_shift", "sample", {}, 0, 0, 0};
   fs->zncc = {"k_match", "match", {}, 0, 0, 0};
+  fs->ransac = {"k_ransac150", "flop", {}, 0, 0, 0, 0};
+  // RANSAC calibration: RansacRigid itself on 150 pairs (10% outliers), FLOPs from the op model.
+  const StereoPinhole rcam = synth::Config::DefaultCamera();
+  StaticVector<frontend::PointPair, kMaxFeatures> rpairs;
+  std::vector<Vec3> rdst;
+  {
+    std::mt19937_64 rng(9);
+    std::uniform_real_distribution<double> uni(0.0, 1.0);
+    const SE3 T = SE3::Exp((Vec6() << 0.05, -0.02, 0.1, 0.01, 0.02, -0.01).finished());
+    for (std::size_t i = 0; i < kMaxFeatures / 2; ++i) {
+      const double z = 2.0 + 10.0 * uni(rng);
+      const Vec3 p((uni(rng) - 0.5) * z, (uni(rng) - 0.5) * 0.6 * z, z);
+      Vec3 q = T * p;
+      if (i % 10 == 0) q += Vec3(0.3, -0.2, 0.5);  // outliers
+      Vec3 uvu;
+      (void)rcam.Project(q, &uvu);
+      frontend::PointPair pp;
+      pp.p_prev = p;
+      pp.uvu_cur = uvu;
+      (void)rpairs.push_back(pp);
+      rdst.push_back(q);
+    }
+  }
+  bool rinlier[kMaxFeatures];
   // Each repetition does the work of the stage at its capacity (the same duration, so the
   // same exposure to interference per repetition as per stage sample).
   const int lk_calls = static_cast<int>(TrackCalls(FrontendBoundCapacity(cfg)));
@@ -308,6 +333,19 @@ void RunFrontend(const RunOptions& o, FrontendSeries* fs, std::vector<std::strin
     Rep(&fs->lk, [&] { return kern.Lk(&CpuNow, lk_calls); });
     Rep(&fs->shift, [&] { return kern.Shift(&CpuNow); });
     Rep(&fs->zncc, [&] { return kern.Match(&CpuNow, static_cast<int>(kMaxFeatures)); });
+    Rep(&fs->ransac, [&] {  // two half-size runs: about one stage sample's duration
+      KernelRep kr;
+      for (int h = 0; h < 2; ++h) {
+        const std::int64_t c0 = CpuNow();
+        const frontend::RansacResult rr =
+            frontend::RansacRigid(rcam, rpairs, rdst.data(), 2.0, static_cast<std::uint32_t>(k * 2 + h + 1), rinlier);
+        const std::int64_t c1 = CpuNow();
+        g_sink = g_sink + rr.inliers;
+        kr.ns += static_cast<double>(c1 - c0);
+        kr.units += RejectFlops(static_cast<double>(rpairs.size()), 0);
+      }
+      return kr;
+    });
   }
   for (const frontend::StereoFrontend* fe : {&fe_rect, &fe_raw}) {
     fs->rescue_runs += fe->health().totals.rescue_runs;
@@ -587,7 +625,7 @@ Report Run(const RunOptions& o) {
   log("front-end");
   FrontendSeries fs;
   RunFrontend(o, &fs, &rep.notes);
-  for (KernelResult* k : {&fs.remap, &fs.pyr, &fs.fast, &fs.lk, &fs.shift, &fs.zncc}) SummarizeKernel(k);
+  for (KernelResult* k : {&fs.remap, &fs.pyr, &fs.fast, &fs.lk, &fs.shift, &fs.zncc, &fs.ransac}) SummarizeKernel(k);
 
   // 2. Pose-only tracking, 300 observations.
   log("pose-only tracking");
@@ -836,7 +874,7 @@ Report Run(const RunOptions& o) {
 
   for (KernelResult* k : {&chol, &chol_big, &trk_cal, &ba_cal, &marg_cal}) SummarizeKernel(k);
   const double ns_per_flop = chol.upper;
-  rep.kernels = {fs.remap, fs.pyr, fs.fast, fs.lk, fs.shift, fs.zncc, chol, chol_big, trk_cal, ba_cal, marg_cal};
+  rep.kernels = {fs.remap, fs.pyr, fs.fast, fs.lk, fs.shift, fs.zncc, fs.ransac, chol, chol_big, trk_cal, ba_cal, marg_cal};
 
   // Bounds: work at the capacities x the worst per-unit cost of the kernel of that loop.
   const frontend::FrontendConfig fcfg = ToolFrontendConfig();
@@ -880,8 +918,8 @@ Report Run(const RunOptions& o) {
   fs.match.model = b;
   set(&fs.reject, "fe_reject", "flop", "f64");
   fs.reject.bound_ops = RejectFlops(cap.features, 0);
-  fs.reject.bound_ms = ms_of(fs.reject.bound_ops, ns_per_flop);
-  std::snprintf(b, sizeof(b), "%.3g FLOP x %.3f ns", fs.reject.bound_ops, ns_per_flop);
+  fs.reject.bound_ms = ms_of(fs.reject.bound_ops, fs.ransac.upper);
+  std::snprintf(b, sizeof(b), "%.3g FLOP x %.4f ns (k_ransac150)", fs.reject.bound_ops, fs.ransac.upper);
   fs.reject.model = b;
   StageResult* fe_rows[] = {&fs.rectify, &fs.pyramid, &fs.track, &fs.detect, &fs.match, &fs.reject};
   double fe_bound_ms = 0, fe_target_ms = 0;
