@@ -241,10 +241,14 @@ frontend::FrontendConfig ToolFrontendConfig() {
 //     4 levels converges from about 24 px): both diverge after every level's 10 iterations;
 //     more than a quarter fail, so the rescue's global-shift search runs and the retry from
 //     the shift tracks them (forward and backward). 4 of the 5 possible LK calls per track.
+//   - frame 4 shows an unrelated scene and frame 5 the first one again: total losses, where
+//     the tracking work of every track is followed by a full detection and full-range
+//     matching in the same frame (the frame-total worst case).
 // Between frames, one repetition of each front-end kernel (kernels.hpp), so the per-unit
 // costs are measured under the same load as the stages.
 void RunFrontend(const RunOptions& o, FrontendSeries* fs, std::vector<std::string>* notes) {
   const Texture tex(kWidth + kJumpX + kDisparityPx + 16, kHeight + kJumpY + 16, 5);
+  const Texture other(kWidth + kJumpX + kDisparityPx + 16, kHeight + kJumpY + 16, 6);  // unrelated
   const frontend::FrontendConfig cfg = ToolFrontendConfig();
   frontend::StereoFrontend fe_rect, fe_raw;
   const Status s1 = fe_rect.Init(test::RectifiedCalibration(kWidth, kHeight, 458.0, 0.11), cfg);
@@ -297,7 +301,11 @@ void RunFrontend(const RunOptions& o, FrontendSeries* fs, std::vector<std::strin
     const int cycle = k / 8, in_cycle = k % 8;
     const bool odd = (k % 2) == 1;
     const int x0 = 8 + (odd ? kJumpX : 0), y0 = 8 + (odd ? kJumpY : 0);
-    const ImageView left = tex.Crop(x0, y0), right = tex.Crop(x0 + kDisparityPx, y0);
+    // Frame 4 of a cycle shows an unrelated scene (a total loss: every track diverges after
+    // its full LK work, the rescue finds no shift, every cell is searched again and 300 new
+    // features are matched over the full range); frame 5 returns (the same again).
+    const Texture& scene = in_cycle == 4 ? other : tex;
+    const ImageView left = scene.Crop(x0, y0), right = scene.Crop(x0 + kDisparityPx, y0);
     frontend::StereoFrontend* fe = (cycle % 2 == 1) ? &fe_raw : &fe_rect;
     if (in_cycle == 0) fe->Reset();
     g_num_marks = 0;
