@@ -1,15 +1,17 @@
 // Operation-count model of every stage of one worst-case frame (docs/timing_budget.md).
 //
-// Each function counts the arithmetic operations the implemented code performs for a
-// problem of the given shape, read off the loops of the sources named beside it:
+// Each function counts the work the implemented code does for a problem of the given shape,
+// read off the loops of the sources named beside it:
 //   - estimator stages count f64 FLOPs (an FMA is 2, a division or square root 1),
-//   - front-end stages count scalar operations on 8-bit / int / f32 pixels (add, mul,
-//     compare, convert: 1 each), loads and index arithmetic not counted.
-// The same function gives the bound (shape = the capacities) and the count of a measured
-// case (shape = what that case actually had), so bound >= case is checked like for like.
-// Time bound = ops / (sustained rate of this machine for that kind of op), see main.cpp.
+//   - front-end stages count the work units of their inner loops (remapped pixels, pyramid
+//     pixels, full-depth LK calls, global-shift samples, FAST pixels, full-range matches).
+// The same function gives the bound (shape = the capacities) and, where the shape is
+// observable, the count of a measured case, so bound >= case is checked like for like.
+// Time bound = work x the cost per unit measured by the calibration kernel of that loop in
+// the same run (kernels.hpp, timing_run.cpp).
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 
 namespace swba::timing {
@@ -29,46 +31,57 @@ struct BaShape {
   double accepted = 0;       // accepted steps (each relinearizes)
 };
 
-// One Linearize (solver.cpp BaSolver::Linearize).
+// One Linearize (solver.cpp BaSolver::Linearize: pose by pose, four observations per lane
+// vector; each pose's run of slots is padded to a multiple of 4 with zero-weight lanes,
+// which cost the same as observations).
 inline double LinearizeFlops(const BaShape& s) {
-  // Per observation: p_c = R X + t (18), 1/z (1), residual (14), loss + sqrt (6), scaled
-  // Jacobian entries (14), M (12), j (10), B = M R (45), V += R^T B (54), g_l (18).
-  const double per_obs = 18 + 1 + 14 + 6 + 14 + 12 + 10 + 45 + 54 + 18;
-  // Free pose only: N = hat(p_c) M (45), U blocks (9 + 9 + 9 + 54), g_p (15), W = P B (45).
-  const double per_free_obs = 45 + 81 + 15 + 45;
-  const double per_pose = 30 + 42;  // rotation matrix from the quaternion, zeroing U, g
+  // Per slot (ResidualLanes, LossLanes, the landmark terms): p_c = R X + t (18), validity
+  // (2), 1/z (1), x, y, x_r (4), whitened residual (13), squared norm (5), Huber with its
+  // square root and division (6), masks and the cost sum (4), sqrt(w) and the scaled
+  // Jacobian entries (16), M = J^T J (13) and j = J^T r (9), B = M R (33), V = R^T B and
+  // g_l = R^T j (45), the scatter into V and g_l (9).
+  const double per_slot = 18 + 2 + 1 + 4 + 13 + 5 + 6 + 4 + 16 + 13 + 9 + 33 + 45 + 9;
+  // Free pose only: W = [B; hat(p_c) B] (27), K = M hat(p_c)^T (19), the 26 lane sums of
+  // U (upper triangle) and g_p (14 + 24 + 3 + 12).
+  const double per_free_slot = 27 + 19 + 53;
+  // Per pose: R from the quaternion (30), zeroing U, g (42), the reduction of the 26 lane
+  // sums (78) and the symmetrization; per landmark zeroing and symmetrizing V, g_l (15).
+  const double per_pose = 30 + 42 + 78 + 36;
+  const double slots = s.observations + 3 * s.poses, free_slots = s.free_observations + 3 * s.free_poses;
   // Relative factor: Log / J_l^-1 / adjoints (~700), J^T J twice and the cross block
   // (3 x 432), gradients (144).
   const double per_relative = 700 + 3 * 432 + 144;
   // Prior: for each of n^2 block pairs a Log of T T0^-1 (~200) and a 6x6 mat-vec (72),
   // plus the diagonal blocks into U (36 each).
   const double prior = s.prior_poses * s.prior_poses * (200 + 72 + 12) + s.prior_poses * (200 + 36);
-  return s.observations * per_obs + s.free_observations * per_free_obs + s.poses * per_pose +
+  return slots * per_slot + free_slots * per_free_slot + s.poses * per_pose + s.landmarks * 15 +
          s.relative * per_relative + prior;
 }
 
-// One BuildReducedSystem + SolveReducedSystem + candidate + CostOf + ModelDecrease +
+// One BuildReducedSystem + SolveReducedSystem + candidate + CandidateCost + ModelDecrease +
 // StepSmall + GradientMaxNorm (everything per linear solve except the relinearization).
 inline double IterationFlops(const BaShape& s) {
   const double n = 6 * s.free_poses;
   const double zero_s = n * n;                        // S.setZero (stores, counted as ops)
   const double per_free_pose = 12 + 42;               // damping, copies into S and rhs
-  const double per_landmark = 15 + 14 + 40;           // damped V, determinant, 3x3 inverse
-  // Per free observation: Y = W V^-1 (108), rhs += Y g (36), S_aa -= Y W^T (216);
-  // per pair: one 6x6 block S_ab -= Y_a W_b^T (216).
+  const double per_landmark = 6 + 14 + 30 + 9 + 20;   // damped V, det, inverse, -V^-1, span scan
+  // Per free observation (one pose block of the landmark's span): Y_b = -W_b V^-1 (108),
+  // rhs -= Y_b g (36), the diagonal block S_bb += Y_b W_b^T (AddRank3: 108 FMA = 216);
+  // per pair b > c of the span: the block S_bc += Y_b W_c^T (216), lower triangle only.
   const double per_free_obs = 108 + 36 + 216;
   const double per_pair = 216;
   const double relative = s.relative * 36;
-  const double prior_blocks = s.prior_poses * s.prior_poses * 36;
-  // Cholesky of the 6 N_f system n^3 / 3 and the two triangular solves 2 n^2.
+  const double prior_blocks = s.prior_poses * (s.prior_poses - 1) / 2 * 36;
+  // In-place LLT of the lower triangle n^3 / 3 and the two triangular solves 2 n^2.
   const double cholesky = n * n * n / 3 + 2 * n * n;
   // Landmark back-substitution: W^T dp per free observation (36), V^-1 t per landmark (15+3).
   const double back = s.free_observations * 36 + s.landmarks * 18;
   // Candidate: SE3::Exp and compose per free pose (~150), landmark + step (3).
   const double candidate = s.free_poses * 150 + s.landmarks * 3;
-  // CostOf at the candidate: per observation p_c (18), projection and residual (16), loss
-  // and squared norm (8); relative factors (~300 each); the prior's n^2 Logs again.
-  const double cost = s.poses * 30 + s.observations * 42 + s.relative * 300 +
+  // CandidateCost on lanes: per slot p_c, residual, norm, loss and sum (~51); relative
+  // factors (~300 each); the prior's n^2 Logs again.
+  const double slots = s.observations + 3 * s.poses;
+  const double cost = s.poses * 30 + slots * 51 + s.relative * 300 +
                       s.prior_poses * s.prior_poses * (200 + 72 + 12);
   const double model = s.free_poses * 36 + s.landmarks * 18;  // ModelDecrease
   const double small = s.poses * 12 + s.landmarks * 6 + s.free_poses * 6 + s.landmarks * 3;
@@ -155,85 +168,80 @@ inline double KeyframeBookkeepingFlops(const KeyframeShape& s) {
   return validate + fold + prior + evict + rest + decide;
 }
 
-// ---- front-end (estimator/frontend/*.cpp), scalar pixel ops ---------------------------
+// ---- front-end (estimator/frontend/*.cpp): work units at the capacities ---------------
+//
+// The front-end's cost is not FLOPs: it is byte loads, integer and f32 work per pixel,
+// per feature and per iteration. Each stage is counted in the work unit of its inner loop,
+// and each unit's cost is measured by a micro-kernel of the same loop (kernels.hpp) in the
+// same run. Every count below is the most the code can do per frame at the capacities.
 
-struct FrontendShape {
+struct FrontendCapacity {
   double width = 752, height = 480;
-  double levels = 3;            // pyramid levels (LK uses the same number)
-  bool remap = true;            // raw calibration: both images go through the remap table
-  double searched_pixels = 0;   // pixels the detector scores (cells searched x their area)
-  double candidates = 0;        // cells that produced a candidate (NMS, sub-pixel, sort)
-  double lk_calls = 0;          // TrackPoint calls (forward, retry, backward)
-  double lk_iterations = 10;    // per level (the cap; epsilon 0 makes every call hit it)
-  double match_features = 0;    // features matched along their row
-  double match_probes = 0;      // ZNCC windows scored, both directions, all features
-  double ransac_pairs = 0;      // 3D-3D pairs (f64 FLOPs, counted apart)
-  double other_tracks = 0;      // tracks checked against the motion (reprojection/epipolar)
+  double levels = 4;            // pyramid levels = LK levels (FrontendConfig)
+  bool remap = true;            // raw calibration: both images through the remap table
+  double cell_px = 32;          // detection grid
+  double features = 300;        // kMaxFeatures: tracks, new features, matches, RANSAC pairs
+  double lk_calls_per_track = 5;  // see TrackCalls
+  double max_disparity = 96;    // full search range of a new feature [px]
+  double shift_samples = 0;     // SAD samples of one global-shift search (ShiftSamples)
 };
 
-inline double RectifyOps(const FrontendShape& s) {
-  // Remap: per pixel 4 taps, 4 mul, 3 add, 2 sub, shifts/round (2), tap/frac decode (3);
-  // pass-through: a memcpy (1 per byte). Two images. CheckInput's contrast sample is the
-  // same in both (every 64th pixel, ~5 ops).
-  const double px = s.width * s.height;
-  const double per_px = s.remap ? 14 : 1;
-  return 2 * px * per_px + 2 * px / 64 * 5;
-}
+// Rectify: a remap of both images (2 W H output pixels); the pass-through path copies the
+// same pixels, cheaper per pixel (counted with the remap cost: an upper bound).
+inline double RectifyUnits(const FrontendCapacity& c) { return 2 * c.width * c.height; }
 
-inline double PyramidOps(const FrontendShape& s) {
-  double ops = 0, w = s.width, h = s.height;
-  for (int l = 1; l < static_cast<int>(s.levels); ++l) {
-    w = static_cast<double>(static_cast<long>(w) / 2);
-    h = static_cast<double>(static_cast<long>(h) / 2);
-    ops += w * h * 6;  // 3 adds, round, shift, store
+// Pyramid: output pixels of levels 1..L-1 (level l is (W >> l) x (H >> l)).
+inline double PyramidUnits(const FrontendCapacity& c) {
+  double px = 0;
+  for (int l = 1; l < static_cast<int>(c.levels); ++l) {
+    px += static_cast<double>(static_cast<long>(c.width) >> l) * static_cast<double>(static_cast<long>(c.height) >> l);
   }
-  return ops;
+  return px;
 }
 
-inline double DetectOps(const FrontendShape& s) {
-  // FAST-9 per searched pixel, full path: centre and thresholds (3), the four compass
-  // tests (12), 16 circle pixels with two compares and two mask updates each (64), two
-  // 9-arc tests of 8 shift-and steps (2 x 18), the score over the arc (16 x 3), the mask
-  // test and best-score update in BestCornerInRect (4).
-  const double per_px = 3 + 12 + 64 + 36 + 48 + 4;
-  // Per candidate: 8 neighbour scores for NMS, two parabolas (~12), sort (log2 360 ~ 9
-  // compares each), track creation (~10).
-  const double per_candidate = 8 * per_px + 12 + 9 * 3 + 10;
-  return s.searched_pixels * per_px + s.candidates * per_candidate;
+// TrackPrevious, LK calls per previous track at most: the first attempt's forward call
+// fails (1; an attempt whose forward call succeeds ends kOk or kFbRejected, and neither is
+// retried), the zero-motion retry runs forward and backward (2) and fails the round trip,
+// the rescue attempt from the global shift runs forward and backward (2): 5. Each call at
+// full depth (every level to the iteration cap: the unit of the LK kernel).
+inline double TrackCalls(const FrontendCapacity& c) { return c.features * c.lk_calls_per_track; }
+
+// The rescue's exhaustive search on the top level (EstimateGlobalShift): (2r+1)^2 shifts
+// of the mean absolute difference over the level minus the r border, every stride-th pixel.
+inline double ShiftSamples(double top_w, double top_h, int r, int stride) {
+  double n = 0;
+  const int w = static_cast<int>(top_w), h = static_cast<int>(top_h);
+  for (int y = r; y < h - r; y += stride) {
+    for (int x = r; x < w - r; x += stride) n += 1;
+  }
+  return n * (2 * r + 1) * (2 * r + 1);
 }
 
-inline double LkCallOps(double levels, double iterations) {
-  // lk_tracker.cpp TrackPoint, per level: the 11x11 template sample (121 x 11: 4 mul,
-  // 3 add, 4 converts), gradients / Hessian / mean over 9x9 (81 x 12), eigenvalue test (12);
-  // per iteration the 9x9 target sample (81 x 11), its mean (81), the residual and the
-  // gradient projections (81 x 8), the update and its tests (~20).
-  const double per_level = 121 * 11 + 81 * 12 + 12;
-  const double per_iteration = 81 * 11 + 81 + 81 * 8 + 20;
-  return levels * (per_level + iterations * per_iteration);
+// DetectNew: every cell searched (after a reset or a total loss no cell is occupied, none
+// cools down on textured images): every pixel through FAST (W H, border pixels included
+// though the mask skips them), plus per cell the 8 neighbour scores of the non-maximum
+// suppression (360 x 8 FAST pixels). The sort of <= 360 candidates and the track creation
+// are ~50 compares per candidate, well below one FAST pixel each: counted as 1 pixel per cell.
+inline double DetectUnits(const FrontendCapacity& c) {
+  const double cells = std::ceil(c.width / c.cell_px) * std::ceil(c.height / c.cell_px);
+  return c.width * c.height + cells * (8 + 1);
 }
 
-inline double TrackOps(const FrontendShape& s) {
-  // Per call also the motion-prior prediction (triangulate + project, ~40) and the bookkeeping.
-  return s.lk_calls * (LkCallOps(s.levels, s.lk_iterations) + 40);
-}
+// MatchStereo: every feature new, so MatchAlongRow over the full range [1, max] (max ZNCC
+// probes) and through the left-right search over the same range back (max more), plus the
+// two 7x7 patch loads: one full-range match per feature (the unit of the match kernel).
+inline double MatchCalls(const FrontendCapacity& c) { return c.features; }
 
-inline double MatchOps(const FrontendShape& s) {
-  // stereo_matcher.cpp: per probe one 7x7 ZNCC (49 x 5 int ops + ~15 for the
-  // normalization and square root) and the three passes over the scores (3 compares);
-  // per feature the two 7x7 patch loads (49 x 4 each), range clipping and the parabola (~30).
-  return s.match_probes * (49 * 5 + 15 + 3) + s.match_features * (2 * 49 * 4 + 30);
-}
-
-inline double RejectFlops(const FrontendShape& s) {
+inline double RejectFlops(double ransac_pairs, double other_tracks) {
   // ransac.cpp: triangulation of both points per pair (~30); 64 hypotheses, each a
   // 6-point rigid fit (centroids, 3x3 covariance, SVD ~ 1500) and scoring every pair
   // (R p + t, projection, max-abs error: ~35); 3 refinement rounds of a fit on the
   // inliers (~25 per pair + 1500), 5 Gauss-Newton steps (ProjectWorld + J^T J + J^T r:
   // ~330 per pair, LDLT + Exp ~450) and a rescoring; the tracks outside RANSAC
   // (reprojection or Sampson distance, ~60 each).
-  const double n = s.ransac_pairs;
+  const double n = ransac_pairs;
   return 30 * n + 64 * (1500 + 35 * n) + 3 * (25 * n + 1500 + 5 * (330 * n + 450) + 35 * n) +
-         60 * s.other_tracks;
+         60 * other_tracks;
 }
 
 }  // namespace swba::timing

@@ -10,12 +10,15 @@
 #include <random>
 #include <sstream>
 #include <ctime>
+#include <sys/resource.h>
 
 #include "estimator/ba/marginalization.hpp"
 #include "estimator/ba/solver.hpp"
 #include "estimator/frontend/frontend.hpp"
+#include "estimator/frontend/ransac.hpp"
 #include "estimator/window/pose_tracker.hpp"
 #include "estimator/window/sliding_window.hpp"
+#include "kernels.hpp"
 #include "op_model.hpp"
 #include "sequence.hpp"
 #include "synthetic_ba.hpp"
@@ -39,82 +42,64 @@ std::int64_t ThreadCpuNs() noexcept {
   return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
 }
 bool g_wall_clock = false;
-std::int64_t NowNs() noexcept { return g_wall_clock ? SteadyNs() : ThreadCpuNs(); }
-double MsSince(std::int64_t t0) { return static_cast<double>(NowNs() - t0) * 1e-6; }
+std::int64_t CpuNow() noexcept { return ThreadCpuNs(); }
+
+// Context switches of this thread so far (voluntary + involuntary).
+long Switches() noexcept {
+  rusage ru{};
+  getrusage(RUSAGE_THREAD, &ru);
+  return ru.ru_nvcsw + ru.ru_nivcsw;
+}
+
+// Both clocks and the switch count at one instant.
+struct Mark {
+  std::int64_t cpu = 0, wall = 0;
+  long sw = 0;
+};
+Mark MarkNow() noexcept { return Mark{ThreadCpuNs(), SteadyNs(), Switches()}; }
+// Adds the interval [a, b] to a stage.
+void AddSample(StageResult* s, const Mark& a, const Mark& b, int work_id) {
+  s->Add(static_cast<double>(b.cpu - a.cpu) * 1e-6, static_cast<double>(b.wall - a.wall) * 1e-6, b.sw != a.sw, work_id);
+}
+
+// The front-end's clock hook: records both clocks at each of its stage boundaries (eight
+// calls per frame, t0..t7) and returns the CPU time.
+Mark g_marks[16];
+int g_num_marks = 0;
+std::int64_t FrontendHook() noexcept {
+  const Mark m = MarkNow();
+  g_marks[g_num_marks & 15] = m;
+  ++g_num_marks;
+  return m.cpu;
+}
 
 volatile double g_sink = 0.0;  // keeps the calibration kernels from being optimised away
 
-// ---- machine rates ----------------------------------------------------------------------
-
-// Sustained f64 rate: the in-place Cholesky of the reduced camera system at its full size
-// (54x54: nine free keyframes), exactly the call the solver makes (Eigen::LLT on a Ref,
-// upper triangle), n^3 / 3 FLOPs. Dense Eigen GEMM of the same size runs ~7x faster on
-// this machine (43 GFLOP/s measured vs ~6), far above what the solver's small blocks
-// sustain, so it would understate every bound. Median of repetitions, 20 factorizations each.
-double MeasureFlopRate(int reps) {
-  constexpr int kN = 6 * static_cast<int>(kMaxKeyframes - 1);
-  std::mt19937_64 rng(7);
-  std::normal_distribution<double> g(0.0, 1.0);
-  Eigen::MatrixXd A(kN + 10, kN);
-  for (Eigen::Index i = 0; i < A.size(); ++i) A.data()[i] = g(rng);
-  const Eigen::MatrixXd spd = A.transpose() * A + Eigen::MatrixXd::Identity(kN, kN);
-  Eigen::MatrixXd S(kN, kN);
-  constexpr int kInner = 20;
-  const double flops = kInner * static_cast<double>(kN) * kN * kN / 3.0;
-  std::vector<double> rates;
-  for (int r = 0; r < reps; ++r) {
-    double ns = 0;
-    for (int k = 0; k < kInner; ++k) {
-      S = spd;
-      const std::int64_t t0 = NowNs();
-      Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>, Eigen::Upper> llt(S);
-      ns += static_cast<double>(NowNs() - t0);
-      g_sink = g_sink + S(kN - 1, kN - 1) + (llt.info() == Eigen::Success ? 1.0 : 0.0);
-    }
-    rates.push_back(flops / (ns * 1e-9));
-  }
-  std::sort(rates.begin(), rates.end());
-  return rates[rates.size() / 2];
+// Runs a kernel repetition and records its cost per unit.
+template <typename F>
+void Rep(KernelResult* k, F&& f) {
+  const KernelRep r = f();
+  if (r.units > 0) k->ns_per_unit.push_back(r.ns / r.units);
 }
-
-// Sustained scalar pixel rate: 7x7 integer correlation sums (sum, sum of squares, cross)
-// along image rows, the inner loop shape of the ZNCC matcher and the patch samplers;
-// 5 ops per pixel pair. Median of repetitions.
-double MeasurePixelRate(int reps) {
-  constexpr int kW = 752, kH = 480, kFeatures = 300, kRange = 96;
-  std::vector<std::uint8_t> img(static_cast<std::size_t>(kW * kH));
-  std::mt19937_64 rng(11);
-  for (auto& p : img) p = static_cast<std::uint8_t>(rng() & 0xff);
-  int pv[49];
-  for (int i = 0; i < 49; ++i) pv[i] = static_cast<int>(rng() & 0xff);
-  const double ops = static_cast<double>(kFeatures) * kRange * 49 * 5;
+void SummarizeKernel(KernelResult* k) {
+  std::vector<double> v = k->ns_per_unit;
+  k->reps = static_cast<int>(v.size());
+  if (v.empty()) return;
+  std::sort(v.begin(), v.end());
+  k->median = v[v.size() / 2];
+  k->upper = v[(v.size() * 3) / 4];
+  k->worst = v.back();
+}
+// Median rate [units/s] of a reference kernel run `reps` times back to back.
+template <typename F>
+double MedianRate(int reps, F&& f) {
   std::vector<double> rates;
   for (int r = 0; r < reps; ++r) {
-    const std::int64_t t0 = NowNs();
-    long acc = 0;
-    for (int f = 0; f < kFeatures; ++f) {
-      const int y = 8 + (f * 37) % (kH - 16), x0 = 110 + (f * 53) % (kW - 230);
-      for (int d = 0; d < kRange; ++d) {
-        int sum = 0, sum_sq = 0, cross = 0;
-        for (int rr = 0; rr < 7; ++rr) {
-          const std::uint8_t* row = img.data() + static_cast<std::ptrdiff_t>((y - 3 + rr) * kW + x0 - d - 3);
-          const int* p = pv + rr * 7;
-          for (int c = 0; c < 7; ++c) {
-            const int v = row[c];
-            sum += v;
-            sum_sq += v * v;
-            cross += v * p[c];
-          }
-        }
-        acc += sum + sum_sq + cross;
-      }
-    }
-    const double ns = static_cast<double>(NowNs() - t0);
-    g_sink = g_sink + static_cast<double>(acc);
-    rates.push_back(ops / (ns * 1e-9));
+    const KernelRep k = f();
+    if (k.ns > 0) rates.push_back(k.units / (k.ns * 1e-9));
   }
   std::sort(rates.begin(), rates.end());
-  return rates[rates.size() / 2];
+  return rates.empty() ? 0.0 : rates[rates.size() / 2];
 }
 
 // ---- statistics -------------------------------------------------------------------------
@@ -132,13 +117,56 @@ void Summarize(StageResult* s) {
   s->p50_ms = at(0.5);
   s->p999_ms = at(0.999);
   s->max_ms = v.back();
+  std::vector<double> w = s->wall_ms;
+  std::sort(w.begin(), w.end());
+  if (!w.empty()) {
+    const std::size_t n = w.size();
+    const auto wat = [&](double q) {
+      std::size_t k = static_cast<std::size_t>(std::ceil(q * static_cast<double>(n)));
+      k = k == 0 ? 0 : k - 1;
+      return w[std::min(k, n - 1)];
+    };
+    s->wall_p50_ms = wat(0.5);
+    s->wall_p999_ms = wat(0.999);
+    s->wall_max_ms = w.back();
+  }
+  {
+    int classes = 0;
+    for (int id : s->work) classes = std::max(classes, id + 1);
+    s->worst_ms = 0;
+    s->repeats_min = 0;
+    int nonempty = 0;
+    for (int c = 0; c < classes; ++c) {
+      std::vector<double> rep;
+      for (std::size_t i = 0; i < s->ms.size(); ++i) {
+        if (s->work[i] == c) rep.push_back(s->ms[i]);
+      }
+      if (rep.empty()) continue;
+      ++nonempty;
+      std::sort(rep.begin(), rep.end());
+      const double med = rep[(rep.size() - 1) / 2];  // the lower median: with 2 repeats, the smaller
+      s->worst_ms = std::max(s->worst_ms, med);
+      s->repeats_min = s->repeats_min == 0 ? static_cast<int>(rep.size())
+                                           : std::min(s->repeats_min, static_cast<int>(rep.size()));
+    }
+    s->work_classes = nonempty;
+  }
+  s->clean_max_ms = 0;
+  s->switched_samples = 0;
+  for (std::size_t i = 0; i < s->ms.size(); ++i) {
+    if (i < s->switched.size() && s->switched[i]) {
+      ++s->switched_samples;
+    } else {
+      s->clean_max_ms = std::max(s->clean_max_ms, s->ms[i]);
+    }
+  }
 }
 
 // ---- front-end --------------------------------------------------------------------------
 
 constexpr int kWidth = 752, kHeight = 480;
 constexpr int kDisparityPx = 24;  // constant disparity of the synthetic pair [px]
-constexpr int kMoveX = 24, kMoveY = 8;  // alternating image motion [px]
+constexpr int kJumpX = 64, kJumpY = 16;  // image jump between consecutive frames [px]
 
 // A texture that keeps every stage on its long path: random 2x2 blocks (FAST's early
 // rejections rarely fire, so nearly every pixel takes the full 16-pixel test) plus a
@@ -165,34 +193,63 @@ struct Texture {
   }
 };
 
-FrontendShape FrontendBoundShape(bool remap) {
-  FrontendShape s;
-  s.width = kWidth;
-  s.height = kHeight;
-  s.levels = 3;
-  s.remap = remap;
-  const double cells = std::ceil(kWidth / 32.0) * std::ceil(kHeight / 32.0);
-  s.searched_pixels = static_cast<double>(kWidth) * kHeight;  // every cell empty (a reset)
-  s.candidates = cells;
-  s.lk_calls = 3.0 * static_cast<double>(kMaxFeatures);     // forward, retry, backward
-  s.lk_iterations = 10;
-  s.match_features = static_cast<double>(kMaxFeatures);
-  s.match_probes = static_cast<double>(kMaxFeatures) * 2 * 96;  // d in [1, 96], both ways
-  s.ransac_pairs = static_cast<double>(kMaxFeatures);
-  s.other_tracks = 0;  // a pair costs more than an outside track: all-pairs is the worst
-  return s;
+// The capacities of the front-end as the tool configures it (FrontendConfig defaults,
+// lk.epsilon_px = 0), for the bound.
+FrontendCapacity FrontendBoundCapacity(const frontend::FrontendConfig& cfg) {
+  FrontendCapacity c;
+  c.width = kWidth;
+  c.height = kHeight;
+  c.levels = cfg.pyramid_levels;
+  c.remap = true;
+  c.cell_px = cfg.grid_cell_px;
+  c.features = static_cast<double>(kMaxFeatures);
+  c.lk_calls_per_track = 5;
+  c.max_disparity = cfg.stereo.max_disparity_px;
+  return c;
+}
+
+// StereoFrontend::TrackPrevious' search radius and stride of the rescue (same formulas).
+void RescueSearch(const frontend::FrontendConfig& cfg, int* r, int* stride, int* top_w, int* top_h) {
+  const int top = cfg.pyramid_levels - 1, scale = 1 << top;
+  *top_w = kWidth >> top;
+  *top_h = kHeight >> top;
+  *r = std::clamp(std::min((cfg.rescue_max_shift_px + scale - 1) / scale, (std::min(*top_w, *top_h) - 8) / 4), 1,
+                  frontend::kMaxGlobalShift);
+  *stride = std::max(1, static_cast<int>(std::sqrt(static_cast<double>(*top_w * *top_h) / 3000.0)));
 }
 
 struct FrontendSeries {
   StageResult rectify, pyramid, track, detect, match, reject, total;
   double tracked_max = 0, detected_max = 0, stereo_max = 0, output_max = 0;
+  std::uint64_t rescue_runs = 0, rescue_recovered = 0, lk_diverged = 0, fb_rejected = 0;
+  KernelResult remap, pyr, fast, lk, shift, zncc, ransac;
 };
 
-void RunFrontend(const RunOptions& o, FrontendSeries* fs, std::vector<std::string>* notes) {
-  const Texture tex(kWidth + 64 + kMoveX + kDisparityPx, kHeight + 32 + kMoveY, 5);
+frontend::FrontendConfig ToolFrontendConfig() {
   frontend::FrontendConfig cfg;
-  cfg.now_ns = &NowNs;
+  cfg.now_ns = &FrontendHook;
   cfg.lk.epsilon_px = 0.0f;  // every LK level runs to the iteration cap
+  return cfg;
+}
+
+// The driver. Cycles of 8 frames, alternately through an instance with a rectified
+// calibration and one with the raw EuRoC calibration (remap rectification of both images):
+//   - frame 0 of a cycle: Reset, so every cell is searched (all pixels through FAST) and
+//     300 new features are matched over the full disparity range with the left-right search;
+//   - frames 1..7: the image jumps by (64, 16) px, alternating in sign. The motion prior
+//     predicts the previous jump (128 px wrong) and the zero-motion retry is 64 px off (LK at
+//     4 levels converges from about 24 px): both diverge after every level's 10 iterations;
+//     more than a quarter fail, so the rescue's global-shift search runs and the retry from
+//     the shift tracks them (forward and backward). 4 of the 5 possible LK calls per track.
+//   - frame 4 shows an unrelated scene and frame 5 the first one again: total losses, where
+//     the tracking work of every track is followed by a full detection and full-range
+//     matching in the same frame (the frame-total worst case).
+// Between frames, one repetition of each front-end kernel (kernels.hpp), so the per-unit
+// costs are measured under the same load as the stages.
+void RunFrontend(const RunOptions& o, FrontendSeries* fs, std::vector<std::string>* notes) {
+  const Texture tex(kWidth + kJumpX + kDisparityPx + 16, kHeight + kJumpY + 16, 5);
+  const Texture other(kWidth + kJumpX + kDisparityPx + 16, kHeight + kJumpY + 16, 6);  // unrelated
+  const frontend::FrontendConfig cfg = ToolFrontendConfig();
   frontend::StereoFrontend fe_rect, fe_raw;
   const Status s1 = fe_rect.Init(test::RectifiedCalibration(kWidth, kHeight, 458.0, 0.11), cfg);
   const Status s2 = fe_raw.Init(test::RawCalibration(), cfg);
@@ -200,35 +257,109 @@ void RunFrontend(const RunOptions& o, FrontendSeries* fs, std::vector<std::strin
     notes->push_back(std::string("front-end Init failed: ") + (s1.ok() ? s2 : s1).ToText().c_str);
     return;
   }
+  int r = 0, stride = 0, top_w = 0, top_h = 0;
+  RescueSearch(cfg, &r, &stride, &top_w, &top_h);
+  FrontendKernels kern;
+  const Status sk = kern.Init(test::RawCalibration(), cfg, kWidth, kHeight);
+  if (!sk.ok()) notes->push_back(std::string("kernel Init failed: ") + sk.ToText().c_str);
+  fs->remap = {"k_remap", "px", {}, 0, 0, 0};
+  fs->pyr = {"k_pyramid", "px", {}, 0, 0, 0};
+  fs->fast = {"k_fast", "px", {}, 0, 0, 0};
+  fs->lk = {"k_lk", "call", {}, 0, 0, 0};
+  fs->shift = {"k_shift", "sample", {}, 0, 0, 0};
+  fs->zncc = {"k_match", "match", {}, 0, 0, 0};
+  fs->ransac = {"k_ransac150", "flop", {}, 0, 0, 0, 0};
+  // RANSAC calibration: RansacRigid itself on 150 pairs (10% outliers), FLOPs from the op model.
+  const StereoPinhole rcam = synth::Config::DefaultCamera();
+  StaticVector<frontend::PointPair, kMaxFeatures> rpairs;
+  std::vector<Vec3> rdst;
+  {
+    std::mt19937_64 rng(9);
+    std::uniform_real_distribution<double> uni(0.0, 1.0);
+    const SE3 T = SE3::Exp((Vec6() << 0.05, -0.02, 0.1, 0.01, 0.02, -0.01).finished());
+    for (std::size_t i = 0; i < kMaxFeatures / 2; ++i) {
+      const double z = 2.0 + 10.0 * uni(rng);
+      const Vec3 p((uni(rng) - 0.5) * z, (uni(rng) - 0.5) * 0.6 * z, z);
+      Vec3 q = T * p;
+      if (i % 10 == 0) q += Vec3(0.3, -0.2, 0.5);  // outliers
+      Vec3 uvu;
+      (void)rcam.Project(q, &uvu);
+      frontend::PointPair pp;
+      pp.p_prev = p;
+      pp.uvu_cur = uvu;
+      (void)rpairs.push_back(pp);
+      rdst.push_back(q);
+    }
+  }
+  bool rinlier[kMaxFeatures];
+  // Each repetition does the work of the stage at its capacity (the same duration, so the
+  // same exposure to interference per repetition as per stage sample).
+  const int lk_calls = static_cast<int>(TrackCalls(FrontendBoundCapacity(cfg)));
   FrameObservations out;
   const int frames = o.frontend_frames;
   for (int k = 0; k < frames; ++k) {
-    // Every 8th frame starts over (all cells searched, 300 fresh features matched over
-    // the full disparity range); between, the motion alternates so that the motion
-    // prior's guess is wrong and LK retries from zero motion.
+    const int cycle = k / 8, in_cycle = k % 8;
     const bool odd = (k % 2) == 1;
-    const int x0 = 32 + (odd ? kMoveX : 0), y0 = 16 + (odd ? kMoveY : 0);
-    const ImageView left = tex.Crop(x0, y0), right = tex.Crop(x0 + kDisparityPx, y0);
-    frontend::StereoFrontend* fe = (k % 4 == 3) ? &fe_raw : &fe_rect;
-    if (k % 8 == 0) fe->Reset();
+    const int x0 = 8 + (odd ? kJumpX : 0), y0 = 8 + (odd ? kJumpY : 0);
+    // Frame 4 of a cycle shows an unrelated scene (a total loss: every track diverges after
+    // its full LK work, the rescue finds no shift, every cell is searched again and 300 new
+    // features are matched over the full range); frame 5 returns (the same again).
+    const Texture& scene = in_cycle == 4 ? other : tex;
+    const ImageView left = scene.Crop(x0, y0), right = scene.Crop(x0 + kDisparityPx, y0);
+    frontend::StereoFrontend* fe = (cycle % 2 == 1) ? &fe_raw : &fe_rect;
+    if (in_cycle == 0) fe->Reset();
+    g_num_marks = 0;
     const Status st = fe->ProcessFrame(left, right, static_cast<std::int64_t>(k) * 50000000, &out);
     if (!st.ok()) {
       notes->push_back(std::string("front-end frame failed: ") + st.ToText().c_str);
       continue;
     }
+    if (g_num_marks == 8) {
+      const Mark* m = g_marks;
+      // The same work repeats every second cycle: instance and position in the cycle.
+      const int work = (cycle % 2) * 8 + in_cycle;
+      AddSample(&fs->rectify, m[0], m[1], work);
+      AddSample(&fs->pyramid, m[1], m[2], work);
+      AddSample(&fs->track, m[2], m[3], work);
+      AddSample(&fs->detect, m[3], m[4], work);
+      AddSample(&fs->match, m[4], m[5], work);
+      AddSample(&fs->reject, m[5], m[6], work);
+      AddSample(&fs->total, m[0], m[7], work);
+    } else {
+      notes->push_back("front-end: unexpected number of clock reads per frame");
+    }
     const frontend::FrameStats& last = fe->health().last;
-    const frontend::StageTimes& t = last.times;
-    fs->rectify.ms.push_back(static_cast<double>(t.rectify_ns) * 1e-6);
-    fs->pyramid.ms.push_back(static_cast<double>(t.pyramid_ns) * 1e-6);
-    fs->track.ms.push_back(static_cast<double>(t.track_ns) * 1e-6);
-    fs->detect.ms.push_back(static_cast<double>(t.detect_ns) * 1e-6);
-    fs->match.ms.push_back(static_cast<double>(t.match_ns) * 1e-6);
-    fs->reject.ms.push_back(static_cast<double>(t.reject_ns) * 1e-6);
-    fs->total.ms.push_back(static_cast<double>(t.total_ns) * 1e-6);
     fs->tracked_max = std::max(fs->tracked_max, static_cast<double>(last.tracked));
     fs->detected_max = std::max(fs->detected_max, static_cast<double>(last.detected));
     fs->stereo_max = std::max(fs->stereo_max, static_cast<double>(last.stereo));
     fs->output_max = std::max(fs->output_max, static_cast<double>(last.output));
+    // One repetition of each kernel every other frame (CPU time, like the stages).
+    if (k % 2 == 1 && !o.quick) continue;
+    Rep(&fs->remap, [&] { return kern.Remap(&CpuNow); });
+    Rep(&fs->pyr, [&] { return kern.Pyramid(&CpuNow); });
+    Rep(&fs->fast, [&] { return kern.Fast(&CpuNow); });
+    Rep(&fs->lk, [&] { return kern.Lk(&CpuNow, lk_calls); });
+    Rep(&fs->shift, [&] { return kern.Shift(&CpuNow); });
+    Rep(&fs->zncc, [&] { return kern.Match(&CpuNow, static_cast<int>(kMaxFeatures)); });
+    Rep(&fs->ransac, [&] {  // two half-size runs: about one stage sample's duration
+      KernelRep kr;
+      for (int h = 0; h < 2; ++h) {
+        const std::int64_t c0 = CpuNow();
+        const frontend::RansacResult rr =
+            frontend::RansacRigid(rcam, rpairs, rdst.data(), 2.0, static_cast<std::uint32_t>(k * 2 + h + 1), rinlier);
+        const std::int64_t c1 = CpuNow();
+        g_sink = g_sink + rr.inliers;
+        kr.ns += static_cast<double>(c1 - c0);
+        kr.units += RejectFlops(static_cast<double>(rpairs.size()), 0);
+      }
+      return kr;
+    });
+  }
+  for (const frontend::StereoFrontend* fe : {&fe_rect, &fe_raw}) {
+    fs->rescue_runs += fe->health().totals.rescue_runs;
+    fs->rescue_recovered += fe->health().totals.rescue_recovered;
+    fs->lk_diverged += fe->health().totals.lk_diverged;
+    fs->fb_rejected += fe->health().totals.fb_rejected;
   }
 }
 
@@ -286,10 +417,10 @@ struct BaCase {
 // 300 landmarks each seen by every keyframe (3000 observations: the frame capacity times
 // the window, the most 6x6 block pairs), motion and odometry factors between every
 // consecutive pair, and a dense prior over the nine free keyframes.
-void MakeBaCase(std::uint64_t seed, BaCase* c) {
+void MakeBaCase(std::uint64_t seed, BaCase* c, int landmarks = static_cast<int>(kMaxFeatures)) {
   synth::Config cfg;
   cfg.num_poses = static_cast<int>(kMaxKeyframes);
-  cfg.num_landmarks = static_cast<int>(kMaxFeatures);
+  cfg.num_landmarks = landmarks;
   cfg.min_track = cfg.max_track = static_cast<int>(kMaxKeyframes);
   cfg.spacing_m = 0.05;
   cfg.min_depth_m = 4.0;
@@ -391,7 +522,6 @@ KeyframeShape KeyframeBoundShape() {
   return k;
 }
 
-double MsOf(double ops, double rate) { return rate > 0 ? ops / rate * 1e3 : 0.0; }
 
 std::string Num(double v) {
   char b[64];
@@ -442,6 +572,8 @@ bool LoadTarget(const std::string& path, Target* t, std::string* error) {
       have_flops = true;
     } else if (key == "pixel_ops_per_s") {
       ok = number(&r.pixel_ops_per_s);
+    } else if (key == "mem_bytes_per_s") {
+      ok = number(&r.mem_bytes_per_s);
     } else {
       *error = path + ":" + std::to_string(n) + ": unknown key " + key;
       return false;
@@ -462,7 +594,7 @@ bool LoadTarget(const std::string& path, Target* t, std::string* error) {
 Report Run(const RunOptions& o) {
   g_wall_clock = o.wall_clock;
   Report rep;
-  rep.clock = o.wall_clock ? "steady_clock (wall)" : "thread CPU time";
+  rep.clock = o.wall_clock ? "wall clock (steady_clock)" : "thread CPU time (CLOCK_THREAD_CPUTIME_ID)";
   rep.budget_ms = o.budget_ms;
   rep.rate_hz = o.rate_hz;
   rep.emulated = o.emulated;
@@ -470,63 +602,38 @@ Report Run(const RunOptions& o) {
     if (o.verbose) std::fprintf(stderr, "swba_timing: %s\n", what);
   };
 
-  log("measuring this machine's rates");
+  // Reference rates of this machine (the target files' units), medians of back-to-back runs.
+  log("measuring this machine's reference rates");
   const int cal_reps = o.quick ? 5 : 41;
-  rep.host_flops_per_s = MeasureFlopRate(cal_reps);
-  rep.host_pixel_ops_per_s = MeasurePixelRate(cal_reps);
+  std::vector<std::uint8_t> copy_a, copy_b;
+  rep.host_flops_per_s = MedianRate(cal_reps, [] { return CholeskyRef(&CpuNow); });
+  rep.host_pixel_ops_per_s = MedianRate(cal_reps, [] { return CorrelationRef(&CpuNow, 300); });
+  rep.host_mem_bytes_per_s = MedianRate(cal_reps, [&] { return CopyRef(&CpuNow, &copy_a, &copy_b); });
   rep.target = o.target;
   if (rep.target.flops_per_s <= 0) rep.target.flops_per_s = rep.host_flops_per_s;
   if (rep.target.pixel_ops_per_s <= 0) rep.target.pixel_ops_per_s = rep.host_pixel_ops_per_s;
-  const double hf = rep.host_flops_per_s, hp = rep.host_pixel_ops_per_s;
+  if (rep.target.mem_bytes_per_s <= 0) rep.target.mem_bytes_per_s = rep.host_mem_bytes_per_s;
+  const auto target_factor = [&](const std::string& kind) {
+    if (kind == "f64") return rep.host_flops_per_s / rep.target.flops_per_s;
+    if (kind == "mem") return rep.host_mem_bytes_per_s / rep.target.mem_bytes_per_s;
+    return rep.host_pixel_ops_per_s / rep.target.pixel_ops_per_s;
+  };
+  // The f64 kernel interleaved with the estimator's samples: worst cost per FLOP.
+  // Two repetition sizes: 20 factorizations (~ a tracking solve or a marginalization) and
+  // 300 (~ a window solve or a keyframe frame).
+  KernelResult chol{"k_chol54x20", "flop", {}, 0, 0, 0};
+  KernelResult chol_big{"k_chol54x300", "flop", {}, 0, 0, 0};
+  // The estimator stages' own code on smaller shapes (FLOPs from op_model.hpp): the bound
+  // extrapolates the cost per FLOP to the capacities through the op model.
+  KernelResult trk_cal{"k_track150", "flop", {}, 0, 0, 0};
+  KernelResult ba_cal{"k_ba10x150", "flop", {}, 0, 0, 0};
+  KernelResult marg_cal{"k_marg48", "flop", {}, 0, 0, 0};
 
   // 1. Front-end.
   log("front-end");
   FrontendSeries fs;
   RunFrontend(o, &fs, &rep.notes);
-  const FrontendShape fb_raw = FrontendBoundShape(true);
-  struct FeRow {
-    StageResult* s;
-    const char* name;
-    const char* unit;
-    double ops;
-  };
-  const FeRow fe_rows[] = {
-      {&fs.rectify, "fe_rectify", "pixop", RectifyOps(fb_raw)},
-      {&fs.pyramid, "fe_pyramid", "pixop", PyramidOps(fb_raw)},
-      {&fs.track, "fe_track", "pixop", TrackOps(fb_raw)},
-      {&fs.detect, "fe_detect", "pixop", DetectOps(fb_raw)},
-      {&fs.match, "fe_match", "pixop", MatchOps(fb_raw)},
-      {&fs.reject, "fe_reject", "flop", RejectFlops(fb_raw)},
-  };
-  double fe_bound_ms = 0, fe_target_ms = 0;
-  for (const FeRow& row : fe_rows) {
-    StageResult& s = *row.s;
-    s.name = row.name;
-    s.unit = row.unit;
-    s.bound_ops = row.ops;
-    const bool flop = s.unit == "flop";
-    s.bound_ms = MsOf(s.bound_ops, flop ? hf : hp);
-    Summarize(&s);
-    const double scale = flop ? hf / rep.target.flops_per_s : hp / rep.target.pixel_ops_per_s;
-    s.target_ms = std::max(MsOf(s.bound_ops, flop ? rep.target.flops_per_s : rep.target.pixel_ops_per_s),
-                           s.max_ms * scale);
-    fe_bound_ms += s.bound_ms;
-    fe_target_ms += s.target_ms;
-  }
-  fs.total.name = "fe_total";
-  fs.total.unit = "mixed";
-  fs.total.bound_ops = -1;
-  fs.total.bound_ms = fe_bound_ms;
-  Summarize(&fs.total);
-  fs.total.target_ms = std::max(fe_target_ms, fs.total.max_ms * hp / rep.target.pixel_ops_per_s);
-  for (const FeRow& row : fe_rows) rep.stages.push_back(*row.s);
-  rep.stages.push_back(fs.total);
-  {
-    char b[200];
-    std::snprintf(b, sizeof(b), "front-end: at most %.0f tracked, %.0f detected, %.0f stereo, %.0f out per frame",
-                  fs.tracked_max, fs.detected_max, fs.stereo_max, fs.output_max);
-    rep.notes.push_back(b);
-  }
+  for (KernelResult* k : {&fs.remap, &fs.pyr, &fs.fast, &fs.lk, &fs.shift, &fs.zncc, &fs.ransac}) SummarizeKernel(k);
 
   // 2. Pose-only tracking, 300 observations.
   log("pose-only tracking");
@@ -542,14 +649,38 @@ Report Run(const RunOptions& o) {
     po.max_iterations = 10;
     po.sigma_px = 0.5;
     const Mat6 L = SqrtInfoFromSigmas(0.5 * 0.05, 0.5 * 0.05);
+    const std::uint32_t kHalf = static_cast<std::uint32_t>(kMaxFeatures / 2);
     int it_max = 0;
     for (int k = 0; k < o.tracking_solves; ++k) {
       TrackingCase& c = cases[static_cast<std::size_t>(k) % cases.size()];
       SE3 T = c.T_start;
-      const std::int64_t t0 = NowNs();
+      const Mark m0 = MarkNow();
       const PoseTrackerResult r =
           TrackPose(cam, c.obs.data(), static_cast<std::uint32_t>(c.obs.size()), c.T_pred, L, po, &T);
-      tracking.ms.push_back(MsSince(t0));
+      AddSample(&tracking, m0, MarkNow(), k % static_cast<int>(cases.size()));
+      if (k % 8 == 0) Rep(&chol, [&] { return CholeskyRef(&CpuNow); });
+      // Calibration: the same solver on half the observations of another case; its FLOPs
+      // counted with the lower count (accepted attempts only), so the cost per FLOP is
+      // over- rather than underestimated.
+      Rep(&trk_cal, [&] {
+        // Two half-size solves per repetition: about one stage sample's duration, so the
+        // same exposure to interference per repetition as per sample.
+        KernelRep kr;
+        for (int h = 0; h < 2; ++h) {
+          TrackingCase& cc = cases[static_cast<std::size_t>(k + 7 + h) % cases.size()];
+          SE3 Tc = cc.T_start;
+          const std::int64_t c0 = CpuNow();
+          const PoseTrackerResult rc = TrackPose(cam, cc.obs.data(), kHalf, cc.T_pred, L, po, &Tc);
+          const std::int64_t c1 = CpuNow();
+          TrackShape cs;
+          cs.observations = kHalf;
+          cs.iterations = std::min(10.0, rc.iterations + 1.0);
+          cs.cost_evals = 2.0 + rc.iterations;
+          kr.ns += static_cast<double>(c1 - c0);
+          kr.units += TrackFlops(cs);
+        }
+        return kr;
+      });
       it_max = std::max(it_max, r.iterations);
       TrackShape ts;
       ts.observations = static_cast<double>(c.obs.size());
@@ -581,6 +712,8 @@ Report Run(const RunOptions& o) {
     if (!st.ok()) rep.notes.push_back(std::string("BaSolver::Init: ") + st.ToText().c_str);
     std::vector<BaCase> cases(o.quick ? 2 : 8);
     for (std::size_t i = 0; i < cases.size(); ++i) MakeBaCase(100 + i, &cases[i]);
+    std::vector<BaCase> cal(2);  // 150 landmarks x 10 keyframes: the calibration shape
+    for (std::size_t i = 0; i < cal.size(); ++i) MakeBaCase(200 + i, &cal[i], static_cast<int>(kMaxFeatures / 2));
     SolverOptions so;
     so.max_iterations = 10;
     so.gradient_tolerance = 0.0;  // no early termination: the cap is the worst case
@@ -592,9 +725,27 @@ Report Run(const RunOptions& o) {
       BaCase& c = cases[static_cast<std::size_t>(k) % cases.size()];
       std::copy(c.poses0.begin(), c.poses0.end(), c.p.poses.begin());
       std::copy(c.landmarks0.begin(), c.landmarks0.end(), c.p.landmarks.begin());
-      const std::int64_t t0 = NowNs();
+      const Mark m0 = MarkNow();
       const SolverSummary sum = solver.Solve(&c.view, so);
-      ba.ms.push_back(MsSince(t0));
+      AddSample(&ba, m0, MarkNow(), k % static_cast<int>(cases.size()));
+      Rep(&chol_big, [&] { return CholeskyRef(&CpuNow, 300); });
+      Rep(&ba_cal, [&] {
+        KernelRep kr;  // two half-size solves: about one stage sample's duration
+        for (std::size_t h = 0; h < cal.size(); ++h) {
+          BaCase& cc = cal[h];
+          std::copy(cc.poses0.begin(), cc.poses0.end(), cc.p.poses.begin());
+          std::copy(cc.landmarks0.begin(), cc.landmarks0.end(), cc.p.landmarks.begin());
+          const std::int64_t c0 = CpuNow();
+          const SolverSummary cs = solver.Solve(&cc.view, so);
+          const std::int64_t c1 = CpuNow();
+          BaShape sh = cc.shape;
+          sh.iterations = cs.iterations;
+          sh.accepted = cs.accepted;
+          kr.ns += static_cast<double>(c1 - c0);
+          kr.units += SolveFlops(sh);
+        }
+        return kr;
+      });
       capped += sum.termination == Termination::kIterationCap ? 1 : 0;
       BaShape s = c.shape;
       s.iterations = sum.iterations;
@@ -630,12 +781,35 @@ Report Run(const RunOptions& o) {
       const Eigen::MatrixXd H = A.transpose() * A;
       Hs.emplace_back(H.data(), H.data() + H.size());
     }
+    constexpr int kCal = 48;
+    std::vector<std::vector<double>> Hs_cal;
+    for (int i = 0; i < 4; ++i) {
+      Eigen::MatrixXd A(kCal + 6, kCal);
+      for (Eigen::Index j = 0; j < A.size(); ++j) A.data()[j] = gauss(rng);
+      const Eigen::MatrixXd H = A.transpose() * A;
+      Hs_cal.emplace_back(H.data(), H.data() + H.size());
+    }
     std::vector<double> b(kDim, 0.1), Hp(static_cast<std::size_t>(kDim * kDim)), bp(kDim);
     for (int k = 0; k < o.marginalizations; ++k) {
       const std::vector<double>& H = Hs[static_cast<std::size_t>(k) % Hs.size()];
-      const std::int64_t t0 = NowNs();
+      const Mark m0 = MarkNow();
       const MarginalizeResult r = MarginalizeLeading(H.data(), b.data(), kDim, 6, Hp.data(), bp.data());
-      marg.ms.push_back(MsSince(t0));
+      AddSample(&marg, m0, MarkNow(), k % static_cast<int>(Hs.size()));
+      if (k % 8 == 0) Rep(&chol, [&] { return CholeskyRef(&CpuNow); });
+      // Calibration: the same function on the 48x48 system of an 8-keyframe window.
+      Rep(&marg_cal, [&] {
+        KernelRep kr;  // two smaller systems: about one stage sample's duration
+        for (int h = 0; h < 2; ++h) {
+          const std::vector<double>& Hc = Hs_cal[static_cast<std::size_t>(k + h) % Hs_cal.size()];
+          const std::int64_t c0 = CpuNow();
+          const MarginalizeResult rc = MarginalizeLeading(Hc.data(), b.data(), kCal, 6, Hp.data(), bp.data());
+          const std::int64_t c1 = CpuNow();
+          g_sink = g_sink + rc.min_eigenvalue;
+          kr.ns += static_cast<double>(c1 - c0);
+          kr.units += MarginalizeDenseFlops(kCal, 6);
+        }
+        return kr;
+      });
       g_sink = g_sink + r.min_eigenvalue;
     }
     marg.case_ops_max = MarginalizeDenseFlops(kDim, 6);
@@ -650,10 +824,13 @@ Report Run(const RunOptions& o) {
   kf.unit = "flop";
   {
     synth::SequenceConfig sc;
-    sc.frames = o.window_frames + static_cast<int>(kMaxKeyframes) + 2;
+    // Three passes over the same sequence (Reset between them, the estimator is
+    // deterministic): every keyframe frame's work repeats three times.
+    constexpr int kPasses = 3;
+    sc.frames = o.window_frames / kPasses + static_cast<int>(kMaxKeyframes) + 2;
     sc.max_features = static_cast<int>(kMaxFeatures);
     sc.points = 12000;
-    sc.speed_mps = 1.5;
+    sc.speed_mps = 0.3;  // slow: landmarks stay in view, seen by every keyframe of the window
     sc.outlier_fraction = 0.02;
     const synth::Sequence seq = synth::MakeSequence(sc);
     WindowConfig wc;
@@ -667,16 +844,23 @@ Report Run(const RunOptions& o) {
     static SlidingWindowEstimator est;  // 0.5 MB: not on the stack
     const Status st = est.Init(wc, sc.camera, &arena);
     if (!st.ok()) rep.notes.push_back(std::string("window Init: ") + st.ToText().c_str);
-    est.Reset(seq.T_wc.front());
     std::uint32_t pool_max = 0, features_max = 0;
-    for (std::size_t f = 0; f < seq.frames.size() && st.ok(); ++f) {
+    for (int pass = 0; pass < kPasses; ++pass) {
+     est.Reset(seq.T_wc.front());
+     for (std::size_t f = 0; f < seq.frames.size() && st.ok(); ++f) {
       const bool full = est.num_keyframes() >= kMaxKeyframes;
-      const std::int64_t t0 = NowNs();
-      const FrameResult r = est.ProcessFrame(seq.frames[f]);
-      const double ms = MsSince(t0);
-      if (full && r.keyframe) kf.ms.push_back(ms);
+      FrameObservations frame = seq.frames[f];
+      frame.timestamp_ns += static_cast<std::int64_t>(pass) * 3600 * 1000000000LL;  // later each pass
+      const Mark m0 = MarkNow();
+      const FrameResult r = est.ProcessFrame(frame);
+      const Mark m1 = MarkNow();
+      if (full && r.keyframe) {
+        AddSample(&kf, m0, m1, static_cast<int>(f));
+        Rep(&chol_big, [&] { return CholeskyRef(&CpuNow, 300); });
+      }
       pool_max = std::max(pool_max, est.num_landmarks());
       features_max = std::max(features_max, static_cast<std::uint32_t>(seq.frames[f].observations.size()));
+     }
     }
     const WindowHealth& h = est.health();
     char b[320];
@@ -695,30 +879,132 @@ Report Run(const RunOptions& o) {
   kf.bound_ops = KeyframeBookkeepingFlops(KeyframeBoundShape()) + tracking.bound_ops +
                  marg.bound_ops + ba.bound_ops;
 
-  for (StageResult* s : {&tracking, &ba, &marg, &kf}) {
-    s->bound_ms = MsOf(s->bound_ops, hf);
+
+  for (KernelResult* k : {&chol, &chol_big, &trk_cal, &ba_cal, &marg_cal}) SummarizeKernel(k);
+  const double ns_per_flop = chol.upper;
+  rep.kernels = {fs.remap, fs.pyr, fs.fast, fs.lk, fs.shift, fs.zncc, fs.ransac, chol, chol_big, trk_cal, ba_cal, marg_cal};
+
+  // Bounds: work at the capacities x the worst per-unit cost of the kernel of that loop.
+  const frontend::FrontendConfig fcfg = ToolFrontendConfig();
+  const FrontendCapacity cap = FrontendBoundCapacity(fcfg);
+  int sr = 0, sstride = 0, top_w = 0, top_h = 0;
+  RescueSearch(fcfg, &sr, &sstride, &top_w, &top_h);
+  const double shift_samples = ShiftSamples(top_w, top_h, sr, sstride);
+  const auto ms_of = [](double units, double ns_per_unit) { return units * ns_per_unit * 1e-6; };
+  const auto set = [](StageResult* s, const char* name, const char* unit, const char* kind) {
+    s->name = name;
+    s->unit = unit;
+    s->kind = kind;
+  };
+  char b[400];
+  set(&fs.rectify, "fe_rectify", "px", "mem");
+  fs.rectify.bound_ops = RectifyUnits(cap);
+  fs.rectify.bound_ms = ms_of(fs.rectify.bound_ops, fs.remap.upper);
+  std::snprintf(b, sizeof(b), "%.0f remapped px x %.3f ns", fs.rectify.bound_ops, fs.remap.upper);
+  fs.rectify.model = b;
+  set(&fs.pyramid, "fe_pyramid", "px", "mem");
+  fs.pyramid.bound_ops = PyramidUnits(cap);
+  fs.pyramid.bound_ms = ms_of(fs.pyramid.bound_ops, fs.pyr.upper);
+  std::snprintf(b, sizeof(b), "%.0f output px x %.3f ns", fs.pyramid.bound_ops, fs.pyr.upper);
+  fs.pyramid.model = b;
+  set(&fs.track, "fe_track", "call", "int");
+  fs.track.bound_ops = TrackCalls(cap);
+  fs.track.bound_ms = ms_of(fs.track.bound_ops, fs.lk.upper) + ms_of(shift_samples, fs.shift.upper);
+  std::snprintf(b, sizeof(b), "%.0f full-depth LK calls x %.0f ns + %.0f shift samples x %.3f ns",
+                fs.track.bound_ops, fs.lk.upper, shift_samples, fs.shift.upper);
+  fs.track.model = b;
+  set(&fs.detect, "fe_detect", "px", "int");
+  fs.detect.bound_ops = DetectUnits(cap);
+  fs.detect.bound_ms = ms_of(fs.detect.bound_ops, fs.fast.upper);
+  std::snprintf(b, sizeof(b), "%.0f FAST px x %.3f ns", fs.detect.bound_ops, fs.fast.upper);
+  fs.detect.model = b;
+  set(&fs.match, "fe_match", "match", "int");
+  fs.match.bound_ops = MatchCalls(cap);
+  fs.match.bound_ms = ms_of(fs.match.bound_ops, fs.zncc.upper);
+  std::snprintf(b, sizeof(b), "%.0f full-range matches (%.0f ZNCC probes each) x %.0f ns", fs.match.bound_ops,
+                2 * cap.max_disparity, fs.zncc.upper);
+  fs.match.model = b;
+  set(&fs.reject, "fe_reject", "flop", "f64");
+  fs.reject.bound_ops = RejectFlops(cap.features, 0);
+  fs.reject.bound_ms = ms_of(fs.reject.bound_ops, fs.ransac.upper);
+  std::snprintf(b, sizeof(b), "%.3g FLOP x %.4f ns (k_ransac150)", fs.reject.bound_ops, fs.ransac.upper);
+  fs.reject.model = b;
+  StageResult* fe_rows[] = {&fs.rectify, &fs.pyramid, &fs.track, &fs.detect, &fs.match, &fs.reject};
+  double fe_bound_ms = 0, fe_target_ms = 0;
+  for (StageResult* s : fe_rows) {
+    fe_bound_ms += s->bound_ms;
+  }
+  set(&fs.total, "fe_total", "sum", "int");
+  fs.total.bound_ops = -1;
+  fs.total.bound_ms = fe_bound_ms;
+  fs.total.model = "sum of the front-end stages";
+
+  tracking.bound_ms = ms_of(tracking.bound_ops, trk_cal.upper);
+  ba.bound_ms = ms_of(ba.bound_ops, ba_cal.upper);
+  marg.bound_ms = ms_of(marg.bound_ops, marg_cal.upper);
+  const double bookkeeping = KeyframeBookkeepingFlops(KeyframeBoundShape());
+  kf.bound_ms = ms_of(bookkeeping, ns_per_flop) + tracking.bound_ms + marg.bound_ms + ba.bound_ms;
+  const auto flop_model = [&](StageResult* s, const KernelResult& k) {
+    s->kind = "f64";
+    std::snprintf(b, sizeof(b), "%.3g FLOP x %.4f ns (%s)", s->bound_ops, k.upper, k.name.c_str());
+    s->model = b;
+  };
+  flop_model(&tracking, trk_cal);
+  flop_model(&ba, ba_cal);
+  flop_model(&marg, marg_cal);
+  kf.kind = "f64";
+  std::snprintf(b, sizeof(b), "bookkeeping %.3g FLOP x %.4f ns (k_chol54x20) + the tracking, marginalization and window_ba bounds",
+                bookkeeping, ns_per_flop);
+  kf.model = b;
+
+  std::vector<StageResult*> all = {&fs.rectify, &fs.pyramid, &fs.track, &fs.detect, &fs.match,
+                                   &fs.reject, &fs.total, &tracking, &ba, &marg, &kf};
+  for (StageResult* s : all) {
+    if (o.wall_clock) std::swap(s->ms, s->wall_ms);  // check against wall time (on the board)
     Summarize(s);
-    s->target_ms = std::max(MsOf(s->bound_ops, rep.target.flops_per_s), s->max_ms * hf / rep.target.flops_per_s);
-    rep.stages.push_back(*s);
+    s->target_ms = std::max(s->bound_ms, s->worst_ms) * target_factor(s->kind);
+  }
+  for (StageResult* s : fe_rows) fe_target_ms += s->target_ms;
+  fs.total.target_ms = std::max(fe_target_ms, fs.total.worst_ms * target_factor("int"));
+  for (StageResult* s : all) rep.stages.push_back(*s);
+  {
+    std::snprintf(b, sizeof(b),
+                  "front-end: at most %.0f tracked, %.0f detected, %.0f stereo, %.0f out per frame; "
+                  "%llu rescue runs recovering %llu tracks, %llu LK divergences, %llu round-trip rejections",
+                  fs.tracked_max, fs.detected_max, fs.stereo_max, fs.output_max,
+                  static_cast<unsigned long long>(fs.rescue_runs), static_cast<unsigned long long>(fs.rescue_recovered),
+                  static_cast<unsigned long long>(fs.lk_diverged), static_cast<unsigned long long>(fs.fb_rejected));
+    rep.notes.push_back(b);
   }
 
   // The worst-case frame: the front-end's worst plus the estimator's worst keyframe.
-  rep.frame_measured_max_ms = fs.total.max_ms + kf.max_ms;
+  rep.frame_measured_max_ms = fs.total.worst_ms + kf.worst_ms;
+  rep.frame_raw_max_ms = fs.total.max_ms + kf.max_ms;
   rep.frame_bound_ms = fs.total.bound_ms + kf.bound_ms;
   rep.frame_target_ms = fs.total.target_ms + kf.target_ms;
   rep.margin_ms = rep.budget_ms - rep.frame_target_ms;
   rep.pass = !o.emulated && rep.margin_ms >= 0.0;
-
+  rep.bounds_valid = true;
   for (const StageResult& s : rep.stages) {
-    if (s.max_ms <= 0) continue;
-    char b[200];
+    if (s.worst_ms <= 0) continue;
     if (!s.bound_holds()) {
-      std::snprintf(b, sizeof(b), "%s: bound %.3f ms is BELOW the measured max %.3f ms (ratio %.2f)",
-                    s.name.c_str(), s.bound_ms, s.max_ms, s.ratio());
+      rep.bounds_valid = false;
+      std::snprintf(b, sizeof(b), "BOUND VIOLATED: %s: bound %.3f ms is below the measured worst case %.3f ms (ratio %.2f)",
+                    s.name.c_str(), s.bound_ms, s.worst_ms, s.ratio());
       rep.notes.push_back(b);
-    } else if (s.ratio() > 2.0) {
-      std::snprintf(b, sizeof(b), "%s: bound %.3f ms is %.2fx the measured max %.3f ms (above 2x)",
-                    s.name.c_str(), s.bound_ms, s.ratio(), s.max_ms);
+    } else if (!s.bound_tight()) {
+      rep.bounds_valid = false;
+      std::snprintf(b, sizeof(b), "BOUND VIOLATED: %s: bound %.3f ms is %.2fx the measured worst case %.3f ms (more than 2x)",
+                    s.name.c_str(), s.bound_ms, s.ratio(), s.worst_ms);
+      rep.notes.push_back(b);
+    }
+  }
+  {
+    const double fr = rep.frame_measured_max_ms > 0 ? rep.frame_bound_ms / rep.frame_measured_max_ms : 0;
+    if (fr < 1.0 || fr > 2.0) {
+      rep.bounds_valid = false;
+      std::snprintf(b, sizeof(b), "BOUND VIOLATED: frame: bound %.3f ms against the measured worst case %.3f ms (ratio %.2f)",
+                    rep.frame_bound_ms, rep.frame_measured_max_ms, fr);
       rep.notes.push_back(b);
     }
   }
@@ -730,21 +1016,36 @@ Report Run(const RunOptions& o) {
   std::ostringstream js;
   js << "{\"tool\":\"swba_timing\",\"quick\":" << (o.quick ? "true" : "false")
      << ",\"emulated\":" << (o.emulated ? "true" : "false") << ",\"clock\":\"" << rep.clock << "\""
-     << ",\"host_flops_per_s\":" << Num(hf) << ",\"host_pixel_ops_per_s\":" << Num(hp)
+     << ",\"host_flops_per_s\":" << Num(rep.host_flops_per_s)
+     << ",\"host_pixel_ops_per_s\":" << Num(rep.host_pixel_ops_per_s)
+     << ",\"host_mem_bytes_per_s\":" << Num(rep.host_mem_bytes_per_s)
      << ",\"target\":{\"name\":\"" << rep.target.name << "\",\"clock_hz\":" << Num(rep.target.clock_hz)
      << ",\"flops_per_s\":" << Num(rep.target.flops_per_s)
-     << ",\"pixel_ops_per_s\":" << Num(rep.target.pixel_ops_per_s) << "}"
+     << ",\"pixel_ops_per_s\":" << Num(rep.target.pixel_ops_per_s)
+     << ",\"mem_bytes_per_s\":" << Num(rep.target.mem_bytes_per_s) << "}"
      << ",\"budget_ms\":" << Num(rep.budget_ms) << ",\"rate_hz\":" << Num(rep.rate_hz) << ",\"stages\":[";
   for (std::size_t i = 0; i < rep.stages.size(); ++i) {
     const StageResult& s = rep.stages[i];
     js << (i ? "," : "") << "{\"name\":\"" << s.name << "\",\"unit\":\"" << s.unit
        << "\",\"samples\":" << s.ms.size() << ",\"p50_ms\":" << Num(s.p50_ms)
+       << ",\"kind\":\"" << s.kind << "\""
        << ",\"p999_ms\":" << Num(s.p999_ms) << ",\"max_ms\":" << Num(s.max_ms)
+       << ",\"wall_p50_ms\":" << Num(s.wall_p50_ms) << ",\"wall_p999_ms\":" << Num(s.wall_p999_ms)
+       << ",\"wall_max_ms\":" << Num(s.wall_max_ms) << ",\"clean_max_ms\":" << Num(s.clean_max_ms)
+       << ",\"switched_samples\":" << s.switched_samples << ",\"worst_ms\":" << Num(s.worst_ms)
+       << ",\"work_classes\":" << s.work_classes << ",\"repeats_min\":" << s.repeats_min
        << ",\"bound_ops\":" << Num(s.bound_ops) << ",\"bound_ms\":" << Num(s.bound_ms)
        << ",\"bound_over_max\":" << Num(s.ratio()) << ",\"case_ops_max\":" << Num(s.case_ops_max)
        << ",\"target_ms\":" << Num(s.target_ms) << "}";
   }
-  js << "],\"frame\":{\"measured_max_ms\":" << Num(rep.frame_measured_max_ms)
+  js << "],\"kernels\":[";
+  for (std::size_t i = 0; i < rep.kernels.size(); ++i) {
+    const KernelResult& k = rep.kernels[i];
+    js << (i ? "," : "") << "{\"name\":\"" << k.name << "\",\"unit\":\"" << k.unit << "\",\"reps\":" << k.reps
+       << ",\"median_ns\":" << Num(k.median) << ",\"upper_quartile_ns\":" << Num(k.upper)
+       << ",\"worst_ns\":" << Num(k.worst) << "}";
+  }
+  js << "],\"bounds_valid\":" << (rep.bounds_valid ? "true" : "false") << ",\"frame\":{\"measured_max_ms\":" << Num(rep.frame_measured_max_ms) << ",\"raw_max_ms\":" << Num(rep.frame_raw_max_ms)
      << ",\"bound_ms\":" << Num(rep.frame_bound_ms) << ",\"target_ms\":" << Num(rep.frame_target_ms)
      << ",\"margin_ms\":" << Num(rep.margin_ms) << "},\"verdict\":\""
      << (o.emulated ? "N/A" : (rep.pass ? "PASS" : "FAIL")) << "\"}";
@@ -752,34 +1053,87 @@ Report Run(const RunOptions& o) {
   return rep;
 }
 
+Projection ProjectOnto(const Report& r, const Target& t) {
+  const double fl = t.flops_per_s > 0 ? t.flops_per_s : r.host_flops_per_s;
+  const double px = t.pixel_ops_per_s > 0 ? t.pixel_ops_per_s : r.host_pixel_ops_per_s;
+  const double mem = t.mem_bytes_per_s > 0 ? t.mem_bytes_per_s : r.host_mem_bytes_per_s;
+  const auto factor = [&](const std::string& kind) {
+    if (kind == "f64") return r.host_flops_per_s / fl;
+    if (kind == "mem") return r.host_mem_bytes_per_s / mem;
+    return r.host_pixel_ops_per_s / px;
+  };
+  double fe = 0, fe_total_max = 0, kf = 0;
+  for (const StageResult& s : r.stages) {
+    const double v = std::max(s.bound_ms, s.worst_ms) * factor(s.kind);
+    if (s.name == "fe_total") {
+      fe_total_max = s.worst_ms * factor("int");
+    } else if (s.name.rfind("fe_", 0) == 0) {
+      fe += v;
+    } else if (s.name == "estimator_keyframe") {
+      kf = v;
+    }
+  }
+  Projection p;
+  p.name = t.name;
+  p.frame_ms = std::max(fe, fe_total_max) + kf;
+  p.margin_ms = r.budget_ms - p.frame_ms;
+  p.pass = !r.emulated && p.margin_ms >= 0.0;
+  return p;
+}
+
 std::string FormatReport(const Report& r) {
   std::ostringstream os;
-  char b[400];
+  char b[600];
   std::snprintf(b, sizeof(b),
                 "swba_timing: worst-case frame budget%s\n"
-                "clock: %s\n"
-                "this machine: %.3g FLOP/s (f64 small blocks), %.3g pixel op/s (scalar)\n"
-                "target %s (%s): clock %.3g Hz, %.3g FLOP/s, %.3g pixel op/s\n\n",
+                "samples: thread CPU time and wall clock; bounds checked against: %s\n"
+                "this machine (reference kernels): %.3g FLOP/s (f64 Cholesky 54), %.3g pixel op/s (int 7x7 "
+                "correlation), %.3g B/s (image copy)\n"
+                "target %s (%s): clock %.3g Hz, %.3g FLOP/s, %.3g pixel op/s, %.3g B/s\n\n",
                 r.emulated ? " [EMULATED: timings meaningless]" : "", r.clock.c_str(), r.host_flops_per_s,
-                r.host_pixel_ops_per_s, r.target.name.c_str(),
+                r.host_pixel_ops_per_s, r.host_mem_bytes_per_s, r.target.name.c_str(),
                 r.target.source.empty() ? "measured" : r.target.source.c_str(), r.target.clock_hz,
-                r.target.flops_per_s, r.target.pixel_ops_per_s);
+                r.target.flops_per_s, r.target.pixel_ops_per_s, r.target.mem_bytes_per_s);
   os << b;
-  std::snprintf(b, sizeof(b), "%-19s %5s %7s %9s %9s %9s %11s %9s %7s %10s\n", "stage", "unit", "samples",
-                "p50[ms]", "p99.9[ms]", "max[ms]", "bound[ops]", "bound[ms]", "b/max", "target[ms]");
+  os << "calibration kernels (cost per unit, repetitions interleaved with the stages; the bound uses p75):\n";
+  for (const KernelResult& k : r.kernels) {
+    std::snprintf(b, sizeof(b), "  %-13s %-7s reps %5d  median %10.3f  p75 %10.3f  worst %10.3f ns/unit\n",
+                  k.name.c_str(), k.unit.c_str(), k.reps, k.median, k.upper, k.worst);
+    os << b;
+  }
+  os << "\n";
+  std::snprintf(b, sizeof(b), "%-19s %4s %7s %8s %9s %8s %8s %8s %9s %6s %6s %10s\n", "stage", "kind", "samples",
+                "p50[ms]", "p99.9[ms]", "max[ms]", "wall_max", "worst", "bound[ms]", "b/wc", "b/max", "target[ms]");
   os << b;
   for (const StageResult& s : r.stages) {
-    std::snprintf(b, sizeof(b), "%-19s %5s %7zu %9.3f %9.3f %9.3f %11.4g %9.3f %7.2f %10.3f%s\n",
-                  s.name.c_str(), s.unit.c_str(), s.ms.size(), s.p50_ms, s.p999_ms, s.max_ms,
-                  s.bound_ops, s.bound_ms, s.ratio(), s.target_ms,
-                  s.max_ms <= 0 ? "" : (!s.bound_holds() ? "  bound < max" : (s.ratio() > 2.0 ? "  bound > 2x" : "")));
+    std::snprintf(b, sizeof(b), "%-19s %4s %7zu %8.3f %9.3f %8.3f %8.3f %8.3f %9.3f %6.2f %6.2f %10.3f%s\n",
+                  s.name.c_str(), s.kind.c_str(), s.ms.size(), s.p50_ms, s.p999_ms, s.max_ms, s.wall_max_ms,
+                  s.worst_ms, s.bound_ms, s.ratio(), s.raw_ratio(), s.target_ms,
+                  s.worst_ms <= 0 ? "" : (!s.bound_holds() ? "  BOUND < WORST" : (!s.bound_tight() ? "  BOUND > 2x" : "  ok")));
+    os << b;
+  }
+  os << "(times: thread CPU time; worst = the largest over the repeated pieces of work of the median of\n"
+        " their repeats; b/wc = bound / worst is checked (1..2); b/max = bound / raw CPU-time max, for information)\n";
+  for (const StageResult& s : r.stages) {
+    std::snprintf(b, sizeof(b), "  %-19s %d pieces of work x >= %d repeats; %d of %zu samples context-switched (max of the others %.3f ms)\n",
+                  s.name.c_str(), s.work_classes, s.repeats_min, s.switched_samples, s.ms.size(), s.clean_max_ms);
+    os << b;
+  }
+  os << "\nbounds (work at the capacities x the kernel's upper-quartile cost per unit):\n";
+  for (const StageResult& s : r.stages) {
+    std::snprintf(b, sizeof(b), "  %-19s %s\n", s.name.c_str(), s.model.c_str());
     os << b;
   }
   std::snprintf(b, sizeof(b),
-                "\nworst-case frame (fe_total + estimator_keyframe): measured max %.3f ms, bound %.3f ms "
-                "on this machine\nprojected to %s: %.3f ms against a budget of %.1f ms (%.0f Hz): ",
-                r.frame_measured_max_ms, r.frame_bound_ms, r.target.name.c_str(), r.frame_target_ms,
-                r.budget_ms, r.rate_hz);
+                "\nworst-case frame (fe_total + estimator_keyframe): measured worst case %.3f ms (raw max %.3f ms), "
+                "bound %.3f ms (ratio %.2f) on this machine\n",
+                r.frame_measured_max_ms, r.frame_raw_max_ms, r.frame_bound_ms,
+                r.frame_measured_max_ms > 0 ? r.frame_bound_ms / r.frame_measured_max_ms : 0.0);
+  os << b;
+  os << (r.bounds_valid ? "bounds: VALID (worst <= bound <= 2 worst for every stage and the frame)\n"
+                        : "bounds: INVALID (see the BOUND VIOLATED notes): the projection below is not trustworthy\n");
+  std::snprintf(b, sizeof(b), "projected to %s: %.3f ms against a budget of %.1f ms (%.0f Hz, wall time): ",
+                r.target.name.c_str(), r.frame_target_ms, r.budget_ms, r.rate_hz);
   os << b;
   if (r.emulated) {
     os << "N/A (emulated)\n";
