@@ -5,6 +5,8 @@
 #   make test-arm   cross-build for aarch64 and run the same tests under qemu-aarch64
 #   make build-armhf cross-build the product for 32-bit ARM (Cortex-A7, NEON)
 #   make sanitize   ASan + UBSan build of the tests, run
+#   make fuzz       libFuzzer targets (clang, build-fuzz/), FUZZ_SECONDS per target (default 600)
+#   make fuzz-smoke the same, 30 s per target from the committed corpus (CI)
 #   make clean
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 BUILD ?= build
@@ -57,7 +59,26 @@ sanitize:
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest $(CTEST_FLAGS) -j $(JOBS)
 
 clean:
-	rm -rf build build-arm64 build-armhf build-sanitize build-kernel build*.configure.log out
+	rm -rf build build-arm64 build-armhf build-sanitize build-kernel build-fuzz build*.configure.log out
+
+# libFuzzer targets of tests/fuzz/ (docs/fuzzing.md): clang, ASan + UBSan, a build tree of their own.
+# New corpus entries go to build-fuzz/fuzz-corpus/, crash inputs to build-fuzz/fuzz-artifacts/.
+FUZZ_SECONDS ?= 600
+FUZZ_BUILD ?= build-fuzz
+.PHONY: fuzz fuzz-smoke fuzz-build
+fuzz-build:
+	@tools/install_deps.sh fuzz
+	@cmake -S . -B $(FUZZ_BUILD) -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DSWBA_FUZZ=ON \
+	  -DSWBA_BUILD_TESTS=OFF -DSWBA_BUILD_TOOLS=OFF -DCMAKE_BUILD_TYPE=Debug \
+	  -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" -DCMAKE_C_FLAGS_DEBUG="-O1 -g" \
+	  > $(FUZZ_BUILD).configure.log 2>&1 || (cat $(FUZZ_BUILD).configure.log; exit 1)
+	cmake --build $(FUZZ_BUILD) -j $(JOBS) --target fuzz_all
+
+fuzz: fuzz-build
+	tools/run_fuzz.sh $(FUZZ_BUILD) $(FUZZ_SECONDS)
+
+fuzz-smoke: fuzz-build
+	tools/run_fuzz.sh $(FUZZ_BUILD) 30
 
 # The HAL contract suite on the kernel's vivid + gpio-sim in a qemu VM (see tests/kernel/run.sh).
 .PHONY: test-kernel

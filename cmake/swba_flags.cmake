@@ -23,6 +23,19 @@ if(SWBA_SANITIZE)
   add_compile_definitions(SWBA_SANITIZER_BUILD=1)
 endif()
 
+# libFuzzer build (make fuzz / fuzz-smoke, docs/fuzzing.md): clang only, a build tree of its
+# own. Every library is instrumented for coverage (fuzzer-no-link) and built with ASan+UBSan;
+# the fuzz executables in tests/fuzz/ add -fsanitize=fuzzer (libFuzzer's main).
+if(SWBA_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "SWBA_FUZZ needs clang (CC=clang CXX=clang++): libFuzzer is part of clang")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all $<$<COMPILE_LANGUAGE:CXX>:-fno-sanitize=vptr>)
+  add_link_options(-fsanitize=address,undefined)
+  add_compile_definitions(SWBA_SANITIZER_BUILD=1 SWBA_FUZZ_BUILD=1)
+endif()
+
 # Host builds use the build machine's AVX2/FMA when it has them (x86-64-v3): the Schur
 # complement's 6x6 block products run ~30% fewer instructions (callgrind). Cross builds
 # take their -mcpu from the toolchain file. SWBA_PORTABLE=ON keeps baseline x86-64.

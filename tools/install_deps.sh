@@ -6,6 +6,7 @@
 #   armhf    armhf cross toolchain, armhf OpenCV core + libgpiod + libspng
 #   bench    Ceres (benchmarks only; never linked by the product)
 #   sanitize clang and its sanitizer runtime
+#   fuzz     clang and libFuzzer (libclang_rt.fuzzer is in libclang-rt-14-dev): make fuzz, fuzz-smoke
 #   kernel   make test-kernel: qemu-system-x86_64, Debian's kernel + headers + source (gpio-sim
 #            is built out of tree), static busybox for the initramfs
 #   all      everything above
@@ -18,6 +19,7 @@ pkgs[arm]="crossbuild-essential-arm64 qemu-user libopencv-core-dev:arm64 libgpio
 pkgs[armhf]="crossbuild-essential-armhf qemu-user libopencv-core-dev:armhf libgpiod-dev:armhf libspng-dev:armhf"
 pkgs[bench]="libceres-dev"
 pkgs[sanitize]="clang libclang-rt-14-dev"
+pkgs[fuzz]="clang libclang-rt-14-dev"
 pkgs[kernel]="qemu-system-x86 linux-image-amd64 linux-headers-amd64 linux-source-6.1 busybox-static kmod cpio xz-utils bc"
 
 groups=("$@")
@@ -25,9 +27,9 @@ groups=("$@")
 want=()
 for g in "${groups[@]}"; do
   case "$g" in
-    all) want+=(${pkgs[host]} ${pkgs[arm]} ${pkgs[armhf]} ${pkgs[bench]} ${pkgs[sanitize]} ${pkgs[kernel]}) ;;
-    host|arm|armhf|bench|sanitize|kernel) want+=(${pkgs[host]} ${pkgs[$g]}) ;;
-    *) echo "install_deps.sh: unknown group '$g' (host|arm|armhf|bench|sanitize|kernel|all)" >&2; exit 2 ;;
+    all) want+=(${pkgs[host]} ${pkgs[arm]} ${pkgs[armhf]} ${pkgs[bench]} ${pkgs[sanitize]} ${pkgs[fuzz]} ${pkgs[kernel]}) ;;
+    host|arm|armhf|bench|sanitize|fuzz|kernel) want+=(${pkgs[host]} ${pkgs[$g]}) ;;
+    *) echo "install_deps.sh: unknown group '$g' (host|arm|armhf|bench|sanitize|fuzz|kernel|all)" >&2; exit 2 ;;
   esac
 done
 

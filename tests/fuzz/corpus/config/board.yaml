@@ -1,0 +1,37 @@
+%YAML:1.0
+# Comments go on their own lines: cv::FileStorage does not end a value at " #".
+# A board: two global-shutter cameras on /dev/video0 and /dev/video1 whose trigger inputs
+# are wired to one GPIO output line, calibrated with Kalibr.
+board: linux
+camera:
+  width: 752
+  height: 480
+  fps: 20
+calibration:
+  source: kalibr
+  file: config/camchain-example.yaml
+window:
+  mode: marginalize
+loop:
+  # run until SIGINT/SIGTERM
+  max_frames: 0
+  # the frame period
+  budget_ms: 0
+  health_period_s: 1
+  progress_period_s: 0
+  # reported, not fatal, when not permitted
+  mlockall: true
+  # SCHED_FIFO for the loop (needs CAP_SYS_NICE or an rtprio limit)
+  realtime_priority: 50
+output:
+  directory: /var/lib/swba
+linux:
+  left_device: /dev/video0
+  right_device: /dev/video1
+  v4l2_buffers: 4
+  external_trigger: true
+  trigger_chip: /dev/gpiochip0
+  trigger_line: 17
+  trigger_priority: 80
+  # the sensor's V4L2 control that selects external trigger (0: wiring only)
+  trigger_control_id: 0
