@@ -48,6 +48,13 @@ enum ImageFlags : std::uint32_t {
   kImageSaturated = 1u << 1,  // mean above the saturation threshold
 };
 
+// Largest |timestamp| a driver hands out or the pair sync accepts [ns]: 2^62 - 1 (146 years;
+// dataset epochs are ~1.4e18). Below it the difference of any two stamps, and a stamp plus a
+// latency window, stay inside int64: a corrupt stamp is refused (and counted), never wrapped.
+inline constexpr std::int64_t kMaxTimestampNs = (std::int64_t{1} << 62) - 1;
+// Largest latency window, tolerance or grace period the pair sync accepts [ns] (2^60).
+inline constexpr std::int64_t kMaxSyncSpanNs = std::int64_t{1} << 60;
+
 struct ImageMeta {
   std::uint64_t sequence = 0;    // per-camera frame counter (driver/sensor); gaps are drops
   std::int64_t timestamp_ns = 0; // CLOCK_MONOTONIC (or the recording's clock) [ns]
@@ -72,7 +79,7 @@ struct SideSyncCounters {
   std::uint64_t frames = 0;          // frames offered to the sync
   std::uint64_t unmatched = 0;       // fits no trigger window
   std::uint64_t duplicated = 0;      // same sequence/timestamp again, or a second frame in one window
-  std::uint64_t out_of_order = 0;    // sequence or timestamp went backwards
+  std::uint64_t out_of_order = 0;    // sequence or timestamp went backwards, or |stamp| > kMaxTimestampNs
   std::uint64_t late = 0;            // its pulse had already been given up
   std::uint64_t sequence_gaps = 0;   // frames missing by the camera's own sequence numbers
   std::uint64_t queue_overflow = 0;  // dropped (oldest first) because a bounded queue was full
@@ -86,7 +93,7 @@ struct SyncCounters {
   std::uint64_t trigger_pulses = 0;  // pulses offered
   std::uint64_t trigger_sequence_gaps = 0;  // pulse records missing by sequence
   std::uint64_t trigger_overflow = 0;       // pending pulses given up because the queue was full
-  std::uint64_t trigger_rejected = 0;       // pulse records whose sequence went backwards
+  std::uint64_t trigger_rejected = 0;       // pulse records whose sequence went backwards, or |time| > kMaxTimestampNs
   std::uint64_t output_overflow = 0;        // produced pairs dropped (oldest) before being read
   std::uint64_t flushed_frames = 0;         // frames released by a Reset (stop, device lost)
   SideSyncCounters left;

@@ -10,7 +10,7 @@ foreach(t ${SWBA_FUZZ_TARGETS})
   add_test(NAME fuzz_replay_${t}
            COMMAND fuzz_replay_${t} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${t}
                    ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions/${t})
-  set_tests_properties(fuzz_replay_${t} PROPERTIES TIMEOUT 300)
+  set_tests_properties(fuzz_replay_${t} PROPERTIES TIMEOUT 300 ENVIRONMENT SWBA_FUZZ_VERBOSE=1)
   if(SWBA_SANITIZE)
     target_compile_options(fuzz_replay_${t} PRIVATE -fno-sanitize=vptr)
   endif()

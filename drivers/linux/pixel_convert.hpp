@@ -30,7 +30,9 @@ inline Status ConvertToGrey(hal::PixelFormat format, const std::uint8_t* src, st
   const std::size_t h = static_cast<std::size_t>(out.height);
   const std::size_t min_line = w * static_cast<std::size_t>(BytesPerPixel(format));
   if (bytes_per_line < min_line) return Status(StatusCode::kInvalidArgument, "bytes per line below the width");
-  if (src_bytes < bytes_per_line * (h - 1) + min_line) {
+  // src_bytes >= (h - 1) * bytes_per_line + min_line, without the product wrapping: a driver
+  // can report any bytes_per_line, and size_t is 32 bits on armhf (found by tests/fuzz).
+  if (src_bytes < min_line || (h > 1 && bytes_per_line > (src_bytes - min_line) / (h - 1))) {
     return Status(StatusCode::kDataLoss, "frame shorter than its format (truncated buffer)");
   }
   for (std::size_t y = 0; y < h; ++y) {

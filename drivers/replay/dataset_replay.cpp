@@ -90,10 +90,13 @@ int ParseNumbers(const char* text, double* out, int max) {
 }
 
 // "1403715273.26214" -> ns, exact in the digits given (no double rounding of the epoch).
+// False beyond +-hal::kMaxTimestampNs (the seconds would overflow int64 nanoseconds).
 bool ParseSecondsToNs(const char* text, std::int64_t* out, const char** end_out) {
   char* end = nullptr;
   const long long whole = std::strtoll(text, &end, 10);
   if (end == text) return false;
+  constexpr long long kMaxWholeSeconds = hal::kMaxTimestampNs / 1000000000LL - 1;
+  if (whole > kMaxWholeSeconds || whole < -kMaxWholeSeconds) return false;
   std::int64_t ns = static_cast<std::int64_t>(whole) * 1000000000LL;
   const char* p = end;
   if (*p == '.') {
@@ -198,6 +201,9 @@ Status DatasetReplay::OpenEuroc() noexcept {
       const long long ns = std::strtoll(line, &end, 10);
       if (end == line || *end != ',') {
         return Status(StatusCode::kParseError, "expected 'timestamp,filename'", kCsvKey[c], Status::kNone, it.line);
+      }
+      if (ns > hal::kMaxTimestampNs || ns < -hal::kMaxTimestampNs) {
+        return Status(StatusCode::kParseError, "timestamp beyond +-2^62 ns", kCsvKey[c], Status::kNone, it.line);
       }
       if (ns <= previous) {
         return Status(StatusCode::kParseError, "timestamps must increase", kCsvKey[c], Status::kNone, it.line);
@@ -459,13 +465,15 @@ Status DatasetReplay::GroundTruthAt(std::int64_t t_ns, std::int64_t tolerance_ns
     if (ground_truth_[mid].timestamp_ns < t_ns) lo = mid + 1; else hi = mid;
   }
   std::size_t best = ground_truth_count_;
-  std::int64_t best_d = INT64_MAX;
+  std::uint64_t best_d = UINT64_MAX;
   for (std::size_t k = lo > 0 ? lo - 1 : 0; k <= lo && k < ground_truth_count_; ++k) {
-    const std::int64_t d = ground_truth_[k].timestamp_ns > t_ns ? ground_truth_[k].timestamp_ns - t_ns
-                                                                : t_ns - ground_truth_[k].timestamp_ns;
+    // Unsigned: t_ns is the caller's and may be anything; the distance never wraps.
+    const std::int64_t g = ground_truth_[k].timestamp_ns;
+    const std::uint64_t d = g > t_ns ? static_cast<std::uint64_t>(g) - static_cast<std::uint64_t>(t_ns)
+                                     : static_cast<std::uint64_t>(t_ns) - static_cast<std::uint64_t>(g);
     if (d < best_d) { best_d = d; best = k; }
   }
-  if (best == ground_truth_count_ || best_d > tolerance_ns) {
+  if (best == ground_truth_count_ || tolerance_ns < 0 || best_d > static_cast<std::uint64_t>(tolerance_ns)) {
     return Status(StatusCode::kNotFound, "no ground-truth pose within the tolerance");
   }
   *out = ground_truth_[best];

@@ -5,6 +5,9 @@ namespace {
 constexpr int Index(Side side) { return side == Side::kLeft ? 0 : 1; }
 constexpr Side kSides[2] = {Side::kLeft, Side::kRight};
 std::int64_t Abs(std::int64_t v) { return v < 0 ? -v : v; }
+// Stamps inside +-kMaxTimestampNs keep every sum and difference below in int64 range.
+bool SaneStamp(std::int64_t t) { return t >= -hal::kMaxTimestampNs && t <= hal::kMaxTimestampNs; }
+bool SaneSpan(std::int64_t v) { return v >= -hal::kMaxSyncSpanNs && v <= hal::kMaxSyncSpanNs; }
 }  // namespace
 
 Status PairSync::Configure(const PairSyncConfig& config, ReleaseFn release, void* context) noexcept {
@@ -15,6 +18,11 @@ Status PairSync::Configure(const PairSyncConfig& config, ReleaseFn release, void
   if (config.mode == hal::TriggerMode::kFreeRunning && config.tolerance_ns <= 0) {
     return Status(StatusCode::kInvalidArgument, "free-running tolerance must be positive",
                   "tolerance_ns");
+  }
+  if (!SaneSpan(config.min_latency_ns) || !SaneSpan(config.max_latency_ns) || !SaneSpan(config.tolerance_ns) ||
+      !SaneSpan(config.grace_ns)) {
+    return Status(StatusCode::kInvalidArgument, "latency, tolerance and grace must be within +-2^60 ns",
+                  "max_latency_ns");
   }
   if (config.grace_ns < 0) {
     return Status(StatusCode::kInvalidArgument, "grace period must not be negative", "grace_ns");
@@ -60,6 +68,10 @@ void PairSync::Reset() noexcept {
 void PairSync::PushPulse(const hal::TriggerPulse& pulse) noexcept {
   if (config_.mode != hal::TriggerMode::kExternal) return;
   ++counters_.trigger_pulses;
+  if (!SaneStamp(pulse.time_ns)) {
+    ++counters_.trigger_rejected;  // a corrupt record: its window would not fit int64
+    return;
+  }
   if (have_pulse_) {
     if (pulse.sequence <= last_pulse_sequence_ || pulse.time_ns <= newest_pulse_ns_) {
       ++counters_.trigger_rejected;
@@ -113,6 +125,11 @@ void PairSync::PushImage(Side side, const SyncImage& image) noexcept {
   const int k = Index(side);
   hal::SideSyncCounters& c = SideCounters(side);
   ++c.frames;
+  if (!SaneStamp(image.timestamp_ns)) {
+    ++c.out_of_order;  // a corrupt stamp cannot be ordered against anything
+    ReleaseImage(side, image);
+    return;
+  }
   if (have_last_[k]) {
     if (image.sequence == last_sequence_[k] || image.timestamp_ns == last_stamp_[k]) {
       ++c.duplicated;

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 
 #include "common/static_vector.hpp"
 #include "estimator/core/capacities.hpp"
@@ -14,7 +15,8 @@ struct StereoObservation {
   std::uint32_t track_id = 0;  // stable across frames while the feature is tracked
   double u_left = 0.0;         // rectified left image column [px]
   double v_left = 0.0;         // rectified left image row [px] (also the right row)
-  double u_right = NAN;        // rectified right image column [px]; NaN: mono (no right match)
+  // NAN is a float: clang (-Wdouble-promotion) refuses it in a double initialiser.
+  double u_right = std::numeric_limits<double>::quiet_NaN();  // rectified right image column [px]; NaN: mono (no right match)
 
   bool stereo() const noexcept { return std::isfinite(u_right); }
 };

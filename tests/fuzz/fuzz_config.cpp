@@ -94,11 +94,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   FUZZ_CHECK(Terminated(error.text), "error text not terminated");
   if (!s.ok()) {
+    swba::fuzz::Note("refused: %s", error.text);
     FUZZ_CHECK(error.text[0] != '\0', "refused (%s) without an error text", s.message());
     FUZZ_CHECK(config.fps == 33.0, "a refused file changed the output");
     return 0;
   }
   CheckRanges(config);
+  swba::fuzz::Note("accepted: board %s, %dx%d at %g Hz", swba::app::BoardName(config.board), config.width,
+                   config.height, config.fps);
   if (config.calibration.source == swba::app::CalibrationSource::kInline) {
     swba::app::ConfigError cal_error;
     const swba::Status r = swba::app::ResolveCalibration(&config, &scratch, &cal_error);

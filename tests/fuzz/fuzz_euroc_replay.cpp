@@ -59,6 +59,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 
   const swba::Status s = replay->Open();
   if (!s.ok()) {
+    swba::fuzz::Note("refused: %s: %s (line %d)", s.key() != nullptr ? s.key() : "", s.message(), s.line());
     FUZZ_CHECK(s.message()[0] != '\0', "refused without a message");
     return 0;
   }
@@ -111,6 +112,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     FUZZ_CHECK(replay->Release(frame).ok(), "release");
     ++delivered;
   }
+  swba::fuzz::Note("opened: %zu pairs, %zu delivered, %zu refused, %zu ground-truth poses", pairs, delivered,
+                   refused, replay->ground_truth_count());
   FUZZ_CHECK(ended, "the stream did not end after %zu pairs", pairs);
   FUZZ_CHECK(delivered + refused == pairs, "delivered %zu + refused %zu != %zu pairs", delivered, refused, pairs);
   return 0;

@@ -20,10 +20,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   c.rate_hz = 7.0;  // marker: untouched on refusal
   const swba::Status s = swba::LoadEurocStereoCalibration(path0.c_str(), path1.c_str(), &c);
   if (!s.ok()) {
+    swba::fuzz::Note("refused: %s: %s", s.key() != nullptr ? s.key() : "", s.message());
     FUZZ_CHECK(s.message()[0] != '\0', "refused without a message");
     FUZZ_CHECK(c.rate_hz == 7.0, "a refused file changed the output");
     return 0;
   }
+  swba::fuzz::Note("accepted: %dx%d, baseline %g m", c.left.width, c.left.height, c.Baseline());
   FUZZ_CHECK(c.source == swba::StereoCalibration::Source::kEuroc && !c.rectified, "source/rectified");
   FUZZ_CHECK(c.Validate().ok(), "an accepted pair must validate");
   FUZZ_CHECK(c.left.width >= 1 && c.left.width <= 16384 && c.left.height >= 1 && c.left.height <= 16384,

@@ -24,6 +24,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   swba::synth::Problem p;
   const swba::synth::GtsamReadReport rep = swba::synth::ReadGtsam(calib, poses, factors, &p);
   if (!rep.status.ok()) {
+    swba::fuzz::Note("refused: %s: %s", rep.file, rep.status.message());
     FUZZ_CHECK(rep.file != nullptr && rep.file[0] != '\0', "a refusal must name its file");
     FUZZ_CHECK(p.poses.empty() && p.observations.empty(), "a refused problem was written");
     return 0;
@@ -65,6 +66,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   swba::SolverOptions o;
   o.max_iterations = 5;
   const swba::SolverSummary sum = solver.Solve(&view, o);
+  swba::fuzz::Note("solved %zu poses, %zu landmarks: cost %g -> %g (%s)", p.poses.size(), p.landmarks.size(),
+                   sum.initial_cost, sum.final_cost, sum.status.ok() ? "ok" : sum.status.message());
   if (sum.status.ok() && std::isfinite(sum.initial_cost)) {
     FUZZ_CHECK(sum.final_cost <= sum.initial_cost * (1.0 + 1e-9) + 1e-12, "cost rose from %g to %g",
                sum.initial_cost, sum.final_cost);

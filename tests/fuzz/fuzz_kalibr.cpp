@@ -19,10 +19,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const swba::Status s = swba::app::LoadKalibrCamchain(path.c_str(), &scratch, &c, &error);
   FUZZ_CHECK(swba::fuzz::Terminated(error.text), "error text not terminated");
   if (!s.ok()) {
+    swba::fuzz::Note("refused: %s", error.text);
     FUZZ_CHECK(error.text[0] != '\0', "refused (%s) without an error text", s.message());
     FUZZ_CHECK(c.rate_hz == 7.0, "a refused file changed the output");
     return 0;
   }
+  swba::fuzz::Note("accepted: %dx%d, baseline %g m", c.left.width, c.left.height, c.Baseline());
   FUZZ_CHECK(c.Validate().ok(), "an accepted camchain must validate");
   FUZZ_CHECK(c.left.width == c.right.width && c.left.height == c.right.height && c.left.width > 0 &&
                  c.left.height > 0,

@@ -37,10 +37,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const swba::Status s =
         swba::LoadKittiCalibration(path.c_str(), sized ? 1241 : 0, sized ? 376 : 0, &c);
     if (!s.ok()) {
+      swba::fuzz::Note("refused: %s (line %d)", s.message(), s.line());
       FUZZ_CHECK(s.message()[0] != '\0', "refused without a message");
       FUZZ_CHECK(c.rate_hz == 7.0, "a refused file changed the output");
       continue;
     }
+    swba::fuzz::Note("accepted: fx %g, baseline %g m", c.left.fx, c.Baseline());
     Check(c, sized != 0);
   }
   return 0;

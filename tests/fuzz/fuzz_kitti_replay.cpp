@@ -46,7 +46,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
   }
   WriteFile(root + "/calib.txt", f[0]);
-  for (int i = 1; i < 3; ++i) {
+  for (std::size_t i = 1; i < 3; ++i) {
     const std::string path = root + (i == 1 ? "/times.txt" : "/poses.txt");
     if (f[i].empty()) {
       (void)::unlink(path.c_str());
@@ -62,6 +62,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const auto replay = std::make_unique<swba::drivers::DatasetReplay>(config);
   const swba::Status s = replay->Open();
   if (!s.ok()) {
+    swba::fuzz::Note("refused: %s: %s (line %d)", s.key() != nullptr ? s.key() : "", s.message(), s.line());
     FUZZ_CHECK(s.message()[0] != '\0', "refused without a message");
     return 0;
   }
@@ -103,6 +104,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     FUZZ_CHECK(replay->Release(frame).ok(), "release");
     ++delivered;
   }
+  swba::fuzz::Note("opened: %zu pairs, %zu delivered, %zu refused, %zu ground-truth poses", pairs, delivered,
+                   refused, replay->ground_truth_count());
   FUZZ_CHECK(ended && delivered + refused == pairs, "stream: %zu delivered, %zu refused, %zu pairs", delivered,
              refused, pairs);
   return 0;

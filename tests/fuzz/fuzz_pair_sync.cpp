@@ -194,6 +194,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   FUZZ_CHECK(counted == t.released, "%llu releases counted, %zu released", static_cast<unsigned long long>(counted),
              t.released);
+  swba::fuzz::Note("%s: %llu + %llu frames, %llu pairs popped, %zu released", triggered ? "triggered" : "free-running",
+                   static_cast<unsigned long long>(pushed[0]), static_cast<unsigned long long>(pushed[1]),
+                   static_cast<unsigned long long>(popped), t.released);
   FUZZ_CHECK(popped + c.output_overflow <= c.pairs, "more pairs popped than produced");
   return 0;
 }

@@ -63,6 +63,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
                     (h == 1 || bytes_per_line <= (src_bytes - min_line) / (h - 1));
   FUZZ_CHECK(s.ok() == fits, "accepted=%d but the frame %s (%zu bytes, %zu per line, %dx%d)", s.ok() ? 1 : 0,
              fits ? "fits" : "does not fit", src_bytes, bytes_per_line, width, height);
+  swba::fuzz::Note("format %d, %dx%d, %zu bytes per line: %s", data[0] % 4, width, height, bytes_per_line,
+                   s.ok() ? "converted" : s.message());
   if (!s.ok()) {
     for (std::uint8_t v : out) FUZZ_CHECK(v == kFill, "a refused conversion wrote output");
     return 0;

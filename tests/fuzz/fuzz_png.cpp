@@ -48,6 +48,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::vector<std::uint8_t> other(n + static_cast<std::size_t>(h) + 1);
   const swba::Status wrong = decoder->Decode(path.c_str(), swba::MutableImageView{other.data(), w + 1, h, w + 1});
   FUZZ_CHECK(!wrong.ok(), "a %dx%d PNG decoded at %dx%d", w, h, w + 1, h);
+  swba::fuzz::Note("%dx%d: %s", w, h, s.ok() ? "decoded" : s.message());
   if (!s.ok()) return 0;
   std::vector<std::uint8_t> again(n);
   FUZZ_CHECK(decoder->Decode(path.c_str(), swba::MutableImageView{again.data(), w, h, w}).ok(), "second decode");

@@ -11,6 +11,7 @@
 
 #include <unistd.h>
 
+#include <cstdarg>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
@@ -65,6 +66,20 @@ inline bool Within(std::int64_t a, std::int64_t b, std::int64_t tol) {
   const std::uint64_t d = a >= b ? static_cast<std::uint64_t>(a) - static_cast<std::uint64_t>(b)
                                  : static_cast<std::uint64_t>(b) - static_cast<std::uint64_t>(a);
   return tol >= 0 && d <= static_cast<std::uint64_t>(tol);
+}
+
+// What happened to an input, printed when SWBA_FUZZ_VERBOSE is set (the replay tests set it,
+// so a corpus that stopped reaching the accepted path shows in the test log).
+inline void Note(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
+inline void Note(const char* fmt, ...) {
+  static const bool verbose = std::getenv("SWBA_FUZZ_VERBOSE") != nullptr;
+  if (!verbose) return;
+  va_list args;
+  va_start(args, fmt);
+  std::fprintf(stderr, "  ");
+  std::vfprintf(stderr, fmt, args);
+  std::fprintf(stderr, "\n");
+  va_end(args);
 }
 
 // True when a fixed-size char field holds a NUL (a C string that fits).
