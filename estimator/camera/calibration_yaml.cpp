@@ -7,7 +7,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <string>
 
+#include "common/yaml_guard.hpp"
 #include "estimator/camera/calibration_yaml.hpp"
 
 namespace swba {
@@ -36,7 +38,12 @@ Status ReadRealSeq(const cv::FileNode& node, const char* key, int n, double* out
 Status ReadAll(const char* path, EurocCameraYaml* out) {
   std::FILE* probe = std::fopen(path, "r");
   if (probe == nullptr) return Status(StatusCode::kNotFound, "cannot open the file", "sensor.yaml");
+  // The text goes through the guard before cv::FileStorage parses it (common/yaml_guard.hpp).
+  std::string text(kMaxYamlBytes + 1, '\0');
+  const std::size_t n = std::fread(&text[0], 1, text.size(), probe);
   std::fclose(probe);
+  const Status guard = CheckYamlForOpenCv(text.data(), n);
+  if (!guard.ok()) return guard.WithKey("sensor.yaml");
 
   cv::FileStorage fs(path, cv::FileStorage::READ);
   if (!fs.isOpened()) {

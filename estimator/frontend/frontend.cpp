@@ -41,7 +41,9 @@ void ErodeMask(std::vector<std::uint8_t>* mask, int w, int h, int r) {
 
 inline Vec3 Triangulate(const StereoPinhole& cam, float u, float v, float d, bool* ok) {
   Vec3 p;
-  *ok = cam.Triangulate(Vec3(u, v, static_cast<double>(u) - static_cast<double>(d)), &p).ok();
+  *ok = cam.Triangulate(Vec3(static_cast<double>(u), static_cast<double>(v), static_cast<double>(u) - static_cast<double>(d)),
+                        &p)
+            .ok();
   return p;
 }
 
@@ -275,8 +277,8 @@ Status StereoFrontend::ProcessFrame(const ImageView& left, const ImageView& righ
   for (const Track& t : tracks_[cur_]) {
     StereoObservation o;
     o.track_id = t.id;
-    o.u_left = t.u;
-    o.v_left = t.v;
+    o.u_left = static_cast<double>(t.u);
+    o.v_left = static_cast<double>(t.v);
     o.u_right = std::isfinite(t.disparity) ? static_cast<double>(t.u) - static_cast<double>(t.disparity)
                                            : static_cast<double>(NAN);
     if (o.stereo()) {
@@ -573,7 +575,8 @@ void StereoFrontend::RejectOutliers() noexcept {
     if (!ok_prev || !ok_cur) continue;
     PointPair pp;
     pp.p_prev = p_prev;
-    pp.uvu_cur = Vec3(t.u, t.v, static_cast<double>(t.u) - static_cast<double>(t.disparity));
+    pp.uvu_cur = Vec3(static_cast<double>(t.u), static_cast<double>(t.v),
+                      static_cast<double>(t.u) - static_cast<double>(t.disparity));
     dst[pairs.size()] = p_cur;
     pair_track[pairs.size()] = static_cast<int>(i);
     (void)pairs.push_back(pp);

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <string>
 
+#include "common/yaml_guard.hpp"
 #include "firmware_like/app/config_tree.hpp"
 
 namespace swba::app {
@@ -148,9 +149,11 @@ Status ConfigTree::Load(const char* path) noexcept {
     if (std::FILE* f = std::fopen(path, "rb")) {
       char buf[4096];
       std::size_t n;
-      while ((n = std::fread(buf, 1, sizeof(buf), f)) > 0) text.append(buf, n);
+      while ((n = std::fread(buf, 1, sizeof(buf), f)) > 0 && text.size() <= kMaxYamlBytes) text.append(buf, n);
       std::fclose(f);
     }
+    const Status guard = CheckYamlForOpenCv(text.data(), text.size());
+    if (!guard.ok()) return guard;
     text = Normalise(text);
     cv::FileStorage fs(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
     return Read(fs, this);
@@ -163,6 +166,8 @@ Status ConfigTree::Load(const char* path) noexcept {
 Status ConfigTree::LoadFromString(const char* yaml) noexcept {
   Clear();
   std::snprintf(path_, sizeof(path_), "(string)");
+  const Status guard = CheckYamlForOpenCv(yaml != nullptr ? yaml : "", yaml != nullptr ? std::strlen(yaml) : 0);
+  if (!guard.ok()) return guard;
   try {
     cv::FileStorage fs(yaml, cv::FileStorage::READ | cv::FileStorage::MEMORY);
     return Read(fs, this);

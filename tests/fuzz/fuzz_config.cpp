@@ -77,6 +77,7 @@ void CheckRanges(const AppConfig& c) {
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  using swba::fuzz::Terminated;
   static swba::app::ConfigTree tree;  // large (ConfigTree::kMaxEntries entries): not on the stack
   static swba::app::ConfigTree scratch;
   static const std::string path = swba::fuzz::TempPath("config.yaml");

@@ -34,7 +34,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const unsigned mask = data[0];
   const std::vector<std::string> f = swba::fuzz::SplitSections(data + 1, size - 1, 3);
   const std::string good(reinterpret_cast<const char*>(swba::fuzz::kPng16x8), sizeof(swba::fuzz::kPng16x8));
-  for (int side = 0; side < 2; ++side) {
+  static int written_mask = -1;  // the images on disk: rewritten only when the mask changes
+  for (int side = 0; side < 2 && static_cast<int>(mask) != written_mask; ++side) {
     for (int k = 0; k < 4; ++k) {
       char name[64];
       std::snprintf(name, sizeof(name), "/image_%d/%06d.png", side, k);
@@ -45,6 +46,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       }
     }
   }
+  written_mask = static_cast<int>(mask);
   WriteFile(root + "/calib.txt", f[0]);
   for (std::size_t i = 1; i < 3; ++i) {
     const std::string path = root + (i == 1 ? "/times.txt" : "/poses.txt");

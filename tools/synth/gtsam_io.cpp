@@ -28,6 +28,13 @@ bool ParseLine(const std::string& line, std::vector<double>* v) {
   return true;
 }
 
+// A file id: an integer that a long holds exactly (a double beyond 2^53 or NaN is not one).
+bool ToId(double v, long* out) {
+  if (!std::isfinite(v) || v != std::floor(v) || std::fabs(v) > 9007199254740992.0) return false;
+  *out = static_cast<long>(v);
+  return true;
+}
+
 bool Blank(const std::string& line) {
   return line.find_first_not_of(" \t\r") == std::string::npos;
 }
@@ -62,6 +69,12 @@ GtsamReadReport ReadGtsam(const std::string& calibration, const std::string& pos
       p.camera.cx = v[3];
       p.camera.cy = v[4];
       p.camera.baseline = v[5];
+      // The image size is taken as twice the principal point: refuse what no int holds.
+      if (!(v[3] >= 0.0 && v[3] <= 16384.0 && v[4] >= 0.0 && v[4] <= 16384.0)) {
+        rep.status = Status(StatusCode::kOutOfRange, "principal point must be in [0, 16384] px", "calibration",
+                            Status::kNone, line_no);
+        return rep;
+      }
       p.camera.width = static_cast<int>(std::ceil(2.0 * v[3]));
       p.camera.height = static_cast<int>(std::ceil(2.0 * v[4]));
       if (v[2] != 0.0) {
@@ -106,7 +119,11 @@ GtsamReadReport ReadGtsam(const std::string& calibration, const std::string& pos
         rep.status = Status(StatusCode::kInvalidArgument, "pose is not finite", "poses", Status::kNone, line_no);
         return rep;
       }
-      const long id = static_cast<long>(v[0]);
+      long id = 0;
+      if (!ToId(v[0], &id)) {
+        rep.status = Status(StatusCode::kInvalidArgument, "pose id must be an integer", "poses", Status::kNone, line_no);
+        return rep;
+      }
       if (pose_index.count(id) != 0) {
         rep.status = Status(StatusCode::kInvalidArgument, "duplicate pose id", "poses", Status::kNone, line_no);
         return rep;
@@ -146,7 +163,12 @@ GtsamReadReport ReadGtsam(const std::string& calibration, const std::string& pos
                             "factors", Status::kNone, line_no);
         return rep;
       }
-      const long pid = static_cast<long>(v[0]), lid = static_cast<long>(v[1]);
+      long pid = 0, lid = 0;
+      if (!ToId(v[0], &pid) || !ToId(v[1], &lid)) {
+        rep.status = Status(StatusCode::kInvalidArgument, "pose and landmark ids must be integers", "factors",
+                            Status::kNone, line_no);
+        return rep;
+      }
       const auto pit = pose_index.find(pid);
       if (pit == pose_index.end()) {
         rep.status = Status(StatusCode::kNotFound, "unknown pose id", "factors", Status::kNone, line_no);
