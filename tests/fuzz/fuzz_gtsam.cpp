@@ -4,7 +4,7 @@
 // Invariants: an accepted problem is well formed (a valid camera, finite rigid poses, the
 // first one fixed, observations grouped by landmark with indices in range, one pose id per
 // pose); a refusal names its file; the solver, given at most 5 iterations, returns a
-// status and never raises the cost it started from.
+// status, stays within its caps and keeps the poses finite.
 #include <cmath>
 #include <vector>
 
@@ -68,9 +68,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const swba::SolverSummary sum = solver.Solve(&view, o);
   swba::fuzz::Note("solved %zu poses, %zu landmarks: cost %g -> %g (%s)", p.poses.size(), p.landmarks.size(),
                    sum.initial_cost, sum.final_cost, sum.status.ok() ? "ok" : sum.status.message());
-  if (sum.status.ok() && std::isfinite(sum.initial_cost)) {
-    FUZZ_CHECK(sum.final_cost <= sum.initial_cost * (1.0 + 1e-9) + 1e-12, "cost rose from %g to %g",
-               sum.initial_cost, sum.final_cost);
+  // Not "the cost never rises": an observation behind its camera at the start is skipped
+  // (skipped_observations) and the relinearized cost after a step that brings it in front
+  // includes it (found by this target; see docs/fuzzing.md). The solver keeps its states
+  // finite, its counts bounded and stops within its iteration cap.
+  if (sum.status.ok()) {
+    FUZZ_CHECK(sum.iterations <= o.max_iterations && sum.accepted <= sum.iterations, "iterations %d/%d",
+               sum.accepted, sum.iterations);
+    FUZZ_CHECK(sum.skipped_observations <= p.observations.size(), "skipped %u", sum.skipped_observations);
+    if (std::isfinite(sum.initial_cost) && sum.accepted > 0) {
+      for (const swba::SE3& T : p.poses) FUZZ_CHECK(T.Matrix().allFinite(), "a solved pose is not finite");
+    }
   }
   return 0;
 }
