@@ -153,6 +153,12 @@ Status LoadKittiCalibration(const char* path, int width, int height,
   cam.fy = p0[5];
   cam.cx = p0[2];
   cam.cy = p0[6];
+  // Without the image size it is taken as twice the principal point: only when an int holds
+  // it (a finite 1e300 was cast to int: undefined behaviour, tests/fuzz/regressions/kitti_calib).
+  if ((width <= 0 && !(cam.cx > 0.0 && cam.cx <= 8192.0)) || (height <= 0 && !(cam.cy > 0.0 && cam.cy <= 8192.0))) {
+    return Status(StatusCode::kOutOfRange, "principal point must be in (0, 8192] px when the image size is not given",
+                  "P0", width <= 0 && !(cam.cx > 0.0 && cam.cx <= 8192.0) ? 2 : 6);
+  }
   cam.width = width > 0 ? width : static_cast<int>(std::ceil(2.0 * cam.cx));
   cam.height = height > 0 ? height : static_cast<int>(std::ceil(2.0 * cam.cy));
   c.left = cam;
