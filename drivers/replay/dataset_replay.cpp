@@ -342,6 +342,7 @@ Status DatasetReplay::OpenKitti() noexcept {
   std::size_t max_file = 0;
   if (!(config_.kitti_rate_hz > 0.0)) return Status(StatusCode::kInvalidArgument, "rate must be positive", "kitti_rate_hz");
   const double period_ns = 1e9 / config_.kitti_rate_hz;
+  std::int64_t previous_ns = 0;
   for (std::size_t k = 0; k < count; ++k) {
     std::int64_t t_ns = static_cast<std::int64_t>(static_cast<double>(k) * period_ns);
     if (have_times) {
@@ -351,8 +352,15 @@ Status DatasetReplay::OpenKitti() noexcept {
         return Status(StatusCode::kParseError, "times.txt has fewer rows than images", "times.txt", Status::kNone,
                       time_lines.line);
       }
+      // As for EuRoC: a stamp that does not increase would hand the estimator a frame
+      // from the past (found by tests/fuzz: decreasing rows were streamed as they came).
+      if (k > 0 && parsed <= previous_ns) {
+        return Status(StatusCode::kParseError, "times.txt stamps must increase", "times.txt", Status::kNone,
+                      time_lines.line);
+      }
       t_ns = parsed;
     }
+    previous_ns = t_ns;
     char lp[kMaxPath], rp[kMaxPath];
     std::snprintf(lp, sizeof(lp), "%s/%06zu.png", left_dir, k);
     std::snprintf(rp, sizeof(rp), "%s/%06zu.png", right_dir, k);
