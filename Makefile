@@ -78,7 +78,7 @@ fuzz: fuzz-build
 	tools/run_fuzz.sh $(FUZZ_BUILD) $(FUZZ_SECONDS)
 
 fuzz-smoke: fuzz-build
-	tools/run_fuzz.sh $(FUZZ_BUILD) 30
+	FUZZ_FRESH=1 tools/run_fuzz.sh $(FUZZ_BUILD) 30
 
 # The HAL contract suite on the kernel's vivid + gpio-sim in a qemu VM (see tests/kernel/run.sh).
 .PHONY: test-kernel

@@ -6,7 +6,8 @@
 # crash/timeout/leak inputs to BUILD_DIR/fuzz-artifacts/<t>/, the log to BUILD_DIR/fuzz-logs/.
 # Prints one line per target (executions, exec/s, seconds, crashes) and exits 1 when any
 # target found a crash. FUZZ_JOBS=N runs N targets at a time (default 1); FUZZ_NICE=N
-# runs them under nice -n N (default 10).
+# runs them under nice -n N (default 10); FUZZ_FRESH=1 starts from an empty build corpus
+# (BUILD_DIR/fuzz-corpus-fresh/, emptied first: only the committed inputs seed the run, as in CI).
 set -uo pipefail
 build=${1:?usage: tools/run_fuzz.sh BUILD_DIR SECONDS [TARGET]...}
 seconds=${2:?seconds per target}
@@ -24,6 +25,10 @@ run_one() {
   local t=$1
   local exe="$build/fuzz/fuzz_$t"
   local corpus="$build/fuzz-corpus/$t" artifacts="$build/fuzz-artifacts/$t"
+  if [ "${FUZZ_FRESH:-0}" = 1 ]; then
+    corpus="$build/fuzz-corpus-fresh/$t"
+    rm -rf "$corpus"
+  fi
   local log="$build/fuzz-logs/$t.log"
   rm -rf "$artifacts"
   mkdir -p "$corpus" "$artifacts"
