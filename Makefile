@@ -8,6 +8,8 @@
 #   make tsan       ThreadSanitizer build of the threaded parts' tests (the SPSC ring with a
 #                   producer thread, sync, sim rig, HAL contracts), run; the libgpiod trigger
 #                   thread itself runs under TSan inside make test-kernel (needs gpio-sim)
+#   make fuzz       libFuzzer targets (clang, build-fuzz/), FUZZ_SECONDS per target (default 600)
+#   make fuzz-smoke the same, 30 s per target from the committed corpus (CI)
 #   make clean
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 BUILD ?= build
@@ -71,7 +73,26 @@ tsan:
 space := $(empty) $(empty)
 
 clean:
-	rm -rf build build-arm64 build-armhf build-sanitize build-tsan build-kernel build-kernel-tsan build*.configure.log out
+	rm -rf build build-arm64 build-armhf build-sanitize build-tsan build-kernel build-kernel-tsan build-fuzz build*.configure.log out
+
+# libFuzzer targets of tests/fuzz/ (docs/fuzzing.md): clang, ASan + UBSan, a build tree of their own.
+# New corpus entries go to build-fuzz/fuzz-corpus/, crash inputs to build-fuzz/fuzz-artifacts/.
+FUZZ_SECONDS ?= 600
+FUZZ_BUILD ?= build-fuzz
+.PHONY: fuzz fuzz-smoke fuzz-build
+fuzz-build:
+	@tools/install_deps.sh fuzz
+	@CC=clang CXX=clang++ cmake -S . -B $(FUZZ_BUILD) -DSWBA_FUZZ=ON \
+	  -DSWBA_BUILD_TESTS=OFF -DSWBA_BUILD_TOOLS=OFF -DCMAKE_BUILD_TYPE=Debug \
+	  -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" -DCMAKE_C_FLAGS_DEBUG="-O1 -g" \
+	  > $(FUZZ_BUILD).configure.log 2>&1 || (cat $(FUZZ_BUILD).configure.log; exit 1)
+	cmake --build $(FUZZ_BUILD) -j $(JOBS) --target fuzz_all
+
+fuzz: fuzz-build
+	tools/run_fuzz.sh $(FUZZ_BUILD) $(FUZZ_SECONDS)
+
+fuzz-smoke: fuzz-build
+	FUZZ_FRESH=1 tools/run_fuzz.sh $(FUZZ_BUILD) 30
 
 # The HAL contract suite on the kernel's vivid + gpio-sim in a qemu VM (see tests/kernel/run.sh).
 .PHONY: test-kernel
