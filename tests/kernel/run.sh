@@ -15,7 +15,7 @@ cmake --build "$out" --target swba_kernel_contract swba_fw -j "${JOBS:-2}"
 # The same contract suite under ThreadSanitizer: the libgpiod trigger thread, its lock-free
 # pulse ring and the capture path, on the real gpio-sim line (the host has no GPIO chip).
 tsan=$root/build-kernel-tsan
-cmake -S . -B "$tsan" -DSWBA_KERNEL_TEST=ON -DSWBA_BUILD_TOOLS=OFF -DSWBA_PORTABLE=ON \
+cmake -S . -B "$tsan" -DSWBA_KERNEL_TEST=ON -DSWBA_BUILD_TOOLS=ON -DSWBA_PORTABLE=ON \
   -DSWBA_SANITIZE=thread -DCMAKE_BUILD_TYPE=RelWithDebInfo > "$tsan.configure.log" 2>&1 || { cat "$tsan.configure.log"; exit 1; }
 cmake --build "$tsan" --target swba_kernel_contract -j "${JOBS:-2}"
 tests/kernel/build_modules.sh "$kver" "$out/modules"
