@@ -5,13 +5,15 @@
 #   make test-arm   cross-build for aarch64 and run the same tests under qemu-aarch64
 #   make build-armhf cross-build the product for 32-bit ARM (Cortex-A7, NEON)
 #   make sanitize   ASan + UBSan build of the tests, run
+#   make soak       the soak test: SOAK_FRAMES (default 100000) frames under injected faults (docs/soak.md)
 #   make clean
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 BUILD ?= build
 CMAKE_FLAGS ?=
 CTEST_FLAGS ?= --output-on-failure
 
-.PHONY: all deps run test bench test-arm build-armhf sanitize clean configure
+.PHONY: all deps run test bench test-arm build-armhf sanitize soak clean configure
+SOAK_FRAMES ?= 100000
 
 all: configure
 	cmake --build $(BUILD) -j $(JOBS)
@@ -55,6 +57,10 @@ sanitize:
 	cmake --build build-sanitize -j $(JOBS)
 	cd build-sanitize && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest $(CTEST_FLAGS) -j $(JOBS)
+
+soak: configure
+	cmake --build $(BUILD) -j $(JOBS) --target swba_soak
+	$(BUILD)/bin/swba_soak --frames $(SOAK_FRAMES) --out $(BUILD)/soak_out
 
 clean:
 	rm -rf build build-arm64 build-armhf build-sanitize build-kernel build*.configure.log out

@@ -11,6 +11,9 @@ if(TARGET swba_app)
     set(_swba_emulated 0)
   endif()
   target_compile_definitions(test_app PRIVATE SWBA_SOURCE_DIR="${CMAKE_SOURCE_DIR}" SWBA_EMULATED_TESTS=${_swba_emulated})
+  # The observation hook the soak injects NaN/inf through (docs/soak.md).
+  swba_add_test(test_app_faults SOURCES test_app_faults.cpp LIBS swba_app)
+  target_compile_definitions(test_app_faults PRIVATE SWBA_EMULATED_TESTS=${_swba_emulated})
   # swba_fw itself: a bad config exits 2 naming the key and range; a run exits 0; SIGINT exits 0.
   add_test(NAME swba_fw_cli
     COMMAND ${CMAKE_COMMAND} -DFW=$<TARGET_FILE:swba_fw> -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${CMAKE_BINARY_DIR}/fw_test

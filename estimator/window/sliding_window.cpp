@@ -112,6 +112,30 @@ void SlidingWindowEstimator::Reset(const SE3& T_wc_first) noexcept {
   first_T_wc_ = T_wc_first;
 }
 
+std::uint32_t SlidingWindowEstimator::NonFiniteStateValues() const noexcept {
+  std::uint32_t bad = 0;
+  auto count = [&bad](const double* v, std::size_t n) {
+    for (std::size_t i = 0; i < n; ++i) bad += std::isfinite(v[i]) ? 0u : 1u;
+  };
+  auto count_pose = [&count](const SE3& T) {
+    count(T.rotation().quaternion().coeffs().data(), 4);
+    count(T.translation().data(), 3);
+  };
+  for (std::uint32_t k = 0; k < num_kf_; ++k) count_pose(kf_[k].T_cw);
+  count_pose(last_T_wc_);
+  count_pose(prev_T_wc_);
+  for (std::size_t i = 0; i < kMaxLandmarks; ++i) {
+    const Landmark* lm = pool_.Get(pool_.HandleAt(i));
+    if (lm != nullptr) count(lm->X.data(), 3);
+  }
+  const std::size_t m = 6u * prior_n_;
+  if (m > 0) {
+    count(prior_H_, m * m);
+    count(prior_b_, m);
+  }
+  return bad;
+}
+
 // ---- track id map ------------------------------------------------------------------
 
 SlidingWindowEstimator::Handle SlidingWindowEstimator::MapFind(std::uint32_t key) const noexcept {

@@ -138,6 +138,10 @@ class SlidingWindowEstimator {
   std::uint32_t prior_poses() const noexcept { return prior_n_; }
   const double* prior_H() const noexcept { return prior_H_; }
   const WindowConfig& config() const noexcept { return cfg_; }
+  // Non-finite numbers in the state: keyframe poses, landmark positions, the frame-to-frame
+  // poses of the motion model and the marginalization prior (H, b). 0 in a healthy
+  // estimator; the soak checks it after every frame. O(state size), reads only.
+  std::uint32_t NonFiniteStateValues() const noexcept;
 
  private:
   struct Keyframe {

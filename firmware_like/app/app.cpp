@@ -238,6 +238,7 @@ void App::ProcessPair(const hal::StereoFrame& f, bool draining) noexcept {
   if (!fe_->ProcessFrame(f.left, f.right, stamp, &obs).ok()) ++health_.frontend_errors;
   (void)board_->camera().Release(f);  // the images are no longer needed
   obs.frame_index = frame_index_++;
+  if (obs_hook_ != nullptr) obs_hook_(obs_hook_ctx_, &obs);
   r.observations = static_cast<std::uint32_t>(obs.observations.size());
   if (first_frame_) {
     // The first pose: the ground truth when the board has it (sim, datasets), else the origin.

@@ -78,6 +78,10 @@ class App {
  public:
   // Called after every published frame (tests: inject stalls, raise signals; tools: progress).
   using FrameHook = void (*)(void* ctx, App& app, const FrameRecord& record);
+  // Called on the front-end's output, before the estimator sees it. Instrumentation only:
+  // the soak tool and a test inject NaN/inf through it (the estimator must reject them,
+  // counted); swba_fw and swba_replay never set it.
+  using ObservationHook = void (*)(void* ctx, FrameObservations* obs);
 
   App() noexcept = default;
   App(const App&) = delete;
@@ -98,10 +102,16 @@ class App {
     hook_ctx_ = ctx;
   }
 
+  void SetObservationHook(ObservationHook hook, void* ctx) noexcept {
+    obs_hook_ = hook;
+    obs_hook_ctx_ = ctx;
+  }
+
   const AppConfig& config() const noexcept { return config_; }
   Board& board() noexcept { return *board_; }
   const LoopHealth& health() const noexcept { return health_; }
   const WindowHealth& estimator_health() const noexcept { return est_->health(); }
+  const SlidingWindowEstimator& estimator() const noexcept { return *est_.get(); }
   const frontend::FrontendHealth& frontend_health() const noexcept { return fe_->health(); }
   const FrameRecord* records() const noexcept { return records_; }
   std::size_t record_count() const noexcept { return record_count_; }
@@ -138,6 +148,8 @@ class App {
   LoopHealth health_;
   FrameHook hook_ = nullptr;
   void* hook_ctx_ = nullptr;
+  ObservationHook obs_hook_ = nullptr;
+  void* obs_hook_ctx_ = nullptr;
   std::uint64_t allocs_at_arm_ = 0, violations_at_arm_ = 0, allocs_at_stop_ = 0, violations_at_stop_ = 0;
   std::int64_t wall_start_ns_ = 0;
   std::int64_t next_health_ns_ = 0, next_progress_ns_ = 0, first_stamp_ns_ = -1;
