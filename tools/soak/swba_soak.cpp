@@ -222,7 +222,7 @@ struct Totals {
   std::uint64_t scene_losses = 0, max_scene_loss = 0;
   std::uint64_t open_at_end = 0;
   ClassFigures cls[kClassCount];
-  std::uint64_t planned_frames = 0, segments = 0;
+  std::uint64_t planned_frames = 0, segments = 0, segments_locked = 0;
   std::uint64_t evicted_starved = 0, keyframes_starved = 0, evicted_normal = 0, keyframes_normal = 0;
   char progress[256] = {};
   bool quiet = false;
@@ -406,13 +406,14 @@ bool Selected(const std::vector<std::string>& list, const char* name) {
 int Usage() {
   std::fprintf(stderr,
                "usage: swba_soak [--frames N] [--seed S] [--config FILE] [--scenarios a,b] [--profiles a,b]\n"
-               "                 [--out DIR] [--segment-frames N] [--quiet]\n"
+               "                 [--out DIR] [--segment-frames N] [--no-mlock] [--quiet]\n"
                "  --frames N          total frames over all legs (default 100000)\n"
                "  --seed S            seeds every segment's faults (default 1)\n"
                "  --config FILE       the base config (default config/sim.yaml of the source tree)\n"
                "  --scenarios a,b     subset of the scenario table (default: all)\n"
                "  --profiles a,b      subset of realistic,brutal (default: both)\n"
-               "  --segment-frames N  frames per App run (default: the profile's)\n");
+               "  --segment-frames N  frames per App run (default: the profile's)\n"
+               "  --no-mlock          do not lock memory (loop.mlockall: false)\n");
   return 2;
 }
 
@@ -426,7 +427,7 @@ int main(int argc, char** argv) {
   std::string config_path = std::string(SWBA_SOURCE_DIR) + "/config/sim.yaml";
   std::string out_dir = "build/soak_out";
   std::vector<std::string> scen_sel, prof_sel;
-  bool quiet = false;
+  bool quiet = false, mlock = true;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const bool has = i + 1 < argc;
@@ -438,6 +439,7 @@ int main(int argc, char** argv) {
     else if (a == "--out" && has) out_dir = argv[++i];
     else if (a == "--segment-frames" && has) segment_override = static_cast<std::uint32_t>(std::strtoul(argv[++i], nullptr, 10));
     else if (a == "--quiet") quiet = true;
+    else if (a == "--no-mlock") mlock = false;
     else return Usage();
   }
   AppConfig base;
@@ -453,6 +455,9 @@ int main(int argc, char** argv) {
   base.output.quiet = true;
   base.output.record_capacity = 0;  // the frame hook sees every frame; nothing to keep
   base.output.write_report = false;
+  // As deployed (config/board.yaml): memory locked at Init, so resident memory is what was
+  // mapped, not what happened to be touched yet. --no-mlock measures the pageable process.
+  base.loop.mlockall = mlock;
   std::snprintf(base.output.directory, sizeof(base.output.directory), "%s", out_dir.c_str());
 
 
@@ -580,7 +585,8 @@ int main(int argc, char** argv) {
                   static_cast<unsigned long long>(t.nan_pose), static_cast<unsigned long long>(t.nan_state_values));
       std::printf("heap after init: %llu allocations, %llu violations\n",
                   static_cast<unsigned long long>(t.allocs_after_init), static_cast<unsigned long long>(t.violations));
-      std::printf("memory: VmRSS %llu kB after %llu frames, %llu kB at the end; VmHWM %llu -> %llu kB\n",
+      std::printf("memory (%s): VmRSS %llu kB after %llu frames, %llu kB at the end; VmHWM %llu -> %llu kB\n",
+                  t.segments_locked == t.segments ? "locked (mlockall)" : t.segments_locked == 0 ? "pageable" : "partly locked",
                   static_cast<unsigned long long>(t.rss_1000), static_cast<unsigned long long>(kRssSampleFrame),
                   static_cast<unsigned long long>(t.rss_end), static_cast<unsigned long long>(t.hwm_1000),
                   static_cast<unsigned long long>(t.hwm_end));
@@ -619,7 +625,8 @@ int main(int argc, char** argv) {
         "\"legs\": %llu, \"legs_planned\": %zu, \"segments\": %llu, \"hwm_kb_after_1000\": %llu, \"hwm_kb_end\": %llu, "
         "\"recovery_bound_frames\": %u, \"recovery_violations\": %llu, \"open_at_segment_end\": %llu, "
         "\"dropped_late\": %llu, \"late_unattributed\": %llu, \"deadline_misses_near_fault\": %llu, "
-        "\"deadline_misses_clean\": %llu, \"scene_losses\": %llu, \"max_scene_loss_frames\": %llu, \"pass\": %s, ",
+        "\"deadline_misses_clean\": %llu, \"scene_losses\": %llu, \"max_scene_loss_frames\": %llu, "
+        "\"segments_memory_locked\": %llu, \"pass\": %s, ",
         static_cast<unsigned long long>(t.frames), static_cast<unsigned long long>(faults_injected),
         static_cast<unsigned long long>(t.nan_frames), static_cast<unsigned long long>(t.allocs_after_init),
         static_cast<unsigned long long>(t.rss_1000), static_cast<unsigned long long>(t.rss_end),
@@ -630,7 +637,7 @@ int main(int argc, char** argv) {
         static_cast<unsigned long long>(t.dropped_late), static_cast<unsigned long long>(t.late_unattributed),
         static_cast<unsigned long long>(t.misses_near_fault), static_cast<unsigned long long>(t.misses_clean),
         static_cast<unsigned long long>(t.scene_losses), static_cast<unsigned long long>(t.max_scene_loss),
-        failures.empty() ? "true" : "false");
+        static_cast<unsigned long long>(t.segments_locked), failures.empty() ? "true" : "false");
     return {std::string(head) + "\"failures\": [" + fail_json + "], \"classes\": {" + cls_json + "}}", failures};
   };
 
@@ -745,6 +752,7 @@ int main(int argc, char** argv) {
     (starved ? t.evicted_starved : t.evicted_normal) += w.landmarks_evicted;
     (starved ? t.keyframes_starved : t.keyframes_normal) += w.keyframes;
 
+    if (app->memory_locked()) ++t.segments_locked;
     const std::uint64_t allocs = app->allocations_after_init();
     t.allocs_after_init += allocs;
     t.violations += app->violations_after_init();
