@@ -18,6 +18,7 @@
 // frames late in virtual time only right after a fault. Wall-clock deadline misses are
 // reported, not judged (see docs/soak.md). Last stdout line: one JSON object.
 #include <fcntl.h>
+#include <malloc.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -366,7 +367,7 @@ void FrameHook(void* ctx, App& app, const FrameRecord& r) {
   // 5. Memory after the first 1000 frames of the run, and at every frame's end (the last
   //    one sampled is the end of the run).
   if (t.frames == kRssSampleFrame) (void)ReadRss(&t.rss_1000, &t.hwm_1000);
-  if (t.frames == t.planned_frames || t.frames % 1000 == 0) (void)ReadRss(&t.rss_end, &t.hwm_end);
+  if (t.frames % 1000 == 0) (void)ReadRss(&t.rss_end, &t.hwm_end);
   if (!t.quiet && t.frames % 5000 == 0) {
     char line[512];
     std::snprintf(line, sizeof(line), "soak: %llu/%llu frames  %s  rss %llu kB  hwm %llu kB\n",
@@ -413,7 +414,8 @@ int Usage() {
                "  --scenarios a,b     subset of the scenario table (default: all)\n"
                "  --profiles a,b      subset of realistic,brutal (default: both)\n"
                "  --segment-frames N  frames per App run (default: the profile's)\n"
-               "  --no-mlock          do not lock memory (loop.mlockall: false)\n");
+               "  --no-mlock          do not lock memory (loop.mlockall: false)\n"
+               "  --dynamic-mmap-threshold  leave glibc's mmap threshold dynamic\n");
   return 2;
 }
 
@@ -427,7 +429,7 @@ int main(int argc, char** argv) {
   std::string config_path = std::string(SWBA_SOURCE_DIR) + "/config/sim.yaml";
   std::string out_dir = "build/soak_out";
   std::vector<std::string> scen_sel, prof_sel;
-  bool quiet = false, mlock = true;
+  bool quiet = false, mlock = true, fixed_mmap_threshold = true;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const bool has = i + 1 < argc;
@@ -440,8 +442,15 @@ int main(int argc, char** argv) {
     else if (a == "--segment-frames" && has) segment_override = static_cast<std::uint32_t>(std::strtoul(argv[++i], nullptr, 10));
     else if (a == "--quiet") quiet = true;
     else if (a == "--no-mlock") mlock = false;
+    else if (a == "--dynamic-mmap-threshold") fixed_mmap_threshold = false;
     else return Usage();
   }
+  // The soak initialises a fresh App per segment, dozens of times in one process (swba_fw
+  // does it once). glibc raises its mmap threshold to the size of the first large block
+  // freed (the 2.9 MB arena of the first App), so later Inits take their buffers from the
+  // brk heap instead of fresh mappings, and the heap's layout and size differ from the first
+  // segment's. A fixed threshold (128 KiB, glibc's default) makes every Init map the same.
+  if (fixed_mmap_threshold) (void)mallopt(M_MMAP_THRESHOLD, 128 * 1024);
   AppConfig base;
   ConfigError error;
   if (!LoadConfig(config_path.c_str(), &g_tree, &base, &error).ok()) {
@@ -700,6 +709,7 @@ int main(int argc, char** argv) {
     }
     const std::uint64_t frames_before = t.frames;
     (void)app->Run();
+    (void)ReadRss(&t.rss_end, &t.hwm_end);  // the end of this segment's run
     (void)app->Shutdown();
     const bool open_fault_loss = s.ep.open && s.ep.fault_related;
     s.ep.open = false;  // censored at the segment's end: counted, not measured
@@ -773,7 +783,7 @@ int main(int argc, char** argv) {
     lf.rss_end_kb = t.rss_end;
     if (!quiet) {
       std::printf("  %-32s seg %2llu: %5llu frames kf %4llu degraded %4llu reinit %2llu fe_err %3llu timeouts %3llu "
-                  "late %llu misses %llu nonfinite %llu/%llu evicted %llu kidnap %llu/%llu heap %llu%s\n",
+                  "late %llu misses %llu nonfinite %llu/%llu evicted %llu kidnap %llu/%llu heap %llu rss %llu kB%s\n",
                   lf.name.c_str(), static_cast<unsigned long long>(si), static_cast<unsigned long long>(h.frames),
                   static_cast<unsigned long long>(w.keyframes), static_cast<unsigned long long>(h.degraded),
                   static_cast<unsigned long long>(h.reinitialisations), static_cast<unsigned long long>(h.frontend_errors),
@@ -781,7 +791,8 @@ int main(int argc, char** argv) {
                   static_cast<unsigned long long>(h.deadline_misses), static_cast<unsigned long long>(w.rejected_nonfinite),
                   static_cast<unsigned long long>(s.tampered), static_cast<unsigned long long>(w.landmarks_evicted),
                   static_cast<unsigned long long>(s.kidnaps_flagged), static_cast<unsigned long long>(inj.kidnapped),
-                  static_cast<unsigned long long>(allocs), starved ? " (pool-starved)" : "");
+                  static_cast<unsigned long long>(allocs), static_cast<unsigned long long>(t.rss_end),
+                  starved ? " (pool-starved)" : "");
       // The figures so far, in case the run is stopped before its end.
       std::printf("soak-interim %s\n", summarize(false).first.c_str());
       std::fflush(stdout);
