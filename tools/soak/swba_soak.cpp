@@ -713,7 +713,12 @@ int main(int argc, char** argv) {
     (void)app->Shutdown();
     const bool open_fault_loss = s.ep.open && s.ep.fault_related;
     s.ep.open = false;  // censored at the segment's end: counted, not measured
-    if (open_fault_loss) ++t.open_at_end;
+    if (open_fault_loss) {
+      ++t.open_at_end;
+      // Not recovered by the end: over the bound already is a failure too.
+      const std::int64_t since = static_cast<std::int64_t>(s.frame) - 1 - s.last_fault_frame;
+      if (since > static_cast<std::int64_t>(leg.scenario->recovery_bound_frames)) ++t.recovery_violations;
+    }
 
     // Per-segment accounting (the heap is allowed again).
     const LoopHealth& h = app->health();
