@@ -220,6 +220,7 @@ struct Totals {
   std::uint64_t deadline_misses = 0, misses_near_fault = 0, misses_clean = 0;
   std::uint64_t dropped_late = 0, late_unattributed = 0;
   std::uint64_t recovery_violations = 0, max_recovery = 0;
+  std::uint64_t max_fault_loss = 0;  // the longest loss episode a fault started [frames]
   std::uint64_t scene_losses = 0, max_scene_loss = 0;
   std::uint64_t open_at_end = 0;
   ClassFigures cls[kClassCount];
@@ -288,6 +289,7 @@ void CloseEpisode(Segment& s, std::uint64_t good_frame) noexcept {
     ++c.recoveries;
     c.max_recovery_frames = std::max(c.max_recovery_frames, rec);
     t.max_recovery = std::max(t.max_recovery, rec);
+    t.max_fault_loss = std::max(t.max_fault_loss, good_frame - s.ep.start);
     s.leg->max_recovery = std::max(s.leg->max_recovery, rec);
     if (rec > s.scenario->recovery_bound_frames) ++t.recovery_violations;
   } else {
@@ -635,7 +637,7 @@ int main(int argc, char** argv) {
         "\"recovery_bound_frames\": %u, \"recovery_violations\": %llu, \"open_at_segment_end\": %llu, "
         "\"dropped_late\": %llu, \"late_unattributed\": %llu, \"deadline_misses_near_fault\": %llu, "
         "\"deadline_misses_clean\": %llu, \"scene_losses\": %llu, \"max_scene_loss_frames\": %llu, "
-        "\"segments_memory_locked\": %llu, \"pass\": %s, ",
+        "\"segments_memory_locked\": %llu, \"max_fault_loss_frames\": %llu, \"pass\": %s, ",
         static_cast<unsigned long long>(t.frames), static_cast<unsigned long long>(faults_injected),
         static_cast<unsigned long long>(t.nan_frames), static_cast<unsigned long long>(t.allocs_after_init),
         static_cast<unsigned long long>(t.rss_1000), static_cast<unsigned long long>(t.rss_end),
@@ -646,7 +648,8 @@ int main(int argc, char** argv) {
         static_cast<unsigned long long>(t.dropped_late), static_cast<unsigned long long>(t.late_unattributed),
         static_cast<unsigned long long>(t.misses_near_fault), static_cast<unsigned long long>(t.misses_clean),
         static_cast<unsigned long long>(t.scene_losses), static_cast<unsigned long long>(t.max_scene_loss),
-        static_cast<unsigned long long>(t.segments_locked), failures.empty() ? "true" : "false");
+        static_cast<unsigned long long>(t.segments_locked), static_cast<unsigned long long>(t.max_fault_loss),
+        failures.empty() ? "true" : "false");
     return {std::string(head) + "\"failures\": [" + fail_json + "], \"classes\": {" + cls_json + "}}", failures};
   };
 
