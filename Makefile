@@ -10,13 +10,15 @@
 #                   thread itself runs under TSan inside make test-kernel (needs gpio-sim)
 #   make fuzz       libFuzzer targets (clang, build-fuzz/), FUZZ_SECONDS per target (default 600)
 #   make fuzz-smoke the same, 30 s per target from the committed corpus (CI)
+#   make soak       the soak test: SOAK_FRAMES (default 100000) frames under injected faults (docs/soak.md)
 #   make clean
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 BUILD ?= build
 CMAKE_FLAGS ?=
 CTEST_FLAGS ?= --output-on-failure
 
-.PHONY: all deps run test bench test-arm build-armhf sanitize tsan clean configure
+.PHONY: all deps run test bench test-arm build-armhf sanitize tsan soak clean configure
+SOAK_FRAMES ?= 100000
 
 all: configure
 	cmake --build $(BUILD) -j $(JOBS)
@@ -71,6 +73,10 @@ tsan:
 	  ctest $(CTEST_FLAGS) -j $(JOBS) -R '^($(subst $(space),|,$(TSAN_TESTS))):'
 
 space := $(empty) $(empty)
+
+soak: configure
+	cmake --build $(BUILD) -j $(JOBS) --target swba_soak
+	$(BUILD)/bin/swba_soak --frames $(SOAK_FRAMES) --out $(BUILD)/soak_out
 
 clean:
 	rm -rf build build-arm64 build-armhf build-sanitize build-tsan build-kernel build-kernel-tsan build-fuzz build*.configure.log out
