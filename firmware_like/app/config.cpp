@@ -529,10 +529,20 @@ Status ResolveCalibration(AppConfig* config, ConfigTree* scratch, ConfigError* e
       return Status::Ok();
     case CalibrationSource::kInline:
       c = cal.inline_calibration;
-      s = c.left.Validate();
-      if (!s.ok()) return fail(s, "calibration.left", s.message());
-      s = c.right.Validate();
-      if (!s.ok()) return fail(s, "calibration.right", s.message());
+      // A camera's own check names its field (intrinsics, distortion_coefficients); the
+      // config key is calibration.<side>.intrinsics or .distortion.
+      for (int side = 0; side < 2; ++side) {
+        s = side == 0 ? c.left.Validate() : c.right.Validate();
+        if (s.ok()) continue;
+        const bool intr = s.key() != nullptr && std::strcmp(s.key(), "intrinsics") == 0;
+        static const char* const kKeys[2][2] = {{"calibration.left.distortion", "calibration.left.intrinsics"},
+                                                {"calibration.right.distortion", "calibration.right.intrinsics"}};
+        const char* key = kKeys[side][intr ? 1 : 0];
+        if (error != nullptr) {
+          FormatTo(error->text, sizeof(error->text), "%s: %s (element %d)", key, s.message(), s.index());
+        }
+        return Status(s.code(), s.message(), key, s.index());
+      }
       s = c.Validate();
       if (!s.ok()) return fail(s, "calibration", s.message());
       break;
