@@ -111,6 +111,7 @@ void SlidingWindowEstimator::Reset(const SE3& T_wc_first) noexcept {
   have_odometry_ = false;
   have_last_ = have_prev_ = false;
   frames_since_kf_ = 0;
+  prev_inliers_ = 0;
   first_T_wc_ = T_wc_first;
 }
 
@@ -691,7 +692,11 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
         TrackPose(cam_, track_obs_, n_track, T_cw, PriorSqrtInfo(dt * cfg_.tracking_prior_scale), po, &T_cw);
     inliers = tr.inliers;
     health_.tracking_outliers += n_track - inliers;
-    degraded = inliers < cfg_.min_tracked;
+    // Degraded: too few inliers, or a collapse of the tracked landmarks to a small inlier
+    // fraction (a kidnapping into a similar-looking place leaves a few chance inliers of a
+    // wrong motion among many tracks that no longer fit).
+    degraded = inliers < cfg_.min_tracked ||
+               static_cast<double>(inliers) < cfg_.min_inlier_fraction * static_cast<double>(prev_inliers_);
     if (degraded) {
       // Too few inliers: the solved pose is not trusted, the prediction is used. The
       // inlier flags were decided at the solved pose, so they are decided again at the
@@ -765,6 +770,7 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
   }
   res.T_wc = T_cw.Inverse();
   res.tracked = inliers;
+  prev_inliers_ = degraded ? 0u : inliers;  // after a degraded frame the map starts over: no collapse test
   res.quality = first ? PoseQuality::kInitial : (degraded ? PoseQuality::kDegraded : PoseQuality::kGood);
   prev_T_wc_ = last_T_wc_;
   prev_t_ = last_t_;

@@ -48,6 +48,7 @@ struct WindowConfig {
   double min_parallax_px = 20.0;      // ... or the median feature motion since the last KF exceeds
   std::uint32_t max_frame_gap = 8;    // ... or this many frames passed
   std::uint32_t min_tracked = 12;     // below: tracking is degraded, the pose is the prediction
+  double min_inlier_fraction = 0.2;   // ... or inliers below this fraction of the previous frame's
   // Landmark initialisation from stereo.
   double min_depth_m = 0.2;
   double max_depth_m = 80.0;
@@ -229,6 +230,7 @@ class SlidingWindowEstimator {
   SE3 last_T_wc_, prev_T_wc_;
   std::int64_t last_t_ = 0, prev_t_ = 0;
   std::uint32_t frames_since_kf_ = 0;
+  std::uint32_t prev_inliers_ = 0;  // the last good frame's tracking inliers (collapse test)
   bool have_last_ = false, have_prev_ = false;
   SE3 first_T_wc_;
 
