@@ -16,20 +16,27 @@ bool ReprojectionChi2(const StereoPinhole& cam, const SE3& T_cw, const Vec3& X, 
 
 namespace {
 
+// Gross outliers are capped: an observation whose squared whitened error exceeds kGrossChi2
+// (100 sigma), or whose landmark does not project (behind the camera), costs a constant and
+// pulls nothing. Without the cap one track that slid onto another point next to the camera
+// (errors of 2,800 px, growing as the camera passes it) dominated the Huber cost and held the
+// pose back for frames; and a single landmark behind the camera made the tracker skip every
+// iteration and decide the inliers at the motion-model prediction.
+constexpr double kGrossChi2 = 1e4;
+
 double Cost(const StereoPinhole& cam, const TrackingObservation* obs, std::uint32_t n,
             const SE3& T, const SE3& T_pred_inv, const Mat6& L, const PoseTrackerOptions& o,
             bool* valid) {
   double cost = 0.0;
-  *valid = true;
   for (std::uint32_t k = 0; k < n; ++k) {
     double s = 0.0;
-    if (!ReprojectionChi2(cam, T, obs[k].X, obs[k].z, obs[k].stereo, o.sigma_px, &s)) {
-      *valid = false;
-      return 0.0;
+    if (!ReprojectionChi2(cam, T, obs[k].X, obs[k].z, obs[k].stereo, o.sigma_px, &s) || s > kGrossChi2) {
+      s = kGrossChi2;
     }
     cost += 0.5 * o.loss.Evaluate(s);
   }
   cost += 0.5 * (L * (T * T_pred_inv).Log()).squaredNorm();
+  *valid = std::isfinite(cost);
   return cost;
 }
 
@@ -42,7 +49,7 @@ PoseTrackerResult TrackPose(const StereoPinhole& cam, TrackingObservation* obs, 
   const SE3 T_pred_inv = T_pred.Inverse();
   bool valid = false;
   double cost = Cost(cam, obs, n, *T_cw, T_pred_inv, L, o, &valid);
-  if (!valid) {  // a landmark behind the start pose: start from the prediction instead
+  if (!valid) {  // a non-finite cost at the start pose: start from the prediction instead
     *T_cw = T_pred;
     cost = Cost(cam, obs, n, *T_cw, T_pred_inv, L, o, &valid);
   }
@@ -61,8 +68,10 @@ PoseTrackerResult TrackPose(const StereoPinhole& cam, TrackingObservation* obs, 
         r(2) = 0.0;
         J.row(2).setZero();
       }
+      const double s = r.squaredNorm();
+      if (s > kGrossChi2) continue;  // capped: constant cost, no pull
       double w = 1.0;
-      o.loss.Evaluate(r.squaredNorm(), &w);
+      o.loss.Evaluate(s, &w);
       H.noalias() += w * J.transpose() * J;
       g.noalias() += w * J.transpose() * r;
     }
