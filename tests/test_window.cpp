@@ -8,6 +8,7 @@
 #include <memory>
 #include <vector>
 
+#include "estimator/window/pose_tracker.hpp"
 #include "estimator/window/sliding_window.hpp"
 #include "estimator_test_util.hpp"
 #include "sequence.hpp"
@@ -406,6 +407,50 @@ TEST_CASE("GIVEN tracking WHEN every track is lost for 6 or 20 frames THEN those
       CHECK(err(sc.frames - 1) < err(kLostFrom - 1) + 0.05);
     }
   }
+}
+
+TEST_CASE("GIVEN a landmark behind the camera and a gross outlier beside it WHEN a pose is tracked THEN the solve still converges and flags only those two") {
+  // Both once stopped the tracker (found in the default sim run: a track that slid onto another
+  // point next to the passing camera, 2,800 px off, held the pose back; one landmark behind
+  // the camera made it skip every iteration and gate the inliers at the prediction).
+  const StereoPinhole cam = synth::Config::DefaultCamera();
+  Vec6 xi;
+  xi << 0.3, -0.2, 1.0, 0.05, -0.1, 0.02;
+  const SE3 T_true_cw = SE3::Exp(xi);
+  const SE3 T_true_wc = T_true_cw.Inverse();
+  std::vector<TrackingObservation> obs;
+  for (int k = 0; k < 120; ++k) {
+    const Vec3 X_c(test::Uniform(-3.0, 3.0), test::Uniform(-2.0, 2.0), test::Uniform(2.0, 12.0));
+    Vec3 uvu;
+    if (!cam.Project(X_c, &uvu).ok() || uvu(0) < 0.0 || uvu(0) > 752.0 || uvu(1) < 0.0 || uvu(1) > 480.0) continue;
+    TrackingObservation o;
+    o.X = T_true_wc * X_c;
+    o.z = uvu;
+    obs.push_back(o);
+  }
+  const std::size_t n_good = obs.size();
+  TrackingObservation beside;  // 1 cm in front of the camera plane, 0.5 m to the side
+  beside.X = T_true_wc * Vec3(0.5, 0.0, 0.01);
+  beside.z = Vec3(376.0, 240.0, 360.0);
+  TrackingObservation behind;
+  behind.X = T_true_wc * Vec3(0.2, 0.1, -1.0);
+  behind.z = Vec3(300.0, 200.0, 290.0);
+  obs.push_back(beside);
+  obs.push_back(behind);
+  Vec6 err;
+  err << 0.05, -0.03, 0.04, 0.01, -0.015, 0.01;
+  const SE3 T_pred = SE3::Exp(err) * T_true_cw;
+  SE3 T_cw = T_pred;
+  PoseTrackerOptions po;
+  po.max_iterations = 20;
+  const PoseTrackerResult r = TrackPose(cam, obs.data(), static_cast<std::uint32_t>(obs.size()), T_pred,
+                                        Mat6::Identity() * 1e-3, po, &T_cw);
+  CHECK(r.iterations > 0);
+  CHECK((T_cw.translation() - T_true_cw.translation()).norm() < 1e-4);
+  CHECK((T_cw * T_true_wc).Log().norm() < 1e-4);
+  CHECK(r.inliers == n_good);
+  CHECK_FALSE(obs[n_good].inlier);
+  CHECK_FALSE(obs[n_good + 1].inlier);
 }
 
 TEST_CASE("Config out of range gives a Status naming the key") {
