@@ -53,13 +53,22 @@ struct ScenarioRow {
   // Recovery bound enforced after each fault: published frames from the end of the last
   // fault (or of a blind stretch of the scene) to the first good-quality frame.
   std::uint32_t recovery_bound_frames;
+  // Whether a kidnapping is injected: a jump in scenario time must move the camera (in
+  // standing_still it moves nothing; spin_180 stands still after its second spin).
+  bool kidnap;
 };
 const ScenarioRow kScenarios[] = {
-    {"corridor_loop", drivers::SimScenario::kCorridorLoop, 0.0, 60},
-    {"outdoor_drive", drivers::SimScenario::kOutdoorDrive, 60.0, 60},
-    {"aggressive_rotation", drivers::SimScenario::kAggressiveRotation, 0.0, 60},
-    {"pure_rotation", drivers::SimScenario::kPureRotation, 0.0, 60},
-    {"textureless", drivers::SimScenario::kTextureless, 55.0, 60},
+    {"corridor_loop", drivers::SimScenario::kCorridorLoop, 0.0, 60, true},
+    {"outdoor_drive", drivers::SimScenario::kOutdoorDrive, 60.0, 60, true},
+    {"aggressive_rotation", drivers::SimScenario::kAggressiveRotation, 0.0, 60, true},
+    {"pure_rotation", drivers::SimScenario::kPureRotation, 0.0, 60, true},
+    {"textureless", drivers::SimScenario::kTextureless, 55.0, 60, true},
+    {"standing_still", drivers::SimScenario::kStandingStill, 0.0, 60, false},
+    // The courtyard walk reaches the far wall after about 40 s: 30 s keep the view inside.
+    {"leave_view", drivers::SimScenario::kLeaveView, 30.0, 60, true},
+    // Both spins are over by 9 s, then the rig stands still: 20 s segments.
+    {"spin_180", drivers::SimScenario::kSpin180, 20.0, 60, false},
+    {"texture_rich", drivers::SimScenario::kTextureRich, 55.0, 60, true},
 };
 
 struct Profile {
@@ -69,6 +78,7 @@ struct Profile {
   double missed_pulse;      // per pulse
   double duplicate_buffer;  // per frame
   double black_frame;       // per frame
+  double saturated_frame;   // per frame
   double timestamp_jump;    // per frame
   std::int64_t jitter_ns;   // uniform +- on every stamp [ns]
   double nan_frame;         // probability a frame's observations are tampered with
@@ -77,12 +87,16 @@ struct Profile {
   std::uint32_t starved_landmarks;  // window.max_landmarks on pool-starved segments
 };
 const Profile kProfiles[] = {
-    {"realistic", 0.01, 0.002, 0.002, 0.002, 0.002, 0.001, 20000, 0.005, 2, 2500, 128},
-    {"brutal", 0.20, 0.05, 0.05, 0.05, 0.05, 0.05, 90000, 0.10, 20, 1000, 32},
+    {"realistic", 0.01, 0.002, 0.002, 0.002, 0.002, 0.002, 0.001, 20000, 0.005, 2, 2500, 128},
+    {"brutal", 0.20, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 90000, 0.10, 20, 1000, 32},
 };
 
 constexpr std::uint32_t kFaultWindowFrames = 3;  // a loss starting this soon after a fault is its consequence
-constexpr std::uint32_t kKidnapFlagFrames = 5;    // a kidnapping must be flagged within this many frames
+constexpr std::uint32_t kKidnapFlagFrames = 5;    // a kidnapping must be flagged within this many frames,
+// ... unless the estimate followed the jump: over the kidnap frame and the kKidnapFlagFrames
+// after it, the estimated relative motion equals the true one within this tolerance (a jump
+// of a few decimetres in a slow scene can be tracked, which is no failure).
+constexpr double kKidnapFollowM = 0.05, kKidnapFollowFraction = 0.05, kKidnapFollowRad = 0.035;
 constexpr std::uint64_t kRssSampleFrame = 1000;
 // A frame with fewer observations than this (and no injected fault) is a blind scene (the
 // textureless stretch): recovery is counted from the end of the blindness.
@@ -136,12 +150,12 @@ struct Rng {
 // ---- Fault classes: what was injected and the counter that must have seen it -----------
 
 enum Class : int {
-  kDropLeft, kDropRight, kDropBoth, kMissedTrigger, kDuplicate, kBlack, kTimestampJump, kJitter,
+  kDropLeft, kDropRight, kDropBoth, kMissedTrigger, kDuplicate, kBlack, kSaturated, kTimestampJump, kJitter,
   kVanish, kKidnap, kNonFinite, kPoolStarved, kClassCount
 };
 const char* const kClassNames[kClassCount] = {
     "drop_left", "drop_right", "drop_both", "missed_trigger", "duplicate_buffer", "black_frame",
-    "timestamp_jump", "stamp_jitter", "device_vanish", "kidnap", "nan_inf_observation", "pool_starved"};
+    "saturated_frame", "timestamp_jump", "stamp_jitter", "device_vanish", "kidnap", "nan_inf_observation", "pool_starved"};
 // The counter that must see each class, and what it must reach ("expected"): the sum of
 // the injected classes feeding it. Counters shared by two classes can also count
 // coincidences (left and right dropped independently in one exposure is a pulse with no
@@ -153,10 +167,11 @@ const char* const kCounterNames[kClassCount] = {
     "sync.dropped_both >= drop_both + missed_trigger",
     "sync.left.duplicated + sync.right.duplicated",
     "camera.black_frames",
+    "camera.saturated_frames",
     "sync.left.unmatched + sync.right.unmatched",
     "unmatched beyond the jumps (must be 0: inside the sync window)",
     "camera.device_lost = loop.device_lost = camera.device_recovered",
-    "a degraded frame within 5 frames (loop.degraded)",
+    "a degraded frame within 5 frames (loop.degraded), or the jump followed",
     "estimator.rejected_nonfinite (exact)",
     "segments with estimator.landmarks_evicted > 0",
 };
@@ -199,7 +214,9 @@ struct Segment {
   Episode ep;
   std::int64_t kidnap_frame = -1;
   bool kidnap_flagged = false;
-  std::uint64_t kidnaps_flagged = 0;
+  std::uint64_t kidnaps_flagged = 0, kidnaps_followed = 0;
+  SE3 prev_est, prev_truth, kidnap_est0, kidnap_truth0;  // the frame before the kidnapping
+  bool have_prev = false, have_kidnap0 = false;
   std::uint64_t open_at_end = 0;
 };
 
@@ -216,6 +233,7 @@ struct Totals {
   std::uint64_t frames = 0;  // published, all segments
   std::uint64_t nan_frames = 0, nan_pose = 0, nan_state_values = 0;
   std::uint64_t allocs_after_init = 0, violations = 0;
+  std::uint64_t kidnaps_flagged = 0, kidnaps_followed = 0;
   std::uint64_t rss_1000 = 0, hwm_1000 = 0, rss_end = 0, hwm_end = 0;
   std::uint64_t deadline_misses = 0, misses_near_fault = 0, misses_clean = 0;
   std::uint64_t dropped_late = 0, late_unattributed = 0;
@@ -236,6 +254,7 @@ int ChangedClass(const drivers::SimFaultCounters& a, const drivers::SimFaultCoun
   if (b.vanished != a.vanished) return kVanish;
   if (b.kidnapped != a.kidnapped) return kKidnap;
   if (b.black != a.black) return kBlack;
+  if (b.saturated != a.saturated) return kSaturated;
   if (b.dropped_both != a.dropped_both) return kDropBoth;
   if (b.missed_pulses != a.missed_pulses) return kMissedTrigger;
   if (b.timestamp_jumps != a.timestamp_jumps) return kTimestampJump;
@@ -323,7 +342,25 @@ void FrameHook(void* ctx, App& app, const FrameRecord& r) {
   if (inj.kidnapped != s.last_inj.kidnapped) {
     s.kidnap_frame = static_cast<std::int64_t>(i);
     s.kidnap_flagged = false;
+    s.have_kidnap0 = s.have_prev && r.has_truth;
+    s.kidnap_est0 = s.prev_est;
+    s.kidnap_truth0 = s.prev_truth;
   }
+  if (s.kidnap_frame >= 0 && !s.kidnap_flagged && s.have_kidnap0 &&
+      i - static_cast<std::uint64_t>(s.kidnap_frame) == kKidnapFlagFrames && r.quality == FrameQuality::kGood) {
+    // Not flagged so far: did the estimate follow the jump?
+    const SE3 d_est = s.kidnap_est0.Inverse() * r.T_wc, d_truth = s.kidnap_truth0.Inverse() * r.T_wc_truth;
+    const SE3 e = d_truth.Inverse() * d_est;
+    const double tol = kKidnapFollowM + kKidnapFollowFraction * d_truth.translation().norm();
+    if (e.translation().norm() < tol && e.rotation().Log().norm() < kKidnapFollowRad) {
+      s.kidnap_flagged = true;
+      ++s.kidnaps_followed;
+      ++t.kidnaps_followed;
+    }
+  }
+  s.prev_est = r.T_wc;
+  s.prev_truth = r.T_wc_truth;
+  s.have_prev = r.has_truth;
   const bool fault_now = cls >= 0;
   if (fault_now) {
     s.last_fault_frame = static_cast<std::int64_t>(i);
@@ -361,6 +398,7 @@ void FrameHook(void* ctx, App& app, const FrameRecord& r) {
     if (s.kidnap_frame >= 0 && !s.kidnap_flagged && i - static_cast<std::uint64_t>(s.kidnap_frame) <= kKidnapFlagFrames) {
       s.kidnap_flagged = true;
       ++s.kidnaps_flagged;
+      ++t.kidnaps_flagged;
     }
   } else {
     CloseEpisode(s, i);
@@ -588,6 +626,9 @@ int main(int argc, char** argv) {
       std::printf("pool: %llu landmarks evicted over %llu keyframes in pool-starved segments, %llu over %llu in the others\n",
                   static_cast<unsigned long long>(t.evicted_starved), static_cast<unsigned long long>(t.keyframes_starved),
                   static_cast<unsigned long long>(t.evicted_normal), static_cast<unsigned long long>(t.keyframes_normal));
+      std::printf("kidnappings: %llu injected, %llu flagged degraded within %u frames, %llu followed by the estimate\n",
+                  static_cast<unsigned long long>(t.cls[kKidnap].injected), static_cast<unsigned long long>(t.kidnaps_flagged),
+                  kKidnapFlagFrames, static_cast<unsigned long long>(t.kidnaps_followed));
       std::printf("\nframes %llu (planned %llu), legs %llu/%zu, segments %llu, faults injected %llu (+ jitter on every stamp)\n",
                   static_cast<unsigned long long>(t.frames), static_cast<unsigned long long>(frames),
                   static_cast<unsigned long long>(legs_done), legs.size(), static_cast<unsigned long long>(t.segments),
@@ -637,7 +678,8 @@ int main(int argc, char** argv) {
         "\"recovery_bound_frames\": %u, \"recovery_violations\": %llu, \"open_at_segment_end\": %llu, "
         "\"dropped_late\": %llu, \"late_unattributed\": %llu, \"deadline_misses_near_fault\": %llu, "
         "\"deadline_misses_clean\": %llu, \"scene_losses\": %llu, \"max_scene_loss_frames\": %llu, "
-        "\"segments_memory_locked\": %llu, \"max_fault_loss_frames\": %llu, \"pass\": %s, ",
+        "\"segments_memory_locked\": %llu, \"max_fault_loss_frames\": %llu, \"kidnaps_flagged\": %llu, "
+        "\"kidnaps_followed\": %llu, \"pass\": %s, ",
         static_cast<unsigned long long>(t.frames), static_cast<unsigned long long>(faults_injected),
         static_cast<unsigned long long>(t.nan_frames), static_cast<unsigned long long>(t.allocs_after_init),
         static_cast<unsigned long long>(t.rss_1000), static_cast<unsigned long long>(t.rss_end),
@@ -649,6 +691,7 @@ int main(int argc, char** argv) {
         static_cast<unsigned long long>(t.misses_near_fault), static_cast<unsigned long long>(t.misses_clean),
         static_cast<unsigned long long>(t.scene_losses), static_cast<unsigned long long>(t.max_scene_loss),
         static_cast<unsigned long long>(t.segments_locked), static_cast<unsigned long long>(t.max_fault_loss),
+        static_cast<unsigned long long>(t.kidnaps_flagged), static_cast<unsigned long long>(t.kidnaps_followed),
         failures.empty() ? "true" : "false");
     return {std::string(head) + "\"failures\": [" + fail_json + "], \"classes\": {" + cls_json + "}}", failures};
   };
@@ -672,6 +715,7 @@ int main(int argc, char** argv) {
     c.sim.missed_pulse = p.missed_pulse;
     c.sim.duplicate_buffer = p.duplicate_buffer;
     c.sim.black_frame = p.black_frame;
+    c.sim.saturated_frame = p.saturated_frame;
     c.sim.timestamp_jump = p.timestamp_jump;
     c.sim.timestamp_jitter_ns = p.jitter_ns;
     // One device loss in the first half (0.25 .. 5 s) and one kidnapping (up to 40 s of the
@@ -685,6 +729,7 @@ int main(int argc, char** argv) {
       max_jump = std::max(1.0, std::min(max_jump, leg.scenario->duration_s - static_cast<double>(seg_frames) / fps - 5.0));
     }
     c.sim.kidnap_jump_s = 1.0 + (max_jump - 1.0) * rng.Uniform();
+    if (!leg.scenario->kidnap) c.sim.kidnap_at_frame = -1;
     const bool starved = si % 2 == 1;
     if (starved) {
       // Pool exhaustion: a small landmark pool and dense features (one per 16 px cell).
@@ -748,6 +793,9 @@ int main(int argc, char** argv) {
     k[kBlack].injected += inj.black;
     k[kBlack].expected += inj.black;
     k[kBlack].seen += cs.black_frames;
+    k[kSaturated].injected += inj.saturated;
+    k[kSaturated].expected += inj.saturated;
+    k[kSaturated].seen += cs.saturated_frames;
     k[kTimestampJump].injected += inj.timestamp_jumps;
     k[kTimestampJump].expected += inj.timestamp_jumps;
     k[kTimestampJump].seen += sy.left.unmatched + sy.right.unmatched;
@@ -760,7 +808,7 @@ int main(int argc, char** argv) {
                         cs.device_recovered == inj.vanished) ? inj.vanished : 0;
     k[kKidnap].injected += inj.kidnapped;
     k[kKidnap].expected += inj.kidnapped;
-    k[kKidnap].seen += s.kidnaps_flagged;
+    k[kKidnap].seen += s.kidnaps_flagged + s.kidnaps_followed;
     k[kNonFinite].injected += s.tampered;
     k[kNonFinite].expected += s.tampered;
     k[kNonFinite].seen += w.rejected_nonfinite;
@@ -798,7 +846,7 @@ int main(int argc, char** argv) {
                   static_cast<unsigned long long>(h.timeouts), static_cast<unsigned long long>(h.dropped_late),
                   static_cast<unsigned long long>(h.deadline_misses), static_cast<unsigned long long>(w.rejected_nonfinite),
                   static_cast<unsigned long long>(s.tampered), static_cast<unsigned long long>(w.landmarks_evicted),
-                  static_cast<unsigned long long>(s.kidnaps_flagged), static_cast<unsigned long long>(inj.kidnapped),
+                  static_cast<unsigned long long>(s.kidnaps_flagged + s.kidnaps_followed), static_cast<unsigned long long>(inj.kidnapped),
                   static_cast<unsigned long long>(allocs), static_cast<unsigned long long>(t.rss_end),
                   starved ? " (pool-starved)" : "");
       // The figures so far, in case the run is stopped before its end.
