@@ -153,8 +153,10 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
   // is dropped).
   WindowConfig anchored = Config(WindowMode::kMarginalize);
   anchored.landmark_anchors = true;
+  WindowConfig plain = Config(WindowMode::kMarginalize);
+  if (const char* e = std::getenv("SWBA_WINDOW_ANCHOR_WEIGHT")) anchored.anchor_weight = std::atof(e);
   Rig marg(anchored);
-  Rig marg_default(Config(WindowMode::kMarginalize));
+  Rig marg_default(plain);
   Rig fixed(Config(WindowMode::kFixed));
   for (int seed = 1; seed <= kSeeds; ++seed) {
     synth::SequenceConfig sc;
@@ -480,4 +482,144 @@ TEST_CASE("Memory budget of the board configuration (printed for docs/estimator.
               "(solver scratch, problem arrays, prior) = %zu bytes\n",
               kMaxKeyframes, kMaxLandmarks, kMaxFeatures, object, arena, object + arena);
   CHECK(object + arena < 16u * 1024u * 1024u);
+}
+
+namespace {
+
+struct PriorConsistency {
+  double nees_ratio = 0.0;     // mean NEES of the whole prior / mean rank (expect 1)
+  double oldest_nees = 0.0;    // mean NEES of the oldest prior pose's 6-dof marginal (expect 6)
+  double oldest_pos_nees = 0.0;  // ... of its position alone (expect 3)
+  double oldest_sigma_last = 0.0;  // that position's sigma [m] at the last marginalization
+  double mean_dx_t = 0.0, mean_dx_r = 0.0;  // prior poses from their linearization points
+  int priors = 0;
+};
+
+// Consistency of the marginalization prior against ground truth. After every marginalization
+// the prior is a Gaussian on the remaining keyframes (world frame, the first pose the gauge):
+// mean -H^+ b in the tangent at the linearization points T0, error e_k = Log(T_gt,k T0_k^-1).
+// Its NEES (e - mu)^T H (e - mu) has expectation rank(H) if the information is right (more:
+// overconfident). H is singular where a keyframe got no information (the newest: the
+// landmarks it sees are kept), so the oldest prior pose (window index 0, which every prior
+// touches through the motion factor) is also checked alone: the 6x6 marginal of the prior
+// restricted to the poses it touches. The estimator weights pixels with sigma_px, the
+// generator's noise is noise_px: the information is scaled by (sigma_px / noise_px)^2.
+PriorConsistency MeasurePriorConsistency(const WindowConfig& cfg, int seeds) {
+  Rig rig(cfg);
+  PriorConsistency out;
+  double sum_nees = 0.0, sum_rank = 0.0, sum_tr = 0.0, sum_rot = 0.0;
+  int n_dx = 0, n0 = 0;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    synth::SequenceConfig sc;
+    sc.frames = 500;
+    sc.seed = static_cast<std::uint64_t>(seed);
+    const synth::Sequence seq = synth::MakeSequence(sc);
+    const double scale = (cfg.sigma_px / sc.noise_px) * (cfg.sigma_px / sc.noise_px);
+    SlidingWindowEstimator& est = *rig.est;
+    est.Reset(seq.T_wc[0]);
+    std::uint64_t margs = 0;
+    for (std::size_t f = 0; f < seq.frames.size(); ++f) {
+      const FrameResult fr = est.ProcessFrame(seq.frames[f]);
+      if (fr.keyframe) {
+        for (std::uint32_t k = 0; k < est.prior_poses(); ++k) {
+          const SE3 T = est.KeyframePose(est.prior_pose_index(k)).Inverse();
+          const Vec6 dx = (T * est.prior_linearization_point(k).Inverse()).Log();
+          sum_tr += dx.head<3>().norm();
+          sum_rot += dx.tail<3>().norm();
+          ++n_dx;
+        }
+      }
+      if (est.health().marginalizations == margs) continue;
+      margs = est.health().marginalizations;
+      // The prior was made before this keyframe's solve; its H, b, T0 are not changed by it.
+      const int n = 6 * static_cast<int>(est.prior_poses());
+      if (n == 0) continue;
+      Eigen::Map<const Eigen::MatrixXd> H(est.prior_H(), n, n);
+      Eigen::Map<const Eigen::VectorXd> b(est.prior_b(), n);
+      Eigen::VectorXd e(n);
+      for (std::uint32_t k = 0; k < est.prior_poses(); ++k) {
+        const std::uint32_t w = est.prior_pose_index(k);
+        const SE3 T_gt_cw = seq.T_wc[static_cast<std::size_t>(est.KeyframeFrameIndex(w))].Inverse();
+        e.segment<6>(6 * static_cast<int>(k)) = (T_gt_cw * est.prior_linearization_point(k).Inverse()).Log();
+      }
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H);
+      const double tol = 1e-9 * es.eigenvalues().cwiseAbs().maxCoeff();
+      Eigen::VectorXd inv = es.eigenvalues();
+      int rank = 0;
+      for (int d = 0; d < n; ++d) {
+        inv(d) = inv(d) > tol ? 1.0 / inv(d) : 0.0;
+        rank += inv(d) > 0.0 ? 1 : 0;
+      }
+      const Eigen::MatrixXd Hpinv = es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
+      const Eigen::VectorXd d = e + Hpinv * b;
+      sum_nees += scale * d.dot(H * d);
+      sum_rank += rank;
+      ++out.priors;
+      // The oldest pose's marginal over the touched poses.
+      std::vector<int> touched;
+      for (int k = 0; k < n / 6; ++k) {
+        if (H.block<6, 6>(6 * k, 6 * k).trace() > 0.0) touched.push_back(k);
+      }
+      if (touched.empty() || touched[0] != 0) continue;
+      const int nt = 6 * static_cast<int>(touched.size());
+      Eigen::MatrixXd Ht(nt, nt);
+      Eigen::VectorXd et(nt), bt(nt);
+      for (int a = 0; a < nt / 6; ++a) {
+        const int ta = touched[static_cast<std::size_t>(a)];
+        bt.segment<6>(6 * a) = b.segment<6>(6 * ta);
+        et.segment<6>(6 * a) = e.segment<6>(6 * ta);
+        for (int c = 0; c < nt / 6; ++c) {
+          Ht.block<6, 6>(6 * a, 6 * c) = H.block<6, 6>(6 * ta, 6 * touched[static_cast<std::size_t>(c)]);
+        }
+      }
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> et_es(Ht);
+      if (!(et_es.eigenvalues().minCoeff() > 1e-9 * et_es.eigenvalues().maxCoeff())) continue;
+      const Eigen::MatrixXd Pt = et_es.eigenvectors() * et_es.eigenvalues().cwiseInverse().asDiagonal() *
+                                 et_es.eigenvectors().transpose();
+      const Eigen::VectorXd dt = et + Pt * bt;
+      const Eigen::Matrix<double, 6, 6> P0 = Pt.block<6, 6>(0, 0) / scale;
+      const Eigen::Matrix<double, 6, 1> d0 = dt.head<6>();
+      out.oldest_nees += d0.dot(P0.inverse() * d0);
+      out.oldest_pos_nees += d0.head<3>().dot(P0.block<3, 3>(0, 0).inverse() * d0.head<3>());
+      out.oldest_sigma_last = std::sqrt(P0.block<3, 3>(0, 0).trace());
+      ++n0;
+    }
+  }
+  out.nees_ratio = sum_nees / sum_rank;
+  out.oldest_nees /= std::max(n0, 1);
+  out.oldest_pos_nees /= std::max(n0, 1);
+  out.mean_dx_t = sum_tr / std::max(n_dx, 1);
+  out.mean_dx_r = sum_rot / std::max(n_dx, 1);
+  return out;
+}
+
+}  // namespace
+
+// The prior's information is right: measured over seeds 1..6 (docs/estimator.md,
+// "Consistency of the prior"): NEES / rank 0.95, oldest pose 7.0 (expect 6), position 3.8
+// (expect 3). With landmark anchors the same measurement reads 4882 and 98: an anchor is
+// conditioned on a keyframe held constant, and when its landmark is marginalized it enters
+// the pose prior as if that keyframe's pose were exact. The check on the anchored window
+// is what shows this test can fail.
+TEST_CASE("GIVEN a marginalizing window on corridor runs WHEN its prior is compared with ground truth THEN its information is consistent") {
+  const bool emulated = SWBA_EMULATED_TESTS != 0;
+  const int seeds = emulated ? 1 : 3;
+  const PriorConsistency c = MeasurePriorConsistency(Config(WindowMode::kMarginalize), seeds);
+  WindowConfig anchored = Config(WindowMode::kMarginalize);
+  anchored.landmark_anchors = true;
+  const PriorConsistency a = MeasurePriorConsistency(anchored, seeds);
+  for (const PriorConsistency* p : {&c, &a}) {
+    std::printf("%s: %d priors, NEES / rank %.3f, oldest pose NEES %.2f (expect 6), position %.2f (expect 3), "
+                "its sigma at the end %.4f m; prior poses from their linearization points %.2e m, %.2e rad\n",
+                p == &c ? "default" : "anchors", p->priors, p->nees_ratio, p->oldest_nees, p->oldest_pos_nees,
+                p->oldest_sigma_last, p->mean_dx_t, p->mean_dx_r);
+  }
+  CHECK(c.priors > 40 * seeds);
+  CHECK(c.nees_ratio > 0.5);
+  CHECK(c.nees_ratio < 2.0);
+  CHECK(c.oldest_nees > 3.0);
+  CHECK(c.oldest_nees < 12.0);
+  CHECK(c.oldest_pos_nees < 6.0);
+  CHECK(c.oldest_sigma_last > 1e-3);  // the absolute information decays with distance, but stays
+  CHECK(a.oldest_nees > 12.0);        // known: the anchors make the prior overconfident
 }

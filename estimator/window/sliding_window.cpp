@@ -50,6 +50,9 @@ Status WindowConfig::Validate() const noexcept {
   if (!(motion_sigma_t > 0.0) || !(motion_sigma_r > 0.0)) {
     return Status(StatusCode::kOutOfRange, "must be > 0", "motion_sigma");
   }
+  if (!(anchor_weight > 0.0 && anchor_weight <= 1.0)) {
+    return Status(StatusCode::kOutOfRange, "must be in (0, 1]", "anchor_weight");
+  }
   if (window_solver.max_iterations < 1 || window_solver.max_iterations > 100) {
     return Status(StatusCode::kOutOfRange, "must be in [1, 100]", "max_iterations");
   }
@@ -287,6 +290,7 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
   const double inv_sigma = 1.0 / cfg_.sigma_px;
   const bool keep_tracked = cfg_.keep_tracked_landmarks;
   const bool anchors = cfg_.landmark_anchors;
+  const double anchor_scale = std::sqrt(cfg_.anchor_weight);
 
   pool_.ForEach([&](Handle h, Landmark& lm) {
     bool seen_by_0 = false, seen_by_newest = false;
@@ -315,8 +319,9 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
         double w = 1.0;
         cfg_.loss.Evaluate(r.squaredNorm(), &w);
         const double s = std::sqrt(w);
-        Jx *= s * inv_sigma;
-        r *= s;
+        // anchor_weight scales the observation's information (its sigma by 1/sqrt(w)).
+        Jx *= anchor_scale * s * inv_sigma;
+        r *= anchor_scale * s;
         if (lm.anchor.active) {
           lm.anchor.MoveTo(lm.X);
         } else {

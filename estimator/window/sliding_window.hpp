@@ -67,6 +67,10 @@ struct WindowConfig {
   // 1.07x a batch BA, but the full pipeline on the simulated rig (LK tracks) got worse,
   // ATE 0.037 -> 0.055 m over 3000 frames (docs/estimator.md, "Anchors").
   bool landmark_anchors = false;
+  // With landmark_anchors: the information of each observation folded into an anchor is
+  // multiplied by this (0, 1]. The anchor is conditioned on a keyframe held constant, so at
+  // 1 it is overconfident (docs/estimator.md, "Consistency of the prior").
+  double anchor_weight = 1.0;
   int tracking_iterations = 10;
 
   Status Validate() const noexcept;
@@ -153,6 +157,10 @@ class SlidingWindowEstimator {
   // The marginalization prior (for tests): number of poses and the dense H (6n x 6n).
   std::uint32_t prior_poses() const noexcept { return prior_n_; }
   const double* prior_H() const noexcept { return prior_H_; }
+  const double* prior_b() const noexcept { return prior_b_; }
+  // Prior pose k's window index and its linearization point (T_cw at the first estimate).
+  std::uint32_t prior_pose_index(std::uint32_t k) const noexcept { return prior_index_[k]; }
+  const SE3& prior_linearization_point(std::uint32_t k) const noexcept { return prior_T0_[k]; }
   const WindowConfig& config() const noexcept { return cfg_; }
   // Non-finite numbers in the state: keyframe poses, landmark positions, the frame-to-frame
   // poses of the motion model and the marginalization prior (H, b). 0 in a healthy

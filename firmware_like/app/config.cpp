@@ -290,6 +290,7 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
   r.Integer("window.tracking_iterations", 1, 100, &w.tracking_iterations);
   r.Bool("window.keep_tracked_landmarks", &w.keep_tracked_landmarks);
   r.Bool("window.landmark_anchors", &w.landmark_anchors);
+  r.Number("window.anchor_weight", 1e-3, 1.0, &w.anchor_weight);
   r.Integer("solver.max_iterations", 1, 100, &w.window_solver.max_iterations);
 
   frontend::FrontendConfig& f = c.frontend;
