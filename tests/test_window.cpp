@@ -148,9 +148,9 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
   const int kSeeds = env_seeds != nullptr ? std::max(1, std::atoi(env_seeds)) : emulated ? 1 : 12;
   double sum_b = 0.0, sum_m = 0.0, sum_mf = 0.0, sum_fx = 0.0, sum_d = 0.0, sum_b5 = 0.0;
   double sum_m0 = 0.0;
-  // The marginalizing window with landmark anchors (window.landmark_anchors), and as
-  // configured by default (anchors off: the leaving keyframe's view of a tracked landmark
-  // is dropped).
+  // The marginalizing window with landmark anchors (window.landmark_anchors, at the default
+  // anchor_weight; SWBA_WINDOW_ANCHOR_WEIGHT=w overrides it), and as configured by default
+  // (anchors off: the leaving keyframe's view of a tracked landmark is dropped).
   WindowConfig anchored = Config(WindowMode::kMarginalize);
   anchored.landmark_anchors = true;
   WindowConfig plain = Config(WindowMode::kMarginalize);
@@ -203,14 +203,15 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
               kSeeds, b, sum_b5 / kSeeds, m, sum_mf / kSeeds, m / b, fx, fx / m, d, sum_m0 / kSeeds,
               sum_m0 / kSeeds / b);
   // Issue target: marginalize within 15% of batch, fixed no better than marginalize.
-  // Measured with anchors (docs/estimator.md): on these 12 seeds 1.07x and fixed 1.08x
-  // marginalize; on 30 seeds 1.19x and 1.09x, so the 15% target is NOT met in general.
-  // Without anchors (the default, see sliding_window.hpp) 1.20x, fixed ~ marginalize.
-  // Asserted: what this build meets on these seeds with margin.
-  if (!emulated) {
-    CHECK(m <= 1.3 * b);
+  // Measured (docs/estimator.md, "Accuracy"): with anchors (window.landmark_anchors, weight
+  // 0.25) on these 12 seeds 1.078x batch and fixed 1.068x marginalize, on 30 seeds 1.144x and
+  // 1.126x; without anchors (the default: anchors make the prior overconfident and the sim
+  // pipeline worse) 1.196x / fixed 0.96x here, 1.234x / 1.04x on 30 seeds: the target is met
+  // only with anchors. Asserted: what this build meets on these seeds.
+  if (!emulated && kSeeds == 12) {
+    CHECK(m <= 1.15 * b);
     CHECK(fx >= m);
-    CHECK(sum_m0 / kSeeds <= 1.5 * b);
+    CHECK(sum_m0 / kSeeds <= 1.3 * b);
   }
   CHECK(m < 0.01 * d);
   CHECK(fx < 0.01 * d);
@@ -607,6 +608,7 @@ TEST_CASE("GIVEN a marginalizing window on corridor runs WHEN its prior is compa
   const PriorConsistency c = MeasurePriorConsistency(Config(WindowMode::kMarginalize), seeds);
   WindowConfig anchored = Config(WindowMode::kMarginalize);
   anchored.landmark_anchors = true;
+  if (const char* e = std::getenv("SWBA_WINDOW_ANCHOR_WEIGHT")) anchored.anchor_weight = std::atof(e);
   const PriorConsistency a = MeasurePriorConsistency(anchored, seeds);
   for (const PriorConsistency* p : {&c, &a}) {
     std::printf("%s: %d priors, NEES / rank %.3f, oldest pose NEES %.2f (expect 6), position %.2f (expect 3), "

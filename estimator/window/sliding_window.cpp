@@ -438,9 +438,9 @@ void SlidingWindowEstimator::BuildProblem() noexcept {
     prob_fixed_[k] = 0;
   }
   // Gauge: the oldest keyframe is held constant in both modes. In marginalize mode the prior
-  // then carries the relative information the leaving keyframes had; its absolute part
-  // decays with distance (measured: the prior's smallest eigenvalue fell from 1e4 to
-  // numerical zero over 50 marginalizations), so relying on it alone lets the window float.
+  // then carries the relative information the leaving keyframes had. Its absolute part is
+  // consistent (docs/estimator.md, "Consistency of the prior"), but a window gauged by the
+  // prior alone measured worse on the corridor (1.55x batch against 1.20x), cause not found.
   prob_fixed_[0] = 1;
   std::uint32_t nl = 0, no = 0;
   pool_.ForEach([&](Handle h, Landmark& lm) {

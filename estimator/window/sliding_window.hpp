@@ -62,15 +62,17 @@ struct WindowConfig {
   // marginalized with it. Keeps long tracks; costs that one observation's information.
   bool keep_tracked_landmarks = true;
   // ... and the leaving keyframe's observation of such a landmark is folded into the
-  // landmark's anchor (a 3x3 prior) instead of being dropped. Off by default: on the
-  // synthetic corridor (perfect tracks) it brings the marginalizing window from 1.20x to
-  // 1.07x a batch BA, but the full pipeline on the simulated rig (LK tracks) got worse,
-  // ATE 0.037 -> 0.055 m over 3000 frames (docs/estimator.md, "Anchors").
+  // landmark's anchor (a 3x3 prior) instead of being dropped. Off by default: an anchor is
+  // conditioned on a keyframe held constant and makes the prior overconfident (its NEES
+  // against ground truth 5700 for 6 expected); on the synthetic corridor (perfect tracks)
+  // it brings the marginalizing window from 1.23x to 1.14x a batch BA (30 seeds, weight
+  // 0.25), but the full pipeline on the simulated rig (LK tracks) gets worse, ATE 0.037 ->
+  // 0.040 m (weight 0.25; 0.055 m at weight 1) over 3000 frames (docs/estimator.md).
   bool landmark_anchors = false;
   // With landmark_anchors: the information of each observation folded into an anchor is
-  // multiplied by this (0, 1]. The anchor is conditioned on a keyframe held constant, so at
-  // 1 it is overconfident (docs/estimator.md, "Consistency of the prior").
-  double anchor_weight = 1.0;
+  // multiplied by this, in (0, 1] (its sigma by 1 / sqrt). 0.25 measured best of 1, 0.5,
+  // 0.25, 0.1 in the sim pipeline, and better than 1 on the corridor.
+  double anchor_weight = 0.25;
   int tracking_iterations = 10;
 
   Status Validate() const noexcept;
