@@ -244,8 +244,18 @@ TEST_CASE("GIVEN a kidnapping jump THEN the jump is flagged degraded and trackin
   // Nothing the map holds is visible after the jump: the frame falls back to the motion
   // model and the next keyframe starts a new map there (the window does it by itself).
   CHECK(h.degraded >= 1);
+  // The jump's record, from the truth (frames dropped late before it, as in a slow
+  // sanitizer build, move it past record 200).
+  std::size_t jump = 0;
+  for (std::size_t i = 1; i < app->record_count() && jump == 0; ++i) {
+    const FrameRecord& a = app->records()[i - 1];
+    const FrameRecord& b = app->records()[i];
+    if ((b.T_wc_truth.translation() - a.T_wc_truth.translation()).norm() > 1.0) jump = i;
+  }
+  INFO("jump at record " << jump);
+  REQUIRE(jump >= 150);
   bool degraded_at_jump = false;
-  for (std::size_t i = 195; i < 206; ++i) degraded_at_jump |= r_quality_at(*app, i) == FrameQuality::kDegraded;
+  for (std::size_t i = jump; i < jump + 6; ++i) degraded_at_jump |= r_quality_at(*app, i) == FrameQuality::kDegraded;
   CHECK(degraded_at_jump);
   CHECK(AllFinite(*app));
   CHECK(app->allocations_after_init() == 0);
