@@ -56,19 +56,22 @@ struct ScenarioRow {
   // Whether a kidnapping is injected: a jump in scenario time must move the camera (in
   // standing_still it moves nothing; spin_180 stands still after its second spin).
   bool kidnap;
+  // Whether the pool-starved setting must exhaust the landmark pool (a rig standing still
+  // sees the same landmarks all along: it never needs more than the pool holds).
+  bool can_starve;
 };
 const ScenarioRow kScenarios[] = {
-    {"corridor_loop", drivers::SimScenario::kCorridorLoop, 0.0, 60, true},
-    {"outdoor_drive", drivers::SimScenario::kOutdoorDrive, 60.0, 60, true},
-    {"aggressive_rotation", drivers::SimScenario::kAggressiveRotation, 0.0, 60, true},
-    {"pure_rotation", drivers::SimScenario::kPureRotation, 0.0, 60, true},
-    {"textureless", drivers::SimScenario::kTextureless, 55.0, 60, true},
-    {"standing_still", drivers::SimScenario::kStandingStill, 0.0, 60, false},
+    {"corridor_loop", drivers::SimScenario::kCorridorLoop, 0.0, 60, true, true},
+    {"outdoor_drive", drivers::SimScenario::kOutdoorDrive, 60.0, 60, true, true},
+    {"aggressive_rotation", drivers::SimScenario::kAggressiveRotation, 0.0, 60, true, true},
+    {"pure_rotation", drivers::SimScenario::kPureRotation, 0.0, 60, true, true},
+    {"textureless", drivers::SimScenario::kTextureless, 55.0, 60, true, true},
+    {"standing_still", drivers::SimScenario::kStandingStill, 0.0, 60, false, false},
     // The courtyard walk reaches the far wall after about 40 s: 30 s keep the view inside.
-    {"leave_view", drivers::SimScenario::kLeaveView, 30.0, 60, true},
+    {"leave_view", drivers::SimScenario::kLeaveView, 30.0, 60, true, true},
     // Both spins are over by 9 s, then the rig stands still: 20 s segments.
-    {"spin_180", drivers::SimScenario::kSpin180, 20.0, 60, false},
-    {"texture_rich", drivers::SimScenario::kTextureRich, 55.0, 60, true},
+    {"spin_180", drivers::SimScenario::kSpin180, 20.0, 60, false, true},
+    {"texture_rich", drivers::SimScenario::kTextureRich, 55.0, 60, true, true},
 };
 
 struct Profile {
@@ -812,9 +815,10 @@ int main(int argc, char** argv) {
     k[kNonFinite].injected += s.tampered;
     k[kNonFinite].expected += s.tampered;
     k[kNonFinite].seen += w.rejected_nonfinite;
-    k[kPoolStarved].injected += starved ? 1 : 0;
-    k[kPoolStarved].expected += starved ? 1 : 0;
-    k[kPoolStarved].seen += starved && w.landmarks_evicted > 0 ? 1 : 0;
+    const bool must_evict = starved && leg.scenario->can_starve;
+    k[kPoolStarved].injected += must_evict ? 1 : 0;
+    k[kPoolStarved].expected += must_evict ? 1 : 0;
+    k[kPoolStarved].seen += must_evict && w.landmarks_evicted > 0 ? 1 : 0;
     (starved ? t.evicted_starved : t.evicted_normal) += w.landmarks_evicted;
     (starved ? t.keyframes_starved : t.keyframes_normal) += w.keyframes;
 
