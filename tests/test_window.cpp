@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "estimator/window/pose_tracker.hpp"
@@ -624,4 +625,96 @@ TEST_CASE("GIVEN a marginalizing window on corridor runs WHEN its prior is compa
   CHECK(c.oldest_pos_nees < 6.0);
   CHECK(c.oldest_sigma_last > 1e-3);  // the absolute information decays with distance, but stays
   CHECK(a.oldest_nees > 12.0);        // known: the anchors make the prior overconfident
+}
+
+// EXPERIMENT (temporary): SWBA_EXP="prior_gauge strict_fej ..." variant vs default vs batch.
+TEST_CASE("exp_variant", "[.exp]") {
+  const char* env_seeds = std::getenv("SWBA_WINDOW_SEEDS");
+  const int kSeeds = env_seeds != nullptr ? std::max(1, std::atoi(env_seeds)) : 12;
+  const char* ev = std::getenv("SWBA_EXP");
+  const std::string spec = ev != nullptr ? ev : "";
+  WindowConfig var = Config(WindowMode::kMarginalize);
+  var.prior_gauge = spec.find("prior_gauge") != std::string::npos;
+  var.strict_fej = spec.find("strict_fej") != std::string::npos;
+  var.landmark_anchors = spec.find("anchors") != std::string::npos;
+  var.keep_tracked_landmarks = spec.find("no_keep") == std::string::npos;
+  var.carry_observations = spec.find("carry") != std::string::npos;
+  if (const char* it = std::getenv("SWBA_EXP_ITERS")) var.window_solver.max_iterations = std::atoi(it);
+  Rig rv(var);
+  Rig r0(Config(WindowMode::kMarginalize));
+  if (const char* ts = std::getenv("SWBA_EXP_KF")) {  // per-keyframe trace of one seed
+    synth::SequenceConfig sc;
+    sc.frames = 500;
+    sc.seed = static_cast<std::uint64_t>(std::atoi(ts));
+    const synth::Sequence seq = synth::MakeSequence(sc);
+    for (Rig* r : {&r0, &rv}) r->est->Reset(seq.T_wc[0]);
+    for (std::size_t f = 0; f < seq.frames.size(); ++f) {
+      for (Rig* r : {&r0, &rv}) {
+        SlidingWindowEstimator& e = *r->est;
+        const FrameResult fr = e.ProcessFrame(seq.frames[f]);
+        if (!fr.keyframe) continue;
+        auto err = [&](std::uint32_t k) {
+          return (seq.T_wc[static_cast<std::size_t>(e.KeyframeFrameIndex(k))].Inverse() * e.KeyframePose(k)).Log();
+        };
+        const Vec6 e0 = err(0), en = err(e.num_keyframes() - 1);
+        if (e.prior_poses() > 0 && r == &rv) {
+          const int n = 6 * static_cast<int>(e.prior_poses());
+          Eigen::Map<const Eigen::MatrixXd> H(e.prior_H(), n, n);
+          Eigen::Map<const Eigen::VectorXd> b(e.prior_b(), n);
+          const Eigen::MatrixXd P = H.completeOrthogonalDecomposition().pseudoInverse();
+          const Eigen::VectorXd mu = -P * b;
+          const Vec6 dx0 = (e.KeyframePose(0).Inverse() * e.prior_linearization_point(0).Inverse()).Log();
+          const Vec6 egt0 = (seq.T_wc[static_cast<std::size_t>(e.KeyframeFrameIndex(0))].Inverse() *
+                             e.prior_linearization_point(0).Inverse()).Log();
+          std::printf("    var kf0: dx from T0 %.4f m %.2e rad; prior mean %.4f m %.2e rad; truth %.4f m %.2e rad; "
+                      "prior sigma rot %.2e %.2e %.2e pos %.4f %.4f %.4f\n",
+                      dx0.head<3>().norm(), dx0.tail<3>().norm(), mu.head<3>().norm(), mu.segment<3>(3).norm(),
+                      egt0.head<3>().norm(), egt0.tail<3>().norm(), std::sqrt(P(3, 3)), std::sqrt(P(4, 4)),
+                      std::sqrt(P(5, 5)), std::sqrt(P(0, 0)), std::sqrt(P(1, 1)), std::sqrt(P(2, 2)));
+        }
+        std::printf("  f %3zu %s kf0 %.4f m %.2e rad  newest %.4f m %.2e rad  prior %u\n", f,
+                    r == &r0 ? "def" : "var", e0.head<3>().norm(), e0.tail<3>().norm(), en.head<3>().norm(),
+                    en.tail<3>().norm(), e.prior_poses());
+      }
+    }
+    return;
+  }
+  double sb = 0, sv = 0, s0 = 0;
+  for (int seed = 1; seed <= kSeeds; ++seed) {
+    synth::SequenceConfig sc;
+    sc.frames = 500;
+    sc.seed = static_cast<std::uint64_t>(seed);
+    if (const char* nz = std::getenv("SWBA_EXP_NOISE")) sc.noise_px = std::atof(nz);
+    const synth::Sequence seq = synth::MakeSequence(sc);
+    const RunResult a = Run(*r0.est, seq);
+    const RunResult v = Run(*rv.est, seq);
+    const double b = RmseOf(Batch(seq, a.frame_poses, a.kf_frames), seq, a.kf_frames);
+    const double m0 = RmseAt(a.frame_poses, seq, a.kf_frames);
+    const double mv = RmseAt(v.frame_poses, seq, a.kf_frames);
+    if (std::getenv("SWBA_EXP_TRACE") != nullptr) {
+      for (std::size_t f = 0; f < seq.frames.size(); f += 20) {
+        const Vec3 ea = a.frame_poses[f].translation() - seq.T_wc[f].translation();
+        const Vec3 evv = v.frame_poses[f].translation() - seq.T_wc[f].translation();
+        const double ra = (seq.T_wc[f].Inverse() * a.frame_poses[f]).Log().tail<3>().norm();
+        const double rvv = (seq.T_wc[f].Inverse() * v.frame_poses[f]).Log().tail<3>().norm();
+        std::printf("  f %3zu default %+.4f %+.4f %+.4f (%.2e rad) variant %+.4f %+.4f %+.4f (%.2e rad)\n", f, ea(0),
+                    ea(1), ea(2), ra, evv(0), evv(1), evv(2), rvv);
+      }
+    }
+    std::printf("seed %2d: batch %.4f default %.4f variant %.4f (var kfs %zu)\n", seed, b, m0, mv, v.kf_frames.size());
+    sb += b; sv += mv; s0 += m0;
+  }
+  for (const Rig* r : {&r0, &rv}) {
+    const WindowHealth& h = r->est->health();
+    std::printf("EXP health %s: converged %llu cap %llu deadline %llu failures %llu outliers %llu dropped %llu\n",
+                r == &r0 ? "default" : "variant", static_cast<unsigned long long>(h.solver_converged),
+                static_cast<unsigned long long>(h.solver_iteration_cap), static_cast<unsigned long long>(h.solver_deadline),
+                static_cast<unsigned long long>(h.solver_failures), static_cast<unsigned long long>(h.outliers_removed),
+                static_cast<unsigned long long>(h.observations_dropped));
+  }
+  std::printf("EXP [%s] %d seeds: batch %.4f default %.4f = %.3fx, variant %.4f = %.3fx\n", spec.c_str(), kSeeds,
+              sb / kSeeds, s0 / kSeeds, s0 / sb, sv / kSeeds, sv / sb);
+  const PriorConsistency c = MeasurePriorConsistency(var, 3);
+  std::printf("EXP NEES variant: %d priors, NEES/rank %.3f, oldest %.2f, pos %.2f, sigma %.4f, dx %.2e m %.2e rad\n",
+              c.priors, c.nees_ratio, c.oldest_nees, c.oldest_pos_nees, c.oldest_sigma_last, c.mean_dx_t, c.mean_dx_r);
 }

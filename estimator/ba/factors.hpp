@@ -69,6 +69,27 @@ struct LandmarkPrior {
   Vec3 Gradient(const Vec3& X) const noexcept { return H * (X - X0) + b; }
 };
 
+// A Gaussian on a landmark's position in one pose's camera frame, p = T_cw X:
+//   cost = 0.5 d^T H d + b^T d,   d = T_cw X - p0.
+// The window uses it to carry the information of observations by keyframes that left
+// (marginalize mode, window.carry_observations): such an observation, a quadratic in the
+// leaving camera's frame, is moved into the frame of a keyframe still in the window through
+// their relative pose (docs/estimator.md, "Carried observations"). It touches one pose and
+// one landmark, like a reprojection factor: the solver adds it to that observation's blocks.
+struct CameraPointPrior {
+  Mat3 H = Mat3::Zero();
+  Vec3 b = Vec3::Zero();
+  Vec3 p0 = Vec3::Zero();
+  std::uint32_t pose = 0;  // the problem's pose (in the window's pool: the keyframe id)
+  bool active = false;
+
+  double Cost(const Vec3& p_c) const noexcept {
+    const Vec3 d = p_c - p0;
+    return 0.5 * d.dot(H * d) + b.dot(d);
+  }
+  Vec3 Gradient(const Vec3& p_c) const noexcept { return H * (p_c - p0) + b; }
+};
+
 // Sqrt-information of independent sigmas: translation [m] then rotation [rad].
 inline Mat6 SqrtInfoFromSigmas(double sigma_t, double sigma_r) noexcept {
   Mat6 L = Mat6::Zero();

@@ -298,7 +298,7 @@ bool BaSolver::CostOf(const BaProblem& p, const SE3* poses, const Vec3* landmark
     }
     cost += 0.5 * p.loss.Evaluate(r.squaredNorm());
   }
-  cost += PoseFactorCost(p, poses) + LandmarkPriorCost(p, landmarks);
+  cost += PoseFactorCost(p, poses) + LandmarkPriorCost(p, poses, landmarks);
   *cost_out = cost;
   return std::isfinite(cost);
 }
@@ -336,17 +336,68 @@ bool BaSolver::CandidateCost(const BaProblem& p, const SE3* poses, const Vec3* l
       cost += 0.5 * rho[3];
     }
   }
-  cost += PoseFactorCost(p, poses) + LandmarkPriorCost(p, landmarks);
+  cost += PoseFactorCost(p, poses) + LandmarkPriorCost(p, poses, landmarks);
   *cost_out = cost;
   return std::isfinite(cost);
 }
 
-double BaSolver::LandmarkPriorCost(const BaProblem& p, const Vec3* landmarks) const noexcept {
-  if (p.landmark_prior == nullptr) return 0.0;
+double BaSolver::LandmarkPriorCost(const BaProblem& p, const SE3* poses, const Vec3* landmarks) const noexcept {
+  double cost = 0.0;
+  if (p.landmark_prior != nullptr) {
+    for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
+      const LandmarkPrior& lp = p.landmark_prior[j];
+      if (lp.active) cost += lp.Cost(landmarks[j]);
+    }
+  }
+  if (p.point_prior != nullptr) {
+    for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
+      const CameraPointPrior& cp = p.point_prior[j];
+      if (cp.active) cost += cp.Cost(poses[cp.pose] * landmarks[j]);
+    }
+  }
+  return cost;
+}
+
+double BaSolver::LinearizePointPriors(const BaProblem& p) noexcept {
+  // A camera-frame point prior on (pose i, landmark j) is a function of p_c = R X + t only,
+  // like a reprojection: with its Hessian H and gradient j = H d + b in p_c, and
+  // dp_c/d(pose) = [I, -hat(p_c)] (left perturbation), dp_c/dX = R, it adds
+  //   V_j += R^T H R,  g_l += R^T j,  W_a += [H R; hat(p_c) H R],
+  //   U_i += [H, -H hat(p_c); hat(p_c) H, -hat(p_c) H hat(p_c)],  g_p += [j; p_c x j],
+  // W_a being the block of j's observation a on pose i (the window keeps one there).
   double cost = 0.0;
   for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
-    const LandmarkPrior& lp = p.landmark_prior[j];
-    if (lp.active) cost += lp.Cost(landmarks[j]);
+    const CameraPointPrior& cp = p.point_prior[j];
+    if (!cp.active) continue;
+    const std::uint32_t i = cp.pose;
+    std::uint32_t a = kNoObservation;
+    for (std::uint32_t k = p.landmark_begin[j]; k < p.landmark_begin[j + 1]; ++k) {
+      if (p.observations[k].pose == i && p.observations[k].active) a = k;
+    }
+    const Vec3 p_cur = p.poses[i] * p.landmarks[j];
+    cost += cp.Cost(p_cur);  // always, as LandmarkPriorCost counts it
+    // Its blocks live in the observation's W: skipped with it (behind the camera) this step.
+    if (a == kNoObservation || obs_used_[a] == 0) continue;
+    const SE3* fej = FejPose(p, i);  // strict FEJ: Jacobians at the prior's T0
+    const SE3& T_lin = fej != nullptr ? *fej : p.poses[i];
+    const Vec3 p_c = fej != nullptr ? Vec3(T_lin * p.landmarks[j]) : p_cur;
+    const Mat3 R = T_lin.rotation().Matrix();
+    const Vec3 jv = cp.Gradient(p_cur);
+    const Mat3 HR = cp.H * R;
+    V_[j].noalias() += R.transpose() * HR;
+    g_l_[j].noalias() += R.transpose() * jv;
+    if (p.pose_fixed[i] != 0) continue;
+    const Mat3 P = Hat(p_c);
+    W_[a].topRows<3>() += HR;
+    W_[a].bottomRows<3>().noalias() += P * HR;
+    Mat6& U = U_[i];
+    const Mat3 HP = cp.H * P;
+    U.topLeftCorner<3, 3>() += cp.H;
+    U.topRightCorner<3, 3>() -= HP;
+    U.bottomLeftCorner<3, 3>() -= HP.transpose();
+    U.bottomRightCorner<3, 3>().noalias() -= P * HP;
+    g_p_[i].head<3>() += jv;
+    g_p_[i].tail<3>() += p_c.cross(jv);
   }
   return cost;
 }
@@ -381,6 +432,14 @@ bool BaSolver::Cost(const BaProblem& p, double* cost) noexcept {
   return CostOf(p, p.poses, p.landmarks, nullptr, cost);
 }
 
+const SE3* BaSolver::FejPose(const BaProblem& p, std::uint32_t pose) noexcept {
+  if (!p.fej_all_factors) return nullptr;
+  for (std::uint32_t k = 0; k < p.prior.num_poses; ++k) {
+    if (p.prior.pose_index[k] == pose) return &p.prior.linearization_point[k];
+  }
+  return nullptr;
+}
+
 bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
   for (std::uint32_t i = 0; i < p.num_poses; ++i) {
     R_[i] = p.poses[i].rotation().Matrix();
@@ -406,8 +465,13 @@ bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
   const double fx = p.camera.fx, fy = p.camera.fy, cx = p.camera.cx, cy = p.camera.cy;
   const double baseline = p.camera.baseline;
   for (std::uint32_t i = 0; i < p.num_poses; ++i) {
-    const Mat3& R = R_[i];
-    const Vec3& t = p.poses[i].translation();
+    // Strict FEJ (BaProblem::fej_all_factors): on a prior pose the Jacobians are taken at
+    // its linearization point T0 (R, t below), the residual at the current pose.
+    const SE3* fej = FejPose(p, i);
+    Mat3 R_fej;
+    if (fej != nullptr) R_fej = fej->rotation().Matrix();
+    const Mat3& R = fej != nullptr ? R_fej : R_[i];
+    const Vec3& t = fej != nullptr ? fej->translation() : p.poses[i].translation();
     const bool free_pose = p.pose_fixed[i] == 0;
     PoseLanes acc;
     for (std::uint32_t s0 = slot_begin_[i]; s0 < slot_begin_[i + 1]; s0 += kLanes) {
@@ -421,6 +485,15 @@ bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
       }
       LaneResidual res;
       ResidualLanes(R, t, in, fx, fy, cx, cy, baseline, inv_sigma, &res);
+      if (fej != nullptr) {
+        LaneResidual cur;
+        ResidualLanes(R_[i], p.poses[i].translation(), in, fx, fy, cx, cy, baseline, inv_sigma, &cur);
+        res.valid = res.valid & cur.valid;
+        res.r0 = cur.r0;
+        res.r1 = cur.r1;
+        res.r2 = cur.r2;
+        res.sq = cur.sq;
+      }
       const LaneMask valid = res.valid;
       const Lanes &px = res.px, &py = res.py, &pz = res.pz, &iz = res.iz;
       const Lanes &x = res.x, &y = res.y, &xr = res.xr, &stereo = res.stereo;
@@ -550,6 +623,7 @@ bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
     V(2, 0) = V(0, 2);
     V(2, 1) = V(1, 2);
   }
+  if (p.point_prior != nullptr) cost += LinearizePointPriors(p);
   if (p.landmark_prior != nullptr) {
     // Landmark priors (anchors) add to the landmark's own 3x3 block only: V += H, g += H dX + b.
     for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
@@ -565,6 +639,11 @@ bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
     if (!f.active) continue;
     Mat6 Ja, Jb;
     const Vec6 r = f.Evaluate(p.poses[f.a], p.poses[f.b], &Ja, &Jb);
+    const SE3* fa = FejPose(p, f.a);
+    const SE3* fb = FejPose(p, f.b);
+    if (fa != nullptr || fb != nullptr) {  // strict FEJ: Jacobians at the prior's T0
+      (void)f.Evaluate(fa != nullptr ? *fa : p.poses[f.a], fb != nullptr ? *fb : p.poses[f.b], &Ja, &Jb);
+    }
     cost += 0.5 * r.squaredNorm();
     if (p.pose_fixed[f.a] == 0) {
       U_[f.a].noalias() += Ja.transpose() * Ja;

@@ -95,8 +95,13 @@ class BaSolver {
   bool CandidateCost(const BaProblem& p, const SE3* poses, const Vec3* landmarks,
                      double* cost) noexcept;
   double PoseFactorCost(const BaProblem& p, const SE3* poses) const noexcept;
-  double LandmarkPriorCost(const BaProblem& p, const Vec3* landmarks) const noexcept;
+  double LandmarkPriorCost(const BaProblem& p, const SE3* poses, const Vec3* landmarks) const noexcept;
   bool Linearize(const BaProblem& p, double* cost) noexcept;
+  // The prior's linearization point of a pose when the problem asks for strict FEJ, else null.
+  static const SE3* FejPose(const BaProblem& p, std::uint32_t pose) noexcept;
+  // Adds the problem's camera-frame point priors to the normal equations (after the
+  // reprojection terms of Linearize); returns their cost.
+  double LinearizePointPriors(const BaProblem& p) noexcept;
   void BuildReducedSystem(const BaProblem& p, double mu) noexcept;
   bool SolveReducedSystem(const BaProblem& p) noexcept;
   double ModelDecrease(const BaProblem& p, double mu) const noexcept;

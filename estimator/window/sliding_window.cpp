@@ -66,6 +66,7 @@ std::size_t SlidingWindowEstimator::ArenaBytes() noexcept {
   (void)a.Allocate<Vec3>(kMaxLandmarks);
   (void)a.Allocate<Handle>(kMaxLandmarks);
   (void)a.Allocate<LandmarkPrior>(kMaxLandmarks);
+  (void)a.Allocate<CameraPointPrior>(kMaxLandmarks);
   (void)a.Allocate<BaObservation>(kMaxObservations);
   (void)a.Allocate<std::uint32_t>(kMaxLandmarks + 1);
   for (int i = 0; i < 2; ++i) {
@@ -89,6 +90,7 @@ Status SlidingWindowEstimator::Init(const WindowConfig& config, const StereoPinh
   prob_landmarks_ = arena->Allocate<Vec3>(kMaxLandmarks);
   prob_handles_ = arena->Allocate<Handle>(kMaxLandmarks);
   prob_anchor_ = arena->Allocate<LandmarkPrior>(kMaxLandmarks);
+  prob_point_ = arena->Allocate<CameraPointPrior>(kMaxLandmarks);
   prob_obs_ = arena->Allocate<BaObservation>(kMaxObservations);
   prob_begin_ = arena->Allocate<std::uint32_t>(kMaxLandmarks + 1);
   prior_H_ = arena->Allocate<double>(static_cast<std::size_t>(kMaxDim) * kMaxDim);
@@ -291,6 +293,7 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
   const bool keep_tracked = cfg_.keep_tracked_landmarks;
   const bool anchors = cfg_.landmark_anchors;
   const double anchor_scale = std::sqrt(cfg_.anchor_weight);
+  const bool carry = cfg_.carry_observations;
 
   pool_.ForEach([&](Handle h, Landmark& lm) {
     bool seen_by_0 = false, seen_by_newest = false;
@@ -331,6 +334,7 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
         lm.anchor.H.noalias() += Jx.transpose() * Jx;
         lm.anchor.b.noalias() += Jx.transpose() * r;
       }
+      if (carry) CarryObservation(&lm);
       lm.obs.erase_if_not([&](const LandmarkObs& o) { return o.kf_id != id0; });
       ++health_.observations_dropped;
       return;
@@ -368,10 +372,29 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
       r *= s;
       V.noalias() += Jx.transpose() * Jx;
       g.noalias() += Jx.transpose() * r;
+      // Carried observations on this keyframe (a quadratic in its camera-frame point
+      // p = T X): Jacobians [I, -hat(p)] and R at the first estimate, gradient moved there.
+      const bool carried = lm.carried.active && lm.carried.pose == o.kf_id;
+      Mat6 Hc = Mat6::Zero();
+      Vec6 bc = Vec6::Zero();
+      Mat63 Wc = Mat63::Zero();
+      if (carried) {
+        const Vec3 pl = lin[i] * lm.X;
+        const Mat3 Rl = lin[i].rotation().Matrix();
+        Mat36 Jc;
+        Jc.leftCols<3>().setIdentity();
+        Jc.rightCols<3>() = -Hat(pl);
+        const Vec3 g0 = lm.carried.Gradient(kf_[i].T_cw * lm.X) - lm.carried.H * (Jc * dx_c[i]);
+        V.noalias() += Rl.transpose() * lm.carried.H * Rl;
+        g.noalias() += Rl.transpose() * g0;
+        Hc.noalias() = Jc.transpose() * lm.carried.H * Jc;
+        bc.noalias() = Jc.transpose() * g0;
+        Wc.noalias() = Jc.transpose() * lm.carried.H * Rl;
+      }
       if (i == 0 && k0_fixed) continue;
-      H.block<6, 6>(6 * i, 6 * i).noalias() += Jp.transpose() * Jp;
-      b.segment<6>(6 * i).noalias() += Jp.transpose() * r;
-      W[m].noalias() = Jp.transpose() * Jx;
+      H.block<6, 6>(6 * i, 6 * i).noalias() += Jp.transpose() * Jp + Hc;
+      b.segment<6>(6 * i).noalias() += Jp.transpose() * r + bc;
+      W[m].noalias() = Jp.transpose() * Jx + Wc;
       idx[m++] = i;
     }
     const double det = V.determinant();
@@ -432,6 +455,64 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
   ++health_.marginalizations;
 }
 
+void SlidingWindowEstimator::CarryObservation(Landmark* lm) noexcept {
+  // Keyframe 0 leaves and the landmark stays: its observation z0 (with what keyframe 0 was
+  // already carrying for this landmark) is a quadratic in p0 = T_0 X, linearized at the
+  // current estimate: 0.5 |r + J (p0 - p0^)|^2, J the whitened, IRLS-weighted projection
+  // Jacobian. Keyframe a, the oldest other keyframe that sees the landmark, has
+  // p0 = T_0 T_a^-1 p_a, so with R_0a = R_0 R_a^T the same quadratic in p_a is
+  //   H_a = R_0a^T H_0 R_0a,  b_a = R_0a^T b_0,  around p_a^ = T_a X.
+  // The relative pose T_0a is taken at its current estimate, as exact: the approximation.
+  // It is sub-millimetre between neighbouring keyframes, against the centimetres one pixel
+  // is at the landmark's depth; unlike an anchor, nothing is conditioned on an absolute pose.
+  const std::uint32_t id0 = kf_[0].id;
+  const LandmarkObs* o0 = nullptr;
+  int a = -1;
+  for (const LandmarkObs& o : lm->obs) {
+    if (o.kf_id == id0) {
+      o0 = &o;
+      continue;
+    }
+    const int i = KeyframeIndex(o.kf_id);
+    if (i > 0 && (a < 0 || i < a)) a = i;
+  }
+  if (o0 == nullptr || a < 0) return;
+  const SE3& T0 = kf_[0].T_cw;
+  const Vec3 p0 = T0 * lm->X;
+  Vec3 uvu;
+  Mat3 J;
+  if (!cam_.Project(p0, &uvu, &J).ok()) {
+    if (lm->carried.active) ++health_.carried_lost;
+    lm->carried.active = false;
+    return;
+  }
+  const double inv_sigma = 1.0 / cfg_.sigma_px;
+  Vec3 r = (uvu - o0->z) * inv_sigma;
+  if (!o0->stereo) {
+    r(2) = 0.0;
+    J.row(2).setZero();
+  }
+  double w = 1.0;
+  cfg_.loss.Evaluate(r.squaredNorm(), &w);
+  const double s = std::sqrt(w);
+  J *= s * inv_sigma;
+  r *= s;
+  Mat3 H0 = J.transpose() * J;
+  Vec3 b0 = J.transpose() * r;
+  if (lm->carried.active && lm->carried.pose == id0) {
+    H0 += lm->carried.H;
+    b0 += lm->carried.Gradient(p0);
+  }
+  const SE3& Ta = kf_[a].T_cw;
+  const Mat3 R0a = T0.rotation().Matrix() * Ta.rotation().Matrix().transpose();
+  lm->carried.H = R0a.transpose() * H0 * R0a;
+  lm->carried.b = R0a.transpose() * b0;
+  lm->carried.p0 = Ta * lm->X;
+  lm->carried.pose = kf_[a].id;
+  lm->carried.active = true;
+  ++health_.observations_carried;
+}
+
 void SlidingWindowEstimator::BuildProblem() noexcept {
   for (std::uint32_t k = 0; k < num_kf_; ++k) {
     prob_poses_[k] = kf_[k].T_cw;
@@ -441,7 +522,8 @@ void SlidingWindowEstimator::BuildProblem() noexcept {
   // then carries the relative information the leaving keyframes had. Its absolute part is
   // consistent (docs/estimator.md, "Consistency of the prior"), but a window gauged by the
   // prior alone measured worse on the corridor (1.55x batch against 1.20x), cause not found.
-  prob_fixed_[0] = 1;
+  const bool marginalize = cfg_.mode == WindowMode::kMarginalize;
+  prob_fixed_[0] = marginalize && cfg_.prior_gauge && prior_n_ > 0 ? 0 : 1;
   std::uint32_t nl = 0, no = 0;
   pool_.ForEach([&](Handle h, Landmark& lm) {
     if (lm.obs.empty()) return;
@@ -459,6 +541,20 @@ void SlidingWindowEstimator::BuildProblem() noexcept {
     prob_landmarks_[nl] = lm.X;
     prob_handles_[nl] = h;
     prob_anchor_[nl] = lm.anchor;
+    CameraPointPrior& cp = prob_point_[nl];
+    cp = lm.carried;
+    if (cp.active) {
+      // It acts through the carrying keyframe's observation: gone with it (an outlier).
+      bool held = false;
+      for (const LandmarkObs& o : lm.obs) held = held || o.kf_id == lm.carried.pose;
+      const int i = KeyframeIndex(lm.carried.pose);
+      if (!held || i < 0) {
+        lm.carried.active = cp.active = false;
+        ++health_.carried_lost;
+      } else {
+        cp.pose = static_cast<std::uint32_t>(i);
+      }
+    }
     ++nl;
   });
   prob_begin_[nl] = no;
@@ -492,12 +588,14 @@ void SlidingWindowEstimator::BuildProblem() noexcept {
   problem_.sigma_px = cfg_.sigma_px;
   problem_.loss = cfg_.loss;
   problem_.landmark_prior = prob_anchor_;
+  problem_.point_prior = prob_point_;
   if (cfg_.mode == WindowMode::kMarginalize && prior_n_ > 0) {
     problem_.prior.num_poses = prior_n_;
     problem_.prior.pose_index = prior_index_;
     problem_.prior.linearization_point = prior_T0_;
     problem_.prior.H = prior_H_;
     problem_.prior.b = prior_b_;
+    problem_.fej_all_factors = cfg_.strict_fej;
   }
 }
 

@@ -73,6 +73,19 @@ struct WindowConfig {
   // multiplied by this, in (0, 1] (its sigma by 1 / sqrt). 0.25 measured best of 1, 0.5,
   // 0.25, 0.1 in the sim pipeline, and better than 1 on the corridor.
   double anchor_weight = 0.25;
+  // Marginalize mode: once a prior exists the oldest keyframe is a variable too and the
+  // prior alone holds the gauge (otherwise the oldest keyframe is held constant).
+  bool prior_gauge = false;
+  // Marginalize mode: strict first-estimate Jacobians; the window's reprojection and motion
+  // factors on a pose of the prior take their Jacobians at the prior's linearization point
+  // of that pose, as the prior does (otherwise at the current estimate).
+  bool strict_fej = false;
+  // Marginalize mode, with keep_tracked_landmarks: the leaving keyframe's observation of a
+  // landmark that stays is not dropped but carried: moved, as a Gaussian on the point in the
+  // leaving camera's frame, into the frame of the oldest keyframe that still sees the
+  // landmark, through their relative pose (a CameraPointPrior on that keyframe and landmark;
+  // docs/estimator.md, "Carried observations").
+  bool carry_observations = false;
   int tracking_iterations = 10;
 
   Status Validate() const noexcept;
@@ -108,6 +121,10 @@ struct WindowHealth {
   std::uint64_t landmarks_marginalized = 0;
   std::uint64_t observations_dropped = 0;   // leaving keyframe's view of a still-tracked landmark,
                                             // folded into the landmark's anchor (marginalize mode)
+  std::uint64_t observations_carried = 0;   // ... carried to a keyframe still in the window
+                                            // (carry_observations)
+  std::uint64_t carried_lost = 0;           // carried information lost with the observation
+                                            // that held it (outlier, or not projecting)
   std::uint64_t landmarks_dropped = 0;      // lost their last keyframe (fixed mode) / no obs
   std::uint64_t outliers_removed = 0;       // window observations flagged by the gate
   std::uint64_t tracking_outliers = 0;
@@ -190,6 +207,10 @@ class SlidingWindowEstimator {
     // Marginalize mode: the information of the observations by keyframes that left the
     // window while the landmark stayed tracked (docs/estimator.md, "anchors").
     LandmarkPrior anchor;
+    // Marginalize mode with carry_observations: the observations of keyframes that left,
+    // carried into the frame of keyframe `carried.pose` (a keyframe id), the oldest that
+    // still sees the landmark.
+    CameraPointPrior carried;
   };
   using Handle = Pool<Landmark, kMaxLandmarks>::Handle;
 
@@ -214,6 +235,7 @@ class SlidingWindowEstimator {
   void InsertKeyframe(const FrameObservations& f, const SE3& T_cw, std::uint32_t n_valid) noexcept;
   Termination SolveWindow(NowFn now, void* ctx, std::int64_t deadline_ns) noexcept;
   void BuildProblem() noexcept;
+  void CarryObservation(Landmark* lm) noexcept;
   void RemoveOutliers() noexcept;
 
   WindowConfig cfg_;
@@ -260,6 +282,7 @@ class SlidingWindowEstimator {
   Vec3* prob_landmarks_ = nullptr;
   Handle* prob_handles_ = nullptr;
   LandmarkPrior* prob_anchor_ = nullptr;
+  CameraPointPrior* prob_point_ = nullptr;
   BaObservation* prob_obs_ = nullptr;
   std::uint32_t* prob_begin_ = nullptr;
   RelativePoseFactor prob_rel_[2 * kMaxKeyframes];
