@@ -639,6 +639,7 @@ TEST_CASE("exp_variant", "[.exp]") {
   var.landmark_anchors = spec.find("anchors") != std::string::npos;
   var.keep_tracked_landmarks = spec.find("no_keep") == std::string::npos;
   var.carry_observations = spec.find("carry") != std::string::npos;
+  if (const char* cw = std::getenv("SWBA_EXP_CARRY_WEIGHT")) var.carry_weight = std::atof(cw);
   if (const char* it = std::getenv("SWBA_EXP_ITERS")) var.window_solver.max_iterations = std::atoi(it);
   Rig rv(var);
   Rig r0(Config(WindowMode::kMarginalize));

@@ -86,6 +86,9 @@ struct WindowConfig {
   // landmark, through their relative pose (a CameraPointPrior on that keyframe and landmark;
   // docs/estimator.md, "Carried observations").
   bool carry_observations = false;
+  // With carry_observations: what is carried is multiplied by this, in (0, 1], each time it
+  // moves to the next keyframe (1: nothing is forgotten).
+  double carry_weight = 1.0;
   int tracking_iterations = 10;
 
   Status Validate() const noexcept;
@@ -123,8 +126,8 @@ struct WindowHealth {
                                             // folded into the landmark's anchor (marginalize mode)
   std::uint64_t observations_carried = 0;   // ... carried to a keyframe still in the window
                                             // (carry_observations)
-  std::uint64_t carried_lost = 0;           // carried information lost with the observation
-                                            // that held it (outlier, or not projecting)
+  std::uint64_t carried_lost = 0;           // carried information lost: with the observation
+                                            // that held it, not projecting, or gated out
   std::uint64_t landmarks_dropped = 0;      // lost their last keyframe (fixed mode) / no obs
   std::uint64_t outliers_removed = 0;       // window observations flagged by the gate
   std::uint64_t tracking_outliers = 0;
