@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstdlib>
 #include <memory>
-#include <string>
 #include <vector>
 
 #include "estimator/window/pose_tracker.hpp"
@@ -148,16 +147,20 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
   const char* env_seeds = std::getenv("SWBA_WINDOW_SEEDS");
   const int kSeeds = env_seeds != nullptr ? std::max(1, std::atoi(env_seeds)) : emulated ? 1 : 12;
   double sum_b = 0.0, sum_m = 0.0, sum_mf = 0.0, sum_fx = 0.0, sum_d = 0.0, sum_b5 = 0.0;
-  double sum_m0 = 0.0;
+  double sum_m0 = 0.0, sum_md = 0.0;
   // The marginalizing window with landmark anchors (window.landmark_anchors, at the default
-  // anchor_weight; SWBA_WINDOW_ANCHOR_WEIGHT=w overrides it), and as configured by default
-  // (anchors off: the leaving keyframe's view of a tracked landmark is dropped).
+  // anchor_weight; SWBA_WINDOW_ANCHOR_WEIGHT=w overrides it), as configured by default
+  // (anchors off, the leaving keyframe's view of a tracked landmark carried to a keyframe
+  // still in the window: window.carry_observations), and with that view dropped.
   WindowConfig anchored = Config(WindowMode::kMarginalize);
   anchored.landmark_anchors = true;
   WindowConfig plain = Config(WindowMode::kMarginalize);
+  WindowConfig dropping = Config(WindowMode::kMarginalize);
+  dropping.carry_observations = false;
   if (const char* e = std::getenv("SWBA_WINDOW_ANCHOR_WEIGHT")) anchored.anchor_weight = std::atof(e);
   Rig marg(anchored);
   Rig marg_default(plain);
+  Rig marg_dropping(dropping);
   Rig fixed(Config(WindowMode::kFixed));
   for (int seed = 1; seed <= kSeeds; ++seed) {
     synth::SequenceConfig sc;
@@ -167,6 +170,7 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
     const RunResult rm = Run(*marg.est, seq);
     const RunResult rf = Run(*fixed.est, seq);
     const RunResult r0 = Run(*marg_default.est, seq);
+    const RunResult rd = Run(*marg_dropping.est, seq);
     // Dead-reckoning: the constant-velocity motion model from the first two true poses.
     std::vector<SE3> dr;
     const Vec6 xi = (seq.T_wc[0].Inverse() * seq.T_wc[1]).Log();
@@ -184,40 +188,47 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
     const double mf = RmseOf(rm.kf_final, seq, kfs);
     const double fx = RmseAt(rf.frame_poses, seq, kfs);
     const double m0 = RmseAt(r0.frame_poses, seq, kfs);
+    const double md = RmseAt(rd.frame_poses, seq, kfs);
     const double d = RmseAt(dr, seq, kfs);
-    std::printf("seed %2d: batch (keyframes) %.4f m, batch (every 5th frame) %.4f m, marginalize %.4f m "
-                "(final %.4f; without anchors %.4f m), fixed %.4f m, dead-reckoning %.2f m; %zu keyframes\n",
-                seed, b, b5, m, mf, m0, fx, d, kfs.size());
+    std::printf("seed %2d: batch (keyframes) %.4f m, batch (every 5th frame) %.4f m, marginalize with anchors "
+                "%.4f m (final %.4f; default %.4f m, views dropped %.4f m), fixed %.4f m, dead-reckoning %.2f m; "
+                "%zu keyframes\n",
+                seed, b, b5, m, mf, m0, md, fx, d, kfs.size());
     sum_b += b;
     sum_b5 += b5;
     sum_m += m;
     sum_mf += mf;
     sum_fx += fx;
     sum_m0 += m0;
+    sum_md += md;
     sum_d += d;
   }
   const double b = sum_b / kSeeds, m = sum_m / kSeeds, fx = sum_fx / kSeeds, d = sum_d / kSeeds;
+  const double m0 = sum_m0 / kSeeds, md = sum_md / kSeeds;
   std::printf("trajectory RMSE, mean of %d runs of 500 frames: batch %.4f m (every 5th frame %.4f m), "
-              "marginalize %.4f m (final estimates %.4f m) = %.3f x batch, fixed %.4f m = %.3f x "
-              "marginalize, dead-reckoning %.2f m; marginalize without anchors (default) %.4f m = "
-              "%.3f x batch\n",
-              kSeeds, b, sum_b5 / kSeeds, m, sum_mf / kSeeds, m / b, fx, fx / m, d, sum_m0 / kSeeds,
-              sum_m0 / kSeeds / b);
+              "marginalize with anchors %.4f m (final estimates %.4f m) = %.3f x batch, fixed %.4f m, "
+              "dead-reckoning %.2f m; marginalize as by default (views carried) %.4f m = %.3f x batch, "
+              "fixed = %.3f x it; with the views dropped %.4f m = %.3f x batch\n",
+              kSeeds, b, sum_b5 / kSeeds, m, sum_mf / kSeeds, m / b, fx, d, m0, m0 / b, fx / m0, md, md / b);
   // Issue target: marginalize within 15% of batch, fixed no better than marginalize.
-  // Measured (docs/estimator.md, "Accuracy"): with anchors (window.landmark_anchors, weight
-  // 0.25) on these 12 seeds 1.078x batch and fixed 1.068x marginalize, on 30 seeds 1.144x and
-  // 1.126x; without anchors (the default: anchors make the prior overconfident and the sim
-  // pipeline worse) 1.196x / fixed 0.96x here, 1.234x / 1.04x on 30 seeds: the target is met
-  // only with anchors. Asserted: what this build meets on these seeds.
+  // Measured (docs/estimator.md, "Accuracy"): by default (views carried) on these 12 seeds
+  // 1.104x batch, fixed 1.04x marginalize; on 30 seeds 1.22x and 1.07x (the target is
+  // met on these seeds, not on 30). With the views dropped (as before) 1.198x, fixed 0.96x.
+  // With anchors (window.landmark_anchors, weight 0.25; off: they make the prior
+  // overconfident) 1.078x and 1.068x.
   if (!emulated && kSeeds == 12) {
+    CHECK(m0 <= 1.15 * b);
+    CHECK(fx >= m0);
+    CHECK(m0 < md);  // carrying the views is what brings it there
     CHECK(m <= 1.15 * b);
     CHECK(fx >= m);
-    CHECK(sum_m0 / kSeeds <= 1.3 * b);
   }
   CHECK(m < 0.01 * d);
   CHECK(fx < 0.01 * d);
   CHECK(marg.est->health().marginalizations > 10u * static_cast<unsigned>(kSeeds));
   CHECK(marg.est->health().observations_dropped > 0);  // anchors were made
+  CHECK(marg.est->health().observations_carried == 0);  // an anchor takes the view instead
+  CHECK(marg_default.est->health().observations_carried > 10u * static_cast<unsigned>(kSeeds));
   CHECK(fixed.est->health().keyframes_dropped > 10u * static_cast<unsigned>(kSeeds));
 }
 
@@ -627,95 +638,3 @@ TEST_CASE("GIVEN a marginalizing window on corridor runs WHEN its prior is compa
   CHECK(a.oldest_nees > 12.0);        // known: the anchors make the prior overconfident
 }
 
-// EXPERIMENT (temporary): SWBA_EXP="prior_gauge strict_fej ..." variant vs default vs batch.
-TEST_CASE("exp_variant", "[.exp]") {
-  const char* env_seeds = std::getenv("SWBA_WINDOW_SEEDS");
-  const int kSeeds = env_seeds != nullptr ? std::max(1, std::atoi(env_seeds)) : 12;
-  const char* ev = std::getenv("SWBA_EXP");
-  const std::string spec = ev != nullptr ? ev : "";
-  WindowConfig var = Config(WindowMode::kMarginalize);
-  var.prior_gauge = spec.find("prior_gauge") != std::string::npos;
-  var.strict_fej = spec.find("strict_fej") != std::string::npos;
-  var.landmark_anchors = spec.find("anchors") != std::string::npos;
-  var.keep_tracked_landmarks = spec.find("no_keep") == std::string::npos;
-  var.carry_observations = spec.find("carry") != std::string::npos;
-  if (const char* cw = std::getenv("SWBA_EXP_CARRY_WEIGHT")) var.carry_weight = std::atof(cw);
-  if (const char* it = std::getenv("SWBA_EXP_ITERS")) var.window_solver.max_iterations = std::atoi(it);
-  Rig rv(var);
-  Rig r0(Config(WindowMode::kMarginalize));
-  if (const char* ts = std::getenv("SWBA_EXP_KF")) {  // per-keyframe trace of one seed
-    synth::SequenceConfig sc;
-    sc.frames = 500;
-    sc.seed = static_cast<std::uint64_t>(std::atoi(ts));
-    const synth::Sequence seq = synth::MakeSequence(sc);
-    for (Rig* r : {&r0, &rv}) r->est->Reset(seq.T_wc[0]);
-    for (std::size_t f = 0; f < seq.frames.size(); ++f) {
-      for (Rig* r : {&r0, &rv}) {
-        SlidingWindowEstimator& e = *r->est;
-        const FrameResult fr = e.ProcessFrame(seq.frames[f]);
-        if (!fr.keyframe) continue;
-        auto err = [&](std::uint32_t k) {
-          return (seq.T_wc[static_cast<std::size_t>(e.KeyframeFrameIndex(k))].Inverse() * e.KeyframePose(k)).Log();
-        };
-        const Vec6 e0 = err(0), en = err(e.num_keyframes() - 1);
-        if (e.prior_poses() > 0 && r == &rv) {
-          const int n = 6 * static_cast<int>(e.prior_poses());
-          Eigen::Map<const Eigen::MatrixXd> H(e.prior_H(), n, n);
-          Eigen::Map<const Eigen::VectorXd> b(e.prior_b(), n);
-          const Eigen::MatrixXd P = H.completeOrthogonalDecomposition().pseudoInverse();
-          const Eigen::VectorXd mu = -P * b;
-          const Vec6 dx0 = (e.KeyframePose(0).Inverse() * e.prior_linearization_point(0).Inverse()).Log();
-          const Vec6 egt0 = (seq.T_wc[static_cast<std::size_t>(e.KeyframeFrameIndex(0))].Inverse() *
-                             e.prior_linearization_point(0).Inverse()).Log();
-          std::printf("    var kf0: dx from T0 %.4f m %.2e rad; prior mean %.4f m %.2e rad; truth %.4f m %.2e rad; "
-                      "prior sigma rot %.2e %.2e %.2e pos %.4f %.4f %.4f\n",
-                      dx0.head<3>().norm(), dx0.tail<3>().norm(), mu.head<3>().norm(), mu.segment<3>(3).norm(),
-                      egt0.head<3>().norm(), egt0.tail<3>().norm(), std::sqrt(P(3, 3)), std::sqrt(P(4, 4)),
-                      std::sqrt(P(5, 5)), std::sqrt(P(0, 0)), std::sqrt(P(1, 1)), std::sqrt(P(2, 2)));
-        }
-        std::printf("  f %3zu %s kf0 %.4f m %.2e rad  newest %.4f m %.2e rad  prior %u\n", f,
-                    r == &r0 ? "def" : "var", e0.head<3>().norm(), e0.tail<3>().norm(), en.head<3>().norm(),
-                    en.tail<3>().norm(), e.prior_poses());
-      }
-    }
-    return;
-  }
-  double sb = 0, sv = 0, s0 = 0;
-  for (int seed = 1; seed <= kSeeds; ++seed) {
-    synth::SequenceConfig sc;
-    sc.frames = 500;
-    sc.seed = static_cast<std::uint64_t>(seed);
-    if (const char* nz = std::getenv("SWBA_EXP_NOISE")) sc.noise_px = std::atof(nz);
-    const synth::Sequence seq = synth::MakeSequence(sc);
-    const RunResult a = Run(*r0.est, seq);
-    const RunResult v = Run(*rv.est, seq);
-    const double b = RmseOf(Batch(seq, a.frame_poses, a.kf_frames), seq, a.kf_frames);
-    const double m0 = RmseAt(a.frame_poses, seq, a.kf_frames);
-    const double mv = RmseAt(v.frame_poses, seq, a.kf_frames);
-    if (std::getenv("SWBA_EXP_TRACE") != nullptr) {
-      for (std::size_t f = 0; f < seq.frames.size(); f += 20) {
-        const Vec3 ea = a.frame_poses[f].translation() - seq.T_wc[f].translation();
-        const Vec3 evv = v.frame_poses[f].translation() - seq.T_wc[f].translation();
-        const double ra = (seq.T_wc[f].Inverse() * a.frame_poses[f]).Log().tail<3>().norm();
-        const double rvv = (seq.T_wc[f].Inverse() * v.frame_poses[f]).Log().tail<3>().norm();
-        std::printf("  f %3zu default %+.4f %+.4f %+.4f (%.2e rad) variant %+.4f %+.4f %+.4f (%.2e rad)\n", f, ea(0),
-                    ea(1), ea(2), ra, evv(0), evv(1), evv(2), rvv);
-      }
-    }
-    std::printf("seed %2d: batch %.4f default %.4f variant %.4f (var kfs %zu)\n", seed, b, m0, mv, v.kf_frames.size());
-    sb += b; sv += mv; s0 += m0;
-  }
-  for (const Rig* r : {&r0, &rv}) {
-    const WindowHealth& h = r->est->health();
-    std::printf("EXP health %s: converged %llu cap %llu deadline %llu failures %llu outliers %llu dropped %llu\n",
-                r == &r0 ? "default" : "variant", static_cast<unsigned long long>(h.solver_converged),
-                static_cast<unsigned long long>(h.solver_iteration_cap), static_cast<unsigned long long>(h.solver_deadline),
-                static_cast<unsigned long long>(h.solver_failures), static_cast<unsigned long long>(h.outliers_removed),
-                static_cast<unsigned long long>(h.observations_dropped));
-  }
-  std::printf("EXP [%s] %d seeds: batch %.4f default %.4f = %.3fx, variant %.4f = %.3fx\n", spec.c_str(), kSeeds,
-              sb / kSeeds, s0 / kSeeds, s0 / sb, sv / kSeeds, sv / sb);
-  const PriorConsistency c = MeasurePriorConsistency(var, 3);
-  std::printf("EXP NEES variant: %d priors, NEES/rank %.3f, oldest %.2f, pos %.2f, sigma %.4f, dx %.2e m %.2e rad\n",
-              c.priors, c.nees_ratio, c.oldest_nees, c.oldest_pos_nees, c.oldest_sigma_last, c.mean_dx_t, c.mean_dx_r);
-}

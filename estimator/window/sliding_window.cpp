@@ -50,6 +50,9 @@ Status WindowConfig::Validate() const noexcept {
   if (!(motion_sigma_t > 0.0) || !(motion_sigma_r > 0.0)) {
     return Status(StatusCode::kOutOfRange, "must be > 0", "motion_sigma");
   }
+  if (!(carry_max_depth_m > 0.0)) {
+    return Status(StatusCode::kOutOfRange, "must be > 0", "carry_max_depth_m");
+  }
   if (!(carry_weight > 0.0 && carry_weight <= 1.0)) {
     return Status(StatusCode::kOutOfRange, "must be in (0, 1]", "carry_weight");
   }
@@ -296,7 +299,7 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
   const bool keep_tracked = cfg_.keep_tracked_landmarks;
   const bool anchors = cfg_.landmark_anchors;
   const double anchor_scale = std::sqrt(cfg_.anchor_weight);
-  const bool carry = cfg_.carry_observations;
+  const bool carry = cfg_.carry_observations && !anchors;  // an anchor takes that view instead
 
   pool_.ForEach([&](Handle h, Landmark& lm) {
     bool seen_by_0 = false, seen_by_newest = false;
@@ -482,6 +485,13 @@ void SlidingWindowEstimator::CarryObservation(Landmark* lm) noexcept {
   if (o0 == nullptr || a < 0) return;
   const SE3& T0 = kf_[0].T_cw;
   const Vec3 p0 = T0 * lm->X;
+  // Far points are dropped as before: on KITTI (points to 120 m) carrying their views made
+  // the drift worse, limiting carry to 30 m kept it (docs/estimator.md).
+  if (!(p0.z() <= cfg_.carry_max_depth_m)) {
+    if (lm->carried.active) ++health_.carried_lost;
+    lm->carried.active = false;
+    return;
+  }
   Vec3 uvu;
   Mat3 J;
   if (!cam_.Project(p0, &uvu, &J).ok()) {
@@ -502,15 +512,14 @@ void SlidingWindowEstimator::CarryObservation(Landmark* lm) noexcept {
   r *= s;
   Mat3 H0 = J.transpose() * J;
   Vec3 b0 = J.transpose() * r;
+  // carry_weight < 1 forgets: what was already carried is scaled each time it moves on (a
+  // view carried k times keeps w^(k-1) of its information; the leaving keyframe's own view
+  // enters whole), bounding the pull of old views of a feature whose track slid since
+  // (LK tracks do, by sub-pixels).
   if (lm->carried.active && lm->carried.pose == id0) {
-    H0 += lm->carried.H;
-    b0 += lm->carried.Gradient(p0);
+    H0 += cfg_.carry_weight * lm->carried.H;
+    b0 += cfg_.carry_weight * lm->carried.Gradient(p0);
   }
-  // carry_weight < 1 forgets: what is carried is scaled at every move (an observation
-  // carried k times keeps w^k of its information), bounding the pull of an old view of a
-  // feature whose track slid since (LK tracks do, by sub-pixels).
-  H0 *= cfg_.carry_weight;
-  b0 *= cfg_.carry_weight;
   const SE3& Ta = kf_[a].T_cw;
   const Mat3 R0a = T0.rotation().Matrix() * Ta.rotation().Matrix().transpose();
   lm->carried.H = R0a.transpose() * H0 * R0a;

@@ -84,11 +84,16 @@ struct WindowConfig {
   // landmark that stays is not dropped but carried: moved, as a Gaussian on the point in the
   // leaving camera's frame, into the frame of the oldest keyframe that still sees the
   // landmark, through their relative pose (a CameraPointPrior on that keyframe and landmark;
-  // docs/estimator.md, "Carried observations").
-  bool carry_observations = false;
-  // With carry_observations: what is carried is multiplied by this, in (0, 1], each time it
-  // moves to the next keyframe (1: nothing is forgotten).
-  double carry_weight = 1.0;
+  // docs/estimator.md, "Carried observations"). Ignored with landmark_anchors (the anchor
+  // takes that observation).
+  bool carry_observations = true;
+  // With carry_observations: what was already carried is multiplied by this, in (0, 1],
+  // each time it moves on to the next keyframe (1: nothing is forgotten). 0.5 measured best
+  // in the sim pipeline (LK tracks slide): 1 made it worse, ATE 0.037 -> 0.066 m.
+  double carry_weight = 0.5;
+  // ... only for landmarks at most this far from the leaving camera [m]; farther ones are
+  // dropped (and what they carried is lost).
+  double carry_max_depth_m = 30.0;
   int tracking_iterations = 10;
 
   Status Validate() const noexcept;
