@@ -88,6 +88,23 @@ DenseStep DenseReference(const BaProblem& p, double mu, const std::vector<double
       g.segment<3>(c) += lp.H * (p.landmarks[j] - lp.X0) + lp.b;
     }
   }
+  if (p.point_prior != nullptr) {
+    // Camera-frame point priors: p_c = T X, dp_c/d(pose) = [I, -hat(p_c)], dp_c/dX = R.
+    for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
+      const CameraPointPrior& cp = p.point_prior[j];
+      if (!cp.active) continue;
+      const SE3& T = p.poses[cp.pose];
+      const Vec3 p_c = T * p.landmarks[j];
+      Eigen::MatrixXd J = Eigen::MatrixXd::Zero(3, n);
+      if (block[cp.pose] >= 0) {
+        J.block<3, 3>(0, 6 * block[cp.pose]) = Mat3::Identity();
+        J.block<3, 3>(0, 6 * block[cp.pose] + 3) = -Hat(p_c);
+      }
+      J.block<3, 3>(0, np + 3 * static_cast<int>(j)) = T.rotation().Matrix();
+      H += J.transpose() * cp.H * J;
+      g += J.transpose() * cp.Gradient(p_c);
+    }
+  }
   Eigen::MatrixXd A = H;
   for (int d = 0; d < n; ++d) A(d, d) += mu * std::min(std::max(H(d, d), 1e-6), 1e32);
   DenseStep out;
@@ -98,11 +115,13 @@ DenseStep DenseReference(const BaProblem& p, double mu, const std::vector<double
 
 void CheckStepMatchesDense(synth::Problem& sp, const std::vector<double>& Hp,
                            const std::vector<double>& bp, const PosePriorView& prior, double mu,
-                           const LandmarkPrior* landmark_prior = nullptr) {
+                           const LandmarkPrior* landmark_prior = nullptr,
+                           const CameraPointPrior* point_prior = nullptr) {
   SizedSolver s(SizedSolver::For(sp));
   BaProblem p = sp.View();
   p.prior = prior;
   p.landmark_prior = landmark_prior;
+  p.point_prior = point_prior;
   p.loss = RobustLoss{LossType::kHuber, 2.0};
   REQUIRE(s.solver.ComputeStep(&p, mu));
   const DenseStep ref = DenseReference(p, mu, Hp, bp);
@@ -288,6 +307,40 @@ TEST_CASE("Schur step equals the dense solve with landmark priors (anchors)") {
   const Vec3 X = sp.landmarks[0] + Vec3(0.3, -0.2, 0.5);
   CHECK((a.Gradient(X) - b.Gradient(X)).norm() < 1e-9 * (1.0 + a.Gradient(X).norm()));
   CHECK(std::abs((a.Cost(X) - a.Cost(sp.landmarks[0])) - b.Cost(X)) < 1e-9 * (1.0 + std::abs(b.Cost(X))));
+}
+
+TEST_CASE("Schur step equals the dense solve with camera-frame point priors (carried observations)") {
+  synth::Config cfg;
+  cfg.num_poses = 4;
+  cfg.num_landmarks = 30;
+  cfg.seed = 17;
+  synth::Problem sp = synth::Make(cfg);
+  for (std::size_t a = 0; a < sp.observations.size(); a += 5) sp.observations[a].stereo = false;
+  // Every third landmark carries a prior on one of the poses that observe it (the fixed one
+  // too): a random SPD (or rank-2) 3x3 in that camera's frame, away from the estimate.
+  std::vector<CameraPointPrior> cp(sp.landmarks.size());
+  int on_free = 0;
+  for (std::size_t j = 0; j < cp.size(); j += 3) {
+    const std::uint32_t begin = sp.landmark_begin[j], end = sp.landmark_begin[j + 1];
+    REQUIRE(end > begin);
+    const BaObservation& o = sp.observations[begin + static_cast<std::uint32_t>(j) % (end - begin)];
+    const Eigen::Matrix3d A = Eigen::Matrix3d::Random();
+    cp[j].H = 100.0 * (A * A.transpose() + (j % 2 == 0 ? 1.0 : 0.0) * Mat3::Identity());
+    if (j % 2 != 0) {
+      cp[j].H.row(2).setZero();
+      cp[j].H.col(2).setZero();
+    }
+    cp[j].b = Vec3::Random();
+    cp[j].p0 = sp.poses[o.pose] * sp.landmarks[j] + 0.05 * Vec3::Random();
+    cp[j].pose = o.pose;
+    cp[j].active = true;
+    on_free += sp.fixed[o.pose] == 0 ? 1 : 0;
+  }
+  CHECK(on_free > 3);
+  for (double mu : {1e-6, 1e-2, 1.0}) {
+    INFO("mu = " << mu);
+    CheckStepMatchesDense(sp, {}, {}, PosePriorView{}, mu, nullptr, cp.data());
+  }
 }
 
 TEST_CASE("LM converges on a synthetic window with outliers, to the noise floor") {

@@ -211,9 +211,10 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
               "fixed = %.3f x it; with the views dropped %.4f m = %.3f x batch\n",
               kSeeds, b, sum_b5 / kSeeds, m, sum_mf / kSeeds, m / b, fx, d, m0, m0 / b, fx / m0, md, md / b);
   // Issue target: marginalize within 15% of batch, fixed no better than marginalize.
-  // Measured (docs/estimator.md, "Accuracy"): by default (views carried) on these 12 seeds
-  // 1.104x batch, fixed 1.04x marginalize; on 30 seeds 1.22x and 1.07x (the target is
-  // met on these seeds, not on 30). With the views dropped (as before) 1.198x, fixed 0.96x.
+  // Measured (docs/estimator.md, "Carried observations"): by default (views carried) on
+  // these 12 seeds 1.128x batch, fixed 1.021x marginalize; on 30 seeds 1.217x and 1.058x
+  // (the target is met on these seeds, not on 30). With the views dropped (as before)
+  // 1.198x here, 1.235x on 30 seeds.
   // With anchors (window.landmark_anchors, weight 0.25; off: they make the prior
   // overconfident) 1.078x and 1.068x.
   if (!emulated && kSeeds == 12) {
@@ -608,9 +609,10 @@ PriorConsistency MeasurePriorConsistency(const WindowConfig& cfg, int seeds) {
 
 }  // namespace
 
-// The prior's information is right: measured over seeds 1..6 (docs/estimator.md,
-// "Consistency of the prior"): NEES / rank 0.95, oldest pose 7.0 (expect 6), position 3.8
-// (expect 3). With landmark anchors the same measurement reads 4882 and 98: an anchor is
+// The prior's information is right: measured over seeds 1..3 (docs/estimator.md,
+// "Consistency of the prior"): NEES / rank 0.93, oldest pose 5.98 (expect 6), position
+// 2.58 (expect 3), with the leaving keyframes' views carried (the default); 0.94, 6.25,
+// 2.85 with them dropped. With landmark anchors the same measurement reads 4882 and 98: an anchor is
 // conditioned on a keyframe held constant, and when its landmark is marginalized it enters
 // the pose prior as if that keyframe's pose were exact. The check on the anchored window
 // is what shows this test can fail.

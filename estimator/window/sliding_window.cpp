@@ -274,8 +274,8 @@ void SlidingWindowEstimator::DropOldestKeyframe() noexcept {
 void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
   // Fold keyframe 0, every landmark it observes (all of their observations) and the
   // motion factor 0 -> 1 into a dense Gaussian prior on keyframes 1..K-1 (docs/estimator.md);
-  // a landmark the newest keyframe still sees stays, keyframe 0's observation of it going
-  // into its anchor instead:
+  // a landmark the newest keyframe still sees stays, keyframe 0's observation of it being
+  // carried to a keyframe still in the window (or going into its anchor) instead:
   //   1. linearize those factors with Jacobians at the first estimates x0 (FEJ: a pose
   //      already in the prior keeps its T0; the others enter at their current value) and
   //      residuals at the current state moved to x0 by the same Jacobians;
@@ -309,11 +309,12 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
     }
     if (!seen_by_0) return;
     if (keep_tracked && seen_by_newest && lm.obs.size() > 1) {
-      // Still tracked: keep the landmark (and its refined position) and fold the leaving
-      // keyframe's observation of it into the landmark's anchor, a 3x3 prior conditional on
-      // keyframe 0 (the window's gauge, held constant in every solve it took part in).
-      // Dropping that observation instead (as before) lost the information that ties a
-      // long track to the keyframes that left (docs/estimator.md, "Anchors").
+      // Still tracked: keep the landmark (and its refined position). The leaving keyframe's
+      // observation of it is carried to the oldest keyframe that still sees it (default,
+      // CarryObservation), or folded into the landmark's anchor (landmark_anchors), a 3x3
+      // prior conditional on keyframe 0 (the window's gauge, held constant in every solve
+      // it took part in), or dropped. Dropping it loses the information that ties a long
+      // track to the keyframes that left (docs/estimator.md, "Carried observations").
       for (const LandmarkObs& o : lm.obs) {
         if (!anchors || o.kf_id != id0) continue;
         Vec3 uvu;
@@ -512,14 +513,16 @@ void SlidingWindowEstimator::CarryObservation(Landmark* lm) noexcept {
   r *= s;
   Mat3 H0 = J.transpose() * J;
   Vec3 b0 = J.transpose() * r;
-  // carry_weight < 1 forgets: what was already carried is scaled each time it moves on (a
-  // view carried k times keeps w^(k-1) of its information; the leaving keyframe's own view
-  // enters whole), bounding the pull of old views of a feature whose track slid since
-  // (LK tracks do, by sub-pixels).
   if (lm->carried.active && lm->carried.pose == id0) {
-    H0 += cfg_.carry_weight * lm->carried.H;
-    b0 += cfg_.carry_weight * lm->carried.Gradient(p0);
+    H0 += lm->carried.H;
+    b0 += lm->carried.Gradient(p0);
   }
+  // carry_weight < 1 forgets: what is carried is scaled at every move (a view carried k
+  // times keeps w^k of its information), bounding the pull of old views of a feature whose
+  // track slid since (LK tracks do, by sub-pixels). It only removes information: the
+  // approximation stays conservative.
+  H0 *= cfg_.carry_weight;
+  b0 *= cfg_.carry_weight;
   const SE3& Ta = kf_[a].T_cw;
   const Mat3 R0a = T0.rotation().Matrix() * Ta.rotation().Matrix().transpose();
   lm->carried.H = R0a.transpose() * H0 * R0a;
@@ -538,7 +541,9 @@ void SlidingWindowEstimator::BuildProblem() noexcept {
   // Gauge: the oldest keyframe is held constant in both modes. In marginalize mode the prior
   // then carries the relative information the leaving keyframes had. Its absolute part is
   // consistent (docs/estimator.md, "Consistency of the prior"), but a window gauged by the
-  // prior alone measured worse on the corridor (1.55x batch against 1.20x), cause not found.
+  // prior alone (prior_gauge) measured worse on the corridor (1.53x batch against 1.20x):
+  // the prior is weak where the leaving keyframe's views were dropped, and the oldest
+  // keyframe's estimate, made while it had them all, holds that information back.
   const bool marginalize = cfg_.mode == WindowMode::kMarginalize;
   prob_fixed_[0] = marginalize && cfg_.prior_gauge && prior_n_ > 0 ? 0 : 1;
   std::uint32_t nl = 0, no = 0;

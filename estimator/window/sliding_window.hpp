@@ -8,8 +8,9 @@
 //      prediction, flagged degraded);
 //   3. decide on a keyframe (tracked ratio, parallax, maximum interval, tracking loss);
 //   4. for a keyframe: make room (fixed mode: drop the oldest keyframe; marginalize mode:
-//      fold it and its landmarks into the dense prior, except landmarks still tracked, which
-//      keep its observation in their anchor), insert it with a motion-model
+//      fold it and its landmarks into the dense prior, except landmarks still tracked, whose
+//      observation by it is carried to the oldest keyframe that still sees them, or kept in
+//      their anchor), insert it with a motion-model
 //      factor to the previous keyframe, attach observations, create landmarks from new
 //      stereo matches (evicting by score when the pool is full), solve the window with a
 //      deadline, and remove the observations the chi-square gate flags.
@@ -87,9 +88,9 @@ struct WindowConfig {
   // docs/estimator.md, "Carried observations"). Ignored with landmark_anchors (the anchor
   // takes that observation).
   bool carry_observations = true;
-  // With carry_observations: what was already carried is multiplied by this, in (0, 1],
-  // each time it moves on to the next keyframe (1: nothing is forgotten). 0.5 measured best
-  // in the sim pipeline (LK tracks slide): 1 made it worse, ATE 0.037 -> 0.066 m.
+  // With carry_observations: what is carried is multiplied by this, in (0, 1], each time it
+  // moves on to the next keyframe (1: nothing is forgotten). 0.5 measured best of 1, 0.75,
+  // 0.5, 0.25 in the sim pipeline (LK tracks slide): 1 made it worse, ATE 0.037 -> 0.066 m.
   double carry_weight = 0.5;
   // ... only for landmarks at most this far from the leaving camera [m]; farther ones are
   // dropped (and what they carried is lost).
@@ -127,8 +128,9 @@ struct WindowHealth {
   std::uint64_t landmarks_not_triangulated = 0;  // outside [min_depth, max_depth] or mono
   std::uint64_t landmarks_evicted = 0;      // pool full: evicted by score
   std::uint64_t landmarks_marginalized = 0;
-  std::uint64_t observations_dropped = 0;   // leaving keyframe's view of a still-tracked landmark,
-                                            // folded into the landmark's anchor (marginalize mode)
+  std::uint64_t observations_dropped = 0;   // leaving keyframe's view of a still-tracked landmark
+                                            // taken off the landmark (marginalize mode): dropped,
+                                            // carried or folded into its anchor
   std::uint64_t observations_carried = 0;   // ... carried to a keyframe still in the window
                                             // (carry_observations)
   std::uint64_t carried_lost = 0;           // carried information lost: with the observation
