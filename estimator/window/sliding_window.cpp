@@ -656,29 +656,6 @@ void SlidingWindowEstimator::RemoveOutliers() noexcept {
       return chi2 <= (o.stereo ? cfg_.chi2_stereo : cfg_.chi2_mono);
     });
     health_.outliers_removed += removed;
-    if (lm.carried.active) {
-      // The carried views are gated like an observation: the chi-square of the landmark's
-      // point against their minimum, (p - p*)^T H (p - p*) with p* = p0 - H^+ b. A track
-      // that slid onto another feature leaves its old views inconsistent with the new
-      // ones; they go (carried_lost), the current observations stay.
-      const int i = KeyframeIndex(lm.carried.pose);
-      const CameraPointPrior& cp = lm.carried;
-      bool keep = i >= 0;
-      if (keep) {
-        const Eigen::SelfAdjointEigenSolver<Mat3> es(cp.H);
-        const Vec3 ev = es.eigenvalues();
-        const double tol = 1e-9 * std::fmax(ev.cwiseAbs().maxCoeff(), 1e-300);
-        Vec3 inv;
-        for (int d = 0; d < 3; ++d) inv(d) = ev(d) > tol ? 1.0 / ev(d) : 0.0;
-        const Vec3 p_min = cp.p0 - es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose() * cp.b;
-        const Vec3 d = kf_[i].T_cw * lm.X - p_min;
-        keep = d.dot(cp.H * d) <= cfg_.chi2_stereo;
-      }
-      if (!keep) {
-        lm.carried.active = false;
-        ++health_.carried_lost;
-      }
-    }
     if (lm.obs.empty()) {
       RemoveLandmark(h);
       ++health_.landmarks_dropped;

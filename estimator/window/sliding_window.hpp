@@ -134,7 +134,8 @@ struct WindowHealth {
   std::uint64_t observations_carried = 0;   // ... carried to a keyframe still in the window
                                             // (carry_observations)
   std::uint64_t carried_lost = 0;           // carried information lost: with the observation
-                                            // that held it, not projecting, or gated out
+                                            // that held it (an outlier), not projecting, or
+                                            // beyond carry_max_depth_m
   std::uint64_t landmarks_dropped = 0;      // lost their last keyframe (fixed mode) / no obs
   std::uint64_t outliers_removed = 0;       // window observations flagged by the gate
   std::uint64_t tracking_outliers = 0;
