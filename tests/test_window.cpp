@@ -412,6 +412,63 @@ TEST_CASE("GIVEN tracking WHEN every track is lost for 6 or 20 frames THEN those
   }
 }
 
+// A kidnapping the images can follow: from frame 100 on, the estimator is fed the frames
+// of 12 frames later (0.6 m on, same stamps), so every track is still there. The motion
+// gate (window.max_motion_chi2) flags the jump frame degraded and keeps its tracked pose,
+// and the next prediction carries the motion from before the jump, not the jump.
+TEST_CASE("GIVEN tracking WHEN the camera jumps ahead THEN the jump frame is flagged, its pose kept, and the next frame tracks as before") {
+  synth::SequenceConfig sc;
+  sc.frames = 160;
+  const synth::Sequence seq = synth::MakeSequence(sc);
+  constexpr int kJumpAt = 100, kJump = 12, kEnd = 140;
+  for (const double gate : {100.0, 0.0}) {
+    INFO("max_motion_chi2 " << gate);
+    WindowConfig cfg = Config(WindowMode::kMarginalize);
+    cfg.max_motion_chi2 = gate;
+    Rig rig(cfg);
+    SlidingWindowEstimator& est = *rig.est;
+    est.Reset(seq.T_wc[0]);
+    std::vector<FrameResult> res;
+    double max_chi2_before = 0.0;
+    for (int f = 0; f < kEnd; ++f) {
+      const int src = f < kJumpAt ? f : f + kJump;
+      FrameObservations fr = seq.frames[static_cast<std::size_t>(src)];
+      fr.timestamp_ns = seq.frames[static_cast<std::size_t>(f)].timestamp_ns;
+      fr.frame_index = seq.frames[static_cast<std::size_t>(f)].frame_index;
+      res.push_back(est.ProcessFrame(fr));
+      if (f > 0 && f < kJumpAt) {
+        CHECK(res.back().quality == PoseQuality::kGood);
+        max_chi2_before = std::max(max_chi2_before, res.back().motion_chi2);
+      }
+    }
+    auto err = [&](int f) {
+      return (res[static_cast<std::size_t>(f)].T_wc.translation() -
+              seq.T_wc[static_cast<std::size_t>(f < kJumpAt ? f : f + kJump)].translation())
+          .norm();
+    };
+    const FrameResult& jump = res[kJumpAt];
+    const FrameResult& next = res[kJumpAt + 1];
+    std::printf("jump of %.2f m, gate %.0f: chi2 before <= %.1f, at the jump %.1f, next %.1f; error at the jump %.4f m, "
+                "next %.4f m, last %.4f m\n",
+                (seq.T_wc[kJumpAt + kJump].translation() - seq.T_wc[kJumpAt].translation()).norm(), gate,
+                max_chi2_before, jump.motion_chi2, next.motion_chi2, err(kJumpAt), err(kJumpAt + 1), err(kEnd - 1));
+    CHECK(max_chi2_before < 20.0);
+    CHECK(jump.motion_chi2 > 100.0);
+    CHECK(err(kJumpAt) < 0.05);  // the tracked pose is kept: it followed the jump
+    CHECK(err(kEnd - 1) < 0.1);
+    if (gate > 0.0) {
+      CHECK(jump.quality == PoseQuality::kDegraded);
+      CHECK(est.health().motion_gate_frames == 1);
+      CHECK(next.quality == PoseQuality::kGood);
+      CHECK(next.motion_chi2 < 20.0);  // predicted with the velocity from before the jump
+    } else {
+      CHECK(jump.quality == PoseQuality::kGood);  // off: the jump passes unflagged ...
+      CHECK(est.health().motion_gate_frames == 0);
+      CHECK(next.motion_chi2 > 100.0);  // ... and the next prediction repeats it
+    }
+  }
+}
+
 TEST_CASE("GIVEN a landmark behind the camera and a gross outlier beside it WHEN a pose is tracked THEN the solve still converges and flags only those two") {
   // Both once stopped the tracker (found in the default sim run: a track that slid onto another
   // point next to the passing camera, 2,800 px off, held the pose back; one landmark behind

@@ -115,6 +115,7 @@ void SlidingWindowEstimator::Reset(const SE3& T_wc_first) noexcept {
   have_last_ = have_prev_ = false;
   frames_since_kf_ = 0;
   prev_inliers_ = 0;
+  good_run_ = 0;
   first_T_wc_ = T_wc_first;
 }
 
@@ -685,6 +686,7 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
   const bool first = num_kf_ == 0;
   std::uint32_t inliers = 0;
   bool degraded = false;
+  bool jumped = false;  // the motion gate: the pose is kept, the frame flagged
   if (!first) {
     const double dt = have_last_ ? static_cast<double>(f.timestamp_ns - last_t_) * 1e-9 : 0.05;
     PoseTrackerOptions po;
@@ -693,9 +695,10 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
     po.loss = cfg_.loss;
     po.chi2_stereo = cfg_.chi2_stereo;
     po.chi2_mono = cfg_.chi2_mono;
-    const PoseTrackerResult tr =
-        TrackPose(cam_, track_obs_, n_track, T_cw, PriorSqrtInfo(dt * cfg_.tracking_prior_scale), po, &T_cw);
+    const Mat6 L_pred = PriorSqrtInfo(dt * cfg_.tracking_prior_scale);
+    const PoseTrackerResult tr = TrackPose(cam_, track_obs_, n_track, T_cw, L_pred, po, &T_cw);
     inliers = tr.inliers;
+    res.motion_chi2 = (L_pred * (T_cw * T_pred_wc).Log()).squaredNorm();
     health_.tracking_outliers += n_track - inliers;
     // Degraded: too few inliers, or a collapse of the tracked landmarks to a small inlier
     // fraction (a kidnapping into a similar-looking place leaves a few chance inliers of a
@@ -718,6 +721,14 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
         t.inlier = ReprojectionChi2(cam_, T_cw, t.X, t.z, t.stereo, cfg_.sigma_px, &chi2) &&
                    chi2 <= (t.stereo ? cfg_.chi2_stereo : cfg_.chi2_mono);
       }
+    } else if (cfg_.max_motion_chi2 > 0.0 && good_run_ >= 2 && res.motion_chi2 > cfg_.max_motion_chi2) {
+      // Enough inliers, but the pose jumped where no motion the prior allows could take it
+      // (measured in the soak: normal frames of every scenario stay below 51, a kidnapping
+      // lands at 120-1000). The images may be right (a jump followed) or may fit a wrong
+      // pose (a far wall: rotation and translation trade), and the frame cannot tell which;
+      // it keeps the tracked pose, and says so.
+      jumped = true;
+      ++health_.motion_gate_frames;
     }
     // Mark tracking outliers (parallax_ < 0): they are not attached to a new keyframe.
     std::uint32_t t = 0;
@@ -775,11 +786,19 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
   }
   res.T_wc = T_cw.Inverse();
   res.tracked = inliers;
-  prev_inliers_ = degraded ? 0u : inliers;  // after a degraded frame the map starts over: no collapse test
-  res.quality = first ? PoseQuality::kInitial : (degraded ? PoseQuality::kDegraded : PoseQuality::kGood);
-  prev_T_wc_ = last_T_wc_;
-  prev_t_ = last_t_;
-  have_prev_ = have_last_;
+  const bool flagged = degraded || jumped;
+  prev_inliers_ = flagged ? 0u : inliers;  // after a degraded frame the map starts over: no collapse test
+  good_run_ = first || flagged ? 0u : good_run_ + 1u;
+  res.quality = first ? PoseQuality::kInitial : (flagged ? PoseQuality::kDegraded : PoseQuality::kGood);
+  if (jumped && have_prev_ && last_t_ > prev_t_) {
+    // A jump is not a velocity: the next prediction carries the motion from before it.
+    prev_T_wc_ = res.T_wc * (last_T_wc_.Inverse() * prev_T_wc_);
+    prev_t_ = f.timestamp_ns - (last_t_ - prev_t_);
+  } else {
+    prev_T_wc_ = last_T_wc_;
+    prev_t_ = last_t_;
+    have_prev_ = have_last_;
+  }
   last_T_wc_ = res.T_wc;
   last_t_ = f.timestamp_ns;
   have_last_ = true;

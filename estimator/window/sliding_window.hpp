@@ -49,6 +49,10 @@ struct WindowConfig {
   std::uint32_t max_frame_gap = 8;    // ... or this many frames passed
   std::uint32_t min_tracked = 12;     // below: tracking is degraded, the pose is the prediction
   double min_inlier_fraction = 0.2;   // ... or inliers below this fraction of the previous frame's
+  // ... or the tracked pose off the motion-model prediction by more than this chi-square
+  // (6 dof, in the tracking prior's sigmas): a jump no motion explains (kidnapping). The
+  // pose is kept; tested only when the prediction comes from two good frames. 0: off.
+  double max_motion_chi2 = 100.0;
   // Landmark initialisation from stereo.
   double min_depth_m = 0.2;
   double max_depth_m = 80.0;
@@ -90,6 +94,9 @@ struct FrameResult {
   PoseQuality quality = PoseQuality::kInitial;
   bool keyframe = false;
   std::uint32_t tracked = 0;  // inlier observations of existing landmarks
+  // The tracked pose against the motion-model prediction, |L (T_cw T_pred^-1)|^2 with the
+  // tracking prior's square-root information L (0 when not tracked).
+  double motion_chi2 = 0.0;
   Termination termination = Termination::kNotRun;  // of the window solve, on keyframes
 };
 
@@ -112,6 +119,8 @@ struct WindowHealth {
   std::uint64_t outliers_removed = 0;       // window observations flagged by the gate
   std::uint64_t tracking_outliers = 0;
   std::uint64_t degraded_frames = 0;        // fell back to the motion model
+  std::uint64_t motion_gate_frames = 0;     // flagged degraded: the tracked pose jumped off the
+                                            // prediction (max_motion_chi2); pose kept
   std::uint64_t skipped_frames = 0;         // SkipFrame: no image content, prediction only
   std::uint64_t marginalizations = 0;
   std::uint64_t keyframes_dropped = 0;      // fixed mode
@@ -241,6 +250,7 @@ class SlidingWindowEstimator {
   std::int64_t last_t_ = 0, prev_t_ = 0;
   std::uint32_t frames_since_kf_ = 0;
   std::uint32_t prev_inliers_ = 0;  // the last good frame's tracking inliers (collapse test)
+  std::uint32_t good_run_ = 0;      // good frames in a row (the motion gate needs 2)
   bool have_last_ = false, have_prev_ = false;
   SE3 first_T_wc_;
 

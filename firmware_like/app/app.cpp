@@ -257,6 +257,7 @@ void App::ProcessPair(const hal::StereoFrame& f, bool draining) noexcept {
   r.T_wc = res.T_wc * T_rect_raw_;
   r.keyframe = res.keyframe;
   r.tracked = res.tracked;
+  r.motion_chi2 = static_cast<float>(res.motion_chi2);
   r.quality = res.quality == PoseQuality::kGood       ? FrameQuality::kGood
               : res.quality == PoseQuality::kDegraded ? FrameQuality::kDegraded
                                                       : FrameQuality::kInitial;

@@ -51,6 +51,7 @@ struct FrameRecord {
   FrameQuality quality = FrameQuality::kInitial;
   std::uint32_t tracked = 0;   // inlier observations of the map
   std::uint32_t observations = 0;
+  float motion_chi2 = 0.0f;    // the tracked pose against the motion-model prediction (FrameResult)
   float frontend_ms = 0.0f;    // [ms] wall time
   float estimator_ms = 0.0f;   // [ms]
   float total_ms = 0.0f;       // [ms] from WaitPair's return to the pose written

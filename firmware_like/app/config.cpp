@@ -283,6 +283,7 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
   r.Integer("window.max_frame_gap", 1, 10000, &w.max_frame_gap);
   r.Integer("window.min_tracked", 3, static_cast<double>(kMaxFeatures), &w.min_tracked);
   r.Number("window.min_inlier_fraction", 0.0, 1.0, &w.min_inlier_fraction);
+  r.Number("window.max_motion_chi2", 0.0, 1e6, &w.max_motion_chi2);
   r.Number("window.min_depth_m", 0.01, 1000.0, &w.min_depth_m);
   r.Number("window.max_depth_m", 0.1, 10000.0, &w.max_depth_m);
   r.Number("window.motion_sigma_t", 1e-4, 100.0, &w.motion_sigma_t);

@@ -233,6 +233,7 @@ struct LegFigures {
 };
 
 struct Totals {
+  bool trace_kidnap = false;
   std::uint64_t frames = 0;  // published, all segments
   std::uint64_t nan_frames = 0, nan_pose = 0, nan_state_values = 0;
   std::uint64_t allocs_after_init = 0, violations = 0;
@@ -360,6 +361,31 @@ void FrameHook(void* ctx, App& app, const FrameRecord& r) {
       ++s.kidnaps_followed;
       ++t.kidnaps_followed;
     }
+  }
+  if (t.trace_kidnap) {
+    const frontend::FrameStats& fl = app.frontend_health().last;
+    char line[200];
+    std::snprintf(line, sizeof(line), "trace fe: detected %d tracked %d stereo %d rejected %d out %d ransac %d/%d\n",
+                  fl.detected, fl.tracked, fl.stereo, fl.rejected, fl.output, fl.ransac_inliers, fl.ransac_pairs);
+    if (std::getenv("SWBA_SOAK_TRACE_ALL") != nullptr || (s.kidnap_frame >= 0 && i - static_cast<std::uint64_t>(s.kidnap_frame) <= 8)) WriteOut(line);
+  }
+  if (t.trace_kidnap && s.kidnap_frame >= 0 && i - static_cast<std::uint64_t>(s.kidnap_frame) <= 8 && s.have_kidnap0) {
+    // SWBA_SOAK_TRACE_KIDNAP=1: the frames after a kidnapping, the estimate's motion error.
+    const SE3 d_est = s.kidnap_est0.Inverse() * r.T_wc, d_truth = s.kidnap_truth0.Inverse() * r.T_wc_truth;
+    const SE3 e = d_truth.Inverse() * d_est;
+    char line[256];
+    std::snprintf(line, sizeof(line), "trace %.60s: kidnap+%llu quality %d tracked %u obs %u chi2 %.1f  true motion %.3f m  error %.3f m %.3f rad\n",
+                  t.progress, static_cast<unsigned long long>(i - static_cast<std::uint64_t>(s.kidnap_frame)),
+                  static_cast<int>(r.quality), r.tracked, r.observations, static_cast<double>(r.motion_chi2), d_truth.translation().norm(),
+                  e.translation().norm(), e.rotation().Log().norm());
+    WriteOut(line);
+  }
+  if (t.trace_kidnap && s.kidnap_frame < 0 && s.have_prev) {
+    char line[160];
+    std::snprintf(line, sizeof(line), "trace %.60s: frame %llu quality %d tracked %u obs %u chi2 %.1f\n", t.progress,
+                  static_cast<unsigned long long>(i), static_cast<int>(r.quality), r.tracked, r.observations,
+                  static_cast<double>(r.motion_chi2));
+    if (std::getenv("SWBA_SOAK_TRACE_ALL") != nullptr) WriteOut(line);
   }
   s.prev_est = r.T_wc;
   s.prev_truth = r.T_wc_truth;
@@ -517,12 +543,14 @@ int main(int argc, char** argv) {
     const ScenarioRow* scenario;
     const Profile* profile;
     std::uint64_t frames, segments;
+    std::uint64_t table_index;  // the leg's place in the full table: seeds a segment, so a selection reproduces it
   };
   std::vector<Leg> legs;
+  std::uint64_t table_index = 0;
   for (const ScenarioRow& sr : kScenarios) {
-    if (!Selected(scen_sel, sr.name)) continue;
     for (const Profile& p : kProfiles) {
-      if (Selected(prof_sel, p.name)) legs.push_back({&sr, &p, 0, 0});
+      if (Selected(scen_sel, sr.name) && Selected(prof_sel, p.name)) legs.push_back({&sr, &p, 0, 0, table_index});
+      ++table_index;
     }
   }
   if (legs.empty() || frames < legs.size()) {
@@ -563,6 +591,7 @@ int main(int argc, char** argv) {
 
   Totals t;
   t.quiet = quiet;
+  t.trace_kidnap = std::getenv("SWBA_SOAK_TRACE_KIDNAP") != nullptr;
   t.planned_frames = frames;
   t.legs.resize(legs.size());
   for (std::size_t li = 0; li < legs.size(); ++li) {
@@ -706,7 +735,7 @@ int main(int argc, char** argv) {
     LegFigures& lf = t.legs[li];
     const std::uint64_t seg_frames = leg.frames / leg.segments + (si < leg.frames % leg.segments ? 1 : 0);
     if (seg_frames == 0) continue;
-    Rng rng{Mix(seed * 1000003u + li * 7919u + si)};
+    Rng rng{Mix(seed * 1000003u + leg.table_index * 7919u + si)};
     const Profile& p = *leg.profile;
     AppConfig c = base;
     c.loop.max_frames = seg_frames;
