@@ -421,7 +421,7 @@ TEST_CASE("GIVEN tracking WHEN the camera jumps ahead THEN the jump frame is fla
   sc.frames = 160;
   const synth::Sequence seq = synth::MakeSequence(sc);
   constexpr int kJumpAt = 100, kJump = 12, kEnd = 140;
-  for (const double gate : {100.0, 0.0}) {
+  for (const double gate : {WindowConfig{}.max_motion_chi2, 0.0}) {
     INFO("max_motion_chi2 " << gate);
     WindowConfig cfg = Config(WindowMode::kMarginalize);
     cfg.max_motion_chi2 = gate;

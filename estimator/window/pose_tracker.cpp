@@ -111,6 +111,14 @@ PoseTrackerResult TrackPose(const StereoPinhole& cam, TrackingObservation* obs, 
     const bool ok = ReprojectionChi2(cam, *T_cw, obs[k].X, obs[k].z, obs[k].stereo, o.sigma_px, &s);
     obs[k].inlier = ok && s <= (obs[k].stereo ? o.chi2_stereo : o.chi2_mono);
     res.inliers += obs[k].inlier ? 1u : 0u;
+    Vec3 uvu;
+    Mat36 J;
+    if (!obs[k].inlier || !cam.ProjectWorld(*T_cw, obs[k].X, &uvu, &J).ok()) continue;
+    J /= o.sigma_px;
+    if (!obs[k].stereo) J.row(2).setZero();
+    double w = 1.0;
+    o.loss.Evaluate(s, &w);
+    res.info_obs.noalias() += w * J.transpose() * J;
   }
   return res;
 }

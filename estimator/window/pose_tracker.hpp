@@ -34,6 +34,9 @@ struct PoseTrackerResult {
   std::uint32_t inliers = 0;
   double initial_cost = 0.0;
   double final_cost = 0.0;
+  // Information of the inlier observations alone (no prior) at the final pose, in the
+  // tangent of the update T <- Exp(delta) T: how well the images pin each direction.
+  Mat6 info_obs = Mat6::Zero();
 };
 
 // Refines *T_cw (world -> camera) in place, starting from the prediction T_pred with prior

@@ -617,6 +617,24 @@ void SlidingWindowEstimator::InsertKeyframe(const FrameObservations& f, const SE
 
 // ---- the frame ---------------------------------------------------------------------
 
+// The tracked pose's innovation against the prediction, normalised by its covariance:
+// e = Log(T_cw T_pred^-1) is the difference of two estimates, the prediction (information
+// H_p = L^T L) and what the images alone say (H_o), so Cov(e) = H_p^-1 + H_o^-1 and
+//   chi2 = e^T (H_p^-1 + H_o^-1)^-1 e,   (H_p^-1 + H_o^-1)^-1 = H_p - H_p (H_p + H_o)^-1 H_p
+// (no inverse of H_o, which is singular when the images leave a direction free). Along a
+// direction the images do not pin the solve stays at the prediction and adds nothing;
+// along one they pin it is the prior's chi-square.
+namespace {
+double InnovationChi2(const Vec6& e, const Mat6& L, const Mat6& H_o) noexcept {
+  const Mat6 H_p = L.transpose() * L;
+  const Vec6 He = H_p * e;
+  const Mat6 H = H_p + H_o;
+  const Vec6 x = H.ldlt().solve(He);
+  const double chi2 = e.dot(He) - He.dot(x);
+  return std::isfinite(chi2) ? std::fmax(chi2, 0.0) : 0.0;
+}
+}  // namespace
+
 FrameResult SlidingWindowEstimator::SkipFrame(std::int64_t timestamp_ns) noexcept {
   FrameResult res;
   res.timestamp_ns = timestamp_ns;
@@ -698,7 +716,7 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
     const Mat6 L_pred = PriorSqrtInfo(dt * cfg_.tracking_prior_scale);
     const PoseTrackerResult tr = TrackPose(cam_, track_obs_, n_track, T_cw, L_pred, po, &T_cw);
     inliers = tr.inliers;
-    res.motion_chi2 = (L_pred * (T_cw * T_pred_wc).Log()).squaredNorm();
+    res.motion_chi2 = InnovationChi2((T_cw * T_pred_wc).Log(), L_pred, tr.info_obs);
     health_.tracking_outliers += n_track - inliers;
     // Degraded: too few inliers, or a collapse of the tracked landmarks to a small inlier
     // fraction (a kidnapping into a similar-looking place leaves a few chance inliers of a
@@ -723,8 +741,9 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
       }
     } else if (cfg_.max_motion_chi2 > 0.0 && good_run_ >= 2 && res.motion_chi2 > cfg_.max_motion_chi2) {
       // Enough inliers, but the pose jumped where no motion the prior allows could take it
-      // (measured in the soak: normal frames of every scenario stay below 51, a kidnapping
-      // lands at 120-1000). The images may be right (a jump followed) or may fit a wrong
+      // (measured over 20,000 soak frames: after two good frames, normal frames of every
+      // scenario stay below 23 but for two at 64 and 67 with 15-23 inliers; the kidnappings
+      // of leave_view land at 58-720). The images may be right (a jump followed) or fit a wrong
       // pose (a far wall: rotation and translation trade), and the frame cannot tell which;
       // it keeps the tracked pose, and says so.
       jumped = true;

@@ -50,9 +50,10 @@ struct WindowConfig {
   std::uint32_t min_tracked = 12;     // below: tracking is degraded, the pose is the prediction
   double min_inlier_fraction = 0.2;   // ... or inliers below this fraction of the previous frame's
   // ... or the tracked pose off the motion-model prediction by more than this chi-square
-  // (6 dof, in the tracking prior's sigmas): a jump no motion explains (kidnapping). The
-  // pose is kept; tested only when the prediction comes from two good frames. 0: off.
-  double max_motion_chi2 = 100.0;
+  // (6 dof, the innovation over the prediction's and the images' covariance): a jump no
+  // motion explains (kidnapping). The pose is kept; tested only when the prediction comes
+  // from two good frames. 0: off.
+  double max_motion_chi2 = 50.0;
   // Landmark initialisation from stereo.
   double min_depth_m = 0.2;
   double max_depth_m = 80.0;
@@ -94,8 +95,9 @@ struct FrameResult {
   PoseQuality quality = PoseQuality::kInitial;
   bool keyframe = false;
   std::uint32_t tracked = 0;  // inlier observations of existing landmarks
-  // The tracked pose against the motion-model prediction, |L (T_cw T_pred^-1)|^2 with the
-  // tracking prior's square-root information L (0 when not tracked).
+  // The tracked pose against the motion-model prediction: the innovation's chi-square,
+  // normalised by the prediction's covariance (the tracking prior) plus the images' (the
+  // tracker's information without the prior); 0 when not tracked. The motion gate.
   double motion_chi2 = 0.0;
   Termination termination = Termination::kNotRun;  // of the window solve, on keyframes
 };

@@ -872,14 +872,14 @@ int main(int argc, char** argv) {
     lf.rss_end_kb = t.rss_end;
     if (!quiet) {
       std::printf("  %-32s seg %2llu: %5llu frames kf %4llu degraded %4llu reinit %2llu fe_err %3llu timeouts %3llu "
-                  "late %llu misses %llu nonfinite %llu/%llu evicted %llu kidnap %llu/%llu heap %llu rss %llu kB%s\n",
+                  "late %llu misses %llu nonfinite %llu/%llu evicted %llu gate %llu kidnap %llu/%llu heap %llu rss %llu kB%s\n",
                   lf.name.c_str(), static_cast<unsigned long long>(si), static_cast<unsigned long long>(h.frames),
                   static_cast<unsigned long long>(w.keyframes), static_cast<unsigned long long>(h.degraded),
                   static_cast<unsigned long long>(h.reinitialisations), static_cast<unsigned long long>(h.frontend_errors),
                   static_cast<unsigned long long>(h.timeouts), static_cast<unsigned long long>(h.dropped_late),
                   static_cast<unsigned long long>(h.deadline_misses), static_cast<unsigned long long>(w.rejected_nonfinite),
                   static_cast<unsigned long long>(s.tampered), static_cast<unsigned long long>(w.landmarks_evicted),
-                  static_cast<unsigned long long>(s.kidnaps_flagged + s.kidnaps_followed), static_cast<unsigned long long>(inj.kidnapped),
+                  static_cast<unsigned long long>(w.motion_gate_frames), static_cast<unsigned long long>(s.kidnaps_flagged + s.kidnaps_followed), static_cast<unsigned long long>(inj.kidnapped),
                   static_cast<unsigned long long>(allocs), static_cast<unsigned long long>(t.rss_end),
                   starved ? " (pool-starved)" : "");
       // The figures so far, in case the run is stopped before its end.
