@@ -4,6 +4,7 @@
 #include <poll.h>
 
 #include "drivers/linux/pixel_convert.hpp"
+#include "drivers/support/deliver_pair.hpp"
 #include "drivers/support/image_check.hpp"
 
 namespace swba::drivers {
@@ -174,17 +175,7 @@ bool V4l2StereoCamera::TakePair(hal::StereoFrame* out) noexcept {
   SyncedPair p;
   if (!sync_.PopPair(&p)) return false;
   const int l = static_cast<int>(p.left.buffer), r = static_cast<int>(p.right.buffer);
-  hal::StereoFrame f;
-  f.left = pool_.Image(0, l).View();
-  f.right = pool_.Image(1, r).View();
-  f.left_meta = meta_[0][l];
-  f.right_meta = meta_[1][r];
-  f.triggered = p.triggered;
-  f.trigger_sequence = p.pulse.sequence;
-  f.trigger_time_ns = p.pulse.time_ns;
-  f.pair_index = pair_index_++;
-  f.handle = pool_.HandOut(l, r);
-  *out = f;
+  *out = DeliverPair(p, meta_[0][l], meta_[1][r], pair_index_++, &pool_);
   ++stats_.pairs_delivered;
   return true;
 }

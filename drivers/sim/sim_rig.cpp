@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-
 #include <cstring>
 
+#include "drivers/support/deliver_pair.hpp"
 #include "drivers/support/image_check.hpp"
 
 namespace swba::drivers {
@@ -195,17 +195,7 @@ bool SimStereoCamera::TakePair(hal::StereoFrame* out) noexcept {
   SyncedPair p;
   if (!sync_.PopPair(&p)) return false;
   const int l = static_cast<int>(p.left.buffer), r = static_cast<int>(p.right.buffer);
-  hal::StereoFrame f;
-  f.left = pool_.Image(0, l).View();
-  f.right = pool_.Image(1, r).View();
-  f.left_meta = info_[0][l].meta;
-  f.right_meta = info_[1][r].meta;
-  f.triggered = p.triggered;
-  f.trigger_sequence = p.pulse.sequence;
-  f.trigger_time_ns = p.pulse.time_ns;
-  f.pair_index = pair_index_++;
-  f.handle = pool_.HandOut(l, r);
-  *out = f;
+  *out = DeliverPair(p, info_[0][l].meta, info_[1][r].meta, pair_index_++, &pool_);
   ++stats_.pairs_delivered;
   return true;
 }
