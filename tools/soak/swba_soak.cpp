@@ -233,7 +233,7 @@ struct LegFigures {
 };
 
 struct Totals {
-  bool trace_kidnap = false;
+  bool trace_kidnap = false, trace_all = false;  // SWBA_SOAK_TRACE_KIDNAP, SWBA_SOAK_TRACE_ALL
   std::uint64_t frames = 0;  // published, all segments
   std::uint64_t nan_frames = 0, nan_pose = 0, nan_state_values = 0;
   std::uint64_t allocs_after_init = 0, violations = 0;
@@ -367,7 +367,7 @@ void FrameHook(void* ctx, App& app, const FrameRecord& r) {
     char line[200];
     std::snprintf(line, sizeof(line), "trace fe: detected %d tracked %d stereo %d rejected %d out %d ransac %d/%d\n",
                   fl.detected, fl.tracked, fl.stereo, fl.rejected, fl.output, fl.ransac_inliers, fl.ransac_pairs);
-    if (std::getenv("SWBA_SOAK_TRACE_ALL") != nullptr || (s.kidnap_frame >= 0 && i - static_cast<std::uint64_t>(s.kidnap_frame) <= 8)) WriteOut(line);
+    if (t.trace_all || (s.kidnap_frame >= 0 && i - static_cast<std::uint64_t>(s.kidnap_frame) <= 8)) WriteOut(line);
   }
   if (t.trace_kidnap && s.kidnap_frame >= 0 && i - static_cast<std::uint64_t>(s.kidnap_frame) <= 8 && s.have_kidnap0) {
     // SWBA_SOAK_TRACE_KIDNAP=1: the frames after a kidnapping, the estimate's motion error.
@@ -380,12 +380,12 @@ void FrameHook(void* ctx, App& app, const FrameRecord& r) {
                   e.translation().norm(), e.rotation().Log().norm());
     WriteOut(line);
   }
-  if (t.trace_kidnap && s.kidnap_frame < 0 && s.have_prev) {
+  if (t.trace_all && s.kidnap_frame < 0 && s.have_prev) {
     char line[160];
     std::snprintf(line, sizeof(line), "trace %.60s: frame %llu quality %d tracked %u obs %u chi2 %.1f\n", t.progress,
                   static_cast<unsigned long long>(i), static_cast<int>(r.quality), r.tracked, r.observations,
                   static_cast<double>(r.motion_chi2));
-    if (std::getenv("SWBA_SOAK_TRACE_ALL") != nullptr) WriteOut(line);
+    WriteOut(line);
   }
   s.prev_est = r.T_wc;
   s.prev_truth = r.T_wc_truth;
@@ -592,6 +592,7 @@ int main(int argc, char** argv) {
   Totals t;
   t.quiet = quiet;
   t.trace_kidnap = std::getenv("SWBA_SOAK_TRACE_KIDNAP") != nullptr;
+  t.trace_all = t.trace_kidnap && std::getenv("SWBA_SOAK_TRACE_ALL") != nullptr;
   t.planned_frames = frames;
   t.legs.resize(legs.size());
   for (std::size_t li = 0; li < legs.size(); ++li) {
