@@ -54,6 +54,9 @@ build-armhf:
 	  -DSWBA_BUILD_TOOLS=OFF -DSWBA_BUILD_TESTS=OFF > build-armhf.configure.log 2>&1 || (cat build-armhf.configure.log; exit 1)
 	cmake --build build-armhf -j $(JOBS)
 
+# The corridor accuracy test runs 4 of its 12 sequences under the sanitizers (the same code
+# path; the accuracy means are asserted on the host run): 320 s -> about 110 s of ASan time.
+SANITIZE_WINDOW_SEEDS ?= 4
 sanitize:
 	@tools/install_deps.sh sanitize
 	@cmake -S . -B build-sanitize -DSWBA_SANITIZE=address,undefined -DCMAKE_BUILD_TYPE=Debug \
@@ -61,7 +64,8 @@ sanitize:
 	  -DSWBA_BUILD_TOOLS=OFF > build-sanitize.configure.log 2>&1 || (cat build-sanitize.configure.log; exit 1)
 	cmake --build build-sanitize -j $(JOBS)
 	cd build-sanitize && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
-	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest $(CTEST_FLAGS) -j $(JOBS)
+	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 SWBA_WINDOW_SEEDS=$(SANITIZE_WINDOW_SEEDS) \
+	  ctest $(CTEST_FLAGS) -j $(JOBS)
 
 TSAN_TESTS = test_common test_sync test_sim test_hal_contract
 tsan:
@@ -98,7 +102,7 @@ fuzz: fuzz-build
 	tools/run_fuzz.sh $(FUZZ_BUILD) $(FUZZ_SECONDS)
 
 fuzz-smoke: fuzz-build
-	FUZZ_FRESH=1 tools/run_fuzz.sh $(FUZZ_BUILD) 30
+	FUZZ_FRESH=1 FUZZ_JOBS=$(JOBS) tools/run_fuzz.sh $(FUZZ_BUILD) 30
 
 # The HAL contract suite on the kernel's vivid + gpio-sim in a qemu VM (see tests/kernel/run.sh).
 .PHONY: test-kernel

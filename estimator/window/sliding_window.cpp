@@ -123,6 +123,8 @@ void SlidingWindowEstimator::Reset(const SE3& T_wc_first) noexcept {
   have_last_ = have_prev_ = false;
   frames_since_kf_ = 0;
   prev_inliers_ = 0;
+  prev_near_inliers_ = 0;
+  prev_motion_chi2_ = 0.0;
   good_run_ = 0;
   first_T_wc_ = T_wc_first;
 }
@@ -217,8 +219,8 @@ void SlidingWindowEstimator::RemoveLandmark(Handle h) noexcept {
 SlidingWindowEstimator::Handle SlidingWindowEstimator::AllocateLandmark(
     std::uint64_t frame_index) noexcept {
   if (pool_.size() >= cfg_.max_landmarks) {
-    // Eviction score: fewest observations first, then the longest unseen; never one seen
-    // in the current frame. Slot order breaks ties (deterministic).
+    // Eviction score: fewest observations first, then the longest unseen; never one this
+    // keyframe sees (then the new landmark is refused). Slot order breaks ties (deterministic).
     Handle victim{};
     std::size_t best_obs = ~std::size_t{0};
     std::uint64_t best_seen = ~std::uint64_t{0};
@@ -690,6 +692,12 @@ void SlidingWindowEstimator::InsertKeyframe(const FrameObservations& f, const SE
   ++num_kf_;
   ++health_.keyframes;
   const SE3 T_wc = T_cw.Inverse();
+  // Every landmark this keyframe sees is marked first, so that making room for a new one
+  // below never evicts one whose observation comes later in the list.
+  for (std::uint32_t v = 0; v < n_valid; ++v) {
+    Landmark* lm = parallax_[v] < 0.0 ? nullptr : pool_.Get(track_handles_[v]);
+    if (lm != nullptr) lm->last_seen_frame = f.frame_index;
+  }
   std::uint32_t attached = 0;
   for (std::uint32_t v = 0; v < n_valid; ++v) {
     const StereoObservation& o = f.observations[frame_valid_[v] & 0x7fffffffu];
@@ -719,7 +727,10 @@ void SlidingWindowEstimator::InsertKeyframe(const FrameObservations& f, const SE
     }
     h = AllocateLandmark(f.frame_index);
     Landmark* lm = pool_.Get(h);
-    if (lm == nullptr) continue;
+    if (lm == nullptr) {
+      ++health_.landmarks_refused;
+      continue;
+    }
     lm->track_id = o.track_id;
     lm->X = T_wc * p_c;
     lm->last_seen_frame = f.frame_index;
@@ -822,7 +833,7 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
     t.z = Vec3(o.u_left, o.v_left, t.stereo ? o.u_right : 0.0);
   }
   const bool first = num_kf_ == 0;
-  std::uint32_t inliers = 0;
+  std::uint32_t inliers = 0, near_inliers = 0;
   bool degraded = false;
   bool jumped = false;  // the motion gate: the pose is kept, the frame flagged
   if (!first) {
@@ -838,11 +849,21 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
     inliers = tr.inliers;
     res.motion_chi2 = InnovationChi2((T_cw * T_pred_wc).Log(), L_pred, tr.info_obs);
     health_.tracking_outliers += n_track - inliers;
+    // The inliers nearer than max_depth_m: the ones that fix the position. A point at
+    // infinity (stereo matches of a distant facade come with the matcher's 1 px floor of
+    // disparity, and the window solve then moves them out to hundreds of metres) fits any
+    // translation, so it tracks on through a jump.
+    for (std::uint32_t k = 0; k < n_track; ++k) {
+      near_inliers += track_obs_[k].inlier && (T_cw * track_obs_[k].X).z() < cfg_.max_depth_m ? 1u : 0u;
+    }
     // Degraded: too few inliers, or a collapse of the tracked landmarks to a small inlier
     // fraction (a kidnapping into a similar-looking place leaves a few chance inliers of a
-    // wrong motion among many tracks that no longer fit).
+    // wrong motion among many tracks that no longer fit), of all of them or of the near
+    // ones (a jump in a pool full of points at infinity keeps those).
+    const double frac = cfg_.min_inlier_fraction;
     degraded = inliers < cfg_.min_tracked ||
-               static_cast<double>(inliers) < cfg_.min_inlier_fraction * static_cast<double>(prev_inliers_);
+               static_cast<double>(inliers) < frac * static_cast<double>(prev_inliers_) ||
+               static_cast<double>(near_inliers) < frac * static_cast<double>(prev_near_inliers_);
     if (degraded) {
       // Too few inliers: the solved pose is not trusted, the prediction is used. The
       // inlier flags were decided at the solved pose, so they are decided again at the
@@ -859,13 +880,17 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
         t.inlier = ReprojectionChi2(cam_, T_cw, t.X, t.z, t.stereo, cfg_.sigma_px, &chi2) &&
                    chi2 <= (t.stereo ? cfg_.chi2_stereo : cfg_.chi2_mono);
       }
-    } else if (cfg_.max_motion_chi2 > 0.0 && good_run_ >= 2 && res.motion_chi2 > cfg_.max_motion_chi2) {
+    } else if (cfg_.max_motion_chi2 > 0.0 && good_run_ >= 2 &&
+               (res.motion_chi2 > cfg_.max_motion_chi2 ||
+                (good_run_ >= 3 && res.motion_chi2 + prev_motion_chi2_ > cfg_.max_motion_chi2))) {
       // Enough inliers, but the pose jumped where no motion the prior allows could take it
       // (measured over 20,000 soak frames: after two good frames, normal frames of every
       // scenario stay below 23 but for two at 64 and 67 with 15-23 inliers; the kidnappings
       // of leave_view land at 58-720). The images may be right (a jump followed) or fit a wrong
       // pose (a far wall: rotation and translation trade), and the frame cannot tell which;
-      // it keeps the tracked pose, and says so.
+      // it keeps the tracked pose, and says so. Over two frames in a row the sum is tested:
+      // a tracker held back by its prior follows a jump over two frames (a 32-landmark pool:
+      // 16 then 43, 41 then 30), which normal frames, below 23, do not reach.
       jumped = true;
       ++health_.motion_gate_frames;
     }
@@ -927,6 +952,8 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
   res.tracked = inliers;
   const bool flagged = degraded || jumped;
   prev_inliers_ = flagged ? 0u : inliers;  // after a degraded frame the map starts over: no collapse test
+  prev_near_inliers_ = flagged ? 0u : near_inliers;
+  prev_motion_chi2_ = flagged ? 0.0 : res.motion_chi2;
   good_run_ = first || flagged ? 0u : good_run_ + 1u;
   res.quality = first ? PoseQuality::kInitial : (flagged ? PoseQuality::kDegraded : PoseQuality::kGood);
   if (jumped && have_prev_ && last_t_ > prev_t_) {

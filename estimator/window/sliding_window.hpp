@@ -136,6 +136,8 @@ struct WindowHealth {
   std::uint64_t landmarks_created = 0;
   std::uint64_t landmarks_not_triangulated = 0;  // outside [min_depth, max_depth] or mono
   std::uint64_t landmarks_evicted = 0;      // pool full: evicted by score
+  std::uint64_t landmarks_refused = 0;      // pool full of landmarks this keyframe sees: the
+                                            // new one is not created
   std::uint64_t landmarks_marginalized = 0;
   std::uint64_t observations_dropped = 0;   // leaving keyframe's view of a still-tracked landmark
                                             // taken off the landmark (marginalize mode): dropped,
@@ -285,6 +287,8 @@ class SlidingWindowEstimator {
   std::int64_t last_t_ = 0, prev_t_ = 0;
   std::uint32_t frames_since_kf_ = 0;
   std::uint32_t prev_inliers_ = 0;  // the last good frame's tracking inliers (collapse test)
+  std::uint32_t prev_near_inliers_ = 0;  // ... of them nearer than max_depth_m
+  double prev_motion_chi2_ = 0.0;   // the last frame's motion_chi2 (0 after a flagged frame)
   std::uint32_t good_run_ = 0;      // good frames in a row (the motion gate needs 2)
   bool have_last_ = false, have_prev_ = false;
   SE3 first_T_wc_;

@@ -158,10 +158,11 @@ int RunApplication(App* app, const AppConfig& config, const char* program, RunFi
               static_cast<unsigned long long>(cs.sync.pairs), static_cast<unsigned long long>(cs.sync.dropped_left),
               static_cast<unsigned long long>(cs.sync.dropped_right), static_cast<unsigned long long>(cs.sync.dropped_both),
               static_cast<unsigned long long>(app->board().trigger_pulses()));
-  std::printf("estimator: outliers %llu, evicted %llu, marginalizations %llu, solver deadline %llu, failures %llu, "
-              "motion gate %llu\n",
+  std::printf("estimator: outliers %llu, evicted %llu, refused %llu, marginalizations %llu, solver deadline %llu, "
+              "failures %llu, motion gate %llu\n",
               static_cast<unsigned long long>(w.outliers_removed + w.tracking_outliers),
-              static_cast<unsigned long long>(w.landmarks_evicted), static_cast<unsigned long long>(w.marginalizations),
+              static_cast<unsigned long long>(w.landmarks_evicted), static_cast<unsigned long long>(w.landmarks_refused),
+              static_cast<unsigned long long>(w.marginalizations),
               static_cast<unsigned long long>(w.solver_deadline), static_cast<unsigned long long>(w.solver_failures),
               static_cast<unsigned long long>(w.motion_gate_frames));
   std::printf("heap allocations after init: %llu (guard violations %llu)\n",
