@@ -269,6 +269,53 @@ TEST_CASE("GIVEN a kidnapping jump THEN the jump is flagged degraded and trackin
   CHECK(std::abs(d_est.norm() - d_gt.norm()) < 0.1 * d_gt.norm() + 0.05);
 }
 
+// Found by the soak (100k run, outdoor_drive/realistic segment 1, replayed here without its
+// faults): in a starved pool on the road most landmarks are far (a distant facade matched at
+// the stereo matcher's 1 px floor of disparity, then moved out to hundreds of metres by the
+// window solve). They fit any translation and track on through a jump along the road: the
+// inliers fall only 119 -> 98 at this 18.8 m jump, and without the near-inlier collapse test
+// (inliers nearer than window.max_depth_m) the jump goes unflagged (measured).
+TEST_CASE("GIVEN a starved pool on the road WHEN the rig jumps 19 m ahead THEN the jump is flagged though the far landmarks still fit") {
+  SWBA_SKIP_WHEN_EMULATED();
+  auto app = std::make_unique<App>();
+  AppConfig c = SimConfig("test_app_out/kidnap_road", 650);
+  c.loop.deterministic = true;
+  c.sim.scenario = 1;  // drivers::SimScenario::kOutdoorDrive
+  c.sim.world_seed = 119;
+  c.sim.kidnap_at_frame = 613;
+  c.sim.kidnap_jump_s = 3.141;  // 18.8 m at 6 m/s
+  c.window.max_landmarks = 128;
+  c.frontend.grid_cell_px = 16;
+  REQUIRE_OK(app->Init(c));
+  REQUIRE_OK(app->Arm());
+  CHECK(app->Run() == RunEnd::kMaxFrames);
+  REQUIRE_OK(app->Shutdown());
+  std::size_t jump = 0;
+  for (std::size_t i = 1; i < app->record_count() && jump == 0; ++i) {
+    const FrameRecord& a = app->records()[i - 1];
+    const FrameRecord& b = app->records()[i];
+    if ((b.T_wc_truth.translation() - a.T_wc_truth.translation()).norm() > 5.0) jump = i;
+  }
+  REQUIRE(jump >= 600);
+  const FrameRecord& before = app->records()[jump - 1];
+  std::size_t flagged_at = 0;
+  for (std::size_t i = jump; i < jump + 6 && flagged_at == 0; ++i) {
+    if (r_quality_at(*app, i) == FrameQuality::kDegraded) flagged_at = i;
+  }
+  std::size_t degraded_before = 0;
+  for (std::size_t i = 1; i < jump; ++i) degraded_before += r_quality_at(*app, i) == FrameQuality::kDegraded;
+  std::printf("road jump at record %zu: inliers before %u, at the jump %u; flagged at %zu; degraded before it %zu; "
+              "evicted %llu\n",
+              jump, before.tracked, app->records()[jump].tracked, flagged_at, degraded_before,
+              static_cast<unsigned long long>(app->estimator_health().landmarks_evicted));
+  CHECK(app->estimator_health().landmarks_evicted > 0);  // the pool is starved
+  CHECK(app->records()[jump].tracked > before.tracked / 4);  // the far points tracked on ...
+  CHECK(flagged_at != 0);                                     // ... and yet it is flagged
+  CHECK(degraded_before < 20);
+  CHECK(AllFinite(*app));
+  CHECK(app->allocations_after_init() == 0);
+}
+
 namespace {
 volatile std::sig_atomic_t g_stop = 0;
 void OnSignal(int) { g_stop = 1; }

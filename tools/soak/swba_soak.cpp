@@ -780,6 +780,13 @@ int main(int argc, char** argv) {
     std::snprintf(g_crash_line, sizeof(g_crash_line), "{\"frames\": %llu, \"crashes\": 1, \"crashed_in\": \"%s\"}\n",
                   static_cast<unsigned long long>(t.frames), t.progress);
 
+    if (t.trace_kidnap) {
+      char line[200];
+      std::snprintf(line, sizeof(line), "trace %s: world_seed %llu fault_seed %llu kidnap_at_frame %lld kidnap_jump_s %.3f max_landmarks %u\n",
+                    t.progress, static_cast<unsigned long long>(c.sim.world_seed), static_cast<unsigned long long>(c.sim.fault_seed),
+                    static_cast<long long>(c.sim.kidnap_at_frame), c.sim.kidnap_jump_s, c.window.max_landmarks);
+      WriteOut(line);
+    }
     auto app = std::make_unique<App>();
     app->SetFrameHook(FrameHook, &s);
     app->SetObservationHook(TamperHook, &s);
