@@ -13,6 +13,16 @@ namespace {
 constexpr int kMaxDim = 6 * static_cast<int>(kMaxKeyframes);
 using Mat63 = Eigen::Matrix<double, 6, 3>;
 
+// A reprojection residual r = (uvu - z) / sigma, whitened in place: its right column zeroed
+// for a mono view, and the square root of its robust weight returned, by which the caller
+// scales r and the Jacobians (already divided by sigma): the solver's IRLS linearization.
+double WhitenRobust(const RobustLoss& loss, bool stereo, Vec3* r) noexcept {
+  if (!stereo) (*r)(2) = 0.0;
+  double w = 1.0;
+  loss.Evaluate(r->squaredNorm(), &w);
+  return std::sqrt(w);
+}
+
 SolverCapacity WindowSolverCapacity() {
   SolverCapacity c;
   c.max_poses = kMaxKeyframes;
@@ -325,13 +335,8 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
         Mat3 Jx;
         if (!cam_.ProjectWorld(kf_[0].T_cw, lm.X, &uvu, &Jp, &Jx).ok()) continue;
         Vec3 r = (uvu - o.z) * inv_sigma;
-        if (!o.stereo) {
-          r(2) = 0.0;
-          Jx.row(2).setZero();
-        }
-        double w = 1.0;
-        cfg_.loss.Evaluate(r.squaredNorm(), &w);
-        const double s = std::sqrt(w);
+        const double s = WhitenRobust(cfg_.loss, o.stereo, &r);
+        if (!o.stereo) Jx.row(2).setZero();
         // anchor_weight scales the observation's information (its sigma by 1/sqrt(w)).
         Jx *= anchor_scale * s * inv_sigma;
         r *= anchor_scale * s;
@@ -369,14 +374,11 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
       if (!cam_.ProjectWorld(lin[i], lm.X, &uvu, &Jp, &Jx).ok()) continue;
       if (!cam_.Project(kf_[i].T_cw * lm.X, &uvu_c).ok()) continue;
       Vec3 r = (uvu_c - o.z - Jp * dx_c[i]) * inv_sigma;
+      const double s = WhitenRobust(cfg_.loss, o.stereo, &r);
       if (!o.stereo) {
-        r(2) = 0.0;
         Jp.row(2).setZero();
         Jx.row(2).setZero();
       }
-      double w = 1.0;
-      cfg_.loss.Evaluate(r.squaredNorm(), &w);
-      const double s = std::sqrt(w);
       Jp *= s * inv_sigma;
       Jx *= s * inv_sigma;
       r *= s;
@@ -505,13 +507,8 @@ void SlidingWindowEstimator::CarryObservation(Landmark* lm) noexcept {
   }
   const double inv_sigma = 1.0 / cfg_.sigma_px;
   Vec3 r = (uvu - o0->z) * inv_sigma;
-  if (!o0->stereo) {
-    r(2) = 0.0;
-    J.row(2).setZero();
-  }
-  double w = 1.0;
-  cfg_.loss.Evaluate(r.squaredNorm(), &w);
-  const double s = std::sqrt(w);
+  const double s = WhitenRobust(cfg_.loss, o0->stereo, &r);
+  if (!o0->stereo) J.row(2).setZero();
   J *= s * inv_sigma;
   r *= s;
   Mat3 H0 = J.transpose() * J;
