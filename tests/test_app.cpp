@@ -269,13 +269,15 @@ TEST_CASE("GIVEN a kidnapping jump THEN the jump is flagged degraded and trackin
   CHECK(std::abs(d_est.norm() - d_gt.norm()) < 0.1 * d_gt.norm() + 0.05);
 }
 
-// Found by the soak (100k run, outdoor_drive/realistic segment 1, replayed here without its
-// faults): in a starved pool on the road most landmarks are far (a distant facade matched at
-// the stereo matcher's 1 px floor of disparity, then moved out to hundreds of metres by the
-// window solve). They fit any translation and track on through a jump along the road: the
-// inliers fall only 119 -> 98 at this 18.8 m jump, and without the near-inlier collapse test
-// (inliers nearer than window.max_depth_m) the jump goes unflagged (measured).
-TEST_CASE("GIVEN a starved pool on the road WHEN the rig jumps 19 m ahead THEN the jump is flagged though the far landmarks still fit") {
+// Found by the soak (100k run of the fifth session, outdoor_drive/realistic segment 1,
+// replayed here without its faults): the jump went unflagged. The starved pool was full of
+// far points: a distant facade matched at what was the stereo search's floor of 1 px (50 m),
+// then moved out to hundreds of metres by the window solve. They fit any translation, so
+// they tracked on through the jump (inliers 119 -> 98). Two fixes, each enough here: the
+// near-inlier collapse test (inliers nearer than window.max_depth_m; measured: the jump
+// flagged with the old front-end), and the stereo search from 0 px, which gives such points
+// their sub-pixel disparity and so no landmark (now the inliers collapse, 95 -> 4).
+TEST_CASE("GIVEN a starved pool on the road WHEN the rig jumps 19 m ahead THEN the jump is flagged") {
   SWBA_SKIP_WHEN_EMULATED();
   auto app = std::make_unique<App>();
   AppConfig c = SimConfig("test_app_out/kidnap_road", 650);
@@ -309,8 +311,7 @@ TEST_CASE("GIVEN a starved pool on the road WHEN the rig jumps 19 m ahead THEN t
               jump, before.tracked, app->records()[jump].tracked, flagged_at, degraded_before,
               static_cast<unsigned long long>(app->estimator_health().landmarks_evicted));
   CHECK(app->estimator_health().landmarks_evicted > 0);  // the pool is starved
-  CHECK(app->records()[jump].tracked > before.tracked / 4);  // the far points tracked on ...
-  CHECK(flagged_at != 0);                                     // ... and yet it is flagged
+  CHECK(flagged_at != 0);
   CHECK(degraded_before < 20);
   CHECK(AllFinite(*app));
   CHECK(app->allocations_after_init() == 0);

@@ -562,10 +562,10 @@ void StereoFrontend::MatchStereo() noexcept {
   const ImageView r = right_view_.View();
   const StereoParams& sp = config_.stereo;
   for (Track& t : tracks_[cur_]) {
-    int d_min = 1, d_max = sp.max_disparity_px;
+    int d_min = 0, d_max = sp.max_disparity_px;
     if (std::isfinite(t.prev_disparity)) {
       const int d = static_cast<int>(std::lround(t.prev_disparity));
-      d_min = std::max(1, d - sp.tracked_search_px);
+      d_min = std::max(0, d - sp.tracked_search_px);
       d_max = std::min(sp.max_disparity_px, d + sp.tracked_search_px);
     }
     const int x = static_cast<int>(std::lround(t.u)), y = static_cast<int>(std::lround(t.v));
