@@ -846,10 +846,9 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
     inliers = tr.inliers;
     res.motion_chi2 = InnovationChi2((T_cw * T_pred_wc).Log(), L_pred, tr.info_obs);
     health_.tracking_outliers += n_track - inliers;
-    // The inliers nearer than max_depth_m: the ones that fix the position. A point at
-    // infinity (stereo matches of a distant facade come with the matcher's 1 px floor of
-    // disparity, and the window solve then moves them out to hundreds of metres) fits any
-    // translation, so it tracks on through a jump.
+    // The inliers nearer than max_depth_m: the ones that fix the position. A point the
+    // window solve moved out to hundreds of metres (as it did with the 1 px floor the stereo
+    // search had until the sixth session) fits any translation, so it tracks on through a jump.
     for (std::uint32_t k = 0; k < n_track; ++k) {
       near_inliers += track_obs_[k].inlier && (T_cw * track_obs_[k].X).z() < cfg_.max_depth_m ? 1u : 0u;
     }
