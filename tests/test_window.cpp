@@ -138,29 +138,34 @@ double RmseOf(const std::vector<SE3>& poses, const synth::Sequence& seq,
 // time (real time); each keyframe's final estimate (when it left the window) is printed too.
 // One sequence is not a measurement: the RMSE of a drifting trajectory is one draw of a
 // random walk (per seed, batch over every 5th frame vs batch over the keyframes differ by
-// up to 3.6x), so the figures are means over 12 sequences (generator seeds 1..12).
+// up to 3.6x), so the figures are means over 30 sequences (generator seeds 1..30).
 TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fixed no better, both beat dead-reckoning") {
-  // SWBA_WINDOW_SEEDS=N measures seeds 1..N instead (the assertions are for the default 12).
+  // SWBA_WINDOW_SEEDS=N measures seeds 1..N instead (the assertions are for the default 30).
   // Under qemu (make test-arm, ~50x slower) one seed runs: the code path there, the
-  // accuracy ratios (means over the 12 seeds) on the host.
+  // accuracy ratios (means over the 30 seeds) on the host.
   const bool emulated = SWBA_EMULATED_TESTS != 0;
   const char* env_seeds = std::getenv("SWBA_WINDOW_SEEDS");
-  const int kSeeds = env_seeds != nullptr ? std::max(1, std::atoi(env_seeds)) : emulated ? 1 : 12;
+  const int kSeeds = env_seeds != nullptr ? std::max(1, std::atoi(env_seeds)) : emulated ? 1 : 30;
   double sum_b = 0.0, sum_m = 0.0, sum_mf = 0.0, sum_fx = 0.0, sum_d = 0.0, sum_b5 = 0.0;
   double sum_m0 = 0.0, sum_md = 0.0;
+  double sum_mg = 0.0;
   // The marginalizing window with landmark anchors (window.landmark_anchors, at the default
   // anchor_weight; SWBA_WINDOW_ANCHOR_WEIGHT=w overrides it), as configured by default
   // (anchors off, the leaving keyframe's view of a tracked landmark carried to a keyframe
-  // still in the window: window.carry_observations), and with that view dropped.
+  // still in the window: window.carry_observations), with that view dropped, and with only
+  // the pose tracker's inliers attached to a new keyframe (window.attach_chi2_scale 1).
   WindowConfig anchored = Config(WindowMode::kMarginalize);
   anchored.landmark_anchors = true;
   WindowConfig plain = Config(WindowMode::kMarginalize);
   WindowConfig dropping = Config(WindowMode::kMarginalize);
   dropping.carry_observations = false;
+  WindowConfig gated = Config(WindowMode::kMarginalize);
+  gated.attach_chi2_scale = 1.0;
   if (const char* e = std::getenv("SWBA_WINDOW_ANCHOR_WEIGHT")) anchored.anchor_weight = std::atof(e);
   Rig marg(anchored);
   Rig marg_default(plain);
   Rig marg_dropping(dropping);
+  Rig marg_gated(gated);
   Rig fixed(Config(WindowMode::kFixed));
   for (int seed = 1; seed <= kSeeds; ++seed) {
     synth::SequenceConfig sc;
@@ -171,6 +176,7 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
     const RunResult rf = Run(*fixed.est, seq);
     const RunResult r0 = Run(*marg_default.est, seq);
     const RunResult rd = Run(*marg_dropping.est, seq);
+    const RunResult rg = Run(*marg_gated.est, seq);
     // Dead-reckoning: the constant-velocity motion model from the first two true poses.
     std::vector<SE3> dr;
     const Vec6 xi = (seq.T_wc[0].Inverse() * seq.T_wc[1]).Log();
@@ -189,11 +195,12 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
     const double fx = RmseAt(rf.frame_poses, seq, kfs);
     const double m0 = RmseAt(r0.frame_poses, seq, kfs);
     const double md = RmseAt(rd.frame_poses, seq, kfs);
+    const double mg = RmseAt(rg.frame_poses, seq, kfs);
     const double d = RmseAt(dr, seq, kfs);
     std::printf("seed %2d: batch (keyframes) %.4f m, batch (every 5th frame) %.4f m, marginalize with anchors "
-                "%.4f m (final %.4f; default %.4f m, views dropped %.4f m), fixed %.4f m, dead-reckoning %.2f m; "
-                "%zu keyframes\n",
-                seed, b, b5, m, mf, m0, md, fx, d, kfs.size());
+                "%.4f m (final %.4f; default %.4f m, views dropped %.4f m, tracker inliers only %.4f m), fixed "
+                "%.4f m, dead-reckoning %.2f m; %zu keyframes\n",
+                seed, b, b5, m, mf, m0, md, mg, fx, d, kfs.size());
     sum_b += b;
     sum_b5 += b5;
     sum_m += m;
@@ -201,26 +208,29 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
     sum_fx += fx;
     sum_m0 += m0;
     sum_md += md;
+    sum_mg += mg;
     sum_d += d;
   }
   const double b = sum_b / kSeeds, m = sum_m / kSeeds, fx = sum_fx / kSeeds, d = sum_d / kSeeds;
-  const double m0 = sum_m0 / kSeeds, md = sum_md / kSeeds;
+  const double m0 = sum_m0 / kSeeds, md = sum_md / kSeeds, mg = sum_mg / kSeeds;
   std::printf("trajectory RMSE, mean of %d runs of 500 frames: batch %.4f m (every 5th frame %.4f m), "
               "marginalize with anchors %.4f m (final estimates %.4f m) = %.3f x batch, fixed %.4f m, "
               "dead-reckoning %.2f m; marginalize as by default (views carried) %.4f m = %.3f x batch, "
-              "fixed = %.3f x it; with the views dropped %.4f m = %.3f x batch\n",
-              kSeeds, b, sum_b5 / kSeeds, m, sum_mf / kSeeds, m / b, fx, d, m0, m0 / b, fx / m0, md, md / b);
+              "fixed = %.3f x it; with the views dropped %.4f m = %.3f x batch; tracker inliers only %.4f m = "
+              "%.3f x batch\n",
+              kSeeds, b, sum_b5 / kSeeds, m, sum_mf / kSeeds, m / b, fx, d, m0, m0 / b, fx / m0, md, md / b, mg,
+              mg / b);
   // Issue target: marginalize within 15% of batch, fixed no better than marginalize.
-  // Measured (docs/estimator.md, "Carried observations"): by default (views carried) on
-  // these 12 seeds 1.128x batch, fixed 1.021x marginalize; on 30 seeds 1.217x and 1.058x
-  // (the target is met on these seeds, not on 30). With the views dropped (as before)
-  // 1.198x here, 1.235x on 30 seeds.
-  // With anchors (window.landmark_anchors, weight 0.25; off: they make the prior
-  // overconfident) 1.078x and 1.068x.
-  if (!emulated && kSeeds == 12) {
+  // Measured (docs/estimator.md, "Carried observations" and "What the tracker's gate
+  // cost"): by default on these 30 seeds 1.092x batch, fixed 1.215x marginalize; with only
+  // the tracker's inliers attached (the default before the seventh session) 1.240x; with
+  // the views dropped 1.178x. With anchors (window.landmark_anchors, weight 0.25; off:
+  // they make the prior overconfident) 1.064x.
+  if (!emulated && kSeeds == 30) {
     CHECK(m0 <= 1.15 * b);
     CHECK(fx >= m0);
-    CHECK(m0 < md);  // carrying the views is what brings it there
+    CHECK(m0 < md);  // carrying the views helps
+    CHECK(m0 < mg);  // so does attaching what only the tracker's gate rejected
     CHECK(m <= 1.15 * b);
     CHECK(fx >= m);
   }

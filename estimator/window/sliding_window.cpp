@@ -69,6 +69,9 @@ Status WindowConfig::Validate() const noexcept {
   if (!(anchor_weight > 0.0 && anchor_weight <= 1.0)) {
     return Status(StatusCode::kOutOfRange, "must be in (0, 1]", "anchor_weight");
   }
+  if (!(attach_chi2_scale >= 1.0)) {
+    return Status(StatusCode::kOutOfRange, "must be >= 1", "attach_chi2_scale");
+  }
   if (window_solver.max_iterations < 1 || window_solver.max_iterations > 100) {
     return Status(StatusCode::kOutOfRange, "must be in [1, 100]", "max_iterations");
   }
@@ -892,9 +895,15 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
     }
     // Mark tracking outliers (parallax_ < 0): they are not attached to a new keyframe.
     std::uint32_t t = 0;
+    const bool widen = !degraded && !jumped && cfg_.attach_chi2_scale > 1.0;
     for (std::uint32_t v = 0; v < n_valid; ++v) {
       if (!track_handles_[v].valid()) continue;
-      if (!track_obs_[t++].inlier) parallax_[v] = -1.0;
+      const TrackingObservation& to = track_obs_[t++];
+      if (to.inlier) continue;
+      double chi2 = 0.0;
+      const bool attach = widen && ReprojectionChi2(cam_, T_cw, to.X, to.z, to.stereo, cfg_.sigma_px, &chi2) &&
+                          chi2 <= cfg_.attach_chi2_scale * (to.stereo ? cfg_.chi2_stereo : cfg_.chi2_mono);
+      if (!attach) parallax_[v] = -1.0;
     }
   }
   // 3. Keyframe decision.

@@ -101,6 +101,12 @@ struct WindowConfig {
   // dropped (and what they carried is lost).
   double carry_max_depth_m = 30.0;
   int tracking_iterations = 10;
+  // A tracked observation the pose tracker's gate rejected (chi-square at the tracked pose,
+  // pixel noise only) is still attached to a new keyframe when its chi-square is below this
+  // multiple of the gate: the window solve, where the landmark moves too, and its gate after
+  // the solve decide. 1: only the tracker's inliers are attached. Not on degraded or
+  // jumped frames (there only the inliers at the prediction are attached).
+  double attach_chi2_scale = 4.0;
 
   Status Validate() const noexcept;
 };
