@@ -212,6 +212,7 @@ TEST_CASE("GIVEN black frames (a covered lens) THEN they are counted as uninform
   auto app = std::make_unique<App>();
   AppConfig c = SimConfig("test_app_out/black", Frames(300, 40));
   c.sim.black_frame = 0.2;  // one side all black on 20% of the frames
+  c.loop.deterministic = true;  // not about timing: a loaded host must not drop frames here
   REQUIRE_OK(app->Init(c));
   REQUIRE_OK(app->Arm());
   CHECK(app->Run() == RunEnd::kMaxFrames);
@@ -234,6 +235,8 @@ TEST_CASE("GIVEN a kidnapping jump THEN the jump is flagged degraded and trackin
   c.sim.kidnap_at_frame = 200;
   c.sim.kidnap_jump_s = 30.0;  // 30 m further round the corridor, in one frame
   c.loop.reinit_after_degraded = 5;
+  c.loop.deterministic = true;  // not about timing (under ctest -j2 beside a soak run, frames
+                                // dropped late moved the outcome)
   REQUIRE_OK(app->Init(c));
   REQUIRE_OK(app->Arm());
   CHECK(app->Run() == RunEnd::kMaxFrames);

@@ -15,6 +15,16 @@ using swba::test::SizedSolver;
 
 namespace {
 
+// A synthetic problem of the given size; the generator's defaults otherwise (0.5 px noise,
+// 5% outliers, perturbed initial poses).
+synth::Problem SmallProblem(int num_poses, int num_landmarks, std::uint64_t seed = 1) {
+  synth::Config cfg;
+  cfg.num_poses = num_poses;
+  cfg.num_landmarks = num_landmarks;
+  cfg.seed = seed;
+  return synth::Make(cfg);
+}
+
 // Dense reference: J (whitened, IRLS-weighted) of every residual w.r.t. [free poses, landmarks]
 // built from the camera model's own Jacobians, then (J^T J + H_prior + mu D) x = -(J^T r + g_prior).
 struct DenseStep {
@@ -140,11 +150,7 @@ void CheckStepMatchesDense(synth::Problem& sp, const std::vector<double>& Hp,
 }  // namespace
 
 TEST_CASE("Schur step equals the dense solve of the full normal equations") {
-  synth::Config cfg;
-  cfg.num_poses = 5;
-  cfg.num_landmarks = 40;
-  cfg.seed = 7;
-  synth::Problem sp = synth::Make(cfg);
+  synth::Problem sp = SmallProblem(5, 40, 7);
   // Some mono observations and a motion-model factor, so every path is exercised.
   for (std::size_t a = 0; a < sp.observations.size(); a += 7) sp.observations[a].stereo = false;
   RelativePoseFactor f;
@@ -165,11 +171,7 @@ TEST_CASE("Schur step equals the dense solve with duplicate, unordered and gappe
   // span that does not see it splits the span into runs, and the within-landmark order of
   // the observations must not matter. Also: poses with an observation count that is not a
   // multiple of the 4 SIMD lanes, and a landmark seen only by the fixed pose.
-  synth::Config cfg;
-  cfg.num_poses = 6;
-  cfg.num_landmarks = 30;
-  cfg.seed = 23;
-  synth::Problem sp = synth::Make(cfg);
+  synth::Problem sp = SmallProblem(6, 30, 23);
   std::vector<std::vector<BaObservation>> per(sp.landmarks.size());
   for (std::size_t j = 0; j < sp.landmarks.size(); ++j)
     for (std::uint32_t a = sp.landmark_begin[j]; a < sp.landmark_begin[j + 1]; ++a)
@@ -219,10 +221,7 @@ TEST_CASE("Schur step equals the dense solve with duplicate, unordered and gappe
 }
 
 TEST_CASE("Solve is deterministic and refuses an observation of a pose out of range") {
-  synth::Config cfg;
-  cfg.num_poses = 5;
-  cfg.num_landmarks = 60;
-  synth::Problem sp = synth::Make(cfg);
+  synth::Problem sp = SmallProblem(5, 60);
   const std::vector<SE3> poses0 = sp.poses;
   const std::vector<Vec3> landmarks0 = sp.landmarks;
   SizedSolver s(SizedSolver::For(sp));
@@ -249,11 +248,7 @@ TEST_CASE("Solve is deterministic and refuses an observation of a pose out of ra
 }
 
 TEST_CASE("Schur step equals the dense solve with a dense pose prior and no fixed pose") {
-  synth::Config cfg;
-  cfg.num_poses = 4;
-  cfg.num_landmarks = 30;
-  cfg.seed = 11;
-  synth::Problem sp = synth::Make(cfg);
+  synth::Problem sp = SmallProblem(4, 30, 11);
   sp.fixed[0] = 0;  // the prior fixes the gauge
   // A random SPD prior on poses 0 and 1, linearised away from the current state.
   const int m = 12;
@@ -276,11 +271,7 @@ TEST_CASE("Schur step equals the dense solve with a dense pose prior and no fixe
 }
 
 TEST_CASE("Schur step equals the dense solve with landmark priors (anchors)") {
-  synth::Config cfg;
-  cfg.num_poses = 4;
-  cfg.num_landmarks = 30;
-  cfg.seed = 13;
-  synth::Problem sp = synth::Make(cfg);
+  synth::Problem sp = SmallProblem(4, 30, 13);
   for (std::size_t a = 0; a < sp.observations.size(); a += 5) sp.observations[a].stereo = false;
   // Every third landmark anchored: a random SPD (or rank-2, as from a mono observation)
   // 3x3, linearised away from the current estimate, with a linear term.
@@ -310,11 +301,7 @@ TEST_CASE("Schur step equals the dense solve with landmark priors (anchors)") {
 }
 
 TEST_CASE("Schur step equals the dense solve with camera-frame point priors (carried observations)") {
-  synth::Config cfg;
-  cfg.num_poses = 4;
-  cfg.num_landmarks = 30;
-  cfg.seed = 17;
-  synth::Problem sp = synth::Make(cfg);
+  synth::Problem sp = SmallProblem(4, 30, 17);
   for (std::size_t a = 0; a < sp.observations.size(); a += 5) sp.observations[a].stereo = false;
   // Every third landmark carries a prior on one of the poses that observe it (the fixed one
   // too): a random SPD (or rank-2) 3x3 in that camera's frame, away from the estimate.
@@ -423,10 +410,7 @@ TEST_CASE("Deadline: the solver stops early with an improved, valid state") {
 }
 
 TEST_CASE("Refused problems leave the state untouched: no gauge, NaN observation") {
-  synth::Config cfg;
-  cfg.num_poses = 4;
-  cfg.num_landmarks = 30;
-  synth::Problem sp = synth::Make(cfg);
+  synth::Problem sp = SmallProblem(4, 30);
   SizedSolver s(SizedSolver::For(sp));
   const std::vector<SE3> before = sp.poses;
   sp.fixed[0] = 0;
@@ -443,10 +427,7 @@ TEST_CASE("Refused problems leave the state untouched: no gauge, NaN observation
 }
 
 TEST_CASE("A landmark seen only by fixed poses and rank-deficient landmarks do not break the solve") {
-  synth::Config cfg;
-  cfg.num_poses = 5;
-  cfg.num_landmarks = 50;
-  synth::Problem sp = synth::Make(cfg);
+  synth::Problem sp = SmallProblem(5, 50);
   // Mono-only single observation landmark: its depth is unobservable (V rank 2).
   std::uint32_t j = 0;
   for (std::uint32_t a = sp.landmark_begin[j]; a < sp.landmark_begin[j + 1]; ++a) {

@@ -492,6 +492,62 @@ TEST_CASE("GIVEN tracking WHEN the camera jumps ahead THEN the jump frame is fla
   }
 }
 
+TEST_CASE("GIVEN a keyframe WHEN a tracked observation is a little outside the tracker's gate THEN it is attached and the window's gate decides; one far off is not attached") {
+  // The tracker gates at its solved pose with the pixel noise alone; a landmark triangulated
+  // from one stereo pair is not exact, so a good observation can fall outside that gate.
+  // Below window.attach_chi2_scale (4) x the gate it is still attached to the keyframe and
+  // the window solve, where the landmark moves too, and its gate after the solve decide.
+  synth::SequenceConfig sc;
+  sc.frames = 80;
+  const synth::Sequence seq = synth::MakeSequence(sc);
+  constexpr std::size_t kAt = 60;
+  // Two observations of frame kAt whose tracks frame kAt - 1 had (landmarks of the window).
+  std::vector<std::size_t> tracked;
+  for (std::size_t i = 0; i < seq.frames[kAt].observations.size() && tracked.size() < 2; ++i) {
+    const StereoObservation& o = seq.frames[kAt].observations[i];
+    for (const StereoObservation& q : seq.frames[kAt - 1].observations) {
+      if (q.track_id == o.track_id && o.stereo()) {
+        tracked.push_back(i);
+        break;
+      }
+    }
+  }
+  REQUIRE(tracked.size() == 2);
+  FrameObservations bad = seq.frames[kAt];
+  bad.observations[tracked[0]].u_left += 3.0;  // chi-square about 18 at 1 px: outside 7.8, inside 4 x 7.8
+  bad.observations[tracked[0]].u_right += 3.0;
+  bad.observations[tracked[1]].u_left += 20.0;  // about 800: a wrong match
+  bad.observations[tracked[1]].u_right += 20.0;
+  for (const double scale : {WindowConfig{}.attach_chi2_scale, 1.0}) {
+    INFO("attach_chi2_scale " << scale);
+    WindowConfig cfg = Config(WindowMode::kMarginalize);
+    cfg.max_frame_gap = 1;  // every frame a keyframe
+    cfg.attach_chi2_scale = scale;
+    Rig clean(cfg), shifted(cfg);
+    clean.est->Reset(seq.T_wc[0]);
+    shifted.est->Reset(seq.T_wc[0]);
+    for (std::size_t f = 0; f < kAt; ++f) {
+      (void)clean.est->ProcessFrame(seq.frames[f]);
+      (void)shifted.est->ProcessFrame(seq.frames[f]);
+    }
+    const FrameResult rc = clean.est->ProcessFrame(seq.frames[kAt]);
+    const FrameResult rs = shifted.est->ProcessFrame(bad);
+    REQUIRE(rc.keyframe);
+    REQUIRE(rs.keyframe);
+    CHECK(rs.quality == PoseQuality::kGood);
+    const WindowHealth &hc = clean.est->health(), &hs = shifted.est->health();
+    CHECK(hs.tracking_outliers == hc.tracking_outliers + 2);
+    if (scale > 1.0) {
+      CHECK(hs.tracking_outliers_attached == hc.tracking_outliers_attached + 1);  // the 3 px one only
+      CHECK(hs.outliers_removed == hc.outliers_removed + 1);  // ... which the window's gate then removes
+    } else {
+      CHECK(hs.tracking_outliers_attached == 0);
+      CHECK(hs.outliers_removed == hc.outliers_removed);
+    }
+    CHECK((rs.T_wc.translation() - seq.T_wc[kAt].translation()).norm() < 0.05);
+  }
+}
+
 TEST_CASE("GIVEN a landmark behind the camera and a gross outlier beside it WHEN a pose is tracked THEN the solve still converges and flags only those two") {
   // Both once stopped the tracker (found in the default sim run: a track that slid onto another
   // point next to the passing camera, 2,800 px off, held the pose back; one landmark behind

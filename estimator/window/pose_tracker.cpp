@@ -1,6 +1,7 @@
 #include "estimator/window/pose_tracker.hpp"
 
 #include <cmath>
+#include <limits>
 
 namespace swba {
 
@@ -106,16 +107,24 @@ PoseTrackerResult TrackPose(const StereoPinhole& cam, TrackingObservation* obs, 
     if (!accepted) break;
   }
   res.final_cost = cost;
+  // The gate, and the inliers' information at the solved pose (one projection each).
   for (std::uint32_t k = 0; k < n; ++k) {
-    double s = 0.0;
-    const bool ok = ReprojectionChi2(cam, *T_cw, obs[k].X, obs[k].z, obs[k].stereo, o.sigma_px, &s);
-    obs[k].inlier = ok && s <= (obs[k].stereo ? o.chi2_stereo : o.chi2_mono);
-    res.inliers += obs[k].inlier ? 1u : 0u;
+    TrackingObservation& t = obs[k];
     Vec3 uvu;
     Mat36 J;
-    if (!obs[k].inlier || !cam.ProjectWorld(*T_cw, obs[k].X, &uvu, &J).ok()) continue;
+    t.inlier = false;
+    t.chi2 = std::numeric_limits<double>::infinity();
+    if (!cam.ProjectWorld(*T_cw, t.X, &uvu, &J).ok()) continue;
+    Vec3 r = (uvu - t.z) / o.sigma_px;
+    if (!t.stereo) r(2) = 0.0;
+    const double s = r.squaredNorm();
+    if (!std::isfinite(s)) continue;
+    t.chi2 = s;
+    t.inlier = s <= (t.stereo ? o.chi2_stereo : o.chi2_mono);
+    if (!t.inlier) continue;
+    ++res.inliers;
     J /= o.sigma_px;
-    if (!obs[k].stereo) J.row(2).setZero();
+    if (!t.stereo) J.row(2).setZero();
     double w = 1.0;
     o.loss.Evaluate(s, &w);
     res.info_obs.noalias() += w * J.transpose() * J;

@@ -19,6 +19,7 @@ struct TrackingObservation {
   Vec3 z = Vec3::Zero();  // (uL, vL, uR) [px]
   bool stereo = true;
   bool inlier = true;     // set by the chi-square gate after the solve
+  double chi2 = 0.0;      // ... from this chi-square at the solved pose (infinity: does not project)
 };
 
 struct PoseTrackerOptions {

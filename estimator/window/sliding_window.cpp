@@ -95,7 +95,7 @@ std::size_t SlidingWindowEstimator::ArenaBytes() noexcept {
   (void)a.Allocate<TrackingObservation>(kMaxFeatures);
   (void)a.Allocate<Handle>(kMaxFeatures);
   (void)a.Allocate<std::uint32_t>(kMaxFeatures);
-  (void)a.Allocate<double>(kMaxFeatures);
+  (void)a.Allocate<std::int8_t>(kMaxFeatures);
   return a.BytesNeeded();
 }
 
@@ -119,7 +119,7 @@ Status SlidingWindowEstimator::Init(const WindowConfig& config, const StereoPinh
   track_obs_ = arena->Allocate<TrackingObservation>(kMaxFeatures);
   track_handles_ = arena->Allocate<Handle>(kMaxFeatures);
   frame_valid_ = arena->Allocate<std::uint32_t>(kMaxFeatures);
-  parallax_ = arena->Allocate<double>(kMaxFeatures);
+  attach_ = arena->Allocate<std::int8_t>(kMaxFeatures);
   SWBA_RETURN_IF_ERROR(arena->Check("SlidingWindowEstimator"));
   initialized_ = true;
   Reset(SE3());
@@ -695,7 +695,7 @@ void SlidingWindowEstimator::InsertKeyframe(const FrameObservations& f, const SE
   // Every landmark this keyframe sees is marked first, so that making room for a new one
   // below never evicts one whose observation comes later in the list.
   for (std::uint32_t v = 0; v < n_valid; ++v) {
-    Landmark* lm = parallax_[v] < 0.0 ? nullptr : pool_.Get(track_handles_[v]);
+    Landmark* lm = attach_[v] == kNotAttached ? nullptr : pool_.Get(track_handles_[v]);
     if (lm != nullptr) lm->last_seen_frame = f.frame_index;
   }
   std::uint32_t attached = 0;
@@ -703,7 +703,7 @@ void SlidingWindowEstimator::InsertKeyframe(const FrameObservations& f, const SE
     const StereoObservation& o = f.observations[frame_valid_[v] & 0x7fffffffu];
     const bool stereo = (frame_valid_[v] & 0x80000000u) == 0 && o.stereo();
     const Vec3 z(o.u_left, o.v_left, stereo ? o.u_right : 0.0);
-    if (parallax_[v] < 0.0) continue;  // a tracking outlier: not attached, not re-created
+    if (attach_[v] == kNotAttached) continue;  // a tracking outlier: not attached, not re-created
     // The handle may have gone stale since tracking: marginalizing or dropping the oldest
     // keyframe removes landmarks. Then the track starts a new landmark below.
     Handle h = track_handles_[v];
@@ -716,6 +716,7 @@ void SlidingWindowEstimator::InsertKeyframe(const FrameObservations& f, const SE
         lo->stereo = stereo;
         lm->last_seen_frame = f.frame_index;
         ++attached;
+        health_.tracking_outliers_attached += attach_[v] == kAttachBeyondGate ? 1u : 0u;
       }
       continue;
     }
@@ -821,7 +822,7 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
   for (std::uint32_t v = 0; v < n_valid; ++v) {
     const StereoObservation& o = f.observations[frame_valid_[v] & 0x7fffffffu];
     track_handles_[v] = MapFind(o.track_id);
-    parallax_[v] = 0.0;
+    attach_[v] = kAttach;
     const Landmark* lm = pool_.Get(track_handles_[v]);
     if (lm == nullptr) {
       track_handles_[v] = Handle{};
@@ -893,17 +894,20 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
       jumped = true;
       ++health_.motion_gate_frames;
     }
-    // Mark tracking outliers (parallax_ < 0): they are not attached to a new keyframe.
+    // Mark tracking outliers: they are not attached to a new keyframe, unless near enough.
     std::uint32_t t = 0;
-    const bool widen = !degraded && !jumped && cfg_.attach_chi2_scale > 1.0;
+    // Widened only where the tracked pose is well supported: on a good frame with at least
+    // 3 x min_tracked inliers. In a starved pool (32 landmarks, leave_view brutal soak
+    // segments) the wider attach moved the window enough that 2 of 14 kidnappings went
+    // unflagged (two-frame chi-square 46.6 against the gate of 50).
+    const bool widen = !degraded && !jumped && cfg_.attach_chi2_scale > 1.0 && inliers >= 3 * cfg_.min_tracked;
     for (std::uint32_t v = 0; v < n_valid; ++v) {
       if (!track_handles_[v].valid()) continue;
       const TrackingObservation& to = track_obs_[t++];
       if (to.inlier) continue;
-      double chi2 = 0.0;
-      const bool attach = widen && ReprojectionChi2(cam_, T_cw, to.X, to.z, to.stereo, cfg_.sigma_px, &chi2) &&
-                          chi2 <= cfg_.attach_chi2_scale * (to.stereo ? cfg_.chi2_stereo : cfg_.chi2_mono);
-      if (!attach) parallax_[v] = -1.0;
+      // to.chi2 is at the tracked pose, which a frame that is neither degraded nor jumped keeps.
+      const bool attach = widen && to.chi2 <= cfg_.attach_chi2_scale * (to.stereo ? cfg_.chi2_stereo : cfg_.chi2_mono);
+      attach_[v] = attach ? kAttachBeyondGate : kNotAttached;
     }
   }
   // 3. Keyframe decision.

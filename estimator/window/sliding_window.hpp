@@ -156,6 +156,8 @@ struct WindowHealth {
   std::uint64_t landmarks_dropped = 0;      // lost their last keyframe (fixed mode) / no obs
   std::uint64_t outliers_removed = 0;       // window observations flagged by the gate
   std::uint64_t tracking_outliers = 0;
+  std::uint64_t tracking_outliers_attached = 0;  // ... attached to a keyframe all the same
+                                                 // (below attach_chi2_scale x the gate)
   std::uint64_t degraded_frames = 0;        // fell back to the motion model
   std::uint64_t motion_gate_frames = 0;     // flagged degraded: the tracked pose jumped off the
                                             // prediction (max_motion_chi2); pose kept
@@ -325,7 +327,11 @@ class SlidingWindowEstimator {
   TrackingObservation* track_obs_ = nullptr;
   Handle* track_handles_ = nullptr;
   std::uint32_t* frame_valid_ = nullptr;  // indices of valid observations in the frame
-  double* parallax_ = nullptr;
+  // Per valid observation of the frame: whether a new keyframe takes it.
+  static constexpr std::int8_t kNotAttached = -1;      // a tracking outlier
+  static constexpr std::int8_t kAttach = 0;            // a tracking inlier, or a new track
+  static constexpr std::int8_t kAttachBeyondGate = 1;  // outside the tracker's gate, inside attach_chi2_scale x
+  std::int8_t* attach_ = nullptr;
 };
 
 }  // namespace swba
