@@ -1,3 +1,0 @@
-%YAML:1.0
-window:
-  mode: [fixed, 
