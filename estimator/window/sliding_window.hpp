@@ -105,7 +105,8 @@ struct WindowConfig {
   // pixel noise only) is still attached to a new keyframe when its chi-square is below this
   // multiple of the gate: the window solve, where the landmark moves too, and its gate after
   // the solve decide. 1: only the tracker's inliers are attached. Not on degraded or
-  // jumped frames (there only the inliers at the prediction are attached).
+  // jumped frames (there only the inliers at the prediction are attached), nor on frames
+  // with fewer than 3 x min_tracked inliers.
   double attach_chi2_scale = 4.0;
 
   Status Validate() const noexcept;
