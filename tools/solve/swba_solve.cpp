@@ -4,6 +4,8 @@
 //   swba_solve --calibration F --poses F --factors F   (or --prefix P for P_calibration.txt,
 //              P_camera_poses.txt, P_stereo_factors.txt)
 //              [--huber DELTA] [--iters K] [--tol zero] [--reps R] [--write-solution FILE]
+// --iters defaults to 1000, a cap the tolerances end long before (the real problem with
+// Huber 1 converges in about 200 iterations; the default was 100 and stopped it there).
 // Exit codes: 0 ok, 2 malformed input or bad arguments, 1 solver failure.
 #include <algorithm>
 #include <chrono>
@@ -32,7 +34,7 @@ int Usage(const char* msg) {
 int main(int argc, char** argv) {
   std::string calib, poses, factors, solution, name;
   double huber = 0.0;
-  int iters = 100, reps = 1;
+  int iters = 1000, reps = 1;
   bool tol_zero = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
