@@ -4,8 +4,8 @@
 //   swba_solve --calibration F --poses F --factors F   (or --prefix P for P_calibration.txt,
 //              P_camera_poses.txt, P_stereo_factors.txt)
 //              [--huber DELTA] [--iters K] [--tol zero] [--reps R] [--write-solution FILE]
-// --iters defaults to 1000, a cap the tolerances end long before (the real problem with
-// Huber 1 converges in about 200 iterations; the default was 100 and stopped it there).
+// --iters defaults to 1000, a cap the tolerances end first (the real problem with Huber 1
+// converges after 721 iterations; the default was 100 and stopped it at the cap).
 // Exit codes: 0 ok, 2 malformed input or bad arguments, 1 solver failure.
 #include <algorithm>
 #include <chrono>
