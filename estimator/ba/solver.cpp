@@ -16,7 +16,7 @@
 // Y_a = -W_aj (V_j + mu D_j)^-1 (6x3, once per landmark and pose) the lower triangle gets
 //
 //          a          b
-//   a [ Y_a W_a^T      .     ]       lower triangle only; LLT<Lower> reads only it.
+//   a [ Y_a W_a^T      .     ]       lower triangle only; the Cholesky reads only it.
 //   b [ Y_b W_a^T  Y_b W_b^T ]
 //
 // Stacking the Y_b of consecutive poses b = a, a+1, ... makes block column a one contiguous
@@ -25,7 +25,8 @@
 // Measurements and the alternatives tried: docs/solver_performance.md.
 #include "estimator/ba/solver.hpp"
 
-#include <Eigen/Cholesky>
+#include "estimator/ba/dense_cholesky.hpp"
+
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -257,6 +258,7 @@ Status BaSolver::Init(const SolverCapacity& cap, Arena* arena) noexcept {
   g_p_ = arena->Allocate<Vec6>(np);
   block_ = arena->Allocate<std::int32_t>(np);
   dp_ = arena->Allocate<Vec6>(np);
+  dp3_ = arena->Allocate<Eigen::Array<double, 18, 1>>(np);
   cand_poses_ = arena->Allocate<SE3>(np);
   R_ = arena->Allocate<Mat3>(np);
   rel_cross_ = arena->Allocate<Mat6>(cap.max_relative);
@@ -689,6 +691,7 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
   Eigen::Map<Eigen::MatrixXd> S(S_, n, n);
   Eigen::Map<Eigen::VectorXd> rhs(rhs_, n);
   S.setZero();
+  for (std::int32_t b = 0; b < n_blocks_; ++b) present_[b] = 0;
   for (std::uint32_t i = 0; i < p.num_poses; ++i) {
     const int b = block_[i];
     if (b < 0) continue;
@@ -703,6 +706,10 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
     const std::uint32_t begin = p.landmark_begin[j], end = p.landmark_begin[j + 1];
     lm_ok_[j] = 0;
     dl_[j].setZero();
+    // One pass over the landmark's observations: its span [lo, hi] of pose blocks, and per
+    // block of the span its W (a pose seeing the point twice sums its W, since sum_ab W_a
+    // V^-1 W_b^T over observation pairs equals the same sum over blocks of the per-block
+    // sums). present_ and wblock_ are indexed by block and cleared again below.
     bool any = false;
     int lo = n_blocks_, hi = -1;
     for (std::uint32_t a = begin; a < end; ++a) {
@@ -712,28 +719,6 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
       if (b < 0) continue;
       lo = b < lo ? b : lo;
       hi = b > hi ? b : hi;
-    }
-    if (!any) continue;
-    Mat3 Vd = V_[j];
-    for (int d = 0; d < 3; ++d) Vd(d, d) += mu * Clamp(V_[j](d, d), 1e-6, 1e32);
-    const double det = Vd.determinant();
-    if (!(det > 0.0) || !std::isfinite(det)) continue;  // left out of this step
-    const Mat3 Vinv = Vd.inverse();
-    V_inv_[j] = Vinv;
-    lm_ok_[j] = 1;
-    if (hi < 0) continue;  // seen by fixed poses only
-    // Per pose block b of the landmark's span [lo, hi]: its W (a pose seeing the point twice
-    // sums its W, since sum_ab W_a V^-1 W_b^T over observation pairs equals the same sum over
-    // blocks of the per-block sums) and Y_b = -W_b V^-1, stacked (ld x 3, column-major) so
-    // that the rows of consecutive blocks are contiguous like those of S. Blocks of the span
-    // that do not see the point are never read.
-    const int span = hi - lo + 1;
-    const Eigen::Index ld = 6 * span;
-    for (int b = 0; b < span; ++b) present_[b] = 0;
-    for (std::uint32_t a = begin; a < end; ++a) {
-      if (obs_used_[a] == 0) continue;
-      const int b = block_[p.observations[a].pose] - lo;
-      if (b < 0) continue;
       if (present_[b] == 0) {
         present_[b] = 1;
         wblock_[b] = W_[a].data();
@@ -744,11 +729,31 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
         wblock_[b] = sum.data();
       }
     }
+    if (!any) continue;
+    Mat3 Vd = V_[j];
+    for (int d = 0; d < 3; ++d) Vd(d, d) += mu * Clamp(V_[j](d, d), 1e-6, 1e32);
+    const double det = Vd.determinant();
+    if (!(det > 0.0) || !std::isfinite(det)) {  // left out of this step
+      for (int b = lo; b <= hi; ++b) present_[b] = 0;
+      continue;
+    }
+    const Mat3 Vinv = Vd.inverse();
+    V_inv_[j] = Vinv;
+    lm_ok_[j] = 1;
+    if (hi < 0) continue;  // seen by fixed poses only
+    // Per block b of the span: Y_b = -W_b V^-1, stacked (ld x 3, column-major) so that the
+    // rows of consecutive blocks are contiguous like those of S. Blocks of the span that
+    // do not see the point are never read. From here on present_ and wblock_ are read
+    // relative to lo.
+    const int span = hi - lo + 1;
+    const Eigen::Index ld = 6 * span;
+    std::uint8_t* present = present_ + lo;
+    const double** wblock = wblock_ + lo;
     const Vec3 gl = g_l_[j];
     const Mat3 minus_Vinv = -Vinv;
     for (int b = 0; b < span; ++b) {
-      if (present_[b] == 0) continue;
-      Eigen::Map<const Mat63> Wb(wblock_[b]);
+      if (present[b] == 0) continue;
+      Eigen::Map<const Mat63> Wb(wblock[b]);
       Eigen::Map<Mat63, 0, Eigen::OuterStride<>> Yb(ys_ + 6 * b, Eigen::OuterStride<>(ld));
       Yb.noalias() = Wb * minus_Vinv;
       rhs.segment<6>(6 * (lo + b)).noalias() -= Yb * gl;
@@ -756,7 +761,7 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
     // Runs of consecutive present blocks: no update covers a pose that does not see it.
     int num_runs = 0;
     for (int b = 0; b < span; ++b) {
-      if (present_[b] == 0) continue;
+      if (present[b] == 0) continue;
       if (num_runs > 0 && run_end_[num_runs - 1] == b - 1) {
         run_end_[num_runs - 1] = b;
       } else {
@@ -769,8 +774,8 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
     // of each run, which are contiguous rows of S's column-major storage. Two blocks (12
     // rows) at a time fill whole SIMD packets (6 rows would leave a half packet).
     for (int c = 0; c < span; ++c) {
-      if (present_[c] == 0) continue;
-      const double* wc = wblock_[c];
+      if (present[c] == 0) continue;
+      const double* wc = wblock[c];
       double* scol = S_ + static_cast<Eigen::Index>(6 * (lo + c)) * n + 6 * lo;
       for (int r = 0; r < num_runs; ++r) {
         if (run_end_[r] < c) continue;
@@ -780,6 +785,7 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
         if (b == e) AddRank3<6>(scol + 6 * b, n, ys_ + 6 * b, ld, wc, 6);
       }
     }
+    for (int b = 0; b < span; ++b) present[b] = 0;
   }
   for (std::uint32_t k = 0; k < p.num_relative; ++k) {
     const RelativePoseFactor& f = p.relative[k];
@@ -813,28 +819,34 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
 bool BaSolver::SolveReducedSystem(const BaProblem& p) noexcept {
   const int n = 6 * n_blocks_;
   if (n > 0) {
-    Eigen::Map<Eigen::MatrixXd> S(S_, n, n);
-    Eigen::Map<Eigen::VectorXd> rhs(rhs_, n);
-    // In-place Cholesky of the lower triangle: no copy, no allocation.
-    Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>, Eigen::Lower> llt(S);
-    if (llt.info() != Eigen::Success) return false;
-    llt.solveInPlace(rhs);
-    if (!rhs.allFinite()) return false;
+    // In-place Cholesky of the lower triangle (dense_cholesky.hpp): no copy, no allocation.
+    if (!CholeskyLowerInPlace(S_, n, n)) return false;
+    CholeskySolveInPlace(S_, n, n, rhs_);
+    if (!Eigen::Map<Eigen::VectorXd>(rhs_, n).allFinite()) return false;
   }
   Eigen::Map<Eigen::VectorXd> dx(rhs_, n);
   for (std::uint32_t i = 0; i < p.num_poses; ++i) {
     const int b = block_[i];
     dp_[i] = b < 0 ? Vec6::Zero() : Vec6(dx.segment<6>(6 * b));
   }
+  // dl_j = (V_j + mu D_j)^-1 (-g_j - sum_a W_a^T dp_a). W_a^T dp is three dot products of
+  // length 6; summed elementwise first (W_a .* [dp dp dp], 18 lanes) and reduced once per
+  // landmark, it is 5 packet multiply-adds per observation instead of three reductions.
+  using Array18 = Eigen::Array<double, 18, 1>;
+  for (std::uint32_t i = 0; i < p.num_poses; ++i) {
+    for (int c = 0; c < 3; ++c) dp3_[i].segment<6>(6 * c) = dp_[i].array();
+  }
   for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
     if (lm_ok_[j] == 0) continue;
-    Vec3 t = -g_l_[j];
+    Array18 acc = Array18::Zero();
     for (std::uint32_t a = p.landmark_begin[j]; a < p.landmark_begin[j + 1]; ++a) {
       if (obs_used_[a] == 0) continue;
       const std::uint32_t pose = p.observations[a].pose;
-      if (block_[pose] < 0) continue;
-      t.noalias() -= W_[a].transpose() * dp_[pose];
+      if (block_[pose] < 0) continue;  // W_ is not written for fixed poses
+      acc += Eigen::Map<const Array18>(W_[a].data()) * dp3_[pose];
     }
+    const Vec3 t(-g_l_[j](0) - acc.segment<6>(0).sum(), -g_l_[j](1) - acc.segment<6>(6).sum(),
+                 -g_l_[j](2) - acc.segment<6>(12).sum());
     dl_[j] = V_inv_[j] * t;
     if (!dl_[j].allFinite()) return false;
   }

@@ -139,6 +139,7 @@ class BaSolver {
   Vec6* g_p_ = nullptr;
   std::int32_t* block_ = nullptr;
   Vec6* dp_ = nullptr;
+  Eigen::Array<double, 18, 1>* dp3_ = nullptr;  // the step repeated per column of W (back-substitution)
   SE3* cand_poses_ = nullptr;
   Mat3* R_ = nullptr;  // rotation matrices of the poses being evaluated
   // Per relative factor: the off-diagonal block J_a^T J_b.
