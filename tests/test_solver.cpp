@@ -6,6 +6,7 @@
 #include <cmath>
 #include <vector>
 
+#include "estimator/ba/dense_cholesky.hpp"
 #include "estimator/ba/solver.hpp"
 #include "estimator_test_util.hpp"
 #include "test_support.hpp"
@@ -218,6 +219,63 @@ TEST_CASE("Schur step equals the dense solve with duplicate, unordered and gappe
     INFO("mu = " << mu);
     CheckStepMatchesDense(sp, {}, {}, PosePriorView{}, mu);
   }
+}
+
+TEST_CASE("Schur step equals the dense solve when many landmarks share one span (grouped updates)") {
+  // With tracks as long as the window every landmark is seen by every pose: after sorting
+  // by span they form groups of kGroup (and a remainder) whose Schur terms are added by one
+  // rank-3g update each. Half the landmarks then lose one pose, which makes them shorter
+  // spans, gapped spans or spans of one block.
+  synth::Config cfg;
+  cfg.num_poses = 5;
+  cfg.num_landmarks = 27;
+  cfg.min_track = 5;
+  cfg.max_track = 5;
+  cfg.seed = 31;
+  synth::Problem sp = synth::Make(cfg);
+  int full = 0;  // landmarks seen by all five poses (the generator drops out-of-image ones)
+  for (std::size_t j = 0; j < sp.landmarks.size(); ++j) full += sp.landmark_begin[j + 1] - sp.landmark_begin[j] == 5u;
+  INFO(full << " landmarks seen by every pose");
+  REQUIRE(full >= 9);  // more than two groups of 4
+  for (double mu : {1e-8, 1e-3}) {
+    INFO("all spans equal, mu = " << mu);
+    CheckStepMatchesDense(sp, {}, {}, PosePriorView{}, mu);
+  }
+  for (std::size_t j = 0; j < sp.landmarks.size(); j += 2) {
+    const std::uint32_t k = sp.landmark_begin[j + 1] - sp.landmark_begin[j];
+    sp.observations[sp.landmark_begin[j] + static_cast<std::uint32_t>(j) % k].active = false;
+  }
+  for (double mu : {1e-8, 1e-3}) {
+    INFO("mixed spans, mu = " << mu);
+    CheckStepMatchesDense(sp, {}, {}, PosePriorView{}, mu);
+  }
+}
+
+TEST_CASE("The reduced system's Cholesky matches Eigen's and refuses what is not positive definite") {
+  for (int n : {1, 5, 6, 17, 54, 61}) {
+    INFO("n = " << n);
+    Eigen::MatrixXd A = Eigen::MatrixXd::Random(n, n);
+    Eigen::MatrixXd S = A * A.transpose() + n * Eigen::MatrixXd::Identity(n, n);
+    Eigen::VectorXd b = Eigen::VectorXd::Random(n);
+    Eigen::MatrixXd L = S;
+    L.triangularView<Eigen::StrictlyUpper>().setConstant(std::nan(""));  // never read
+    REQUIRE(CholeskyLowerInPlace(L.data(), n, n));
+    Eigen::VectorXd x = b;
+    CholeskySolveInPlace(L.data(), n, n, x.data());
+    const Eigen::VectorXd ref = S.llt().solve(b);
+    CHECK((x - ref).norm() <= 1e-12 * ref.norm());
+    CHECK((S * x - b).norm() <= 1e-10 * b.norm());
+    Eigen::MatrixXd Lref = S.llt().matrixL();
+    CHECK((L.triangularView<Eigen::Lower>().toDenseMatrix() - Lref).norm() <= 1e-12 * Lref.norm());
+  }
+  Eigen::MatrixXd indefinite = Eigen::MatrixXd::Identity(8, 8);
+  indefinite(5, 5) = -1.0;
+  CHECK_FALSE(CholeskyLowerInPlace(indefinite.data(), 8, 8));
+  Eigen::MatrixXd singular = Eigen::MatrixXd::Zero(8, 8);
+  CHECK_FALSE(CholeskyLowerInPlace(singular.data(), 8, 8));
+  Eigen::MatrixXd nan = Eigen::MatrixXd::Identity(8, 8);
+  nan(7, 2) = std::nan("");
+  CHECK_FALSE(CholeskyLowerInPlace(nan.data(), 8, 8));
 }
 
 TEST_CASE("Solve is deterministic and refuses an observation of a pose out of range") {

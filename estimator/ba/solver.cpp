@@ -113,6 +113,60 @@ inline void AddRank3(double* s, Eigen::Index lds, const double* y, Eigen::Index 
   }
 }
 
+// S(0:kRows, 0:6) += sum_{l < g} Y_l(0:kRows, 0:3) W_l(0:6, 0:3)^T: the Schur update of a
+// group of g landmarks seen by the same pose blocks (Y_l are the consecutive 3-column
+// groups of y, ld ldy; w[l] is W_l of this block column, ld 6). S is loaded and stored
+// once per group instead of once per landmark: a rank-3g update, with S's 12 x 3 (or
+// 6 x 3) half of the block column held in registers across the g landmarks.
+template <int kRows>
+inline void AddRank3Group(double* s, Eigen::Index lds, const double* y, Eigen::Index ldy, int g,
+                          const double* const* w) {
+  namespace ei = Eigen::internal;
+  using Packet = ei::packet_traits<double>::type;
+  using Half = ei::packet_traits<double>::half;
+  constexpr int kP = static_cast<int>(sizeof(Packet) / sizeof(double));
+  constexpr int kH = static_cast<int>(sizeof(Half) / sizeof(double));
+  constexpr int kFull = kRows / kP;
+  constexpr int kHalves = kH < kP ? (kRows - kFull * kP) / kH : 0;
+  constexpr int kTail = kFull * kP + kHalves * kH;
+  static_assert(kTail == kRows, "the rows must be a whole number of (half) packets");
+  for (int c0 = 0; c0 < 6; c0 += 3) {
+    Packet af[3][kFull > 0 ? static_cast<std::size_t>(kFull) : 1u];
+    Half ah[3][kHalves > 0 ? static_cast<std::size_t>(kHalves) : 1u];
+    for (int c = 0; c < 3; ++c) {
+      const double* sc = s + (c0 + c) * lds;
+      for (int f = 0; f < kFull; ++f) af[c][f] = ei::ploadu<Packet>(sc + f * kP);
+      for (int h = 0; h < kHalves; ++h) ah[c][h] = ei::ploadu<Half>(sc + kFull * kP + h * kH);
+    }
+    for (int l = 0; l < g; ++l) {
+      const double* wl = w[l];
+      for (int k = 0; k < 3; ++k) {
+        const double* yk = y + (3 * l + k) * ldy;
+        Packet yf[kFull > 0 ? static_cast<std::size_t>(kFull) : 1u];
+        Half yh[kHalves > 0 ? static_cast<std::size_t>(kHalves) : 1u];
+        for (int f = 0; f < kFull; ++f) yf[f] = ei::ploadu<Packet>(yk + f * kP);
+        for (int h = 0; h < kHalves; ++h) yh[h] = ei::ploadu<Half>(yk + kFull * kP + h * kH);
+        for (int c = 0; c < 3; ++c) {
+          const double wv = wl[k * 6 + c0 + c];
+          if (kFull > 0) {
+            const Packet pw = ei::pset1<Packet>(wv);
+            for (int f = 0; f < kFull; ++f) af[c][f] = ei::pmadd(yf[f], pw, af[c][f]);
+          }
+          if (kHalves > 0) {
+            const Half hw = ei::pset1<Half>(wv);
+            for (int h = 0; h < kHalves; ++h) ah[c][h] = ei::pmadd(yh[h], hw, ah[c][h]);
+          }
+        }
+      }
+    }
+    for (int c = 0; c < 3; ++c) {
+      double* sc = s + (c0 + c) * lds;
+      for (int f = 0; f < kFull; ++f) ei::pstoreu(sc + f * kP, af[c][f]);
+      for (int h = 0; h < kHalves; ++h) ei::pstoreu(sc + kFull * kP + h * kH, ah[c][h]);
+    }
+  }
+}
+
 // Four observations at a time, one per lane: a GCC/Clang vector of four doubles, which the
 // compiler maps onto one AVX register, two SSE/NEON registers or four scalars. (Eigen's
 // Array4d expressions in this loop were left as out-of-line assignment calls by the inliner.)
@@ -270,6 +324,11 @@ Status BaSolver::Init(const SolverCapacity& cap, Arena* arena) noexcept {
   present_ = arena->Allocate<std::uint8_t>(np);
   run_begin_ = arena->Allocate<std::int32_t>(np);
   run_end_ = arena->Allocate<std::int32_t>(np);
+  lm_order_ = arena->Allocate<std::uint32_t>(nl);
+  lm_tmp_ = arena->Allocate<std::uint32_t>(nl);
+  lm_count_ = arena->Allocate<std::uint32_t>(np + 3);
+  group_y_ = arena->Allocate<double>(18 * np * kGroup);
+  group_w_ = arena->Allocate<const double*>(np * kGroup);
   SWBA_RETURN_IF_ERROR(arena->Check("BaSolver"));
   initialized_ = true;
   return Status::Ok();
@@ -702,31 +761,46 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
     S.block<6, 6>(6 * b, 6 * b) = Ud;
     rhs.segment<6>(6 * b) = -g_p_[i];
   }
-  for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
-    const std::uint32_t begin = p.landmark_begin[j], end = p.landmark_begin[j + 1];
+  // Landmarks in the order of OrderLandmarks (by span): consecutive landmarks seen once by
+  // every block of the same span [lo, hi] form a group of up to kGroup, whose Schur terms
+  // go into S by one rank-3g update per block column (AddRank3Group). Others go alone.
+  int group = 0, group_lo = -1, group_hi = -1;
+  // Locals: the stores into present_ and wblock_ below could alias p's arrays, which
+  // would make the compiler reload them for every observation.
+  const BaObservation* const observations = p.observations;
+  const std::uint32_t* const landmark_begin = p.landmark_begin;
+  const std::uint8_t* const used = obs_used_;
+  const std::int32_t* const block_of = block_;
+  std::uint8_t* const present_abs = present_;
+  const double** const wblock_abs = wblock_;
+  for (std::uint32_t q = 0; q < p.num_landmarks; ++q) {
+    const std::uint32_t j = lm_order_[q];
+    const std::uint32_t begin = landmark_begin[j], end = landmark_begin[j + 1];
     lm_ok_[j] = 0;
     dl_[j].setZero();
     // One pass over the landmark's observations: its span [lo, hi] of pose blocks, and per
     // block of the span its W (a pose seeing the point twice sums its W, since sum_ab W_a
     // V^-1 W_b^T over observation pairs equals the same sum over blocks of the per-block
     // sums). present_ and wblock_ are indexed by block and cleared again below.
-    bool any = false;
-    int lo = n_blocks_, hi = -1;
+    bool any = false, twice = false;
+    int lo = n_blocks_, hi = -1, blocks = 0;
     for (std::uint32_t a = begin; a < end; ++a) {
-      if (obs_used_[a] == 0) continue;
+      if (used[a] == 0) continue;
       any = true;
-      const int b = block_[p.observations[a].pose];
+      const int b = block_of[observations[a].pose];
       if (b < 0) continue;
       lo = b < lo ? b : lo;
       hi = b > hi ? b : hi;
-      if (present_[b] == 0) {
-        present_[b] = 1;
-        wblock_[b] = W_[a].data();
+      if (present_abs[b] == 0) {
+        present_abs[b] = 1;
+        wblock_abs[b] = W_[a].data();
+        ++blocks;
       } else {  // a second observation from this pose
+        twice = true;
         Mat63& sum = wsum_[b];
-        if (wblock_[b] != sum.data()) sum = Eigen::Map<const Mat63>(wblock_[b]);
+        if (wblock_abs[b] != sum.data()) sum = Eigen::Map<const Mat63>(wblock_abs[b]);
         sum += W_[a];
-        wblock_[b] = sum.data();
+        wblock_abs[b] = sum.data();
       }
     }
     if (!any) continue;
@@ -749,14 +823,32 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
     const Eigen::Index ld = 6 * span;
     std::uint8_t* present = present_ + lo;
     const double** wblock = wblock_ + lo;
+    // A landmark whose W sums are in wsum_ cannot wait in a group (the next landmark
+    // reuses wsum_), nor can one with gaps in its span.
+    const bool groupable = !twice && blocks == span;
+    if (group > 0 && (!groupable || lo != group_lo || hi != group_hi || group == kGroup)) {
+      FlushGroup(group, group_lo, group_hi);
+      group = 0;
+    }
+    double* ys = groupable ? group_y_ + 3 * group * ld : ys_;
     const Vec3 gl = g_l_[j];
     const Mat3 minus_Vinv = -Vinv;
     for (int b = 0; b < span; ++b) {
       if (present[b] == 0) continue;
       Eigen::Map<const Mat63> Wb(wblock[b]);
-      Eigen::Map<Mat63, 0, Eigen::OuterStride<>> Yb(ys_ + 6 * b, Eigen::OuterStride<>(ld));
+      Eigen::Map<Mat63, 0, Eigen::OuterStride<>> Yb(ys + 6 * b, Eigen::OuterStride<>(ld));
       Yb.noalias() = Wb * minus_Vinv;
       rhs.segment<6>(6 * (lo + b)).noalias() -= Yb * gl;
+    }
+    if (groupable) {
+      for (int b = 0; b < span; ++b) {
+        group_w_[static_cast<std::size_t>(b) * kGroup + static_cast<std::size_t>(group)] = wblock[b];
+        present[b] = 0;
+      }
+      group_lo = lo;
+      group_hi = hi;
+      ++group;
+      continue;
     }
     // Runs of consecutive present blocks: no update covers a pose that does not see it.
     int num_runs = 0;
@@ -787,6 +879,7 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
     }
     for (int b = 0; b < span; ++b) present[b] = 0;
   }
+  if (group > 0) FlushGroup(group, group_lo, group_hi);
   for (std::uint32_t k = 0; k < p.num_relative; ++k) {
     const RelativePoseFactor& f = p.relative[k];
     if (!f.active) continue;
@@ -812,6 +905,61 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
         if (bl < 0 || l == k || bl > bk) continue;
         S.block<6, 6>(6 * bk, 6 * bl) += H.block<6, 6>(Off6(k), Off6(l));
       }
+    }
+  }
+}
+
+void BaSolver::FlushGroup(int g, int lo, int hi) noexcept {
+  // The group's Y_l are the 3-column groups of group_y_ (ld x 3g); group_w_ holds, per
+  // block of the span, the W of each member. Lower block triangle by block column c, as
+  // for a single landmark, with every block b >= c of the span present.
+  const Eigen::Index n = 6 * n_blocks_;
+  const int span = hi - lo + 1;
+  const Eigen::Index ld = 6 * span;
+  for (int c = 0; c < span; ++c) {
+    const double* const* wc = group_w_ + static_cast<std::size_t>(c) * kGroup;
+    double* scol = S_ + static_cast<Eigen::Index>(6 * (lo + c)) * n + 6 * lo;
+    int b = c;
+    for (; b + 1 < span; b += 2) AddRank3Group<12>(scol + 6 * b, n, group_y_ + 6 * b, ld, g, wc);
+    if (b + 1 == span) AddRank3Group<6>(scol + 6 * b, n, group_y_ + 6 * b, ld, g, wc);
+  }
+}
+
+void BaSolver::OrderLandmarks(const BaProblem& p) noexcept {
+  // Counting sort of the landmarks by the span [lo, hi] of the free pose blocks that see
+  // them (at this linearization), hi first and then, stably, lo: landmarks of the same
+  // span become neighbours for the groups of BuildReducedSystem. Landmarks seen by no free
+  // pose go last. Only the speed depends on this order, not the result's correctness.
+  const std::uint32_t buckets = static_cast<std::uint32_t>(n_blocks_) + 2;
+  auto span_of = [&](std::uint32_t j, int* lo, int* hi) {
+    *lo = n_blocks_;
+    *hi = -1;
+    for (std::uint32_t a = p.landmark_begin[j]; a < p.landmark_begin[j + 1]; ++a) {
+      if (obs_used_[a] == 0) continue;
+      const int b = block_[p.observations[a].pose];
+      if (b < 0) continue;
+      *lo = b < *lo ? b : *lo;
+      *hi = b > *hi ? b : *hi;
+    }
+  };
+  for (int pass = 0; pass < 2; ++pass) {
+    const std::uint32_t* in = pass == 0 ? nullptr : lm_tmp_;
+    std::uint32_t* out = pass == 0 ? lm_tmp_ : lm_order_;
+    for (std::uint32_t k = 0; k <= buckets; ++k) lm_count_[k] = 0;
+    for (std::uint32_t q = 0; q < p.num_landmarks; ++q) {
+      const std::uint32_t j = in == nullptr ? q : in[q];
+      int lo = 0, hi = 0;
+      span_of(j, &lo, &hi);
+      const std::uint32_t key = static_cast<std::uint32_t>(pass == 0 ? hi + 1 : lo);
+      ++lm_count_[key + 1];
+    }
+    for (std::uint32_t k = 0; k < buckets; ++k) lm_count_[k + 1] += lm_count_[k];
+    for (std::uint32_t q = 0; q < p.num_landmarks; ++q) {
+      const std::uint32_t j = in == nullptr ? q : in[q];
+      int lo = 0, hi = 0;
+      span_of(j, &lo, &hi);
+      const std::uint32_t key = static_cast<std::uint32_t>(pass == 0 ? hi + 1 : lo);
+      out[lm_count_[key]++] = j;
     }
   }
 }
@@ -949,6 +1097,7 @@ bool BaSolver::ComputeStep(BaProblem* problem, double mu) noexcept {
   if (!AssignBlocks(*problem).ok() || !OrderByPose(*problem).ok()) return false;
   double cost = 0.0;
   if (!Linearize(*problem, &cost)) return false;
+  OrderLandmarks(*problem);
   BuildReducedSystem(*problem, mu);
   return SolveReducedSystem(*problem);
 }
@@ -969,6 +1118,7 @@ SolverSummary BaSolver::Solve(BaProblem* problem, const SolverOptions& o) noexce
     return sum;
   }
   for (std::uint32_t a = 0; a < p.num_observations; ++a) sum.skipped_observations += obs_used_[a] == 0;
+  OrderLandmarks(p);
   sum.initial_cost = sum.final_cost = cost;
   double radius = o.initial_radius;
   double nu = 2.0;

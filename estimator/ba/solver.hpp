@@ -103,6 +103,10 @@ class BaSolver {
   // reprojection terms of Linearize); returns their cost.
   double LinearizePointPriors(const BaProblem& p) noexcept;
   void BuildReducedSystem(const BaProblem& p, double mu) noexcept;
+  // Sorts the landmarks by the span of pose blocks that see them (lm_order_).
+  void OrderLandmarks(const BaProblem& p) noexcept;
+  // Adds the Schur terms of the g landmarks waiting in group_y_ / group_w_ to S.
+  void FlushGroup(int g, int lo, int hi) noexcept;
   bool SolveReducedSystem(const BaProblem& p) noexcept;
   double ModelDecrease(const BaProblem& p, double mu) const noexcept;
   bool StepSmall(const BaProblem& p, double tol) const noexcept;
@@ -157,6 +161,15 @@ class BaSolver {
   std::uint8_t* present_ = nullptr;
   std::int32_t* run_begin_ = nullptr;
   std::int32_t* run_end_ = nullptr;
+  // Landmarks ordered by span (OrderLandmarks, once per Solve) and the pending group of
+  // BuildReducedSystem: the members' stacked Y (6 max_poses x 3 kGroup, column-major) and,
+  // per block of the span, each member's W.
+  static constexpr std::size_t kGroup = 4;
+  std::uint32_t* lm_order_ = nullptr;
+  std::uint32_t* lm_tmp_ = nullptr;
+  std::uint32_t* lm_count_ = nullptr;
+  double* group_y_ = nullptr;
+  const double** group_w_ = nullptr;
   std::int32_t n_blocks_ = 0;
 };
 
