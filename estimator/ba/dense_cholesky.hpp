@@ -11,7 +11,7 @@
 //                       L(j, j) = sqrt(A(j, j)),  L(j+1:n, j) = A(j+1:n, j) / L(j, j)
 //
 // Column-major storage with leading dimension lda; only the lower triangle is read or
-// written (the upper one may hold anything). No allocation.
+// written by the result (the upper one may hold anything before and after). No allocation.
 #pragma once
 
 #include <Eigen/Core>
@@ -25,10 +25,15 @@ inline bool CholeskyLowerInPlace(double* a, Eigen::Index n, Eigen::Index lda) no
   namespace ei = Eigen::internal;
   using Packet = ei::packet_traits<double>::type;
   constexpr Eigen::Index kP = static_cast<Eigen::Index>(sizeof(Packet) / sizeof(double));
+  using Half = ei::packet_traits<double>::half;
+  constexpr Eigen::Index kH = static_cast<Eigen::Index>(sizeof(Half) / sizeof(double));
   for (Eigen::Index j = 0; j < n; ++j) {
     double* cj = a + j * lda;
-    // Row j of L so far: L(j, k) = a[j + k lda], k < j.
-    Eigen::Index r = j;
+    // Row j of L so far: L(j, k) = a[j + k lda], k < j. The rows start at j rounded down
+    // to a packet: the few rows above j are upper-triangle entries, computed and never
+    // read (they only ever combine with other upper entries), so that every column is
+    // whole packets and at most one half packet (n is a multiple of 6 here, not of 4).
+    Eigen::Index r = j - j % kP;
     // Four packets of column j at a time stay in registers across the k loop: one load of
     // L(r:r+4P, k) and one broadcast per four multiply-adds.
     for (; r + 4 * kP <= n; r += 4 * kP) {
@@ -53,6 +58,15 @@ inline bool CholeskyLowerInPlace(double* a, Eigen::Index n, Eigen::Index lda) no
         c0 = ei::pmadd(ei::pset1<Packet>(-a[j + k * lda]), ei::ploadu<Packet>(a + k * lda + r), c0);
       }
       ei::pstoreu(cj + r, c0);
+    }
+    if (kH < kP) {
+      for (; r + kH <= n; r += kH) {
+        Half c0 = ei::ploadu<Half>(cj + r);
+        for (Eigen::Index k = 0; k < j; ++k) {
+          c0 = ei::pmadd(ei::pset1<Half>(-a[j + k * lda]), ei::ploadu<Half>(a + k * lda + r), c0);
+        }
+        ei::pstoreu(cj + r, c0);
+      }
     }
     for (; r < n; ++r) {
       double c = cj[r];

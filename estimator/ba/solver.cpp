@@ -980,21 +980,26 @@ bool BaSolver::SolveReducedSystem(const BaProblem& p) noexcept {
   // dl_j = (V_j + mu D_j)^-1 (-g_j - sum_a W_a^T dp_a). W_a^T dp is three dot products of
   // length 6; summed elementwise first (W_a .* [dp dp dp], 18 lanes) and reduced once per
   // landmark, it is 5 packet multiply-adds per observation instead of three reductions.
-  using Array18 = Eigen::Array<double, 18, 1>;
+  // (16 + 2 lanes: an 18-element Eigen array would be vectorized 2 wide only.)
+  using Array16 = Eigen::Array<double, 16, 1>;
   for (std::uint32_t i = 0; i < p.num_poses; ++i) {
     for (int c = 0; c < 3; ++c) dp3_[i].segment<6>(6 * c) = dp_[i].array();
   }
+  const BaObservation* const observations = p.observations;
   for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
     if (lm_ok_[j] == 0) continue;
-    Array18 acc = Array18::Zero();
+    Array16 acc = Array16::Zero();
+    Eigen::Array2d acc2 = Eigen::Array2d::Zero();
     for (std::uint32_t a = p.landmark_begin[j]; a < p.landmark_begin[j + 1]; ++a) {
       if (obs_used_[a] == 0) continue;
-      const std::uint32_t pose = p.observations[a].pose;
+      const std::uint32_t pose = observations[a].pose;
       if (block_[pose] < 0) continue;  // W_ is not written for fixed poses
-      acc += Eigen::Map<const Array18>(W_[a].data()) * dp3_[pose];
+      const double* w = W_[a].data();
+      acc += Eigen::Map<const Array16>(w) * dp3_[pose].head<16>();
+      acc2 += Eigen::Map<const Eigen::Array2d>(w + 16) * dp3_[pose].tail<2>();
     }
     const Vec3 t(-g_l_[j](0) - acc.segment<6>(0).sum(), -g_l_[j](1) - acc.segment<6>(6).sum(),
-                 -g_l_[j](2) - acc.segment<6>(12).sum());
+                 -g_l_[j](2) - (acc.segment<4>(12).sum() + acc2.sum()));
     dl_[j] = V_inv_[j] * t;
     if (!dl_[j].allFinite()) return false;
   }
