@@ -60,6 +60,19 @@ struct Reprojection {
 };
 
 
+// A column segment of kRows doubles as SIMD registers: kFull packets, kHalves half packets
+// and kRows - kTail scalars (the kernels below are written for any SIMD width).
+template <int kRows>
+struct RowPackets {
+  using Packet = Eigen::internal::packet_traits<double>::type;
+  using Half = Eigen::internal::packet_traits<double>::half;
+  static constexpr int kP = static_cast<int>(sizeof(Packet) / sizeof(double));
+  static constexpr int kH = static_cast<int>(sizeof(Half) / sizeof(double));
+  static constexpr int kFull = kRows / kP;
+  static constexpr int kHalves = kH < kP ? (kRows - kFull * kP) / kH : 0;
+  static constexpr int kTail = kFull * kP + kHalves * kH;
+};
+
 // S(0:kRows, 0:6) += Y(0:kRows, 0:3) W(0:6, 0:3)^T for column-major S (leading dimension
 // lds), Y (ldy) and W (ldw): the rank-3 update of the Schur complement (Y = -W V^-1). Written with Eigen's
 // packet primitives so that every multiply-add is one FMA into S (an Eigen lazy product
@@ -70,13 +83,11 @@ template <int kRows>
 inline void AddRank3(double* s, Eigen::Index lds, const double* y, Eigen::Index ldy,
                      const double* w, Eigen::Index ldw) {
   namespace ei = Eigen::internal;
-  using Packet = ei::packet_traits<double>::type;
-  using Half = ei::packet_traits<double>::half;
-  constexpr int kP = static_cast<int>(sizeof(Packet) / sizeof(double));
-  constexpr int kH = static_cast<int>(sizeof(Half) / sizeof(double));
-  constexpr int kFull = kRows / kP;
-  constexpr int kHalves = kH < kP ? (kRows - kFull * kP) / kH : 0;
-  constexpr int kTail = kFull * kP + kHalves * kH;
+  using Packet = typename RowPackets<kRows>::Packet;
+  using Half = typename RowPackets<kRows>::Half;
+  constexpr int kP = RowPackets<kRows>::kP, kH = RowPackets<kRows>::kH;
+  constexpr int kFull = RowPackets<kRows>::kFull, kHalves = RowPackets<kRows>::kHalves;
+  constexpr int kTail = RowPackets<kRows>::kTail;
   Packet yf[3][kFull > 0 ? static_cast<std::size_t>(kFull) : 1u];
   Half yh[3][kHalves > 0 ? static_cast<std::size_t>(kHalves) : 1u];
   for (int k = 0; k < 3; ++k) {
@@ -122,13 +133,11 @@ template <int kRows>
 inline void AddRank3Group(double* s, Eigen::Index lds, const double* y, Eigen::Index ldy, int g,
                           const double* const* w) {
   namespace ei = Eigen::internal;
-  using Packet = ei::packet_traits<double>::type;
-  using Half = ei::packet_traits<double>::half;
-  constexpr int kP = static_cast<int>(sizeof(Packet) / sizeof(double));
-  constexpr int kH = static_cast<int>(sizeof(Half) / sizeof(double));
-  constexpr int kFull = kRows / kP;
-  constexpr int kHalves = kH < kP ? (kRows - kFull * kP) / kH : 0;
-  constexpr int kTail = kFull * kP + kHalves * kH;
+  using Packet = typename RowPackets<kRows>::Packet;
+  using Half = typename RowPackets<kRows>::Half;
+  constexpr int kP = RowPackets<kRows>::kP, kH = RowPackets<kRows>::kH;
+  constexpr int kFull = RowPackets<kRows>::kFull, kHalves = RowPackets<kRows>::kHalves;
+  constexpr int kTail = RowPackets<kRows>::kTail;
   static_assert(kTail == kRows, "the rows must be a whole number of (half) packets");
   for (int c0 = 0; c0 < 6; c0 += 3) {
     Packet af[3][kFull > 0 ? static_cast<std::size_t>(kFull) : 1u];
