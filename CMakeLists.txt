@@ -18,8 +18,13 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 # Eigen's fixed-size kernels need -O3 to inline (measured: the BA solver is 1.6x slower at
 # -O2). NDEBUG only silences Eigen's internal asserts; SWBA_ASSERT stays on in every build.
-set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O3 -g -DNDEBUG")
-set(CMAKE_C_FLAGS_RELWITHDEBINFO "-O3 -g -DNDEBUG")
+# Debug info: line tables (-g1) by default, enough for backtraces, sanitizer reports, perf and
+# callgrind. Full -g (variables for gdb) nearly doubles the compile time of the Eigen-heavy
+# files (sliding_window.cpp: 54 s against 30 s at -O3; 304 s against 152 s under ASan+UBSan),
+# so it is asked for: -DSWBA_DEBUG_INFO=-g.
+set(SWBA_DEBUG_INFO "-g1" CACHE STRING "Debug info flag of the RelWithDebInfo build (-g1 or -g)")
+set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O3 ${SWBA_DEBUG_INFO} -DNDEBUG")
+set(CMAKE_C_FLAGS_RELWITHDEBINFO "-O3 ${SWBA_DEBUG_INFO} -DNDEBUG")
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(SWBA_BUILD_TESTS "Build the Catch2 unit tests" ON)

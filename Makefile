@@ -54,17 +54,16 @@ build-armhf:
 	  -DSWBA_BUILD_TOOLS=OFF -DSWBA_BUILD_TESTS=OFF > build-armhf.configure.log 2>&1 || (cat build-armhf.configure.log; exit 1)
 	cmake --build build-armhf -j $(JOBS)
 
-# The corridor accuracy test runs 4 of its 12 sequences under the sanitizers (the same code
-# path; the accuracy means are asserted on the host run): 320 s -> about 110 s of ASan time.
-SANITIZE_WINDOW_SEEDS ?= 4
+# Under the sanitizers the long tests run shortened (tests/support/test_length.hpp): the
+# same code paths, the accuracy bounds of the long runs asserted on the host run.
 sanitize:
 	@tools/install_deps.sh sanitize
 	@cmake -S . -B build-sanitize -DSWBA_SANITIZE=address,undefined -DCMAKE_BUILD_TYPE=Debug \
-	  -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" -DCMAKE_C_FLAGS_DEBUG="-O1 -g" \
+	  -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g1" -DCMAKE_C_FLAGS_DEBUG="-O1 -g1" \
 	  -DSWBA_BUILD_TOOLS=OFF > build-sanitize.configure.log 2>&1 || (cat build-sanitize.configure.log; exit 1)
 	cmake --build build-sanitize -j $(JOBS)
 	cd build-sanitize && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
-	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 SWBA_WINDOW_SEEDS=$(SANITIZE_WINDOW_SEEDS) \
+	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
 	  ctest $(CTEST_FLAGS) -j $(JOBS)
 
 TSAN_TESTS = test_common test_sync test_sim test_hal_contract
@@ -94,7 +93,7 @@ fuzz-build:
 	@tools/install_deps.sh fuzz
 	@CC=clang CXX=clang++ cmake -S . -B $(FUZZ_BUILD) -DSWBA_FUZZ=ON \
 	  -DSWBA_BUILD_TESTS=OFF -DSWBA_BUILD_TOOLS=OFF -DCMAKE_BUILD_TYPE=Debug \
-	  -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" -DCMAKE_C_FLAGS_DEBUG="-O1 -g" \
+	  -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g1" -DCMAKE_C_FLAGS_DEBUG="-O1 -g1" \
 	  > $(FUZZ_BUILD).configure.log 2>&1 || (cat $(FUZZ_BUILD).configure.log; exit 1)
 	cmake --build $(FUZZ_BUILD) -j $(JOBS) --target fuzz_all
 

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "firmware_like/app/app.hpp"
+#include "test_length.hpp"
 #include "test_support.hpp"
 
 using namespace swba;
@@ -21,9 +22,9 @@ namespace {
 using swba::test::ReadFile;
 
 // Under qemu (make test-arm) a rendered frame takes ~1 s: the sequences are shortened there,
-// and the scenarios that need a long stretch are skipped with a message.
-constexpr bool kEmulated = SWBA_EMULATED_TESTS != 0;
-std::uint64_t Frames(std::uint64_t host, std::uint64_t emulated) { return kEmulated ? emulated : host; }
+// and the scenarios that need a long stretch are skipped with a message (test_length.hpp).
+using swba::test::Frames;
+using swba::test::kEmulated;
 #define SWBA_SKIP_WHEN_EMULATED()                                                          \
   do {                                                                                     \
     if (kEmulated) {                                                                       \
@@ -79,7 +80,7 @@ double MaxPositionError(const App& app) {
 
 TEST_CASE("GIVEN the sim board WHEN 2000 frames run THEN every frame has a pose and nothing allocates after init") {
   auto app = std::make_unique<App>();
-  AppConfig c = SimConfig("test_app_out/long", Frames(2000, 60));
+  AppConfig c = SimConfig("test_app_out/long", Frames(2000, 400, 60));
   c.sim.drop_left = c.sim.drop_right = 0.005;
   c.sim.timestamp_jitter_ns = 20000;
   ConfigError err;
@@ -353,7 +354,7 @@ TEST_CASE("GIVEN SIGINT during the run THEN the loop stops, drains, flushes and 
 TEST_CASE("GIVEN the same config twice THEN the trajectories are bit-identical") {
   auto run = [](const char* out) {
     auto app = std::make_unique<App>();
-    AppConfig c = SimConfig(out, Frames(300, 30));
+    AppConfig c = SimConfig(out, Frames(300, 100, 30));
     c.loop.deterministic = true;  // no wall-clock deadline inside the solver
     c.sim.drop_left = 0.01;
     REQUIRE_OK(app->Init(c));

@@ -9,6 +9,7 @@
 #include <memory>
 
 #include "firmware_like/app/app.hpp"
+#include "test_length.hpp"
 #include "test_support.hpp"
 
 using namespace swba;
@@ -16,7 +17,6 @@ using namespace swba::app;
 
 namespace {
 
-constexpr bool kEmulated = SWBA_EMULATED_TESTS != 0;
 
 struct Tamper {
   std::uint64_t frames = 0, tampered = 0, frames_tampered = 0;
@@ -47,7 +47,7 @@ TEST_CASE("GIVEN NaN/inf written into observations by the hook THEN the estimato
   auto app = std::make_unique<App>();
   AppConfig c;
   c.board = BoardKind::kSim;
-  c.loop.max_frames = kEmulated ? 30 : 300;
+  c.loop.max_frames = swba::test::Frames(300, 30);
   c.loop.deterministic = true;
   c.loop.health_period_s = c.loop.progress_period_s = 0.0;
   c.output.quiet = true;

@@ -15,6 +15,7 @@
 
 #include "drivers/sim/sim_rig.hpp"
 #include "firmware_like/app/app.hpp"
+#include "test_length.hpp"
 #include "test_support.hpp"
 
 using namespace swba;
@@ -25,8 +26,8 @@ namespace {
 // Under qemu (make test-arm) a rendered frame takes ~1 s: the sequences are shortened
 // there (the loop still runs every stage), and the accuracy bounds that need the full
 // stretch are checked on the host only.
-constexpr bool kEmulated = SWBA_EMULATED_TESTS != 0;
-std::uint64_t Frames(std::uint64_t host, std::uint64_t emulated) { return kEmulated ? emulated : host; }
+using swba::test::Frames;
+using swba::test::kEmulated;
 
 // Frames from the end of an impossible stretch to the first good pose. Measured on the
 // host: leave_view 0 (good at the first frame whose view is below 20 degrees of elevation,
@@ -120,7 +121,7 @@ double TrueElevation(const FrameRecord& r) {
 
 TEST_CASE("GIVEN the rig standing still for a minute WHEN the loop runs THEN the pose does not drift") {
   // 1200 frames = 60 s at 20 Hz, with sensor noise so that no two images are the same.
-  AppConfig c = Degenerate("standing_still", "still", Frames(1200, 30));
+  AppConfig c = Degenerate("standing_still", "still", Frames(1200, 300, 30));
   c.sim.noise_amplitude = 3;
   const auto app = RunLoop(c);
   INFO("max position error " << MaxPositionError(*app) << " m, rotation " << MaxRotationError(*app) << " rad");

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "firmware_like/app/app.hpp"
+#include "test_length.hpp"
 #include "test_support.hpp"
 
 using namespace swba;
@@ -17,7 +18,7 @@ using namespace swba::app;
 
 namespace {
 
-constexpr bool kEmulated = SWBA_EMULATED_TESTS != 0;
+using swba::test::Frames;
 
 struct RunOutput {
   std::string trajectory;
@@ -53,7 +54,7 @@ RunOutput RunOnce(const AppConfig& c) {
 }
 
 AppConfig FaultySim(const char* out, std::uint64_t fault_seed) {
-  AppConfig c = BaseConfig(out, kEmulated ? 30 : 600);
+  AppConfig c = BaseConfig(out, Frames(600, 150, 30));
   c.board = BoardKind::kSim;
   c.sim.fault_seed = fault_seed;
   c.sim.drop_left = 0.02;
@@ -96,7 +97,7 @@ TEST_CASE("GIVEN a dataset WHEN replayed twice THEN the trajectories are byte-id
     SWBA_REQUIRE_DATA(root + k.probe);
     INFO(k.name);
     auto config = [&](const char* out) {
-      AppConfig c = BaseConfig(out, kEmulated ? 12 : 0);
+      AppConfig c = BaseConfig(out, Frames(0, 0, 12));
       c.board = BoardKind::kReplay;
       c.replay.kitti = k.kitti;
       std::snprintf(c.replay.root, sizeof(c.replay.root), "%s", root.c_str());

@@ -12,6 +12,7 @@
 #include "estimator/window/sliding_window.hpp"
 #include "estimator_test_util.hpp"
 #include "sequence.hpp"
+#include "test_length.hpp"
 #include "test_support.hpp"
 
 using namespace swba;
@@ -141,11 +142,11 @@ double RmseOf(const std::vector<SE3>& poses, const synth::Sequence& seq,
 // up to 3.6x), so the figures are means over 30 sequences (generator seeds 1..30).
 TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fixed no better, both beat dead-reckoning") {
   // SWBA_WINDOW_SEEDS=N measures seeds 1..N instead (the assertions are for the default 30).
-  // Under qemu (make test-arm, ~50x slower) one seed runs: the code path there, the
-  // accuracy ratios (means over the 30 seeds) on the host.
-  const bool emulated = SWBA_EMULATED_TESTS != 0;
+  // Under the sanitizers two seeds run, under qemu (make test-arm, ~50x slower) one: the code
+  // path there, the accuracy ratios (means over the 30 seeds) on the host.
+  const bool emulated = test::kEmulated || test::kSanitizedBuild;
   const char* env_seeds = std::getenv("SWBA_WINDOW_SEEDS");
-  const int kSeeds = env_seeds != nullptr ? std::max(1, std::atoi(env_seeds)) : emulated ? 1 : 30;
+  const int kSeeds = env_seeds != nullptr ? std::max(1, std::atoi(env_seeds)) : static_cast<int>(test::Frames(30, 2, 1));
   double sum_b = 0.0, sum_m = 0.0, sum_mf = 0.0, sum_fx = 0.0, sum_d = 0.0, sum_b5 = 0.0;
   double sum_m0 = 0.0, sum_md = 0.0;
   double sum_mg = 0.0;
@@ -245,7 +246,8 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
 
 TEST_CASE("GIVEN thousands of frames with outliers and a small pool WHEN processed THEN zero heap allocations") {
   synth::SequenceConfig sc;
-  sc.frames = 2400;  // two minutes at 20 Hz: keyframes, marginalization, eviction, outlier removal
+  // Two minutes at 20 Hz on the host: keyframes, marginalization, eviction, outlier removal.
+  sc.frames = static_cast<int>(test::Frames(2400, 800, 400));
   sc.outlier_fraction = 0.03;
   const synth::Sequence seq = synth::MakeSequence(sc);
   for (int variant = 0; variant < 3; ++variant) {
@@ -261,14 +263,15 @@ TEST_CASE("GIVEN thousands of frames with outliers and a small pool WHEN process
     REQUIRE_NO_ALLOCATIONS(scope);
     const WindowHealth& h = rig.est->health();
     INFO("mode " << static_cast<int>(mode) << ", anchors " << cfg.landmark_anchors);
-    CHECK(h.frames == 2400);
-    CHECK(h.keyframes > 300);
+    const std::uint64_t frames = seq.frames.size();
+    CHECK(h.frames == frames);
+    CHECK(h.keyframes > frames / 8);
     CHECK(h.landmarks_evicted > 0);
     CHECK(h.tracking_outliers > 0);
     if (mode == WindowMode::kMarginalize) {
-      CHECK(h.marginalizations > 300);
+      CHECK(h.marginalizations > frames / 8);
     } else {
-      CHECK(h.keyframes_dropped > 300);
+      CHECK(h.keyframes_dropped > frames / 8);
     }
     CHECK(last.T_wc.Matrix().allFinite());
     CHECK((last.T_wc.translation() - seq.T_wc.back().translation()).norm() < 1.0);
@@ -740,8 +743,7 @@ PriorConsistency MeasurePriorConsistency(const WindowConfig& cfg, int seeds) {
 // the pose prior as if that keyframe's pose were exact. The check on the anchored window
 // is what shows this test can fail.
 TEST_CASE("GIVEN a marginalizing window on corridor runs WHEN its prior is compared with ground truth THEN its information is consistent") {
-  const bool emulated = SWBA_EMULATED_TESTS != 0;
-  const int seeds = emulated ? 1 : 3;
+  const int seeds = static_cast<int>(test::Frames(3, 1, 1));
   const PriorConsistency c = MeasurePriorConsistency(Config(WindowMode::kMarginalize), seeds);
   WindowConfig anchored = Config(WindowMode::kMarginalize);
   anchored.landmark_anchors = true;

@@ -7,6 +7,7 @@ if(SWBA_KERNEL_TEST AND SWBA_BUILD_TESTS)
     ${CMAKE_SOURCE_DIR}/tests/test_hal_contract.cpp
     ${CMAKE_SOURCE_DIR}/tests/test_v4l2.cpp
     ${CMAKE_SOURCE_DIR}/tests/support/catch_main.cpp)
+  set_source_files_properties(${CMAKE_SOURCE_DIR}/tests/support/catch_main.cpp PROPERTIES COMPILE_OPTIONS "-O1;-g0")
   target_include_directories(swba_kernel_contract PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
   target_compile_definitions(swba_kernel_contract PRIVATE SWBA_SHARED_DATA_DIR="/nonexistent")
   target_link_libraries(swba_kernel_contract PRIVATE swba_drivers Catch2::Catch2 swba_warnings)
