@@ -54,7 +54,7 @@ RunOutput RunOnce(const AppConfig& c) {
 }
 
 AppConfig FaultySim(const char* out, std::uint64_t fault_seed) {
-  AppConfig c = BaseConfig(out, Frames(600, 150, 30));
+  AppConfig c = BaseConfig(out, Frames(600, 60, 30));
   c.board = BoardKind::kSim;
   c.sim.fault_seed = fault_seed;
   c.sim.drop_left = 0.02;

@@ -142,11 +142,11 @@ double RmseOf(const std::vector<SE3>& poses, const synth::Sequence& seq,
 // up to 3.6x), so the figures are means over 30 sequences (generator seeds 1..30).
 TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fixed no better, both beat dead-reckoning") {
   // SWBA_WINDOW_SEEDS=N measures seeds 1..N instead (the assertions are for the default 30).
-  // Under the sanitizers two seeds run, under qemu (make test-arm, ~50x slower) one: the code
+  // Under the sanitizers and under qemu (make test-arm, ~50x slower) one seed runs: the code
   // path there, the accuracy ratios (means over the 30 seeds) on the host.
   const bool emulated = test::kEmulated || test::kSanitizedBuild;
   const char* env_seeds = std::getenv("SWBA_WINDOW_SEEDS");
-  const int kSeeds = env_seeds != nullptr ? std::max(1, std::atoi(env_seeds)) : static_cast<int>(test::Frames(30, 2, 1));
+  const int kSeeds = env_seeds != nullptr ? std::max(1, std::atoi(env_seeds)) : static_cast<int>(test::Frames(30, 1, 1));
   double sum_b = 0.0, sum_m = 0.0, sum_mf = 0.0, sum_fx = 0.0, sum_d = 0.0, sum_b5 = 0.0;
   double sum_m0 = 0.0, sum_md = 0.0;
   double sum_mg = 0.0;
