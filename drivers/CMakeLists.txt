@@ -11,6 +11,7 @@ add_library(swba_drivers STATIC
   sim/sim_world.cpp
   sim/sim_rig.cpp
   replay/png_decoder.cpp
+  replay/replay_text.cpp
   replay/dataset_replay.cpp
 )
 target_include_directories(swba_drivers PUBLIC ${SWBA_DRIVERS_ROOT})

@@ -1,2 +1,3 @@
 # Tests of firmware_like/report: trajectory metrics, the run report and the SVG writer.
-swba_add_test(test_report SOURCES test_report_svg.cpp test_report_metrics.cpp test_report_run.cpp test_report_real.cpp LIBS swba_report)
+swba_add_test(test_report SOURCES test_report_svg.cpp test_report_metrics.cpp test_report_run.cpp test_report_real.cpp
+  test_report_steps.cpp LIBS swba_report)

@@ -9,3 +9,16 @@ if(TARGET swba_soak AND NOT CMAKE_CROSSCOMPILING)
             -DOUT=${CMAKE_BINARY_DIR}/soak_short -P ${CMAKE_CURRENT_SOURCE_DIR}/check_soak.cmake)
   set_tests_properties(soak_short PROPERTIES TIMEOUT 900)
 endif()
+# swba_replay's command line: parsing and ranges of the options (no data), then the program
+# itself: bad values exit 2 with the option and range, a short palindrome run on KITTI
+# reports closure and steps (skipped without ../shared/data).
+if(TARGET swba_replay_options)
+  swba_add_test(test_replay_options SOURCES test_replay_options.cpp LIBS swba_replay_options)
+endif()
+if(TARGET swba_replay)
+  add_test(NAME swba_replay_cli
+    COMMAND ${CMAKE_COMMAND} -DREPLAY=$<TARGET_FILE:swba_replay> -DDATA=${SWBA_SHARED_DATA_DIR}
+            -DOUT=${CMAKE_BINARY_DIR}/replay_cli_test "-DEMU=${CMAKE_CROSSCOMPILING_EMULATOR}"
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/check_replay_cli.cmake)
+  set_tests_properties(swba_replay_cli PROPERTIES SKIP_REGULAR_EXPRESSION "SWBA-SKIP" TIMEOUT 300)
+endif()

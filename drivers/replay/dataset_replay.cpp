@@ -1,142 +1,24 @@
 #include "drivers/replay/dataset_replay.hpp"
 
-#include <errno.h>
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 
+#include "drivers/replay/replay_text.hpp"
 #include "drivers/support/image_check.hpp"
 
 namespace swba::drivers {
 namespace {
 
-bool Exists(const char* path, std::size_t* size = nullptr) {
-  struct stat st {};
-  if (::stat(path, &st) != 0 || !S_ISREG(st.st_mode)) return false;
-  if (size != nullptr) *size = static_cast<std::size_t>(st.st_size);
-  return true;
-}
-bool IsDir(const char* path) {
-  struct stat st {};
-  return ::stat(path, &st) == 0 && S_ISDIR(st.st_mode);
-}
-
-// Reads a whole text file into buf (NUL-terminated). Init-time only: allocates.
-Status ReadText(const char* path, InitBuffer<char>* buf) {
-  std::size_t size = 0;
-  if (!Exists(path, &size)) return Status(StatusCode::kNotFound, "file does not exist");
-  SWBA_RETURN_IF_ERROR(buf->Allocate(size + 1));
-  int fd = ::open(path, O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return Status(StatusCode::kIoError, "cannot open file");
-  std::size_t total = 0;
-  while (total < size) {
-    const ssize_t n = ::read(fd, buf->data() + total, size - total);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) break;
-    total += static_cast<std::size_t>(n);
-  }
-  ::close(fd);
-  (*buf)[total] = '\0';
-  return Status::Ok();
-}
-
-// Iterates the lines of a NUL-terminated buffer in place (replaces '\n' by '\0').
-struct Lines {
-  char* p;
-  int line = 0;
-  char* Next() {
-    if (p == nullptr || *p == '\0') return nullptr;
-    char* start = p;
-    char* nl = std::strchr(p, '\n');
-    if (nl != nullptr) {
-      *nl = '\0';
-      p = nl + 1;
-    } else {
-      p = nullptr;
-    }
-    std::size_t n = std::strlen(start);
-    while (n > 0 && (start[n - 1] == '\r' || start[n - 1] == ' ' || start[n - 1] == '\t')) start[--n] = '\0';
-    ++line;
-    return start;
-  }
-};
-
-// Parses up to max numbers from text (separators: spaces, commas, brackets); returns count.
-int ParseNumbers(const char* text, double* out, int max) {
-  int n = 0;
-  const char* p = text;
-  while (*p != '\0' && n < max) {
-    if ((*p >= '0' && *p <= '9') || *p == '-' || *p == '+' || *p == '.') {
-      char* end = nullptr;
-      const double v = std::strtod(p, &end);
-      if (end == p) {
-        ++p;
-        continue;
-      }
-      out[n++] = v;
-      p = end;
-    } else if (*p == '#') {
-      break;  // comment
-    } else {
-      ++p;
-    }
-  }
-  return n;
-}
-
-// "1403715273.26214" -> ns, exact in the digits given (no double rounding of the epoch).
-// False beyond +-hal::kMaxTimestampNs (the seconds would overflow int64 nanoseconds).
-bool ParseSecondsToNs(const char* text, std::int64_t* out, const char** end_out) {
-  char* end = nullptr;
-  const long long whole = std::strtoll(text, &end, 10);
-  if (end == text) return false;
-  constexpr long long kMaxWholeSeconds = hal::kMaxTimestampNs / 1000000000LL - 1;
-  if (whole > kMaxWholeSeconds || whole < -kMaxWholeSeconds) return false;
-  std::int64_t ns = static_cast<std::int64_t>(whole) * 1000000000LL;
-  const char* p = end;
-  if (*p == '.') {
-    ++p;
-    std::int64_t scale = 100000000LL;
-    while (*p >= '0' && *p <= '9') {
-      ns += (*p - '0') * scale;
-      scale /= 10;
-      ++p;
-    }
-  }
-  *out = ns;
-  if (end_out != nullptr) *end_out = p;
-  return true;
-}
-
-// Finds `key:` in a YAML-ish text and parses the numbers after it (through the closing ']').
-int YamlNumbers(const char* text, const char* key, double* out, int max) {
-  const char* k = std::strstr(text, key);
-  if (k == nullptr) return 0;
-  const char* p = k + std::strlen(key);
-  const char* bracket = std::strchr(p, '[');
-  const char* eol = std::strchr(p, '\n');
-  if (std::strcmp(key, "T_BS:") == 0) {
-    const char* data = std::strstr(p, "data:");
-    if (data == nullptr) return 0;
-    bracket = std::strchr(data, '[');
-    eol = nullptr;
-  }
-  if (bracket == nullptr) return ParseNumbers(p, out, max);
-  if (eol != nullptr && bracket > eol) return ParseNumbers(p, out, max);  // scalar on its line
-  const char* close = std::strchr(bracket, ']');
-  if (close == nullptr) return 0;
-  char tmp[2048];
-  std::size_t len = static_cast<std::size_t>(close - bracket);
-  if (len >= sizeof(tmp)) len = sizeof(tmp) - 1;
-  std::memcpy(tmp, bracket + 1, len);
-  tmp[len > 0 ? len - 1 : 0] = '\0';
-  return ParseNumbers(tmp, out, max);
-}
+using replay_text::Exists;
+using replay_text::IsDir;
+using replay_text::Lines;
+using replay_text::ParseNumbers;
+using replay_text::ParseSecondsToNs;
+using replay_text::ReadText;
+using replay_text::YamlNumbers;
 
 struct Row {
   std::int64_t ns;
@@ -145,6 +27,14 @@ struct Row {
   bool exists;
   std::size_t bytes;
 };
+
+// Brightness scaling in place through a 256-entry table (playback gain).
+void ApplyGain(const MutableImageView& image, const std::uint8_t table[256]) noexcept {
+  for (int y = 0; y < image.height; ++y) {
+    std::uint8_t* row = image.Row(y);
+    for (int x = 0; x < image.width; ++x) row[x] = table[row[x]];
+  }
+}
 
 }  // namespace
 
@@ -168,7 +58,8 @@ Status DatasetReplay::Open() noexcept {
   warnings_.clear();
   replay_stats_ = ReplayStats{};
   entry_count_ = 0;
-  next_entry_ = 0;
+  played_count_ = 0;
+  next_position_ = 0;
   paths_used_ = 0;
   ground_truth_count_ = 0;
   ground_truth_frame_ = GroundTruthFrame::kNone;
@@ -403,7 +294,38 @@ Status DatasetReplay::Finish(std::size_t max_file_bytes) noexcept {
   if (!s.ok()) return s.WithKey("first left image");
   calibration_.width = w;
   calibration_.height = h;
+  return SetUpPlayback();
+}
+
+std::int64_t DatasetReplay::MedianInterval() const noexcept {
+  const double rate = calibration_.rate_hz > 0.0 ? calibration_.rate_hz : 20.0;
+  const std::int64_t nominal = static_cast<std::int64_t>(1e9 / rate);
+  if (entry_count_ < 2) return nominal;
+  InitBuffer<std::int64_t> gaps;  // Open-time scratch
+  if (!gaps.Allocate(entry_count_ - 1).ok()) return nominal;
+  for (std::size_t i = 1; i < entry_count_; ++i) gaps[i - 1] = entries_[i].left_ns - entries_[i - 1].left_ns;
+  std::int64_t* mid = gaps.data() + (entry_count_ - 2) / 2;
+  std::nth_element(gaps.data(), mid, gaps.data() + gaps.size());
+  return *mid > 0 ? *mid : nominal;
+}
+
+Status DatasetReplay::SetUpPlayback() noexcept {
+  const PlaybackConfig& p = config_.playback;
+  SWBA_RETURN_IF_ERROR(ValidatePlayback(p));
+  played_count_ = PlaybackLength(p, entry_count_);
+  if (played_count_ == 0) return Status(StatusCode::kOutOfRange, "start is beyond the last pair", "playback.start");
+  interval_ns_ = MedianInterval();
+  if (PlaybackSynthesisesStamps(p) &&
+      !PlaybackStampsFit(p, entries_[p.start].left_ns, interval_ns_, played_count_, hal::kMaxTimestampNs)) {
+    return Status(StatusCode::kOutOfRange, "synthesised stamps would pass 2^62 ns", "playback");
+  }
+  BuildGainTable(p.gain, gain_table_);
   return Status::Ok();
+}
+
+std::int64_t DatasetReplay::RecordedStamp(const hal::StereoFrame& frame) const noexcept {
+  if (frame.trigger_sequence >= played_count_) return frame.left_meta.timestamp_ns;
+  return entries_[PlaybackSource(config_.playback, entry_count_, frame.trigger_sequence)].left_ns;
 }
 
 Status DatasetReplay::LoadTumGroundTruth(const char* path) noexcept {
@@ -536,9 +458,9 @@ Status DatasetReplay::WaitPair(std::int64_t timeout_ns, hal::StereoFrame* out) n
   (void)timeout_ns;
   if (!streaming_) return Status(StatusCode::kFailedPrecondition, "WaitPair while not streaming");
   if (out == nullptr) return Status(StatusCode::kInvalidArgument, "null frame");
-  if (next_entry_ >= entry_count_) {
+  if (next_position_ >= played_count_) {
     if (!config_.loop) return Status(StatusCode::kOutOfRange, "end of the recording");
-    next_entry_ = 0;
+    next_position_ = 0;
   }
   const int l = pool_.Acquire(0);
   if (l < 0) {
@@ -551,8 +473,10 @@ Status DatasetReplay::WaitPair(std::int64_t timeout_ns, hal::StereoFrame* out) n
     ++stats_.no_buffer_drops;
     return Status(StatusCode::kCapacityExceeded, "every buffer is held: release frames first");
   }
-  const Entry& e = entries_[next_entry_];
-  const std::size_t index = next_entry_++;
+  const PlaybackConfig& p = config_.playback;
+  const std::size_t position = next_position_++;
+  const std::size_t index = PlaybackSource(p, entry_count_, position);
+  const Entry& e = entries_[index];
   Status s = decoder_.Decode(paths_.data() + e.left_path, pool_.Image(0, l));
   if (s.ok()) s = decoder_.Decode(paths_.data() + e.right_path, pool_.Image(1, r));
   if (!s.ok()) {
@@ -562,18 +486,27 @@ Status DatasetReplay::WaitPair(std::int64_t timeout_ns, hal::StereoFrame* out) n
     ++stats_.data_errors;
     return s.WithKey("pair", static_cast<int>(index));
   }
+  if (p.gain != 1.0) {
+    ApplyGain(pool_.Image(0, l), gain_table_);
+    ApplyGain(pool_.Image(1, r), gain_table_);
+  }
+  // Reversed orders get synthesised stamps (strictly increasing at stride x the interval);
+  // the right image keeps its recorded offset from the left.
+  const std::int64_t left_ns =
+      PlaybackSynthesisesStamps(p) ? PlaybackStamp(p, entries_[p.start].left_ns, interval_ns_, position) : e.left_ns;
+  const std::int64_t right_ns = left_ns + (e.right_ns - e.left_ns);
   hal::StereoFrame f;
   f.left = pool_.Image(0, l).View();
   f.right = pool_.Image(1, r).View();
-  f.left_meta = hal::ImageMeta{e.left_sequence, e.left_ns, hal::TimestampMarks::kUnknown, CheckImage(f.left)};
-  f.right_meta = hal::ImageMeta{e.right_sequence, e.right_ns, hal::TimestampMarks::kUnknown, CheckImage(f.right)};
+  f.left_meta = hal::ImageMeta{e.left_sequence, left_ns, hal::TimestampMarks::kUnknown, CheckImage(f.left)};
+  f.right_meta = hal::ImageMeta{e.right_sequence, right_ns, hal::TimestampMarks::kUnknown, CheckImage(f.right)};
   for (const hal::ImageMeta* m : {&f.left_meta, &f.right_meta}) {
     if ((m->flags & hal::kImageBlack) != 0) ++stats_.black_frames;
     if ((m->flags & hal::kImageSaturated) != 0) ++stats_.saturated_frames;
   }
   f.triggered = false;
-  f.trigger_sequence = index;
-  f.trigger_time_ns = e.left_ns;
+  f.trigger_sequence = position;  // the playback position (RecordedStamp maps it back)
+  f.trigger_time_ns = left_ns;
   f.pair_index = pair_index_++;
   f.handle = pool_.HandOut(l, r);
   *out = f;

@@ -6,6 +6,8 @@
 // one is reported as a warning with its csv line and skipped, never fatal) and pairs left
 // and right rows by timestamp. WaitPair decodes the next pair into driver-owned buffers
 // (libspng with an arena: no heap per frame). Ground truth is exposed as plain data.
+// ReplayConfig::playback plays a subset of the pairs in another order, with synthesised
+// stamps where the order changes, and scales the images' brightness (playback.hpp).
 #pragma once
 
 #include <cstddef>
@@ -13,6 +15,7 @@
 
 #include "common/static_vector.hpp"
 #include "common/status.hpp"
+#include "drivers/replay/playback.hpp"
 #include "drivers/replay/png_decoder.hpp"
 #include "drivers/support/frame_pool.hpp"
 #include "drivers/support/init_buffer.hpp"
@@ -28,6 +31,7 @@ struct ReplayConfig {
   const char* ground_truth_path = nullptr;  // EuRoC: TUM text (t tx ty tz qx qy qz qw), optional;
                                             // KITTI: default root/poses.txt when present
   bool loop = false;                        // start again at the end (stamps repeat)
+  PlaybackConfig playback;                  // stride, start, order, gain (default: as recorded)
   double kitti_rate_hz = 10.0;              // stamps when times.txt is absent [Hz]
   std::int64_t pair_tolerance_ns = 1000000; // EuRoC left/right stamps pair within this [ns]
   int buffers_per_side = 4;
@@ -94,9 +98,16 @@ class DatasetReplay final : public hal::StereoCamera {
   const ReplayStats& replay_stats() const noexcept { return replay_stats_; }
   // Problems found at Open (missing files with their csv line), at most kMaxWarnings.
   const VectorRef<Status>& warnings() const noexcept { return warnings_; }
+  // Pairs in the recording, and pairs one pass of the playback delivers.
   std::size_t pair_count() const noexcept { return entry_count_; }
-  // Rewinds to the first pair.
-  void Rewind() noexcept { next_entry_ = 0; }
+  std::size_t played_count() const noexcept { return played_count_; }
+  // The recording's frame interval: the median spacing of consecutive pairs [ns].
+  std::int64_t frame_interval_ns() const noexcept { return interval_ns_; }
+  // Rewinds to the first played pair.
+  void Rewind() noexcept { next_position_ = 0; }
+  // The recorded left stamp of a delivered frame (differs from its timestamp where the
+  // playback synthesises stamps): the key for the ground truth of that frame.
+  std::int64_t RecordedStamp(const hal::StereoFrame& frame) const noexcept;
 
   GroundTruthFrame ground_truth_frame() const noexcept { return ground_truth_frame_; }
   std::size_t ground_truth_count() const noexcept { return ground_truth_count_; }
@@ -114,6 +125,8 @@ class DatasetReplay final : public hal::StereoCamera {
   Status OpenEuroc() noexcept;
   Status OpenKitti() noexcept;
   Status Finish(std::size_t max_file_bytes) noexcept;
+  Status SetUpPlayback() noexcept;
+  std::int64_t MedianInterval() const noexcept;
   Status LoadTumGroundTruth(const char* path) noexcept;
   Status LoadKittiPoses(const char* path) noexcept;
   std::uint32_t AddPath(const char* path) noexcept;
@@ -127,7 +140,10 @@ class DatasetReplay final : public hal::StereoCamera {
   StaticVector<Status, kMaxWarnings> warnings_;
   InitBuffer<Entry> entries_;
   std::size_t entry_count_ = 0;
-  std::size_t next_entry_ = 0;
+  std::size_t played_count_ = 0;
+  std::size_t next_position_ = 0;  // playback position of the next WaitPair
+  std::int64_t interval_ns_ = 0;
+  std::uint8_t gain_table_[256] = {};
   InitBuffer<char> paths_;
   std::size_t paths_used_ = 0;
   InitBuffer<GroundTruthPose> ground_truth_;

@@ -13,6 +13,7 @@
 #include "common/alloc_guard.hpp"
 #include "drivers/linux/monotonic_clock.hpp"
 #include "firmware_like/app/text.hpp"
+#include "firmware_like/report/step_metrics.hpp"
 
 namespace swba::app {
 namespace {
@@ -151,7 +152,9 @@ Status App::Init(const AppConfig& config, ConfigError* error) noexcept {
   std::setvbuf(tum_, g_tum_buffer, _IOFBF, sizeof(g_tum_buffer));
   std::setvbuf(frames_csv_, g_csv_buffer, _IOFBF, sizeof(g_csv_buffer));
   std::fprintf(tum_, "# swba trajectory: t tx ty tz qx qy qz qw (left camera to world; TUM/evo format)\n");
-  std::fprintf(frames_csv_, "t_s,quality,keyframe,tracked,observations,frontend_ms,estimator_ms,total_ms,age_ms\n");
+  std::fprintf(frames_csv_,
+               "t_s,quality,keyframe,tracked,observations,frontend_ms,estimator_ms,total_ms,age_ms,"
+               "step_ratio,step_rot_err_deg\n");
   // The first output on the log stream allocates its buffer: do it here.
   Log("swba_fw: %s; mode %s; budget %.1f ms; window %u keyframes, %u landmarks; arena %zu bytes", board_->description(),
       config_.window.mode == WindowMode::kFixed ? "fixed" : "marginalize", config_.BudgetMs(),
@@ -317,10 +320,7 @@ void App::ProcessPair(const hal::StereoFrame& f, bool draining) noexcept {
     last_truth_position_ = truth.translation();
     have_last_truth_ = true;
   }
-  std::fprintf(frames_csv_, "%lld.%09lld,%s,%d,%u,%u,%.3f,%.3f,%.3f,%.3f\n", static_cast<long long>(stamp / 1000000000LL),
-               static_cast<long long>(stamp % 1000000000LL), FrameQualityName(r.quality), r.keyframe ? 1 : 0, r.tracked,
-               r.observations, static_cast<double>(r.frontend_ms), static_cast<double>(r.estimator_ms),
-               static_cast<double>(r.total_ms), static_cast<double>(r.age_ms));
+  WriteCsvRow(r);
   if (record_count_ < record_capacity_) records_[record_count_++] = r;
   else ++health_.records_full;
   // Deterministic runs keep virtual time independent of how fast this machine is.
@@ -356,6 +356,25 @@ void App::ProcessPair(const hal::StereoFrame& f, bool draining) noexcept {
     Log("%s", line);
   }
   if (hook_ != nullptr) hook_(hook_ctx_, *this, r);
+}
+
+void App::WriteCsvRow(const FrameRecord& r) noexcept {
+  std::fprintf(frames_csv_, "%lld.%09lld,%s,%d,%u,%u,%.3f,%.3f,%.3f,%.3f,", static_cast<long long>(r.t_ns / 1000000000LL),
+               static_cast<long long>(r.t_ns % 1000000000LL), FrameQualityName(r.quality), r.keyframe ? 1 : 0, r.tracked,
+               r.observations, static_cast<double>(r.frontend_ms), static_cast<double>(r.estimator_ms),
+               static_cast<double>(r.total_ms), static_cast<double>(r.age_ms));
+  // The step from the previous frame against ground truth (report::ComputeStepError, as the
+  // run report summarises it); empty fields where it is not measured.
+  report::StepError step;
+  const bool has_step = r.has_truth && have_last_row_ && last_row_.has_truth;
+  if (has_step) step = report::ComputeStepError(last_row_.T_wc, r.T_wc, last_row_.T_wc_truth, r.T_wc_truth,
+                                        report::StepConfig{});
+  if (has_step && step.has_ratio) std::fprintf(frames_csv_, "%.6f", step.trans_ratio);
+  std::fputc(',', frames_csv_);
+  if (has_step && std::isfinite(step.rot_err_deg)) std::fprintf(frames_csv_, "%.6f", step.rot_err_deg);
+  std::fputc('\n', frames_csv_);
+  last_row_ = r;
+  have_last_row_ = true;
 }
 
 void App::Publish(const FrameRecord& r) noexcept {

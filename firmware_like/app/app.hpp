@@ -135,6 +135,8 @@ class App {
  private:
   void ProcessPair(const hal::StereoFrame& f, bool draining) noexcept;
   void Publish(const FrameRecord& r) noexcept;
+  // One frames.csv row: the record's figures, then its step against ground truth.
+  void WriteCsvRow(const FrameRecord& r) noexcept;
   void Log(const char* fmt, ...) noexcept __attribute__((format(printf, 2, 3)));
 
   AppConfig config_;
@@ -165,6 +167,8 @@ class App {
   double path_m_ = 0.0;
   Vec3 last_truth_position_ = Vec3::Zero();
   bool have_last_truth_ = false;
+  FrameRecord last_row_;  // the previous frames.csv row (its step columns)
+  bool have_last_row_ = false;
   bool initialised_ = false, armed_ = false, started_ = false, shut_down_ = false;
   bool memory_locked_ = false, realtime_scheduling_ = false;
   bool first_frame_ = true;

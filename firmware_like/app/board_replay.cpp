@@ -5,6 +5,7 @@
 #include <time.h>
 
 #include <cstdio>
+#include <cstring>
 
 #include "drivers/replay/dataset_replay.hpp"
 #include "drivers/sim/sim_clock.hpp"
@@ -81,6 +82,10 @@ class ReplayBoardImpl final : public Board {
     c.kind = rc.kitti ? drivers::DatasetKind::kKitti : drivers::DatasetKind::kEuroc;
     c.root = rc.root;
     c.kitti_rate_hz = rc.kitti_rate_hz;
+    c.playback.stride = rc.stride;
+    c.playback.start = rc.start;
+    c.playback.order = static_cast<drivers::PlaybackOrder>(rc.order);
+    c.playback.gain = rc.gain;
     FormatTo(gt_path_, sizeof(gt_path_), "%s", rc.ground_truth);
     if (gt_path_[0] == '\0' && !rc.kitti) {
       // The layout of ../shared/data: the OpenVINS ground truth beside mav0/.
@@ -116,6 +121,12 @@ class ReplayBoardImpl final : public Board {
                   rc.kitti ? "KITTI" : "EuRoC", rc.root, replay.pair_count(), replay.calibration().width,
                   replay.calibration().height, replay.ground_truth_count() > 0 ? ", ground truth " : ", no ground truth",
                   replay.ground_truth_count() > 0 ? (rc.kitti ? "poses.txt" : gt_path_) : "");
+    if (!c.playback.identity()) {
+      const std::size_t used = std::strlen(description_);
+      FormatTo(description_ + used, sizeof(description_) - used, "; playing %zu: stride %u, start %u, %s, gain %g",
+               replay.played_count(), c.playback.stride, c.playback.start, drivers::PlaybackOrderName(c.playback.order),
+               c.playback.gain);
+    }
     return Status::Ok();
   }
   Status Start() noexcept override { return replay_ptr_->Start(); }
@@ -128,7 +139,8 @@ class ReplayBoardImpl final : public Board {
   const StereoCalibration& calibration() const noexcept override { return calibration_; }
   bool GroundTruth(const hal::StereoFrame& frame, SE3* T_wc) const noexcept override {
     drivers::GroundTruthPose p;
-    if (!replay_ptr_->GroundTruthAt(frame.left_meta.timestamp_ns, 5000000, &p).ok()) return false;
+    // By the recorded stamp: a reordered playback synthesises the frame's timestamp.
+    if (!replay_ptr_->GroundTruthAt(replay_ptr_->RecordedStamp(frame), 5000000, &p).ok()) return false;
     const Quat q(p.orientation_xyzw[3], p.orientation_xyzw[0], p.orientation_xyzw[1], p.orientation_xyzw[2]);
     const SE3 T(SO3::FromQuaternion(q.normalized()), Vec3(p.position_m[0], p.position_m[1], p.position_m[2]));
     // EuRoC stores the body (IMU) pose: the left camera is body * T_BS(cam0).

@@ -85,6 +85,11 @@ struct ReplayBoardConfig {
   Path root = {};
   Path ground_truth = {};
   double kitti_rate_hz = 10.0;      // [Hz]
+  // Playback (drivers/replay/playback.hpp), set by swba_replay's options (no YAML key):
+  std::uint32_t stride = 1;         // every stride-th recorded pair
+  std::uint32_t start = 0;          // first recorded pair of the selection
+  int order = 0;                    // drivers::PlaybackOrder as int (0 forward, 1 reverse, 2 palindrome)
+  double gain = 1.0;                // brightness scale of both images, saturating at 255
 };
 
 struct LinuxBoardConfig {

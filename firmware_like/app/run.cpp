@@ -9,9 +9,11 @@
 #include <new>
 
 #include "common/alloc_guard.hpp"
+#include "drivers/replay/playback.hpp"
 #include "firmware_like/app/text.hpp"
 #include "firmware_like/report/report_plots.hpp"
 #include "firmware_like/report/run_report.hpp"
+#include "firmware_like/report/step_metrics.hpp"
 #include "firmware_like/report/trajectory_metrics.hpp"
 
 namespace swba::app {
@@ -27,6 +29,73 @@ void InstallSignals() noexcept {
   sa.sa_flags = 0;  // no SA_RESTART: a blocking poll returns EINTR and the loop sees the flag
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
+}
+
+struct MotionFigures {
+  report::ClosureResult closure;
+  report::StepStats steps;
+};
+
+// The closure of the estimate over every recorded frame (no ground truth needed), and the
+// steps between consecutive records that both have ground truth: exactly the step columns
+// of frames.csv. After the loop: allocates.
+MotionFigures ComputeMotionFigures(const FrameRecord* rec, std::size_t n) noexcept {
+  MotionFigures mf;
+  SE3* poses = n > 0 ? new (std::nothrow) SE3[n] : nullptr;
+  report::StepError* steps = n > 0 ? new (std::nothrow) report::StepError[n] : nullptr;
+  double* scratch = n > 0 ? new (std::nothrow) double[n] : nullptr;
+  if (poses != nullptr && steps != nullptr && scratch != nullptr) {
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      poses[i] = rec[i].T_wc;
+      if (i == 0 || !rec[i].has_truth || !rec[i - 1].has_truth) continue;
+      steps[k++] = report::ComputeStepError(rec[i - 1].T_wc, rec[i].T_wc, rec[i - 1].T_wc_truth, rec[i].T_wc_truth,
+                                            report::StepConfig{});
+    }
+    if (!report::ComputeClosure(poses, n, &mf.closure).ok()) mf.closure = report::ClosureResult{};
+    if (!report::SummariseSteps(steps, k, scratch, n, &mf.steps).ok()) mf.steps = report::StepStats{};
+  }
+  delete[] poses;
+  delete[] steps;
+  delete[] scratch;
+  return mf;
+}
+
+void PrintMotionFigures(const MotionFigures& mf) noexcept {
+  if (mf.closure.measured) {
+    std::printf("closure %.2f%% (%.3f m from the start after %.2f m of estimated path)", mf.closure.pct,
+                mf.closure.distance_m, mf.closure.path_length_m);
+  } else {
+    std::printf("closure not measured (no estimated motion)");
+  }
+  if (mf.steps.steps > 0) {
+    std::printf("; steps against ground truth: rotation error mean %.3f deg over %zu", mf.steps.rot_err_mean_deg,
+                mf.steps.steps);
+    if (mf.steps.ratio_steps > 0) {
+      std::printf(", translation ratio mean %.3f median %.3f over %zu (true step >= %.2f m)", mf.steps.ratio_mean,
+                  mf.steps.ratio_median, mf.steps.ratio_steps, report::StepConfig{}.min_true_step_m);
+    } else {
+      std::printf(", no translation ratio (every true step < %.2f m)", report::StepConfig{}.min_true_step_m);
+    }
+  }
+  std::printf("\n");
+}
+
+// The figures of the motion and the playback, appended to the report line.
+void AddMotionFields(const MotionFigures& mf, const AppConfig& config, report::JsonFields* x) noexcept {
+  const double nm = report::kNotMeasured;
+  x->Number("closure_pct", mf.closure.measured ? mf.closure.pct : nm)
+      .Number("step_ratio_mean", mf.steps.ratio_steps > 0 ? mf.steps.ratio_mean : nm)
+      .Number("step_ratio_median", mf.steps.ratio_steps > 0 ? mf.steps.ratio_median : nm)
+      .Number("step_rot_err_mean_deg", mf.steps.steps > 0 ? mf.steps.rot_err_mean_deg : nm);
+  if (config.board != BoardKind::kReplay) return;
+  const ReplayBoardConfig& p = config.replay;
+  x->BeginObject("playback")
+      .Unsigned("stride", p.stride)
+      .Unsigned("start", p.start)
+      .String("order", drivers::PlaybackOrderName(static_cast<drivers::PlaybackOrder>(p.order)))
+      .Number("gain", p.gain)
+      .EndObject();
 }
 
 }  // namespace
@@ -120,6 +189,11 @@ int RunApplication(App* app, const AppConfig& config, const char* program, RunFi
     }
     delete[] scratch;
   }
+  const MotionFigures motion = ComputeMotionFigures(rec, n);
+  f.closure_pct = motion.closure.measured ? motion.closure.pct : report::kNotMeasured;
+  f.step_ratio_mean = motion.steps.ratio_steps > 0 ? motion.steps.ratio_mean : report::kNotMeasured;
+  f.step_ratio_median = motion.steps.ratio_steps > 0 ? motion.steps.ratio_median : report::kNotMeasured;
+  f.step_rot_err_mean_deg = motion.steps.steps > 0 ? motion.steps.rot_err_mean_deg : report::kNotMeasured;
   if (have_metrics) {
     f.has_truth = true;
     f.path_length_m = metrics.path_length_m;
@@ -146,6 +220,7 @@ int RunApplication(App* app, const AppConfig& config, const char* program, RunFi
   } else {
     std::printf("no ground truth: no trajectory errors\n");
   }
+  PrintMotionFigures(motion);
   std::printf("latency [ms] (budget %.1f):", app->budget_ms());
   for (int k = 0; k < 3; ++k) {
     std::printf("  %s p50 %.2f p99 %.2f max %.2f;", stage_names[k], stats[k].p50, stats[k].p99, stats[k].max);
@@ -183,7 +258,7 @@ int RunApplication(App* app, const AppConfig& config, const char* program, RunFi
   rr.deadline_misses = f.deadline_misses;
   rr.allocs_after_init = f.allocs_after_init;
   rr.mode = mode;
-  char extra_buf[1024];
+  char extra_buf[1536];
   report::JsonFields extra(extra_buf, sizeof(extra_buf));
   extra.String("board", BoardName(config.board))
       .String("ended", RunEndName(end))
@@ -207,7 +282,8 @@ int RunApplication(App* app, const AppConfig& config, const char* program, RunFi
       .Unsigned("dropped_right", cs.sync.dropped_right)
       .Unsigned("dropped_both", cs.sync.dropped_both)
       .EndObject();
-  char json[2048];
+  AddMotionFields(motion, config, &extra);
+  char json[3072];
   (void)report::FormatRunReportJson(rr, extra.c_str(), json, sizeof(json));
   if (config.output.write_report) {
     char path[sizeof(Path) + 32];

@@ -16,6 +16,12 @@ struct RunFigures {
   double frame_ms_p50 = 0.0, frame_ms_p99 = 0.0, frame_ms_max = 0.0;
   std::uint64_t deadline_misses = 0, allocs_after_init = 0;
   bool has_truth = false;
+  // NaN when not measured: closure without estimated motion, steps without ground truth
+  // (the ratio also without a true step of at least report::StepConfig::min_true_step_m).
+  double closure_pct = 0.0;            // 100 |p_end - p_start| / estimated path [%]
+  double step_ratio_mean = 0.0;        // |estimated step| / |true step|
+  double step_ratio_median = 0.0;
+  double step_rot_err_mean_deg = 0.0;  // [deg]
   RunEnd end = RunEnd::kStopRequested;
 };
 

@@ -5,6 +5,7 @@ swba_layer_root(firmware_like SWBA_FIRMWARE_LIKE_ROOT)
 add_library(swba_report STATIC
   svg_writer.cpp
   trajectory_metrics.cpp
+  step_metrics.cpp
   run_report.cpp
   report_plots.cpp
 )
