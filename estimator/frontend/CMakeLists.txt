@@ -1,4 +1,4 @@
-# The visual front-end (issue 5): rectification, pyramid, corners, stereo matching, LK
+# The visual front-end: rectification, pyramid, corners, stereo matching, LK
 # tracking and RANSAC, all on buffers sized once at Init. Same include root as the estimator.
 add_library(swba_frontend STATIC
   rectifier.cpp

@@ -682,7 +682,7 @@ void SlidingWindowEstimator::InsertKeyframe(const FrameObservations& f, const SE
     r.T_ab = prev.T_cw * T_pred_cw.Inverse();
     r.sqrt_info = PriorSqrtInfo(static_cast<double>(f.timestamp_ns - prev.t_ns) * 1e-9);
     r.active = true;
-    rel_valid_[num_kf_] = have_last_;
+    rel_valid_[num_kf_] = have_last_ && have_prev_ && last_t_ > prev_t_;
     if (have_odometry_) {
       odo_[num_kf_] = pending_odometry_;
       odo_valid_[num_kf_] = true;
@@ -845,14 +845,14 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
     po.loss = cfg_.loss;
     po.chi2_stereo = cfg_.chi2_stereo;
     po.chi2_mono = cfg_.chi2_mono;
-    const Mat6 L_pred = PriorSqrtInfo(dt * cfg_.tracking_prior_scale);
+    const Mat6 L_pred = (have_prev_ && last_t_ > prev_t_) ? PriorSqrtInfo(dt * cfg_.tracking_prior_scale) : Mat6::Zero();
     const PoseTrackerResult tr = TrackPose(cam_, track_obs_, n_track, T_cw, L_pred, po, &T_cw);
     inliers = tr.inliers;
     res.motion_chi2 = InnovationChi2((T_cw * T_pred_wc).Log(), L_pred, tr.info_obs);
     health_.tracking_outliers += n_track - inliers;
     // The inliers nearer than max_depth_m: the ones that fix the position. A point the
-    // window solve moved out to hundreds of metres (as it did with the 1 px floor the stereo
-    // search had until the sixth session) fits any translation, so it tracks on through a jump.
+    // window solve moved out to hundreds of metres (a far facade matched at a 1 px disparity
+    // floor does) fits any translation, so it tracks on through a jump.
     for (std::uint32_t k = 0; k < n_track; ++k) {
       near_inliers += track_obs_[k].inlier && (T_cw * track_obs_[k].X).z() < cfg_.max_depth_m ? 1u : 0u;
     }
