@@ -9,7 +9,7 @@
 #                   producer thread, sync, sim rig, HAL contracts), run; the libgpiod trigger
 #                   thread itself runs under TSan inside make test-kernel (needs gpio-sim)
 #   make fuzz       libFuzzer targets (clang, build-fuzz/), FUZZ_SECONDS per target (default 600)
-#   make fuzz-smoke the same, 30 s per target from the committed corpus (CI)
+#   make fuzz-smoke the same, FUZZ_SMOKE_SECONDS (default 20) per target from the committed corpus (CI)
 #   make soak       the soak test: SOAK_FRAMES (default 100000) frames under injected faults (docs/soak.md)
 #   make clean
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
@@ -54,8 +54,9 @@ build-armhf:
 	  -DSWBA_BUILD_TOOLS=OFF -DSWBA_BUILD_TESTS=OFF > build-armhf.configure.log 2>&1 || (cat build-armhf.configure.log; exit 1)
 	cmake --build build-armhf -j $(JOBS)
 
-# Under the sanitizers the long tests run shortened (tests/support/test_length.hpp): the
-# same code paths, the accuracy bounds of the long runs asserted on the host run.
+# ASan + UBSan (gcc). Under the sanitizers the long tests run shortened
+# (tests/support/test_length.hpp): the same code paths, the accuracy bounds of the long runs
+# asserted on the host run.
 sanitize:
 	@tools/install_deps.sh sanitize
 	@cmake -S . -B build-sanitize -DSWBA_SANITIZE=address,undefined -DCMAKE_BUILD_TYPE=Debug \
@@ -67,12 +68,16 @@ sanitize:
 	  ctest $(CTEST_FLAGS) -j $(JOBS)
 
 TSAN_TESTS = test_common test_sync test_sim test_hal_contract
-tsan:
+TSAN_BUILD = build-tsan
+.PHONY: tsan-configure
+tsan-configure:
 	@tools/install_deps.sh host
-	@cmake -S . -B build-tsan -DSWBA_SANITIZE=thread -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-	  -DSWBA_BUILD_TOOLS=OFF > build-tsan.configure.log 2>&1 || (cat build-tsan.configure.log; exit 1)
-	cmake --build build-tsan -j $(JOBS) --target $(TSAN_TESTS)
-	cd build-tsan && TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
+	@cmake -S . -B $(TSAN_BUILD) -DSWBA_SANITIZE=thread -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DSWBA_BUILD_TOOLS=OFF > $(TSAN_BUILD).configure.log 2>&1 || (cat $(TSAN_BUILD).configure.log; exit 1)
+
+tsan: tsan-configure
+	cmake --build $(TSAN_BUILD) -j $(JOBS) --target $(TSAN_TESTS)
+	cd $(TSAN_BUILD) && TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
 	  ctest $(CTEST_FLAGS) -j $(JOBS) -R '^($(subst $(space),|,$(TSAN_TESTS))):'
 
 space := $(empty) $(empty)
@@ -82,11 +87,12 @@ soak: configure
 	$(BUILD)/bin/swba_soak --frames $(SOAK_FRAMES) --out $(BUILD)/soak_out
 
 clean:
-	rm -rf build build-arm64 build-armhf build-sanitize build-tsan build-kernel build-kernel-tsan build-fuzz build*.configure.log out
+	rm -rf build build-arm64 build-armhf build-sanitize build-tsan build-kernel build-fuzz build*.configure.log out
 
 # libFuzzer targets of tests/fuzz/ (docs/fuzzing.md): clang, ASan + UBSan, a build tree of their own.
 # New corpus entries go to build-fuzz/fuzz-corpus/, crash inputs to build-fuzz/fuzz-artifacts/.
 FUZZ_SECONDS ?= 600
+FUZZ_SMOKE_SECONDS ?= 20
 FUZZ_BUILD ?= build-fuzz
 .PHONY: fuzz fuzz-smoke fuzz-build
 fuzz-build:
@@ -101,12 +107,16 @@ fuzz: fuzz-build
 	tools/run_fuzz.sh $(FUZZ_BUILD) $(FUZZ_SECONDS)
 
 fuzz-smoke: fuzz-build
-	FUZZ_FRESH=1 FUZZ_JOBS=$(JOBS) tools/run_fuzz.sh $(FUZZ_BUILD) 30
+	FUZZ_FRESH=1 FUZZ_JOBS=$(JOBS) tools/run_fuzz.sh $(FUZZ_BUILD) $(FUZZ_SMOKE_SECONDS)
 
-# The HAL contract suite on the kernel's vivid + gpio-sim in a qemu VM (see tests/kernel/run.sh).
+# The HAL contract and V4L2 tests on the kernel's vivid + gpio-sim in a qemu VM (see
+# tests/kernel/run.sh): the very binaries of the host tree and of the TSan tree, so the stage
+# compiles nothing when `make test` and `make tsan` ran before it.
 .PHONY: test-kernel
-test-kernel:
-	tests/kernel/run.sh
+test-kernel: configure tsan-configure
+	cmake --build $(BUILD) -j $(JOBS) --target test_hal_contract test_v4l2 swba_fw
+	cmake --build $(TSAN_BUILD) -j $(JOBS) --target test_hal_contract
+	tests/kernel/run.sh $(BUILD) $(TSAN_BUILD)
 
 # The real-data stress suite (docs/evaluation.md): every clip of ../shared/data (or
 # $SWBA_DATA_DIR) through swba_replay for each playback variant (stride 1/2/3, reverse,

@@ -1,4 +1,4 @@
 # Tests of the bundle adjustment, marginalization and the sliding window.
 swba_add_test(test_solver SOURCES test_solver.cpp LIBS swba_estimator swba_synth)
-swba_add_test(test_window SOURCES test_window.cpp LIBS swba_estimator swba_synth)
+swba_add_test(test_window SOURCES test_window.cpp LIBS swba_estimator swba_synth COST 50)
 swba_add_test(test_marginalization SOURCES test_marginalization.cpp LIBS swba_estimator)

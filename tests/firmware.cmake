@@ -2,22 +2,23 @@
 if(TARGET swba_app)
   swba_add_test(test_config SOURCES test_config.cpp LIBS swba_app)
   target_compile_definitions(test_config PRIVATE SWBA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  swba_add_test(test_app SOURCES test_app.cpp LIBS swba_app)
+  swba_add_test(test_app SOURCES test_app.cpp LIBS swba_app COST 40)
   # Under an emulator or a sanitizer the loop tests run shorter sequences
   # (tests/support/test_length.hpp): correctness there, the thousands of frames on the host.
   target_compile_definitions(test_app PRIVATE SWBA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   # Degenerate motion and scenes (standing still, pure rotation, a 180-degree spin, the view
   # leaving the scene, textureless, black/saturated frames, pool exhaustion), same loop.
-  swba_add_test(test_degenerate SOURCES test_degenerate.cpp LIBS swba_app)
+  swba_add_test(test_degenerate SOURCES test_degenerate.cpp LIBS swba_app COST 30)
   # The observation hook the soak injects NaN/inf through (docs/soak.md).
   swba_add_test(test_app_faults SOURCES test_app_faults.cpp LIBS swba_app)
   # swba_fw itself: a bad config exits 2 naming the key and range; a run exits 0; SIGINT exits 0.
   add_test(NAME swba_fw_cli
     COMMAND ${CMAKE_COMMAND} -DFW=$<TARGET_FILE:swba_fw> -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${CMAKE_BINARY_DIR}/fw_test
             "-DEMU=${CMAKE_CROSSCOMPILING_EMULATOR}" -P ${CMAKE_CURRENT_SOURCE_DIR}/check_fw_cli.cmake)
+  set_tests_properties(swba_fw_cli PROPERTIES COST 60)
 endif()
 add_test(NAME config_keys_documented COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_config_keys.sh ${CMAKE_SOURCE_DIR})
 if(TARGET swba_app)
   # Same input, same config -> byte-identical trajectory (sim with faults, EuRoC, KITTI replay).
-  swba_add_test(test_determinism SOURCES test_determinism.cpp LIBS swba_app)
+  swba_add_test(test_determinism SOURCES test_determinism.cpp LIBS swba_app COST 40)
 endif()

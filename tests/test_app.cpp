@@ -32,6 +32,13 @@ using swba::test::kEmulated;
       return;                                                                              \
     }                                                                                      \
   } while (0)
+#define SWBA_SKIP_WHEN_SLOW()                                                                      \
+  do {                                                                                             \
+    if (swba::test::kSlowBuild) {                                                                  \
+      std::printf("SWBA-SKIP: too long under emulation and the sanitizers (runs on the host)\n");  \
+      return;                                                                                      \
+    }                                                                                              \
+  } while (0)
 
 AppConfig SimConfig(const char* out, std::uint64_t frames) {
   AppConfig c;
@@ -80,7 +87,7 @@ double MaxPositionError(const App& app) {
 
 TEST_CASE("GIVEN the sim board WHEN 2000 frames run THEN every frame has a pose and nothing allocates after init") {
   auto app = std::make_unique<App>();
-  AppConfig c = SimConfig("test_app_out/long", Frames(2000, 400, 60));
+  AppConfig c = SimConfig("test_app_out/long", Frames(2000, 150, 30));
   c.sim.drop_left = c.sim.drop_right = 0.005;
   c.sim.timestamp_jitter_ns = 20000;
   ConfigError err;
@@ -119,11 +126,11 @@ void StallHook(void* ctx, App& app, const FrameRecord&) {
 
 TEST_CASE("GIVEN a stall of 230 ms on the sim board WHEN the frames queued behind it arrive THEN they are dropped, not queued") {
   auto app = std::make_unique<App>();
-  AppConfig c = SimConfig("test_app_out/stall", Frames(120, 40));
+  AppConfig c = SimConfig("test_app_out/stall", Frames(120, 30));
   // Only the injected stall makes frames late (not this machine's speed: under qemu every
   // frame takes longer than the budget).
   c.loop.charge_processing_time = false;
-  Stall stall{Frames(50, 15), 230000000};
+  Stall stall{Frames(50, 12), 230000000};
   app->SetFrameHook(StallHook, &stall);
   REQUIRE_OK(app->Init(c));
   REQUIRE_OK(app->Arm());
@@ -183,7 +190,7 @@ TEST_CASE("GIVEN a budget below the processing time THEN frames count as deadlin
 }
 
 TEST_CASE("GIVEN a textureless stretch WHEN tracking is lost THEN degraded poses are published and the map re-initialises") {
-  SWBA_SKIP_WHEN_EMULATED();
+  SWBA_SKIP_WHEN_SLOW();
   auto app = std::make_unique<App>();
   AppConfig c = SimConfig("test_app_out/textureless", 900);
   c.sim.scenario = 4;  // drivers::SimScenario::kTextureless
@@ -211,7 +218,7 @@ TEST_CASE("GIVEN a textureless stretch WHEN tracking is lost THEN degraded poses
 
 TEST_CASE("GIVEN black frames (a covered lens) THEN they are counted as uninformative and the loop goes on") {
   auto app = std::make_unique<App>();
-  AppConfig c = SimConfig("test_app_out/black", Frames(300, 40));
+  AppConfig c = SimConfig("test_app_out/black", Frames(300, 30));
   c.sim.black_frame = 0.2;  // one side all black on 20% of the frames
   c.loop.deterministic = true;  // not about timing: a loaded host must not drop frames here
   REQUIRE_OK(app->Init(c));
@@ -273,7 +280,7 @@ TEST_CASE("GIVEN a kidnapping jump THEN the jump is flagged degraded and trackin
   CHECK(std::abs(d_est.norm() - d_gt.norm()) < 0.1 * d_gt.norm() + 0.05);
 }
 
-// Found by the soak (100k run of the fifth session, outdoor_drive/realistic segment 1,
+// Found by the 100k soak (outdoor_drive/realistic segment 1,
 // replayed here without its faults): the jump went unflagged. The starved pool was full of
 // far points: a distant facade matched at what was the stereo search's floor of 1 px (50 m),
 // then moved out to hundreds of metres by the window solve. They fit any translation, so
@@ -282,7 +289,7 @@ TEST_CASE("GIVEN a kidnapping jump THEN the jump is flagged degraded and trackin
 // flagged with the old front-end), and the stereo search from 0 px, which gives such points
 // their sub-pixel disparity and so no landmark (now the inliers collapse, 95 -> 4).
 TEST_CASE("GIVEN a starved pool on the road WHEN the rig jumps 19 m ahead THEN the jump is flagged") {
-  SWBA_SKIP_WHEN_EMULATED();
+  SWBA_SKIP_WHEN_SLOW();
   auto app = std::make_unique<App>();
   AppConfig c = SimConfig("test_app_out/kidnap_road", 650);
   c.loop.deterministic = true;
@@ -354,7 +361,7 @@ TEST_CASE("GIVEN SIGINT during the run THEN the loop stops, drains, flushes and 
 TEST_CASE("GIVEN the same config twice THEN the trajectories are bit-identical") {
   auto run = [](const char* out) {
     auto app = std::make_unique<App>();
-    AppConfig c = SimConfig(out, Frames(300, 100, 30));
+    AppConfig c = SimConfig(out, Frames(300, 40, 16));
     c.loop.deterministic = true;  // no wall-clock deadline inside the solver
     c.sim.drop_left = 0.01;
     REQUIRE_OK(app->Init(c));

@@ -47,7 +47,7 @@ TEST_CASE("GIVEN NaN/inf written into observations by the hook THEN the estimato
   auto app = std::make_unique<App>();
   AppConfig c;
   c.board = BoardKind::kSim;
-  c.loop.max_frames = swba::test::Frames(300, 100, 30);
+  c.loop.max_frames = swba::test::Frames(300, 50, 30);
   c.loop.deterministic = true;
   c.loop.health_period_s = c.loop.progress_period_s = 0.0;
   c.output.quiet = true;

@@ -1,5 +1,6 @@
 // Camera models: projections, analytic Jacobians against finite differences (including
 // points at the image edge and far away), and the failure cases.
+#include <limits>
 #include <cmath>
 
 #include "estimator/camera/pinhole_radtan.hpp"
@@ -128,18 +129,18 @@ TEST_CASE("StereoPinhole: behind the camera, at infinity and NaN give a clear St
   CHECK(st.code() == StatusCode::kOutOfRange);
   CHECK(std::string(st.message()).find("behind") != std::string::npos);
   CHECK(cam.Project(Vec3(0.0, 0.0, 0.0), &uvu).code() == StatusCode::kOutOfRange);
-  CHECK(cam.Project(Vec3(0.0, 0.0, INFINITY), &uvu).code() == StatusCode::kInvalidArgument);
-  CHECK(cam.Project(Vec3(NAN, 0.0, 1.0), &uvu).code() == StatusCode::kInvalidArgument);
+  CHECK(cam.Project(Vec3(0.0, 0.0, std::numeric_limits<double>::infinity()), &uvu).code() == StatusCode::kInvalidArgument);
+  CHECK(cam.Project(Vec3(std::numeric_limits<double>::quiet_NaN(), 0.0, 1.0), &uvu).code() == StatusCode::kInvalidArgument);
   CHECK(uvu == keep);  // outputs untouched on failure
   Vec3 p;
   CHECK(cam.Triangulate(Vec3(100, 100, 100), &p).code() == StatusCode::kOutOfRange);  // zero disparity
   CHECK(cam.Triangulate(Vec3(100, 100, 101), &p).code() == StatusCode::kOutOfRange);  // negative
-  CHECK(cam.Triangulate(Vec3(NAN, 100, 90), &p).code() == StatusCode::kInvalidArgument);
+  CHECK(cam.Triangulate(Vec3(std::numeric_limits<double>::quiet_NaN(), 100, 90), &p).code() == StatusCode::kInvalidArgument);
   StereoPinhole bad = cam;
   bad.fx = -1.0;
   CHECK(bad.Validate().code() == StatusCode::kOutOfRange);
   bad = cam;
-  bad.cy = NAN;
+  bad.cy = std::numeric_limits<double>::quiet_NaN();
   CHECK(bad.Validate().code() == StatusCode::kInvalidArgument);
   bad = cam;
   bad.baseline = 0.0;
@@ -182,6 +183,6 @@ TEST_CASE("PinholeRadTan: undistortion inverts distortion over the whole EuRoC i
   }
   CHECK(worst < 1e-8);
   Vec2 m;
-  CHECK(cam.Unproject(Vec2(NAN, 1.0), &m).code() == StatusCode::kInvalidArgument);
+  CHECK(cam.Unproject(Vec2(std::numeric_limits<double>::quiet_NaN(), 1.0), &m).code() == StatusCode::kInvalidArgument);
   CHECK_FALSE(cam.Project(Vec3(0, 0, -1), &m).ok());
 }

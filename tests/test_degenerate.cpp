@@ -121,7 +121,7 @@ double TrueElevation(const FrameRecord& r) {
 
 TEST_CASE("GIVEN the rig standing still for a minute WHEN the loop runs THEN the pose does not drift") {
   // 1200 frames = 60 s at 20 Hz, with sensor noise so that no two images are the same.
-  AppConfig c = Degenerate("standing_still", "still", Frames(1200, 300, 30));
+  AppConfig c = Degenerate("standing_still", "still", Frames(1200, 100, 30));
   c.sim.noise_amplitude = 3;
   const auto app = RunLoop(c);
   INFO("max position error " << MaxPositionError(*app) << " m, rotation " << MaxRotationError(*app) << " rad");
@@ -159,8 +159,8 @@ TEST_CASE("GIVEN a fast 180-degree spin in place and back WHEN the loop runs THE
 }
 
 TEST_CASE("GIVEN the view turning to the empty sky and back WHEN the loop runs THEN it is degraded there and tracks again after") {
-  if (kEmulated) {
-    std::printf("SWBA-SKIP: the sky stretch is 100 frames in; too long under emulation (runs on the host)\n");
+  if (swba::test::kSlowBuild) {
+    std::printf("SWBA-SKIP: the sky stretch is 100 frames in; too long under emulation and the sanitizers (runs on the host)\n");
     return;
   }
   const auto app = RunLoop(Degenerate("leave_view", "leave_view", 300));
@@ -191,8 +191,8 @@ TEST_CASE("GIVEN the view turning to the empty sky and back WHEN the loop runs T
 }
 
 TEST_CASE("GIVEN a textureless stretch WHEN the rig crosses it THEN it is degraded there and tracks again after") {
-  if (kEmulated) {
-    std::printf("SWBA-SKIP: the blank stretch is 20 s long; too long under emulation (runs on the host)\n");
+  if (swba::test::kSlowBuild) {
+    std::printf("SWBA-SKIP: the blank stretch is 20 s long; too long under emulation and the sanitizers (runs on the host)\n");
     return;
   }
   // Start 15 s into the scenario (x = 16.5 m; kidnapping at frame 0 offsets the whole run

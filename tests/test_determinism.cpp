@@ -1,4 +1,4 @@
-// Determinism (issue 7): the same input and config give byte-identical output on the same
+// Determinism: the same input and config give byte-identical output on the same
 // build. The sim rig with a fixed fault seed, run twice; a different fault seed must differ
 // (otherwise the comparison could not fail); EuRoC and KITTI replays, run twice. All in
 // loop.deterministic mode: no wall-clock deadline inside the solver and no processing time
@@ -54,7 +54,7 @@ RunOutput RunOnce(const AppConfig& c) {
 }
 
 AppConfig FaultySim(const char* out, std::uint64_t fault_seed) {
-  AppConfig c = BaseConfig(out, Frames(600, 60, 30));
+  AppConfig c = BaseConfig(out, Frames(600, 30, 16));
   c.board = BoardKind::kSim;
   c.sim.fault_seed = fault_seed;
   c.sim.drop_left = 0.02;

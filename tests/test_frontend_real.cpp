@@ -1,5 +1,6 @@
 // The front-end on real data: EuRoC V1_01 (raw, rectified by us) and KITTI (pass-through).
 // Every test skips with SWBA-SKIP when ../shared/data is absent. No timing assertions.
+#include <limits>
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -40,7 +41,7 @@ std::vector<test::StereoPairImages> LoadEuroc(std::size_t max_pairs = 0) {
 }
 
 double Median(std::vector<double> v) {
-  if (v.empty()) return NAN;
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
 }

@@ -2,6 +2,7 @@
 // that can be rendered at any sub-pixel shift, checkerboards, and calibrations.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <random>
@@ -33,14 +34,30 @@ class BlobTexture {
     }
     return v < 0.0 ? 0.0 : (v > 255.0 ? 255.0 : v);
   }
-  // Image(x, y) = texture(x + sx, y + sy): content moves by (-sx, -sy).
+  // Image(x, y) = texture(x + sx, y + sy): content moves by (-sx, -sy). Each blob is added
+  // over its own box only, in the same order and with the same arithmetic as Eval, so the
+  // image is bit-identical to evaluating every pixel (and ~100x faster on 1300 blobs).
   std::vector<std::uint8_t> Render(int width, int height, double sx, double sy) const {
-    std::vector<std::uint8_t> img(static_cast<std::size_t>(width * height));
-    for (int y = 0; y < height; ++y) {
-      for (int x = 0; x < width; ++x) {
-        img[static_cast<std::size_t>(y * width + x)] =
-            static_cast<std::uint8_t>(std::lround(Eval(x + sx, y + sy)));
+    std::vector<double> acc(static_cast<std::size_t>(width * height), 128.0);
+    for (const Blob& b : blobs_) {
+      const double r = 4.0 * b.sigma;
+      const int x0 = std::max(0, static_cast<int>(std::floor(b.x - sx - r)) - 1);
+      const int x1 = std::min(width - 1, static_cast<int>(std::ceil(b.x - sx + r)) + 1);
+      const int y0 = std::max(0, static_cast<int>(std::floor(b.y - sy - r)) - 1);
+      const int y1 = std::min(height - 1, static_cast<int>(std::ceil(b.y - sy + r)) + 1);
+      for (int y = y0; y <= y1; ++y) {
+        for (int x = x0; x <= x1; ++x) {
+          const double dx = (x + sx) - b.x, dy = (y + sy) - b.y;
+          if (dx > r || dx < -r || dy > r || dy < -r) continue;
+          acc[static_cast<std::size_t>(y * width + x)] +=
+              b.amplitude * std::exp(-(dx * dx + dy * dy) / (2.0 * b.sigma * b.sigma));
+        }
       }
+    }
+    std::vector<std::uint8_t> img(acc.size());
+    for (std::size_t i = 0; i < acc.size(); ++i) {
+      const double v = acc[i] < 0.0 ? 0.0 : (acc[i] > 255.0 ? 255.0 : acc[i]);
+      img[i] = static_cast<std::uint8_t>(std::lround(v));
     }
     return img;
   }

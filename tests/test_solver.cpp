@@ -1,6 +1,7 @@
 // The Schur-complement LM solver: its step equals a dense solve of the full normal
 // equations, it converges on synthetic problems, honours its deadline, refuses bad
 // problems without touching the state, and never allocates.
+#include <limits>
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
@@ -477,7 +478,7 @@ TEST_CASE("Refused problems leave the state untouched: no gauge, NaN observation
   CHECK(sum.status.code() == StatusCode::kFailedPrecondition);
   CHECK(std::string(sum.status.message()).find("gauge") != std::string::npos);
   sp.fixed[0] = 1;
-  sp.observations[3].z.x() = NAN;
+  sp.observations[3].z.x() = std::numeric_limits<double>::quiet_NaN();
   p = sp.View();
   sum = s.solver.Solve(&p, SolverOptions{});
   CHECK(sum.termination == Termination::kNumericalFailure);

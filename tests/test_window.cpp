@@ -1,6 +1,7 @@
 // The sliding-window estimator on a synthetic corridor loop: accuracy against a full batch
 // BA and dead-reckoning, zero allocations over thousands of frames, the PSD prior, and
 // every bad-input case with its counter.
+#include <limits>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
@@ -170,7 +171,7 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
   Rig fixed(Config(WindowMode::kFixed));
   for (int seed = 1; seed <= kSeeds; ++seed) {
     synth::SequenceConfig sc;
-    sc.frames = 500;  // 25 s, 25 m: most of a loop
+    sc.frames = emulated ? 200 : 500;  // 25 s, 25 m: most of a loop (10 m on the slow builds)
     sc.seed = static_cast<std::uint64_t>(seed);
     const synth::Sequence seq = synth::MakeSequence(sc);
     const RunResult rm = Run(*marg.est, seq);
@@ -221,11 +222,10 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
               "%.3f x batch\n",
               kSeeds, b, sum_b5 / kSeeds, m, sum_mf / kSeeds, m / b, fx, d, m0, m0 / b, fx / m0, md, md / b, mg,
               mg / b);
-  // Issue target: marginalize within 15% of batch, fixed no better than marginalize.
+  // Target: marginalize within 15% of batch, fixed no better than marginalize.
   // Measured (docs/estimator.md, "Carried observations" and "What the tracker's gate
   // cost"): by default on these 30 seeds 1.092x batch, fixed 1.215x marginalize; with only
-  // the tracker's inliers attached (the default before the seventh session) 1.240x; with
-  // the views dropped 1.178x. With anchors (window.landmark_anchors, weight 0.25; off:
+  // the tracker's inliers attached 1.240x; with the views dropped 1.178x. With anchors (window.landmark_anchors, weight 0.25; off:
   // they make the prior overconfident) 1.064x.
   if (!emulated && kSeeds == 30) {
     CHECK(m0 <= 1.15 * b);
@@ -247,7 +247,7 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
 TEST_CASE("GIVEN thousands of frames with outliers and a small pool WHEN processed THEN zero heap allocations") {
   synth::SequenceConfig sc;
   // Two minutes at 20 Hz on the host: keyframes, marginalization, eviction, outlier removal.
-  sc.frames = static_cast<int>(test::Frames(2400, 800, 400));
+  sc.frames = static_cast<int>(test::Frames(2400, 400, 300));
   sc.outlier_fraction = 0.03;
   const synth::Sequence seq = synth::MakeSequence(sc);
   for (int variant = 0; variant < 3; ++variant) {
@@ -316,9 +316,9 @@ TEST_CASE("Bad input: each case is counted, the state stays finite, the next fra
 
   SECTION("NaN, inf, out-of-image, duplicates and negative disparity") {
     FrameObservations bad = seq.frames[60];
-    bad.observations[0].u_left = NAN;
-    bad.observations[1].v_left = INFINITY;
-    bad.observations[2].u_right = -INFINITY;
+    bad.observations[0].u_left = std::numeric_limits<double>::quiet_NaN();
+    bad.observations[1].v_left = std::numeric_limits<double>::infinity();
+    bad.observations[2].u_right = -std::numeric_limits<double>::infinity();
     bad.observations[3].u_left = 5000.0;
     bad.observations[4].v_left = -3.0;
     bad.observations[6].track_id = bad.observations[5].track_id;  // duplicate

@@ -7,7 +7,7 @@ if(TARGET swba_soak AND NOT CMAKE_CROSSCOMPILING)
     COMMAND ${CMAKE_COMMAND} -DSOAK=$<TARGET_FILE:swba_soak> -DFRAMES=2400
             -DSCENARIOS=corridor_loop,aggressive_rotation,textureless -DSEGMENT=200
             -DOUT=${CMAKE_BINARY_DIR}/soak_short -P ${CMAKE_CURRENT_SOURCE_DIR}/check_soak.cmake)
-  set_tests_properties(soak_short PROPERTIES TIMEOUT 900)
+  set_tests_properties(soak_short PROPERTIES TIMEOUT 900 COST 100)
 endif()
 # swba_replay's command line: parsing and ranges of the options (no data), then the program
 # itself: bad values exit 2 with the option and range, a short palindrome run on KITTI

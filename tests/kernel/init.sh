@@ -24,13 +24,15 @@ export SWBA_VIVID_SYSFS=/sys/bus/platform/drivers/vivid
 export SWBA_GPIO_CHIP=/dev/$chip
 export SWBA_GPIO_SIM_LINE1=/sys/devices/platform/$dev/$chip/sim_gpio1/pull
 echo "swba-vm: gpio-sim chip $chip ($dev), line 1 pull at $SWBA_GPIO_SIM_LINE1"
-/swba_kernel_contract --durations yes
+/test_hal_contract --durations yes
 rc=$?
+/test_v4l2 --durations yes
+rc=$((rc + $?))
 echo "swba-vm: contract suite rc=$rc"
 # ThreadSanitizer over the threaded part: the libgpiod trigger thread, its lock-free pulse
 # ring and the GPIO input, on gpio-sim. (The V4L2 capture has no thread of its own; under
 # TSan's slowdown two unlocked vivid streams drift beyond the pairing tolerance.)
-TSAN_OPTIONS="halt_on_error=1 exitcode=66 second_deadlock_stack=1" /swba_kernel_contract_tsan \
+TSAN_OPTIONS="halt_on_error=1 exitcode=66 second_deadlock_stack=1" /test_hal_contract_tsan \
   "contract trigger*,contract gpio*" --durations yes
 rc_tsan=$?
 echo "swba-vm: contract suite under TSan rc=$rc_tsan"

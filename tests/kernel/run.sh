@@ -1,37 +1,40 @@
 #!/usr/bin/env bash
-# make test-kernel: the HAL contract suite against the kernel's own vivid and gpio-sim
-# drivers, in Debian's kernel booted by qemu-system-x86_64 (TCG: /dev/kvm on these machines
-# does not boot a stock kernel). Exit 0 only when the suite passed inside the VM.
+# make test-kernel: the HAL contract suite and the V4L2 device tests against the kernel's own
+# vivid and gpio-sim drivers, in Debian's kernel booted by qemu-system-x86_64 (TCG: /dev/kvm
+# on these machines does not boot a stock kernel). Exit 0 only when the suite passed inside
+# the VM.
+# Usage: tests/kernel/run.sh HOST_BUILD TSAN_BUILD
+# The binaries are those of the host tree (test_hal_contract, test_v4l2, swba_fw) and of the
+# ThreadSanitizer tree (test_hal_contract), as `make test-kernel` builds them. Both trees may
+# use the host's AVX2/FMA (x86-64-v3): the VM's CPU is qemu's "max" model, whose TCG
+# emulates them (qemu 7.2).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 cd "$root"
+host=$(cd "${1:?usage: run.sh HOST_BUILD TSAN_BUILD}" && pwd)
+tsan=$(cd "${2:?usage: run.sh HOST_BUILD TSAN_BUILD}" && pwd)
 tools/install_deps.sh host kernel
 kver=${SWBA_KERNEL_VERSION:-$(ls /boot/vmlinuz-* | sed 's|/boot/vmlinuz-||' | sort -V | tail -1)}
 out=$root/build-kernel
-echo "swba: kernel $kver, build in $out"
-# Portable x86-64: the VM CPU (qemu TCG) has no AVX2, so no host SIMD flags here.
-cmake -S . -B "$out" -DSWBA_KERNEL_TEST=ON -DSWBA_BUILD_TOOLS=ON -DSWBA_PORTABLE=ON > "$out.configure.log" 2>&1 || { cat "$out.configure.log"; exit 1; }
-cmake --build "$out" --target swba_kernel_contract swba_fw -j "${JOBS:-2}"
-# The same contract suite under ThreadSanitizer: the libgpiod trigger thread, its lock-free
-# pulse ring and the capture path, on the real gpio-sim line (the host has no GPIO chip).
-tsan=$root/build-kernel-tsan
-cmake -S . -B "$tsan" -DSWBA_KERNEL_TEST=ON -DSWBA_BUILD_TOOLS=ON -DSWBA_PORTABLE=ON \
-  -DSWBA_SANITIZE=thread -DCMAKE_BUILD_TYPE=RelWithDebInfo > "$tsan.configure.log" 2>&1 || { cat "$tsan.configure.log"; exit 1; }
-cmake --build "$tsan" --target swba_kernel_contract -j "${JOBS:-2}"
+mkdir -p "$out"
+echo "swba: kernel $kver, binaries from $host and $tsan, VM image in $out"
+for bin in "$host/tests/test_hal_contract" "$host/tests/test_v4l2" "$host/bin/swba_fw" \
+           "$tsan/tests/test_hal_contract"; do
+  [ -x "$bin" ] || { echo "swba: $bin missing (make test-kernel builds it)" >&2; exit 1; }
+done
 tests/kernel/build_modules.sh "$kver" "$out/modules"
 
 stage=$out/initramfs
 rm -rf "$stage"
 mkdir -p "$stage"/{bin,dev,proc,sys,modules,tmp}
 cp /bin/busybox "$stage/bin/busybox"
-cp "$out/kernel/swba_kernel_contract" "$stage/"
-cp "$tsan/kernel/swba_kernel_contract" "$stage/swba_kernel_contract_tsan"
-cp "$out/bin/swba_fw" "$stage/"
+cp "$host/tests/test_hal_contract" "$host/tests/test_v4l2" "$host/bin/swba_fw" "$stage/"
+cp "$tsan/tests/test_hal_contract" "$stage/test_hal_contract_tsan"
 mkdir -p "$stage/fw"
 cp tests/kernel/vivid.yaml "$stage/fw/"
 # The binaries are dynamically linked (libspng has no static archive on Debian): ship their
 # libraries.
-for bin in "$stage/swba_kernel_contract" "$stage/swba_kernel_contract_tsan" "$stage/swba_fw"; do
+for bin in "$stage/test_hal_contract" "$stage/test_v4l2" "$stage/test_hal_contract_tsan" "$stage/swba_fw"; do
   for lib in $(ldd "$bin" | grep -oE '/[^ ]+'); do
     mkdir -p "$stage$(dirname "$lib")"
     cp -L "$lib" "$stage$lib"
@@ -53,7 +56,7 @@ install -m 755 tests/kernel/init.sh "$stage/init"
 
 log=$out/vm.log
 echo "swba: booting (TCG); serial log in $log"
-timeout 900 qemu-system-x86_64 -accel tcg -m 1024 -smp 2 -nographic -no-reboot \
+timeout 900 qemu-system-x86_64 -accel tcg -cpu max -m 1024 -smp 2 -nographic -no-reboot \
   -kernel "/boot/vmlinuz-$kver" -initrd "$out/initrd.gz" \
   -append "console=ttyS0 panic=-1 quiet loglevel=3" < /dev/null | tee "$log" || true
 result=$(grep -aoE 'SWBA-KERNEL-RESULT [0-9]+' "$log" | tail -1 | awk '{print $2}')

@@ -17,6 +17,10 @@ namespace swba::test {
 
 constexpr bool kSanitizedBuild = SWBA_TEST_BUILD == 1;
 constexpr bool kEmulated = SWBA_TEST_BUILD == 2;
+// Either slow build. A scenario whose event comes hundreds of frames in (a textureless
+// stretch, the view leaving the scene, a jump on the road) runs on the host only; under the
+// sanitizers the reinitialisation it leads to is exercised by the kidnapping test.
+constexpr bool kSlowBuild = kEmulated || kSanitizedBuild;
 
 // Frames (or seeds, iterations) for a long test on this build.
 constexpr std::uint64_t Frames(std::uint64_t host, std::uint64_t sanitized, std::uint64_t emulated) {
