@@ -1,6 +1,8 @@
 // Marginalization is exact in the linear-Gaussian case: marginalize-then-solve equals
 // solve-then-discard, also when new factors arrive after the marginalization.
 #include <Eigen/Dense>
+#include <cmath>
+#include <vector>
 
 #include "estimator/ba/marginalization.hpp"
 #include "test_support.hpp"
@@ -62,4 +64,44 @@ TEST_CASE("A singular marginalized block is pseudo-inverted and the prior stays 
   CHECK(Hm.allFinite());
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hm);
   CHECK(es.eigenvalues().minCoeff() >= -1e-9 * es.eigenvalues().maxCoeff());
+}
+
+namespace {
+// The prior's cost along a unit direction u: 0.5 t^2 u'Hu + t b'u. Bounded below only when
+// b'u = 0 wherever u'Hu = 0.
+struct PriorAlong {
+  double curvature, slope;
+};
+PriorAlong Along(const Eigen::MatrixXd& H, const Eigen::VectorXd& b, const Eigen::VectorXd& u) {
+  return {u.dot(H * u), b.dot(u)};
+}
+}  // namespace
+
+TEST_CASE("GIVEN a prior whose b lies partly in its null space THEN b loses that part and the prior stays bounded") {
+  const int n = 6;
+  const Eigen::MatrixXd Q = Eigen::MatrixXd::Random(n, n).householderQr().householderQ();
+  // Eigenvalues: four well observed, one exactly unobserved, one slightly negative (the
+  // rounding a Schur complement leaves on a direction it does not observe).
+  Eigen::VectorXd ev(n);
+  ev << 4.0, 3.0, 2.0, 1.0, 0.0, -1e-7;
+  const Eigen::MatrixXd H = Q * ev.asDiagonal() * Q.transpose();
+  Eigen::VectorXd c(n);
+  c << 1.0, -2.0, 0.5, 3.0, 5.0, -7.0;  // b's components along each eigenvector
+  const Eigen::VectorXd b = Q * c;
+  std::vector<double> Hp(n * n), bp(n);
+  const swba::MarginalizeResult res = swba::MarginalizeLeading(H.data(), b.data(), n, 0, Hp.data(), bp.data());
+  CHECK(res.psd_repaired);
+  const Eigen::Map<Eigen::MatrixXd> Hm(Hp.data(), n, n);
+  const Eigen::Map<Eigen::VectorXd> bm(bp.data(), n);
+  for (int d = 0; d < n; ++d) {
+    const PriorAlong p = Along(Hm, bm, Q.col(d));
+    INFO("eigen direction " << d << ": curvature " << p.curvature << ", slope " << p.slope);
+    if (d < 4) {
+      CHECK(std::fabs(p.curvature - ev(d)) < 1e-12);
+      CHECK(std::fabs(p.slope - c(d)) < 1e-12);  // the observed part of b is kept
+    } else {
+      CHECK(std::fabs(p.curvature) < 1e-12);
+      CHECK(std::fabs(p.slope) < 1e-12);  // no information, no gradient: the cost is flat there
+    }
+  }
 }

@@ -42,11 +42,22 @@ MarginalizeResult MarginalizeLeading(const double* H_in, const double* b_in, int
   if (nr > 0) {
     Eigen::SelfAdjointEigenSolver<DenseMax> es(S);
     if (es.info() == Eigen::Success) {
-      res.min_eigenvalue = es.eigenvalues().minCoeff();
+      const VecMax& ev = es.eigenvalues();
+      res.min_eigenvalue = ev.minCoeff();
       if (res.min_eigenvalue < 0.0) {
-        const VecMax ev = es.eigenvalues().cwiseMax(0.0);
-        S.noalias() = es.eigenvectors() * ev.asDiagonal() * es.eigenvectors().transpose();
+        S.noalias() = es.eigenvectors() * ev.cwiseMax(0.0).asDiagonal() * es.eigenvectors().transpose();
         res.psd_repaired = true;
+      }
+      // Along a direction the prior does not observe (an eigenvalue at or below the same
+      // relative tolerance as above, the clamped ones included) b must be zero too, or the
+      // prior's cost 0.5 dx'H dx + b'dx is linear there and unbounded below. In exact
+      // arithmetic b = J'r lies in the range of H = J'J; what is removed is rounding.
+      const double tol = 1e-9 * std::fmax(ev.cwiseAbs().maxCoeff(), 1e-300);
+      for (int d = 0; d < nr; ++d) {
+        if (ev(d) > tol) continue;
+        const auto u = es.eigenvectors().col(d);
+        br.noalias() -= u.dot(br) * u;
+        res.b_projected = true;
       }
     }
   }

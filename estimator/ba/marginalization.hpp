@@ -5,7 +5,10 @@
 //
 // H_mm^+ is the pseudo-inverse (eigenvalues below 1e-9 of the largest are treated as
 // zero): a weakly observed leaving keyframe must not inject numerical noise. The result is
-// symmetrized and, if rounding left negative eigenvalues, projected back onto the PSD cone.
+// symmetrized and, if rounding left negative eigenvalues, projected back onto the PSD cone;
+// b_p loses its part along the directions H_p does not observe (eigenvalues at or below 1e-9
+// of the largest), so the prior's cost is bounded below (VINS-Fusion rebuilds J and r from
+// the same eigendecomposition).
 // In the linear-Gaussian case this is exact: solving (H_p, b_p) gives the same dx_r as
 // solving the full system (tests/test_marginalization.cpp).
 #pragma once
@@ -16,6 +19,7 @@ namespace swba {
 
 struct MarginalizeResult {
   bool psd_repaired = false;  // negative eigenvalues were clamped to zero
+  bool b_projected = false;   // b's part along unobserved directions (eigenvalue <= 1e-9 max) was removed
   double min_eigenvalue = 0.0;  // of the symmetrized prior before any repair
 };
 
