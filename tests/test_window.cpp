@@ -275,6 +275,12 @@ TEST_CASE("GIVEN thousands of frames with outliers and a small pool WHEN process
     }
     CHECK(last.T_wc.Matrix().allFinite());
     CHECK((last.T_wc.translation() - seq.T_wc.back().translation()).norm() < 1.0);
+    // The track map after thousands of new and removed tracks: every slot that holds no
+    // live landmark is free again, so looking up a new id ends at the first free slot
+    // instead of scanning the whole table.
+    INFO("track map: " << rig.est->track_map_free_slots() << " free of " << rig.est->track_map_slots()
+                       << ", " << rig.est->num_landmarks() << " landmarks");
+    CHECK(rig.est->track_map_free_slots() == rig.est->track_map_slots() - rig.est->num_landmarks());
   }
 }
 

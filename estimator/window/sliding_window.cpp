@@ -168,18 +168,25 @@ std::uint32_t SlidingWindowEstimator::NonFiniteStateValues() const noexcept {
 
 // ---- track id map ------------------------------------------------------------------
 
+// Linear probing without tombstones: an erase moves later entries of the probe chain back
+// into the hole (backward-shift deletion), so the table never fills with deleted slots and a
+// lookup of an absent id ends at the first free slot.
+namespace {
+std::uint32_t MapHome(std::uint32_t key, std::uint32_t slots) noexcept { return (key * 2654435761u) % slots; }
+}  // namespace
+
 SlidingWindowEstimator::Handle SlidingWindowEstimator::MapFind(std::uint32_t key) const noexcept {
-  std::uint32_t i = (key * 2654435761u) % kMapSlots;
+  std::uint32_t i = MapHome(key, kMapSlots);
   for (std::uint32_t probe = 0; probe < kMapSlots; ++probe, i = (i + 1) % kMapSlots) {
     if (map_[i].state == 0) return Handle{};
-    if (map_[i].state == 1 && map_[i].key == key) return map_[i].value;
+    if (map_[i].key == key) return map_[i].value;
   }
   return Handle{};
 }
 void SlidingWindowEstimator::MapInsert(std::uint32_t key, Handle h) noexcept {
-  std::uint32_t i = (key * 2654435761u) % kMapSlots;
+  std::uint32_t i = MapHome(key, kMapSlots);
   for (std::uint32_t probe = 0; probe < kMapSlots; ++probe, i = (i + 1) % kMapSlots) {
-    if (map_[i].state != 1) {
+    if (map_[i].state == 0) {
       map_[i] = MapSlot{key, h, 1};
       return;
     }
@@ -187,14 +194,29 @@ void SlidingWindowEstimator::MapInsert(std::uint32_t key, Handle h) noexcept {
   SWBA_ASSERT_MSG(false, "track map full: it has twice the landmark capacity");
 }
 void SlidingWindowEstimator::MapErase(std::uint32_t key) noexcept {
-  std::uint32_t i = (key * 2654435761u) % kMapSlots;
-  for (std::uint32_t probe = 0; probe < kMapSlots; ++probe, i = (i + 1) % kMapSlots) {
-    if (map_[i].state == 0) return;
-    if (map_[i].state == 1 && map_[i].key == key) {
-      map_[i].state = 2;
-      return;
-    }
+  std::uint32_t hole = MapHome(key, kMapSlots);
+  std::uint32_t probe = 0;
+  for (; probe < kMapSlots; ++probe, hole = (hole + 1) % kMapSlots) {
+    if (map_[hole].state == 0) return;  // not in the map
+    if (map_[hole].key == key) break;
   }
+  if (probe == kMapSlots) return;
+  // Walk the rest of the chain; an entry whose home is not cyclically in (hole, j] would no
+  // longer be found past the hole, so it moves into it and its slot becomes the hole.
+  for (std::uint32_t j = (hole + 1) % kMapSlots; map_[j].state != 0; j = (j + 1) % kMapSlots) {
+    const std::uint32_t home = MapHome(map_[j].key, kMapSlots);
+    const bool stays = hole <= j ? (hole < home && home <= j) : (hole < home || home <= j);
+    if (stays) continue;
+    map_[hole] = map_[j];
+    hole = j;
+  }
+  map_[hole] = MapSlot{};
+}
+
+std::uint32_t SlidingWindowEstimator::track_map_free_slots() const noexcept {
+  std::uint32_t n = 0;
+  for (const MapSlot& slot : map_) n += slot.state == 0 ? 1u : 0u;
+  return n;
 }
 
 // ---- helpers -----------------------------------------------------------------------

@@ -202,6 +202,9 @@ class SlidingWindowEstimator {
   const WindowHealth& health() const noexcept { return health_; }
   std::uint32_t num_keyframes() const noexcept { return num_kf_; }
   std::uint32_t num_landmarks() const noexcept { return static_cast<std::uint32_t>(pool_.size()); }
+  // The track-id map: its size and how many slots hold no landmark (a lookup ends at one).
+  static constexpr std::uint32_t track_map_slots() noexcept { return kMapSlots; }
+  std::uint32_t track_map_free_slots() const noexcept;
   // Keyframe k (0 = oldest) camera-to-world and its timestamp.
   SE3 KeyframePose(std::uint32_t k) const noexcept { return kf_[k].T_cw.Inverse(); }
   std::int64_t KeyframeTime(std::uint32_t k) const noexcept { return kf_[k].t_ns; }
@@ -247,12 +250,12 @@ class SlidingWindowEstimator {
   };
   using Handle = Pool<Landmark, kMaxLandmarks>::Handle;
 
-  // Track id -> landmark handle (open addressing, linear probing, tombstones).
+  // Track id -> landmark handle (open addressing, linear probing, backward-shift deletion).
   static constexpr std::uint32_t kMapSlots = 2 * kMaxLandmarks;
   struct MapSlot {
     std::uint32_t key = 0;
     Handle value;
-    std::uint8_t state = 0;  // 0 empty, 1 used, 2 deleted
+    std::uint8_t state = 0;  // 0 empty, 1 used
   };
   Handle MapFind(std::uint32_t track_id) const noexcept;
   void MapInsert(std::uint32_t track_id, Handle h) noexcept;
