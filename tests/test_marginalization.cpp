@@ -105,3 +105,50 @@ TEST_CASE("GIVEN a prior whose b lies partly in its null space THEN b loses that
     }
   }
 }
+
+TEST_CASE("GIVEN a point seen once by a mono view WHEN it is eliminated THEN its pose gains no information") {
+  // One pose (6), one point (3), one observation without the stereo row: J = [Jp Jx] is 2 x 9.
+  // The point's unknown depth and direction absorb any pose change along the ray, so the
+  // marginal information on the pose is exactly zero (the dense Schur complement with a
+  // pseudo-inverse, and the limit of any vanishing prior on the point, both give 0).
+  Eigen::Matrix<double, 3, 6> Jp = Eigen::Matrix<double, 3, 6>::Random();
+  Eigen::Matrix3d Jx = Eigen::Matrix3d::Random();
+  Jp.row(2).setZero();
+  Jx.row(2).setZero();
+  const Eigen::Vector3d r = Eigen::Vector3d::Random();
+  Eigen::Matrix<double, 6, 6> H = Jp.transpose() * Jp;  // the pose block, as the window adds it
+  Eigen::Matrix<double, 6, 1> b = Jp.transpose() * r;
+  const Eigen::Matrix3d V = Jx.transpose() * Jx;        // rank 2
+  const Eigen::Vector3d g = Jx.transpose() * r;
+  const Eigen::Matrix<double, 6, 3> W = Jp.transpose() * Jx;
+  const double* Ws[1] = {W.data()};
+  const int idx[1] = {0};
+  const int rank = swba::EliminatePoint(V.data(), g.data(), Ws, idx, 1, 6, H.data(), b.data());
+  CHECK(rank == 2);
+  INFO("pose information left: " << H.norm() << ", gradient " << b.norm());
+  CHECK(H.norm() < 1e-9 * (Jp.transpose() * Jp).norm());
+  CHECK(b.norm() < 1e-9 * (Jp.transpose() * r).norm());
+
+  // A stereo observation (full rank V): the usual Schur complement, as the dense formula.
+  Eigen::Matrix<double, 3, 6> Jp3 = Eigen::Matrix<double, 3, 6>::Random();
+  const Eigen::Matrix3d Jx3 = Eigen::Matrix3d::Random();
+  Eigen::Matrix<double, 6, 12> J = Eigen::Matrix<double, 6, 12>::Zero();  // two poses see it
+  Eigen::Matrix<double, 6, 3> Jxx;
+  J.block<3, 6>(0, 0) = Jp3;
+  J.block<3, 6>(3, 6) = Eigen::Matrix<double, 3, 6>::Random();
+  Jxx << Jx3, Eigen::Matrix3d::Random();
+  const Eigen::Matrix<double, 6, 1> r6 = Eigen::Matrix<double, 6, 1>::Random();
+  Eigen::Matrix<double, 12, 12> H2 = J.transpose() * J;
+  Eigen::Matrix<double, 12, 1> b2 = J.transpose() * r6;
+  const Eigen::Matrix3d V2 = Jxx.transpose() * Jxx;
+  const Eigen::Vector3d g2 = Jxx.transpose() * r6;
+  const Eigen::Matrix<double, 12, 3> W2 = J.transpose() * Jxx;
+  const Eigen::Matrix<double, 12, 12> H_ref = H2 - W2 * V2.inverse() * W2.transpose();
+  const Eigen::Matrix<double, 12, 1> b_ref = b2 - W2 * V2.inverse() * g2;
+  const Eigen::Matrix<double, 6, 3> Wa = W2.topRows<6>(), Wb = W2.bottomRows<6>();
+  const double* Ws2[2] = {Wa.data(), Wb.data()};
+  const int idx2[2] = {0, 1};
+  CHECK(swba::EliminatePoint(V2.data(), g2.data(), Ws2, idx2, 2, 12, H2.data(), b2.data()) == 3);
+  CHECK((H2 - H_ref).norm() < 1e-9 * H_ref.norm());
+  CHECK((b2 - b_ref).norm() < 1e-9 * b_ref.norm());
+}

@@ -1,6 +1,7 @@
 #include "estimator/ba/marginalization.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <cmath>
 
 #include "common/assert.hpp"
 #include "estimator/core/capacities.hpp"
@@ -64,6 +65,35 @@ MarginalizeResult MarginalizeLeading(const double* H_in, const double* b_in, int
   Eigen::Map<Eigen::MatrixXd>(H_out, nr, nr) = S;
   Eigen::Map<Eigen::VectorXd>(b_out, nr) = br;
   return res;
+}
+
+int EliminatePoint(const double* V_in, const double* g_in, const double* const* W_in, const int* pose_index, int m,
+                   int n, double* H_io, double* b_io) noexcept {
+  using Mat63 = Eigen::Matrix<double, 6, 3>;
+  const Eigen::Map<const Mat3> V(V_in);
+  const Eigen::Map<const Vec3> g(g_in);
+  Eigen::Map<Eigen::MatrixXd> H(H_io, n, n);
+  Eigen::Map<Eigen::VectorXd> b(b_io, n);
+  if (!V.allFinite() || !g.allFinite()) return 0;
+  const Eigen::SelfAdjointEigenSolver<Mat3> es(0.5 * (V + V.transpose()));
+  const Vec3& ev = es.eigenvalues();
+  const double tol = 1e-9 * std::fmax(ev.cwiseAbs().maxCoeff(), 1e-300);
+  Vec3 inv;
+  int rank = 0;
+  for (int d = 0; d < 3; ++d) {
+    inv(d) = ev(d) > tol ? 1.0 / ev(d) : 0.0;
+    rank += ev(d) > tol ? 1 : 0;
+  }
+  if (rank == 0) return 0;
+  const Mat3 Vinv = es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
+  for (int a = 0; a < m; ++a) {
+    const Mat63 Y = Eigen::Map<const Mat63>(W_in[a]) * Vinv;
+    b.segment<6>(6 * pose_index[a]).noalias() -= Y * g;
+    for (int c = 0; c < m; ++c) {
+      H.block<6, 6>(6 * pose_index[a], 6 * pose_index[c]).noalias() -= Y * Eigen::Map<const Mat63>(W_in[c]).transpose();
+    }
+  }
+  return rank;
 }
 
 }  // namespace swba

@@ -28,4 +28,14 @@ struct MarginalizeResult {
 MarginalizeResult MarginalizeLeading(const double* H, const double* b, int n, int m, double* H_p,
                                      double* b_p) noexcept;
 
+// Eliminates one point (3 variables) from a dense system over poses whose blocks already hold
+// the point's pose terms: H -= W_a V^+ W_c', b -= W_a V^+ g for the m poses pose_index[0..m)
+// that observe it. W[a] (6x3, column-major) couples pose a with the point, V (3x3) and g (3)
+// are the point's information and gradient. V^+ is the pseudo-inverse with the same relative
+// tolerance as above: a point seen once by a mono view (rank 2) gives its poses no
+// information along the ray, instead of all of it. H: n x n column-major, b: n. Returns the
+// rank of V used (0 when V is not finite: then nothing is subtracted).
+int EliminatePoint(const double* V, const double* g, const double* const* W, const int* pose_index, int m, int n,
+                   double* H, double* b) noexcept;
+
 }  // namespace swba

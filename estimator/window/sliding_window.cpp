@@ -434,17 +434,11 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
       W[m].noalias() = Jp.transpose() * Jx + Wc;
       idx[m++] = i;
     }
-    const double det = V.determinant();
-    if (det > 1e-12 && std::isfinite(det)) {
-      const Mat3 Vinv = V.inverse();
-      for (int a = 0; a < m; ++a) {
-        const Mat63 Y = W[a] * Vinv;
-        b.segment<6>(6 * idx[a]).noalias() -= Y * g;
-        for (int c = 0; c < m; ++c) {
-          H.block<6, 6>(6 * idx[a], 6 * idx[c]).noalias() -= Y * W[c].transpose();
-        }
-      }
-    }
+    // Its 3x3 block by the pseudo-inverse: a point seen once by a mono view (rank 2) must
+    // take back the pose information along its ray, not leave it as if it were known.
+    const double* Wp[kMaxKeyframes];
+    for (int a = 0; a < m; ++a) Wp[a] = W[a].data();
+    (void)EliminatePoint(V.data(), g.data(), Wp, idx, m, n, H.data(), b.data());
     RemoveLandmark(h);
     ++health_.landmarks_marginalized;
   });
