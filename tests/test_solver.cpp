@@ -468,6 +468,28 @@ TEST_CASE("Deadline: the solver stops early with an improved, valid state") {
   for (const Vec3& X : sp.landmarks) CHECK(X.allFinite());
 }
 
+TEST_CASE("The LM diagonal's clamps come from SolverOptions") {
+  // One iteration from a perturbed start: with D clamped from below at 1e20 the damped step
+  // is negligible and the cost barely moves; with the default clamp it drops.
+  auto one_step = [](double min_diagonal) {
+    synth::Problem sp = SmallProblem(4, 30);
+    SizedSolver s(SizedSolver::For(sp));
+    BaProblem p = sp.View();
+    SolverOptions o;
+    o.max_iterations = 1;
+    o.min_diagonal = min_diagonal;
+    o.max_diagonal = std::max(1e32, min_diagonal);
+    return s.solver.Solve(&p, o);
+  };
+  const SolverSummary free = one_step(1e-6);
+  const SolverSummary stiff = one_step(1e20);
+  INFO("initial " << free.initial_cost << ", after one step " << free.final_cost << " (default clamp), "
+                  << stiff.final_cost << " (D >= 1e20)");
+  REQUIRE(free.initial_cost == stiff.initial_cost);
+  CHECK(free.final_cost < 0.5 * free.initial_cost);
+  CHECK(stiff.final_cost > 0.99 * stiff.initial_cost);
+}
+
 TEST_CASE("Refused problems leave the state untouched: no gauge, NaN observation") {
   synth::Problem sp = SmallProblem(4, 30);
   SizedSolver s(SizedSolver::For(sp));
@@ -476,12 +498,15 @@ TEST_CASE("Refused problems leave the state untouched: no gauge, NaN observation
   BaProblem p = sp.View();
   SolverSummary sum = s.solver.Solve(&p, SolverOptions{});
   CHECK(sum.status.code() == StatusCode::kFailedPrecondition);
+  CHECK(sum.termination == Termination::kRefused);
+  CHECK(std::string(TerminationName(sum.termination)) == "refused");
   CHECK(std::string(sum.status.message()).find("gauge") != std::string::npos);
   sp.fixed[0] = 1;
   sp.observations[3].z.x() = std::numeric_limits<double>::quiet_NaN();
   p = sp.View();
   sum = s.solver.Solve(&p, SolverOptions{});
-  CHECK(sum.termination == Termination::kNumericalFailure);
+  CHECK(sum.termination == Termination::kRefused);
+  CHECK(sum.status.code() == StatusCode::kNumericalFailure);
   for (std::size_t i = 0; i < before.size(); ++i) CHECK(sp.poses[i].Matrix() == before[i].Matrix());
 }
 

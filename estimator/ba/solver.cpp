@@ -297,6 +297,7 @@ const char* TerminationName(Termination t) noexcept {
     case Termination::kDeadline: return "deadline";
     case Termination::kNumericalFailure: return "numerical_failure";
     case Termination::kNoProgress: return "no_progress";
+    case Termination::kRefused: return "refused";
   }
   return "unknown";
 }
@@ -765,7 +766,7 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
     if (b < 0) continue;
     Mat6 Ud = U_[i];
     for (int d = 0; d < 6; ++d) {
-      Ud(d, d) += mu * Clamp(U_[i](d, d), 1e-6, 1e32);
+      Ud(d, d) += mu * Clamp(U_[i](d, d), min_diagonal_, max_diagonal_);
     }
     S.block<6, 6>(6 * b, 6 * b) = Ud;
     rhs.segment<6>(6 * b) = -g_p_[i];
@@ -814,7 +815,7 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
     }
     if (!any) continue;
     Mat3 Vd = V_[j];
-    for (int d = 0; d < 3; ++d) Vd(d, d) += mu * Clamp(V_[j](d, d), 1e-6, 1e32);
+    for (int d = 0; d < 3; ++d) Vd(d, d) += mu * Clamp(V_[j](d, d), min_diagonal_, max_diagonal_);
     const double det = Vd.determinant();
     if (!(det > 0.0) || !std::isfinite(det)) {  // left out of this step
       for (int b = lo; b <= hi; ++b) present_[b] = 0;
@@ -1020,12 +1021,12 @@ double BaSolver::ModelDecrease(const BaProblem& p, double mu) const noexcept {
   double dDd = 0.0, gd = 0.0;
   for (std::uint32_t i = 0; i < p.num_poses; ++i) {
     if (block_[i] < 0) continue;
-    for (int d = 0; d < 6; ++d) dDd += Clamp(U_[i](d, d), 1e-6, 1e32) * dp_[i](d) * dp_[i](d);
+    for (int d = 0; d < 6; ++d) dDd += Clamp(U_[i](d, d), min_diagonal_, max_diagonal_) * dp_[i](d) * dp_[i](d);
     gd += g_p_[i].dot(dp_[i]);
   }
   for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
     if (lm_ok_[j] == 0) continue;
-    for (int d = 0; d < 3; ++d) dDd += Clamp(V_[j](d, d), 1e-6, 1e32) * dl_[j](d) * dl_[j](d);
+    for (int d = 0; d < 3; ++d) dDd += Clamp(V_[j](d, d), min_diagonal_, max_diagonal_) * dl_[j](d) * dl_[j](d);
     gd += g_l_[j].dot(dl_[j]);
   }
   return 0.5 * (mu * dDd - gd);
@@ -1119,16 +1120,18 @@ bool BaSolver::ComputeStep(BaProblem* problem, double mu) noexcept {
 SolverSummary BaSolver::Solve(BaProblem* problem, const SolverOptions& o) noexcept {
   SolverSummary sum;
   BaProblem& p = *problem;
+  min_diagonal_ = o.min_diagonal;
+  max_diagonal_ = o.max_diagonal;
   sum.status = AssignBlocks(p);
   if (sum.status.ok()) sum.status = OrderByPose(p);
   if (!sum.status.ok()) {
-    sum.termination = Termination::kNumericalFailure;
+    sum.termination = Termination::kRefused;
     return sum;
   }
   double cost = 0.0;
   if (!Linearize(p, &cost)) {
     sum.status = Status(StatusCode::kNumericalFailure, "initial cost is not finite");
-    sum.termination = Termination::kNumericalFailure;
+    sum.termination = Termination::kRefused;
     return sum;
   }
   for (std::uint32_t a = 0; a < p.num_observations; ++a) sum.skipped_observations += obs_used_[a] == 0;

@@ -22,6 +22,7 @@ enum class Termination : std::uint8_t {
   kDeadline,          // the wall-clock deadline passed (checked between phases)
   kNumericalFailure,  // the damped system could not be factored at the maximum damping
   kNoProgress,        // damping ran away: no step decreases the cost
+  kRefused,           // the problem was not attempted (see the status): state untouched
 };
 const char* TerminationName(Termination t) noexcept;
 
@@ -36,8 +37,8 @@ struct SolverOptions {
   double initial_radius = 1e4;         // trust radius; damping mu = 1 / radius (as Ceres)
   double max_radius = 1e16;
   double min_radius = 1e-32;
-  double min_diagonal = 1e-6;          // clamp of the LM diagonal D = diag(J^T J)
-  double max_diagonal = 1e32;
+  double min_diagonal = 1e-6;          // lower clamp of the LM diagonal D = diag(J^T J) (> 0)
+  double max_diagonal = 1e32;          // upper clamp of D (>= min_diagonal)
   double min_relative_decrease = 1e-3; // accept a step when gain ratio > this
   // Deadline: absolute time in the clock's units [ns]; ignored when now == nullptr.
   NowFn now = nullptr;
@@ -119,6 +120,8 @@ class BaSolver {
 
   SolverCapacity cap_;
   bool initialized_ = false;
+  double min_diagonal_ = 1e-6;  // SolverOptions::min_diagonal / max_diagonal of this Solve
+  double max_diagonal_ = 1e32;
 
   // Observations are linearized pose by pose, kLanes at a time (one per SIMD lane). Slots
   // order them by pose, each pose's run padded to a multiple of kLanes with kNoObservation.
