@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "drivers/replay/dataset_replay.hpp"
+#include "replay_csv.hpp"
 #include "test_support.hpp"
 
 using namespace swba::drivers;
@@ -25,16 +26,7 @@ constexpr int kLoops = 21;  // 21 x 95 = 1995 pairs
 std::string Euroc() { return swba::test::DataDir() + "/euroc_v101_micro"; }
 std::string Kitti() { return swba::test::DataDir() + "/kitti_seq1"; }
 
-std::vector<long long> CsvStamps(const std::string& path) {
-  std::ifstream in(path);
-  std::vector<long long> out;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    out.push_back(std::stoll(line.substr(0, line.find(','))));
-  }
-  return out;
-}
+using swba::test::CsvStamps;
 
 void OpenAndStart(DatasetReplay& replay) {
   REQUIRE_OK(replay.Open());

@@ -12,6 +12,7 @@
 
 #include "drivers/replay/dataset_replay.hpp"
 #include "drivers/replay/playback.hpp"
+#include "replay_csv.hpp"
 #include "test_support.hpp"
 
 using namespace swba::drivers;
@@ -62,16 +63,7 @@ Played PlayAll(DatasetReplay& replay) {
   return out;
 }
 
-std::vector<long long> CsvStamps(const std::string& path) {
-  std::ifstream in(path);
-  std::vector<long long> out;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    out.push_back(std::stoll(line.substr(0, line.find(','))));
-  }
-  return out;
-}
+using swba::test::CsvStamps;
 
 }  // namespace
 
