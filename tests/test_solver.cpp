@@ -81,14 +81,20 @@ DenseStep DenseReference(const BaProblem& p, double mu, const std::vector<double
     for (std::uint32_t k = 0; k < p.prior.num_poses; ++k) {
       const int bk = block[p.prior.pose_index[k]];
       if (bk < 0) continue;
+      // dx_k = Log(T_k T0_k^-1) moves by Jl^-1(dx_k) d under T <- Exp(d) T.
+      auto delta = [&](std::uint32_t i) {
+        return (p.poses[p.prior.pose_index[i]] * p.prior.linearization_point[i].Inverse()).Log();
+      };
+      const Mat6 Jk = SE3::LeftJacobianInverse(delta(k));
       Vec6 grad = bp.segment<6>(6 * k);
       for (std::uint32_t l = 0; l < p.prior.num_poses; ++l) {
-        const Vec6 dl = (p.poses[p.prior.pose_index[l]] * p.prior.linearization_point[l].Inverse()).Log();
-        grad += Hp.block<6, 6>(6 * k, 6 * l) * dl;
+        grad += Hp.block<6, 6>(6 * k, 6 * l) * delta(l);
         const int bl = block[p.prior.pose_index[l]];
-        if (bl >= 0) H.block<6, 6>(6 * bk, 6 * bl) += Hp.block<6, 6>(6 * k, 6 * l);
+        if (bl >= 0) {
+          H.block<6, 6>(6 * bk, 6 * bl) += Jk.transpose() * Hp.block<6, 6>(6 * k, 6 * l) * SE3::LeftJacobianInverse(delta(l));
+        }
       }
-      g.segment<6>(6 * bk) += grad;
+      g.segment<6>(6 * bk) += Jk.transpose() * grad;
     }
   }
   if (p.landmark_prior != nullptr) {
@@ -326,6 +332,59 @@ TEST_CASE("Schur step equals the dense solve with a dense pose prior and no fixe
   for (double mu : {1e-6, 1e-2}) {
     INFO("mu = " << mu);
     CheckStepMatchesDense(sp, H, b, prior, mu);
+  }
+}
+
+TEST_CASE("GIVEN poses away from the prior's linearization point THEN the solver's gradient is that of its cost") {
+  // The prior's cost is 0.5 dx'H dx + b'dx with dx_k = Log(T_k T0_k^-1), T <- Exp(d) T: its
+  // gradient needs d(dx_k)/d(d_k) = Jl^-1(dx_k), not the identity (they agree only at T0).
+  // The gradient is read off a step with D = I (min = max diagonal = 1) and a damping mu far
+  // above the Hessian: step = -(S + mu I)^-1 g = -g / mu to 1e-5 relative.
+  synth::Problem sp = SmallProblem(3, 20, 17);
+  sp.fixed[0] = 0;
+  const int m = 18;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Random(m, m);
+  // Strong enough to dominate the reprojection terms' gradient (~1e5 here).
+  const Eigen::MatrixXd Hp = 1e4 * (A * A.transpose() + 100.0 * Eigen::MatrixXd::Identity(m, m));
+  const Eigen::VectorXd bp = 1e5 * Eigen::VectorXd::Random(m);
+  std::vector<double> H(Hp.data(), Hp.data() + m * m), b(bp.data(), bp.data() + m);
+  std::uint32_t idx[3] = {0, 1, 2};
+  Vec6 off;
+  off << 0.3, -0.2, 0.25, 0.35, -0.3, 0.2;  // 0.3 m, 0.5 rad away: Jl^-1 is far from I
+  SE3 lin[3] = {SE3::Exp(off) * sp.poses[0], SE3::Exp(-off) * sp.poses[1], sp.poses[2]};
+  PosePriorView prior;
+  prior.num_poses = 3;
+  prior.pose_index = idx;
+  prior.linearization_point = lin;
+  prior.H = H.data();
+  prior.b = b.data();
+  SizedSolver s(SizedSolver::For(sp));
+  BaProblem p = sp.View();
+  p.prior = prior;
+  SolverOptions o;
+  o.max_iterations = 0;  // sets the diagonal's clamps, moves nothing
+  o.min_diagonal = o.max_diagonal = 1.0;
+  (void)s.solver.Solve(&p, o);
+  const double mu = 1e14;
+  REQUIRE(s.solver.ComputeStep(&p, mu));
+  double c0 = 0.0;
+  REQUIRE(s.solver.Cost(p, &c0));
+  for (std::uint32_t i = 0; i < 3; ++i) {
+    const Vec6 g = -mu * s.solver.pose_step(i);
+    Vec6 g_fd;
+    for (int d = 0; d < 6; ++d) {
+      const double h = 1e-6;
+      const SE3 keep = sp.poses[i];
+      double cp = 0.0, cm = 0.0;
+      sp.poses[i] = SE3::Exp(h * Vec6::Unit(d)) * keep;
+      REQUIRE(s.solver.Cost(p, &cp));
+      sp.poses[i] = SE3::Exp(-h * Vec6::Unit(d)) * keep;
+      REQUIRE(s.solver.Cost(p, &cm));
+      sp.poses[i] = keep;
+      g_fd(d) = (cp - cm) / (2.0 * h);
+    }
+    INFO("pose " << i << ": gradient " << g.transpose() << "; finite differences " << g_fd.transpose());
+    CHECK((g - g_fd).norm() < 1e-4 * g_fd.norm());
   }
 }
 

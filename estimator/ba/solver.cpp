@@ -41,6 +41,10 @@ using Mat63 = Eigen::Matrix<double, 6, 3>;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 inline double Clamp(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
+// The prior's tangent-space offset of its k-th pose: dx_k = Log(T_k T0_k^-1).
+inline Vec6 PriorDelta(const PosePriorView& pr, const SE3* poses, std::uint32_t k) {
+  return (poses[pr.pose_index[k]] * pr.linearization_point[k].Inverse()).Log();
+}
 
 
 // Reprojection residual of one observation, kRows = 3 (stereo) or 2 (mono) (Cost only;
@@ -487,11 +491,10 @@ double BaSolver::PoseFactorCost(const BaProblem& p, const SE3* poses) const noex
     Eigen::Map<const Eigen::VectorXd> b(pr.b, n);
     double quad = 0.0, lin = 0.0;
     for (std::uint32_t k = 0; k < pr.num_poses; ++k) {
-      const Vec6 dk = (poses[pr.pose_index[k]] * pr.linearization_point[k].Inverse()).Log();
+      const Vec6 dk = PriorDelta(pr, poses, k);
       lin += b.segment<6>(Off6(k)).dot(dk);
       for (std::uint32_t l = 0; l < pr.num_poses; ++l) {
-        const Vec6 dl = (poses[pr.pose_index[l]] * pr.linearization_point[l].Inverse()).Log();
-        quad += dk.dot(H.block<6, 6>(Off6(k), Off6(l)) * dl);
+        quad += dk.dot(H.block<6, 6>(Off6(k), Off6(l)) * PriorDelta(pr, poses, l));
       }
     }
     cost += 0.5 * quad + lin;
@@ -731,22 +734,24 @@ bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
     const int n = static_cast<int>(6 * pr.num_poses);
     Eigen::Map<const Eigen::MatrixXd> H(pr.H, n, n);
     Eigen::Map<const Eigen::VectorXd> b(pr.b, n);
-    // dx of every prior pose; the prior's gradient is H dx + b (FEJ: Jacobian = I at T0).
+    // dx_k = Log(T_k T0_k^-1); under T <- Exp(d) T it moves by Jl^-1(dx_k) d (PriorJacobian),
+    // so the prior's gradient is J_k' (H dx + b)_k and its Gauss-Newton blocks J_k' H_kl J_l
+    // (BuildReducedSystem adds the off-diagonal ones). At T0, J = I.
     double quad = 0.0, lin = 0.0;
     for (std::uint32_t k = 0; k < pr.num_poses; ++k) {
       const std::uint32_t pk = pr.pose_index[k];
       Vec6 grad = b.segment<6>(Off6(k));
-      const Vec6 dk = (p.poses[pk] * pr.linearization_point[k].Inverse()).Log();
+      const Vec6 dk = PriorDelta(pr, p.poses, k);
       lin += b.segment<6>(Off6(k)).dot(dk);
       for (std::uint32_t l = 0; l < pr.num_poses; ++l) {
-        const Vec6 dl = (p.poses[pr.pose_index[l]] * pr.linearization_point[l].Inverse()).Log();
-        const Vec6 Hdl = H.block<6, 6>(Off6(k), Off6(l)) * dl;
+        const Vec6 Hdl = H.block<6, 6>(Off6(k), Off6(l)) * PriorDelta(pr, p.poses, l);
         grad += Hdl;
         quad += dk.dot(Hdl);
       }
       if (p.pose_fixed[pk] == 0) {
-        g_p_[pk] += grad;
-        U_[pk] += H.block<6, 6>(Off6(k), Off6(k));
+        const Mat6 Jk = SE3::LeftJacobianInverse(dk);
+        g_p_[pk] += Jk.transpose() * grad;
+        U_[pk] += Jk.transpose() * H.block<6, 6>(Off6(k), Off6(k)) * Jk;
       }
     }
     cost += 0.5 * quad + lin;
@@ -910,10 +915,12 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
     for (std::uint32_t k = 0; k < pr.num_poses; ++k) {
       const int bk = block_[pr.pose_index[k]];
       if (bk < 0) continue;
+      const Mat6 Jk = SE3::LeftJacobianInverse(PriorDelta(pr, p.poses, k));
       for (std::uint32_t l = 0; l < pr.num_poses; ++l) {
         const int bl = block_[pr.pose_index[l]];
         if (bl < 0 || l == k || bl > bk) continue;
-        S.block<6, 6>(6 * bk, 6 * bl) += H.block<6, 6>(Off6(k), Off6(l));
+        const Mat6 Jl = SE3::LeftJacobianInverse(PriorDelta(pr, p.poses, l));
+        S.block<6, 6>(6 * bk, 6 * bl) += Jk.transpose() * H.block<6, 6>(Off6(k), Off6(l)) * Jl;
       }
     }
   }
