@@ -325,7 +325,8 @@ Status DatasetReplay::SetUpPlayback() noexcept {
 
 std::int64_t DatasetReplay::RecordedStamp(const hal::StereoFrame& frame) const noexcept {
   if (frame.trigger_sequence >= played_count_) return frame.left_meta.timestamp_ns;
-  return entries_[PlaybackSource(config_.playback, entry_count_, frame.trigger_sequence)].left_ns;
+  // trigger_sequence < played_count_, a size_t: the cast keeps its value on 32-bit targets.
+  return entries_[PlaybackSource(config_.playback, entry_count_, static_cast<std::size_t>(frame.trigger_sequence))].left_ns;
 }
 
 Status DatasetReplay::LoadTumGroundTruth(const char* path) noexcept {
