@@ -7,6 +7,7 @@ add_library(swba_frontend STATIC
   stereo_matcher.cpp
   ransac.cpp
   frontend.cpp
+  frontend_track.cpp
 )
 target_link_libraries(swba_frontend PUBLIC swba_estimator PRIVATE swba_product)
 # The per-pixel loops (remap, pyramid, FAST, ZNCC, LK patches) are what the 4 ms budget

@@ -71,6 +71,9 @@ Status StereoFrontend::Init(const StereoCalibration& calib, const FrontendConfig
     return Status(StatusCode::kOutOfRange, "contrast in [0, 128] grey, clipped fraction in [0, 1]",
                   "min_contrast");
   }
+  if (config.mono_depth_radius_px < 0 || config.mono_depth_radius_px > 4096) {
+    return Status(StatusCode::kOutOfRange, "must be in [0, 4096] px", "mono_depth_radius_px");
+  }
   if (config.stereo.max_disparity_px < 1 || config.stereo.max_disparity_px > 511) {
     return Status(StatusCode::kOutOfRange, "must be in [1, 511] px", "stereo.max_disparity_px");
   }
@@ -332,144 +335,6 @@ Status StereoFrontend::ProcessFrame(const ImageView& left, const ImageView& righ
   return Status::Ok();
 }
 
-void StereoFrontend::TrackPrevious() noexcept {
-  const int prev = 1 - cur_;
-  const ImagePyramid& from = pyr_[prev];
-  const ImagePyramid& to = pyr_[cur_];
-  const VectorRef<Track>& previous = tracks_[prev];
-  // One attempt from a guess: LK, then the forward-backward check (Kalal et al.,
-  // "Forward-backward error", ICPR 2010). kFbRejected when the round trip fails.
-  enum class Attempt : std::uint8_t { kOk, kOutOfImage, kLowTexture, kDiverged, kFbRejected };
-  auto attempt = [&](const Track& p, float gu, float gv, float* u, float* v) {
-    const LkOutcome r = TrackPoint(from, to, p.u, p.v, gu, gv, config_.lk, u, v);
-    switch (r) {
-      case LkOutcome::kOk: break;
-      case LkOutcome::kOutOfImage: return Attempt::kOutOfImage;
-      case LkOutcome::kLowTexture: return Attempt::kLowTexture;
-      default: return Attempt::kDiverged;
-    }
-    float bu = 0.0f, bv = 0.0f;
-    const LkOutcome b = TrackPoint(to, from, *u, *v, p.u, p.v, config_.lk, &bu, &bv);
-    const float du = bu - p.u, dv = bv - p.v;
-    if (b != LkOutcome::kOk || du * du + dv * dv > config_.fb_max_px * config_.fb_max_px) {
-      return Attempt::kFbRejected;
-    }
-    return Attempt::kOk;
-  };
-  auto accept = [&](const Track& p, float u, float v) {
-    if (!LeftValid(u, v)) {
-      ++health_.totals.left_valid_area;
-      EndTrack(p);
-      return;
-    }
-    Track t;
-    t.id = p.id;
-    t.u = u;
-    t.v = v;
-    t.disparity = NAN;
-    t.prev_u = p.u;
-    t.prev_v = p.v;
-    t.prev_disparity = p.disparity;
-    t.length = p.length + 1;
-    t.fresh = false;
-    (void)tracks_[cur_].push_back(t);
-    ++health_.totals.tracked;
-    ++health_.last.tracked;
-  };
-  auto fail = [&](const Track& p, Attempt a) {
-    switch (a) {
-      case Attempt::kOutOfImage: ++health_.totals.lk_out_of_image; break;
-      case Attempt::kLowTexture: ++health_.totals.lk_low_texture; break;
-      case Attempt::kFbRejected: ++health_.totals.fb_rejected; break;
-      default: ++health_.totals.lk_diverged; break;
-    }
-    EndTrack(p);
-  };
-
-  // Pass 1: every track from the motion prior.
-  StaticVector<std::uint16_t, kMaxFeatures> failed;
-  Attempt failed_how[kMaxFeatures];
-  for (std::size_t i = 0; i < previous.size(); ++i) {
-    const Track& p = previous[i];
-    // Guess: a stereo feature moved by the last frame's 3D motion scaled to this frame's
-    // interval (constant velocity in SE(3), the motion prior), else the track's previous
-    // image motion scaled the same way, else none.
-    float gu = p.u, gv = p.v;
-    bool predicted = false;
-    if (motion_valid_ && std::isfinite(p.disparity)) {
-      bool ok = false;
-      const Vec3 x = Triangulate(rect_.model, p.u, p.v, p.disparity, &ok);
-      Vec3 uvu;
-      if (ok && rect_.model.Project(pred_R_ * x + pred_t_, &uvu).ok() &&
-          rect_.model.InImage(uvu.x(), uvu.y())) {
-        gu = static_cast<float>(uvu.x());
-        gv = static_cast<float>(uvu.y());
-        predicted = true;
-        ++health_.totals.motion_prior_used;
-      }
-    }
-    if (!predicted && !p.fresh) {
-      gu += (p.u - p.prev_u) * interval_ratio_;
-      gv += (p.v - p.prev_v) * interval_ratio_;
-    }
-    float u = 0.0f, v = 0.0f;
-    Attempt a = attempt(p, gu, gv, &u, &v);
-    if (a != Attempt::kOk && a != Attempt::kFbRejected && (predicted || !p.fresh)) {
-      // The guess may be what failed: retry from zero motion.
-      a = attempt(p, p.u, p.v, &u, &v);
-    }
-    if (a == Attempt::kOk) {
-      accept(p, u, v);
-    } else {
-      failed_how[failed.size()] = a;
-      (void)failed.push_back(static_cast<std::uint16_t>(i));
-    }
-  }
-
-  // Pass 2 (rescue): many failures mean the prior was wrong for the whole image (an
-  // angular acceleration: the start of a turn, or a dropped frame in one). A rotation
-  // moves every pixel by about the same amount, which the coarsest level measures in one
-  // exhaustive search; the failed tracks are retried from that shift.
-  const int n_failed = static_cast<int>(failed.size());
-  const bool rescue = config_.rescue_failed_fraction > 0.0f && n_failed >= config_.rescue_min_failed &&
-                      static_cast<float>(n_failed) > config_.rescue_failed_fraction * static_cast<float>(previous.size());
-  float shift_u = 0.0f, shift_v = 0.0f;
-  bool have_shift = false;
-  if (rescue) {
-    ++health_.totals.rescue_runs;
-    const int top = std::min(from.levels(), to.levels()) - 1;
-    const int scale = 1 << top;
-    const ImageView a = from.Level(top).View(), b = to.Level(top).View();
-    // The searched range, bounded so that the compared area keeps half the level's size.
-    const int r = std::clamp(std::min((config_.rescue_max_shift_px + scale - 1) / scale,
-                                      (std::min(a.width, a.height) - 8) / 4),
-                             1, kMaxGlobalShift);
-    // About 3000 samples whatever the resolution (KITTI's top level is 2.5x EuRoC's).
-    const int stride = std::max(1, static_cast<int>(std::sqrt(static_cast<double>(a.width * a.height) / 3000.0)));
-    float sx = 0.0f, sy = 0.0f;
-    have_shift = EstimateGlobalShift(a, b, r, stride, &sx, &sy);
-    // Level-l shifts scale by 2^l (x_l = (x_0 + 0.5) / 2^l - 0.5).
-    shift_u = sx * static_cast<float>(scale);
-    shift_v = sy * static_cast<float>(scale);
-    if (!have_shift) ++health_.totals.rescue_no_shift;
-  }
-  for (int k = 0; k < n_failed; ++k) {
-    const Track& p = previous[failed[static_cast<std::size_t>(k)]];
-    Attempt a = failed_how[k];
-    // A shift within a pixel of zero repeats the zero-motion retry: skip it.
-    if (have_shift && shift_u * shift_u + shift_v * shift_v > 1.0f) {
-      float u = 0.0f, v = 0.0f;
-      a = attempt(p, p.u + shift_u, p.v + shift_v, &u, &v);
-      if (a == Attempt::kOk) {
-        ++health_.totals.rescue_recovered;
-        accept(p, u, v);
-        continue;
-      }
-    }
-    fail(p, a);
-  }
-}
-
 float StereoFrontend::Score(const ImageView& img, int x, int y) const noexcept {
   if (config_.detector == DetectorKind::kFast) {
     return static_cast<float>(FastScore(img, x, y, config_.fast_threshold));
@@ -555,37 +420,6 @@ void StereoFrontend::DetectNew() noexcept {
   }
   health_.last.detected = keep;
   health_.totals.detected += static_cast<std::uint64_t>(keep);
-}
-
-void StereoFrontend::MatchStereo() noexcept {
-  const ImageView l = pyr_[cur_].Level(0).View();
-  const ImageView r = right_view_.View();
-  const StereoParams& sp = config_.stereo;
-  for (Track& t : tracks_[cur_]) {
-    int d_min = 0, d_max = sp.max_disparity_px;
-    if (std::isfinite(t.prev_disparity)) {
-      const int d = static_cast<int>(std::lround(t.prev_disparity));
-      d_min = std::max(0, d - sp.tracked_search_px);
-      d_max = std::min(sp.max_disparity_px, d + sp.tracked_search_px);
-    }
-    const int x = static_cast<int>(std::lround(t.u)), y = static_cast<int>(std::lround(t.v));
-    float d = 0.0f;
-    const StereoOutcome o = MatchAlongRow(l, r, x, y, d_min, d_max, sp, &d);
-    switch (o) {
-      case StereoOutcome::kOk:
-        if (!RightValid(t.u - d, t.v)) {
-          ++health_.totals.stereo_right_invalid;
-        } else {
-          t.disparity = d;
-        }
-        break;
-      case StereoOutcome::kOutOfRange: ++health_.totals.stereo_out_of_range; break;
-      case StereoOutcome::kLowScore: ++health_.totals.stereo_low_score; break;
-      case StereoOutcome::kAmbiguous: ++health_.totals.stereo_ambiguous; break;
-      case StereoOutcome::kLeftRight: ++health_.totals.stereo_left_right; break;
-      case StereoOutcome::kFlat: ++health_.totals.stereo_flat; break;
-    }
-  }
 }
 
 void StereoFrontend::RejectOutliers() noexcept {

@@ -1,9 +1,12 @@
 // StereoFrontend: turns a stereo pair of 8-bit grey images into FrameObservations.
 //
 //   raw pair -> rectify (remap tables, or pass-through) -> left pyramid
-//            -> track previous features (pyramidal IC-LK + forward-backward check)
+//            -> track previous features (pyramidal IC-LK + forward-backward check) from
+//               where the motion prior puts them at their depth, the template at the
+//               predicted scale; re-predicted from the measured motion when many fail
 //            -> detect new corners in empty grid cells (FAST-9 or Shi-Tomasi, NMS, sub-pixel)
-//            -> stereo match every feature along its rectified row (ZNCC, ratio, left-right)
+//            -> stereo match every feature along its rectified row (ZNCC, ratio, left-right;
+//               a tracked one around its previous and its predicted disparity)
 //            -> RANSAC on 3D-3D stereo correspondences (+ epipolar check of mono tracks)
 //            -> FrameObservations (stable track ids, rectified uL, vL, uR or NaN)
 //
@@ -14,6 +17,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "common/image_view.hpp"
@@ -55,6 +59,11 @@ struct FrontendConfig {
   float rescue_failed_fraction = 0.25f;
   int rescue_min_failed = 10;      // ... and at least this many failed
   int rescue_max_shift_px = 96;    // searched range at level 0 [px] (<= 16 at the top level)
+  // Large motion (docs/frontend.md, "Temporal tracking"):
+  bool reprediction = true;         // on the rescue's trigger, re-predict the failed tracks first
+  bool predicted_scale = true;      // LK template at the predicted scale z / z', in [0.5, 2]
+  bool predicted_disparity = true;  // tracked stereo search also spans the predicted disparity
+  int mono_depth_radius_px = 96;    // mono: nearest stereo depth within this [px], 0..4096; 0 off
   StereoParams stereo;
   double ransac_threshold_px = 2.0;  // max reprojection error of an inlier [px]
   double epipolar_min_translation_m = 0.02;  // below this the epipolar check is skipped [m]
@@ -84,6 +93,13 @@ struct FrontendCounters {  // running totals since Init
   std::uint64_t rescue_runs = 0;       // frames whose failed tracks were retried from the image shift
   std::uint64_t rescue_no_shift = 0;   // ... where no distinct shift was found
   std::uint64_t rescue_recovered = 0;  // tracks the retry recovered
+  std::uint64_t reprediction_runs = 0;       // frames whose failed tracks were re-predicted
+  std::uint64_t reprediction_no_motion = 0;  // ... where the tracked ones gave no motion
+  std::uint64_t reprediction_recovered = 0;  // tracks the re-prediction recovered
+  std::uint64_t scale_predicted = 0;         // guesses with a template scale != 1
+  std::uint64_t scale_clamped = 0;     // ... whose scale was clamped to [kLkMinScale, kLkMaxScale]
+  std::uint64_t mono_depth_guess = 0;  // mono guesses at a stereo neighbour's depth
+  std::uint64_t disparity_predicted = 0;  // stereo searches widened to the predicted disparity
   std::uint64_t stereo_matched = 0, mono = 0, stereo_out_of_range = 0, stereo_low_score = 0,
                 stereo_ambiguous = 0, stereo_left_right = 0, stereo_flat = 0,
                 stereo_right_invalid = 0;
@@ -143,9 +159,19 @@ class StereoFrontend {
     float u = 0.0f, v = 0.0f;       // rectified left [px]
     float disparity = 0.0f;         // uL - uR [px]; NaN: mono
     float prev_u = 0.0f, prev_v = 0.0f, prev_disparity = 0.0f;
+    // The disparity the motion predicted for this frame [px]; NaN: none.
+    float pred_disparity = std::numeric_limits<float>::quiet_NaN();
     std::uint32_t length = 1;       // frames observed
     bool fresh = true;              // detected in this frame
+    bool matched = false;           // stereo matched in this frame (disparity final)
   };
+  // Where a previous track is expected in this frame: position [px], its patch's scale
+  // (this frame / previous), and its predicted disparity [px] (NaN: none).
+  struct Guess {
+    float u = 0.0f, v = 0.0f, scale = 1.0f;
+    float disparity = std::numeric_limits<float>::quiet_NaN();
+  };
+  enum class Attempt : std::uint8_t { kOk, kOutOfImage, kLowTexture, kDiverged, kFbRejected };
   struct Candidate {
     float score = 0.0f;
     float u = 0.0f, v = 0.0f;
@@ -155,9 +181,22 @@ class StereoFrontend {
   std::int64_t Now() const noexcept { return config_.now_ns ? config_.now_ns() : 0; }
   Status CheckInput(const ImageView& left, const ImageView& right) noexcept;
   Status CheckContent(const ImageView& left, const ImageView& right) noexcept;
+  // Temporal tracking and stereo matching: frontend_track.cpp.
   void TrackPrevious() noexcept;
-  void DetectNew() noexcept;
+  void RetryFailed(VectorRef<std::uint16_t>& failed, Attempt* failed_how,
+                   const Guess* tried) noexcept;
+  bool PredictTrack(const Track& p, float disparity, const Mat3& R, const Vec3& t,
+                    Guess* g) noexcept;
+  float NeighbourDisparity(float u, float v) const noexcept;
+  bool GuessFor(const Track& p, const Mat3& R, const Vec3& t, Guess* g) noexcept;
+  Attempt TryTrack(const Track& p, const Guess& g, float* u, float* v) noexcept;
+  void AcceptTrack(const Track& p, float u, float v, float pred_disparity) noexcept;
+  void FailTrack(const Track& p, Attempt a) noexcept;
+  bool MeasureMotion(Mat3* R, Vec3* t) noexcept;
+  bool MeasureShift(float* shift_u, float* shift_v) const noexcept;
+  void MatchTrack(Track* t) noexcept;
   void MatchStereo() noexcept;
+  void DetectNew() noexcept;
   void RejectOutliers() noexcept;
   void EndTrack(const Track& t) noexcept;
   float Score(const ImageView& img, int x, int y) const noexcept;

@@ -28,11 +28,62 @@ bool SamplePatch(const ImageView& img, float x, float y, float* out) noexcept {
   return true;
 }
 
+// Samples an (n x n) patch centred on (x, y) at `step` pixel spacing (one bilinear weight
+// set per tap). Returns false when a tap would fall outside the image.
+template <int N>
+bool SamplePatchStep(const ImageView& img, float x, float y, float step, float* out) noexcept {
+  constexpr int kHalf = N / 2;
+  const float x_lo = x - static_cast<float>(kHalf) * step,
+              y_lo = y - static_cast<float>(kHalf) * step;
+  const float x_hi = x + static_cast<float>(kHalf) * step,
+              y_hi = y + static_cast<float>(kHalf) * step;
+  if (!(x_lo >= 0.0f && y_lo >= 0.0f && x_hi < static_cast<float>(img.width - 1) &&
+        y_hi < static_cast<float>(img.height - 1))) {
+    return false;
+  }
+  constexpr std::size_t kTaps = static_cast<std::size_t>(N);
+  float ax[kTaps];
+  int ix[kTaps];
+  for (int c = 0; c < N; ++c) {
+    const float sx = x + static_cast<float>(c - kHalf) * step;
+    const float fx = std::floor(sx);
+    ix[c] = static_cast<int>(fx);
+    ax[c] = sx - fx;
+  }
+  for (int r = 0; r < N; ++r) {
+    const float sy = y + static_cast<float>(r - kHalf) * step;
+    const float fy = std::floor(sy), ay = sy - fy;
+    const std::uint8_t* a = img.Row(static_cast<int>(fy));
+    const std::uint8_t* b = a + img.stride;
+    float* o = out + r * N;
+    for (int c = 0; c < N; ++c) {
+      const std::uint8_t* pa = a + ix[c];
+      const std::uint8_t* pb = b + ix[c];
+      const float top = static_cast<float>(pa[0]) +
+                        ax[c] * (static_cast<float>(pa[1]) - static_cast<float>(pa[0]));
+      const float bot = static_cast<float>(pb[0]) +
+                        ax[c] * (static_cast<float>(pb[1]) - static_cast<float>(pb[0]));
+      o[c] = top + ay * (bot - top);
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
 LkOutcome TrackPoint(const ImagePyramid& from, const ImagePyramid& to, float x, float y,
                      float gx, float gy, const LkParams& params, float* out_x,
                      float* out_y) noexcept {
+  return TrackPointScaled(from, to, x, y, gx, gy, 1.0f, params, out_x, out_y);
+}
+
+LkOutcome TrackPointScaled(const ImagePyramid& from, const ImagePyramid& to, float x, float y,
+                           float gx, float gy, float scale, const LkParams& params, float* out_x,
+                           float* out_y) noexcept {
+  if (!std::isfinite(scale)) scale = 1.0f;
+  scale = std::fmin(std::fmax(scale, kLkMinScale), kLkMaxScale);
+  const bool scaled = scale != 1.0f;
+  const float step = 1.0f / scale;  // template spacing in `from` [px of that level]
   constexpr int kN = kLkPatch;
   constexpr int kBig = kN + 2;  // one extra pixel each side for central differences
   int levels = params.levels;
@@ -43,10 +94,10 @@ LkOutcome TrackPoint(const ImagePyramid& from, const ImagePyramid& to, float x, 
   const float init_dx = gx - x, init_dy = gy - y;
   float last_mean_abs = 0.0f;
   for (int l = levels - 1; l >= 0; --l) {
-    const float scale = 1.0f / static_cast<float>(1 << l);
+    const float to_level = 1.0f / static_cast<float>(1 << l);
     if (l == levels - 1) {
-      dx = init_dx * scale;
-      dy = init_dy * scale;
+      dx = init_dx * to_level;
+      dy = init_dy * to_level;
     } else {
       dx *= 2.0f;
       dy *= 2.0f;
@@ -57,7 +108,9 @@ LkOutcome TrackPoint(const ImagePyramid& from, const ImagePyramid& to, float x, 
     float big[kBig * kBig];
     // A coarse level where the patch does not fit is skipped (points near the border
     // still track at the finer levels); only level 0 must fit.
-    if (!SamplePatch<kBig>(tmpl_img, px, py, big)) {
+    const bool fits = scaled ? SamplePatchStep<kBig>(tmpl_img, px, py, step, big)
+                             : SamplePatch<kBig>(tmpl_img, px, py, big);
+    if (!fits) {
       if (l == 0) return LkOutcome::kOutOfImage;
       continue;
     }

@@ -7,6 +7,13 @@
 // fraction equal, so one set of bilinear weights serves the whole patch. A mean
 // brightness offset between template and target is removed from the residual (the
 // cameras' auto-exposure changes between frames). No allocation: the patch lives on the stack.
+//
+// A known scale change (a point the camera approaches: its patch grows by z / z') is taken
+// out of the template instead of the warp: the template is resampled around the source
+// point at 1 / scale pixel spacing, T'(x) = from(p + x / scale), so that it matches the
+// target's grown patch under a pure translation, to(p' + x) ~ T'(x). The iterations stay
+// translation-only with the shared bilinear weights; only the template costs per-pixel
+// weights (121 taps per level) when scale != 1.
 #pragma once
 
 #include "estimator/frontend/image_ops.hpp"
@@ -36,5 +43,13 @@ constexpr int kLkPatch = 2 * kLkHalfPatch + 1;
 LkOutcome TrackPoint(const ImagePyramid& from, const ImagePyramid& to, float x, float y,
                      float gx, float gy, const LkParams& params, float* out_x,
                      float* out_y) noexcept;
+
+// The same with the patch's scale in `to` relative to `from` known (predicted): `scale`
+// in [kLkMinScale, kLkMaxScale], 1 = TrackPoint. The backward check of a scaled track
+// passes 1 / scale.
+constexpr float kLkMinScale = 0.5f, kLkMaxScale = 2.0f;
+LkOutcome TrackPointScaled(const ImagePyramid& from, const ImagePyramid& to, float x, float y,
+                           float gx, float gy, float scale, const LkParams& params, float* out_x,
+                           float* out_y) noexcept;
 
 }  // namespace swba::frontend

@@ -228,9 +228,13 @@ int SlidingWindowEstimator::KeyframeIndex(std::uint32_t kf_id) const noexcept {
   return -1;
 }
 
+bool SlidingWindowEstimator::HaveVelocity() const noexcept {
+  return have_last_ && have_prev_ && last_t_ > prev_t_;
+}
+
 SE3 SlidingWindowEstimator::PredictPose(std::int64_t t_ns) const noexcept {
   if (!have_last_) return first_T_wc_;
-  if (!have_prev_ || last_t_ <= prev_t_) return last_T_wc_;
+  if (!HaveVelocity()) return last_T_wc_;
   // Constant velocity in the camera frame: T_wc(t) = T_last Exp(xi * dt / dt_prev).
   const double dt_prev = static_cast<double>(last_t_ - prev_t_) * 1e-9;
   const double dt = static_cast<double>(t_ns - last_t_) * 1e-9;
@@ -698,7 +702,10 @@ void SlidingWindowEstimator::InsertKeyframe(const FrameObservations& f, const SE
     r.T_ab = prev.T_cw * T_pred_cw.Inverse();
     r.sqrt_info = PriorSqrtInfo(static_cast<double>(f.timestamp_ns - prev.t_ns) * 1e-9);
     r.active = true;
-    rel_valid_[num_kf_] = have_last_ && have_prev_ && last_t_ > prev_t_;
+    // Only a prediction from a velocity is a motion model: the one frame after a start
+    // (or a reset) is predicted at the last pose, and a zero-motion factor would pull a
+    // vehicle that started at speed back towards it.
+    rel_valid_[num_kf_] = HaveVelocity();
     if (have_odometry_) {
       odo_[num_kf_] = pending_odometry_;
       odo_valid_[num_kf_] = true;
@@ -861,7 +868,14 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
     po.loss = cfg_.loss;
     po.chi2_stereo = cfg_.chi2_stereo;
     po.chi2_mono = cfg_.chi2_mono;
-    const Mat6 L_pred = (have_prev_ && last_t_ > prev_t_) ? PriorSqrtInfo(dt * cfg_.tracking_prior_scale) : Mat6::Zero();
+    // The first frame after a start or a reset has no velocity to predict from: its
+    // "prediction" is the last pose, and a prior there assumes standing still. At 3.6 m per
+    // frame that prior (0.15 m at 0.3 s) held the first step of KITTI to 0.66 of its length
+    // and the constant-velocity model carried the error on. So that frame is tracked from
+    // the last pose without a prior (the images alone; the motion gate needs two good
+    // frames anyway), and its pose gives the velocity the next prediction starts from.
+    const Mat6 L_pred =
+        HaveVelocity() ? PriorSqrtInfo(dt * cfg_.tracking_prior_scale) : Mat6::Zero();
     const PoseTrackerResult tr = TrackPose(cam_, track_obs_, n_track, T_cw, L_pred, po, &T_cw);
     inliers = tr.inliers;
     res.motion_chi2 = InnovationChi2((T_cw * T_pred_wc).Log(), L_pred, tr.info_obs);

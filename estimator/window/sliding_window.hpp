@@ -5,7 +5,8 @@
 //      non-positive disparity -> rejected or demoted to mono, each with a counter);
 //   2. predict the pose with the constant-velocity model and track it by a pose-only
 //      solve against the window's landmarks (frames with too few inliers fall back to the
-//      prediction, flagged degraded);
+//      prediction, flagged degraded); the first frame after a start or a reset has no
+//      velocity yet and is tracked without the motion prior;
 //   3. decide on a keyframe (tracked ratio, parallax, maximum interval, tracking loss);
 //   4. for a keyframe: make room (fixed mode: drop the oldest keyframe; marginalize mode:
 //      fold it and its landmarks into the dense prior, except landmarks still tracked, whose
@@ -262,6 +263,8 @@ class SlidingWindowEstimator {
   void MapErase(std::uint32_t track_id) noexcept;
 
   int KeyframeIndex(std::uint32_t kf_id) const noexcept;
+  // Two frames since the start or the last reset: the prediction has a velocity.
+  bool HaveVelocity() const noexcept;
   SE3 PredictPose(std::int64_t t_ns) const noexcept;
   Mat6 PriorSqrtInfo(double dt_s) const noexcept;
   void RemoveLandmark(Handle h) noexcept;

@@ -308,6 +308,10 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
   r.Integer("frontend.pyramid_levels", 1, frontend::kMaxPyramidLevels, &f.pyramid_levels);
   r.Integer("frontend.max_disparity_px", 8, 512, &f.stereo.max_disparity_px);
   r.Number("frontend.ransac_threshold_px", 0.1, 50.0, &f.ransac_threshold_px);
+  r.Bool("frontend.reprediction", &f.reprediction);
+  r.Bool("frontend.predicted_scale", &f.predicted_scale);
+  r.Bool("frontend.predicted_disparity", &f.predicted_disparity);
+  r.Integer("frontend.mono_depth_radius_px", 0, 4096, &f.mono_depth_radius_px);
   double contrast = static_cast<double>(f.min_contrast), clipped = static_cast<double>(f.max_clipped_fraction);
   r.Number("frontend.min_contrast", 0.0, 128.0, &contrast);
   r.Number("frontend.max_clipped_fraction", 0.0, 1.0, &clipped);
