@@ -6,6 +6,7 @@ if(SPNG_INCLUDE_DIR AND SPNG_LIBRARY)
 endif()
 swba_add_test(test_frontend_stages SOURCES test_frontend_stages.cpp LIBS swba_frontend COST 20)
 # Large motion on a synthetic wall: predicted scale and disparity, re-prediction, mono depth.
+swba_add_test(test_brief SOURCES test_brief.cpp LIBS swba_frontend)
 swba_add_test(test_frontend_motion SOURCES test_frontend_motion.cpp LIBS swba_frontend COST 10)
 if(TARGET swba_png_reader)
   swba_add_test(test_frontend_real SOURCES test_frontend_real.cpp LIBS swba_frontend swba_png_reader)

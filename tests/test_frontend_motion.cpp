@@ -290,6 +290,7 @@ TEST_CASE(
   const Wall wall(13);
   const Drive d(wall, {12.0, 10.0, 8.0, 10.0});
   FrontendConfig on = Config();
+  on.relocalisation = false;  // the re-prediction alone
   FrontendConfig off = on;
   off.reprediction = false;
   FrontendHealth h_on, h_off;
@@ -343,6 +344,73 @@ TEST_CASE(
   CHECK(h_off.totals.mono_depth_guess == 0u);
   CHECK(static_cast<double>(m_on.second) / static_cast<double>(m_on.first) >
         static_cast<double>(m_off.second) / static_cast<double>(m_off.first) + 0.2);
+}
+
+TEST_CASE(
+    "GIVEN steady approach WHEN the rig jumps sideways THEN relocalisation measures the jump and "
+    "the tracks continue") {
+  // 10, 9, 8 m, then 7.5 m and 2 m to the side in one frame: every point moves 80 px against
+  // the prior, all at the same depth, so no track comes through to measure the motion (the
+  // re-prediction has none) and the shift is beyond the rescue's search (12 px at the top
+  // level). The descriptors match without any guess; their RANSAC motion re-predicts the
+  // tracks.
+  const Wall wall(23);
+  const std::vector<double> depth = {10.0, 9.0, 8.0, 7.5}, cam_x = {0.0, 0.0, 0.0, 2.0};
+  std::vector<std::vector<std::uint8_t>> left, right;
+  for (std::size_t k = 0; k < depth.size(); ++k) {
+    left.push_back(wall.Render(depth[k], cam_x[k]));
+    right.push_back(wall.Render(depth[k], cam_x[k] + kBaseline));
+  }
+  auto run = [&](const FrontendConfig& cfg, FrontendHealth* h, double* kept_of_visible,
+                 double* median_error_px) {
+    StereoFrontend fe;
+    REQUIRE_OK(fe.Init(test::RectifiedCalibration(kW, kH, kF, kBaseline), cfg));
+    FrameObservations prev, obs;
+    for (std::size_t k = 0; k < depth.size(); ++k) {
+      REQUIRE_OK(fe.ProcessFrame(test::View(left[k], kW, kH), test::View(right[k], kW, kH),
+                                 static_cast<std::int64_t>(k) * 100000000LL, &obs));
+      if (k + 1 == depth.size()) {
+        std::size_t visible = 0, kept = 0;
+        std::vector<double> err;
+        for (const StereoObservation& p : prev.observations) {
+          const double s = depth[k - 1] / depth[k];
+          const double tu = kCx + (p.u_left - kCx) * s + (cam_x[k - 1] - cam_x[k]) * kF / depth[k];
+          const double tv = kCy + (p.v_left - kCy) * s;
+          if (tu < 8.0 || tv < 8.0 || tu > kW - 9.0 || tv > kH - 9.0) continue;
+          ++visible;
+          for (const StereoObservation& o : obs.observations) {
+            if (o.track_id != p.track_id) continue;
+            ++kept;
+            err.push_back(std::hypot(o.u_left - tu, o.v_left - tv));
+          }
+        }
+        *kept_of_visible = static_cast<double>(kept) / static_cast<double>(std::max<std::size_t>(visible, 1));
+        *median_error_px = Median(err);
+      }
+      prev = obs;
+    }
+    *h = fe.health();
+  };
+  FrontendConfig on = Config();
+  FrontendConfig off = on;
+  off.relocalisation = false;
+  FrontendHealth h_on, h_off;
+  double kept_on = 0.0, kept_off = 0.0, err_on = 0.0, err_off = 0.0;
+  run(on, &h_on, &kept_on, &err_on);
+  run(off, &h_off, &kept_off, &err_off);
+  INFO("after the jump: " << kept_on << " of the visible tracks kept with relocalisation ("
+                          << h_on.totals.relocalisation_matches << " descriptor matches, "
+                          << h_on.totals.relocalisation_recovered << " recovered, median error "
+                          << err_on << " px), " << kept_off << " without");
+  CHECK(h_on.totals.reprediction_no_motion >= 1u);
+  CHECK(h_on.totals.relocalisation_runs == 1u);
+  CHECK(h_on.totals.relocalisation_no_motion == 0u);
+  CHECK(h_on.totals.relocalisation_recovered > 30u);
+  CHECK(kept_on > 0.6);
+  CHECK(err_on < 0.2);
+  CHECK(h_off.totals.relocalisation_runs == 0u);
+  CHECK(kept_off < 0.35);
+  CHECK(kept_on > kept_off + 0.4);
 }
 
 TEST_CASE("the motion pieces keep the front-end deterministic and allocation-free") {

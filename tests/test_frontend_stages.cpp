@@ -502,24 +502,33 @@ double KeptInLastFrame(const ShiftSequence& s, const FrontendConfig& cfg, const 
 }
 }  // namespace
 
-TEST_CASE("GIVEN steady tracking WHEN the image jumps 30 px (a turn starts) THEN the shift rescue keeps the tracks") {
+TEST_CASE("GIVEN steady tracking WHEN the image jumps 30 px (a turn starts) THEN relocalisation, or else the shift rescue, keeps the tracks") {
   ShiftSequence s;
   for (double su : {0.0, 2.0, 4.0, 34.0}) s.Add(su, su > 10.0 ? 3.0 : 0.0);
   const std::vector<std::int64_t> t{0, 50000000, 100000000, 150000000};
   FrontendConfig cfg;
   cfg.pyramid_levels = cfg.lk.levels = 3;  // 320x240: the top level is 80x60
-  FrontendHealth with, without;
+  FrontendHealth reloc, with, without;
+  // Nothing comes through to measure the motion: relocalisation runs first and measures it.
+  const double kept_reloc = KeptInLastFrame(s, cfg, t, &reloc);
+  cfg.relocalisation = false;
   const double kept = KeptInLastFrame(s, cfg, t, &with);
   cfg.rescue_failed_fraction = 0.0f;
   const double kept_without = KeptInLastFrame(s, cfg, t, &without);
-  INFO("kept " << kept << " with the rescue, " << kept_without << " without; recovered " << with.totals.rescue_recovered);
+  INFO("kept " << kept_reloc << " with relocalisation (" << reloc.totals.relocalisation_recovered
+               << " recovered), " << kept << " with the rescue alone (" << with.totals.rescue_recovered
+               << " recovered), " << kept_without << " with neither");
   // 30 of 320 columns leave the view: at most ~90% can stay.
+  CHECK(kept_reloc > 0.75);
+  CHECK(reloc.totals.relocalisation_recovered > 40);
+  CHECK(reloc.totals.rescue_runs == 0);
   CHECK(kept > 0.75);
   CHECK(kept_without < 0.3);
   CHECK(with.totals.rescue_runs == 1);
   CHECK(with.totals.rescue_no_shift == 0);
   CHECK(with.totals.rescue_recovered > 40);
   CHECK(without.totals.rescue_runs == 0);
+  CHECK(without.totals.relocalisation_runs == 0);
 }
 
 TEST_CASE("GIVEN steady motion WHEN a frame is dropped (twice the interval) THEN the motion prior is scaled by the timestamps") {

@@ -8,6 +8,8 @@ add_library(swba_frontend STATIC
   ransac.cpp
   frontend.cpp
   frontend_track.cpp
+  frontend_relocalise.cpp
+  brief.cpp
 )
 target_link_libraries(swba_frontend PUBLIC swba_estimator PRIVATE swba_product)
 # The per-pixel loops (remap, pyramid, FAST, ZNCC, LK patches) are what the 4 ms budget

@@ -74,6 +74,10 @@ Status StereoFrontend::Init(const StereoCalibration& calib, const FrontendConfig
   if (config.mono_depth_radius_px < 0 || config.mono_depth_radius_px > 4096) {
     return Status(StatusCode::kOutOfRange, "must be in [0, 4096] px", "mono_depth_radius_px");
   }
+  if (config.relocalisation_min_inliers < kRansacMinPoints ||
+      config.relocalisation_min_inliers > static_cast<int>(kMaxFeatures)) {
+    return Status(StatusCode::kOutOfRange, "must be in [6, 300]", "relocalisation_min_inliers");
+  }
   if (config.stereo.max_disparity_px < 1 || config.stereo.max_disparity_px > 511) {
     return Status(StatusCode::kOutOfRange, "must be in [1, 511] px", "stereo.max_disparity_px");
   }
@@ -115,7 +119,11 @@ Status StereoFrontend::Init(const StereoCalibration& calib, const FrontendConfig
   cell_used_.assign(cells, 0);
   cell_cooldown_.assign(cells, 0);
   candidates_.assign(cells, Candidate{});
-  memory_bytes_ += cells * (2 + sizeof(Candidate)) + sizeof(*this);
+  const int half = std::max(8, config.grid_cell_px / 2);
+  const std::size_t half_cells =
+      static_cast<std::size_t>(((w + half - 1) / half) * ((h + half - 1) / half));
+  reloc_candidates_.assign(half_cells, Candidate{});
+  memory_bytes_ += (cells * (2 + sizeof(Candidate)) + half_cells * sizeof(Candidate)) + sizeof(*this);
   candidate_count_ = 0;
   tracks_[0].clear();
   tracks_[1].clear();

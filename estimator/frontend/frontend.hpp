@@ -26,6 +26,7 @@
 #include "estimator/camera/calibration.hpp"
 #include "estimator/core/capacities.hpp"
 #include "estimator/core/observation.hpp"
+#include "estimator/frontend/brief.hpp"
 #include "estimator/frontend/image_ops.hpp"
 #include "estimator/frontend/lk_tracker.hpp"
 #include "estimator/frontend/rectifier.hpp"
@@ -64,6 +65,8 @@ struct FrontendConfig {
   bool predicted_scale = true;      // LK template at the predicted scale z / z', in [0.5, 2]
   bool predicted_disparity = true;  // tracked stereo search also spans the predicted disparity
   int mono_depth_radius_px = 96;    // mono: nearest stereo depth within this [px], 0..4096; 0 off
+  bool relocalisation = true;         // then measure the motion by descriptor matching
+  int relocalisation_min_inliers = 12;  // RANSAC inliers that accept its motion, 6..300
   StereoParams stereo;
   double ransac_threshold_px = 2.0;  // max reprojection error of an inlier [px]
   double epipolar_min_translation_m = 0.02;  // below this the epipolar check is skipped [m]
@@ -96,6 +99,10 @@ struct FrontendCounters {  // running totals since Init
   std::uint64_t reprediction_runs = 0;       // frames whose failed tracks were re-predicted
   std::uint64_t reprediction_no_motion = 0;  // ... where the tracked ones gave no motion
   std::uint64_t reprediction_recovered = 0;  // tracks the re-prediction recovered
+  std::uint64_t relocalisation_runs = 0;       // frames whose failed tracks were relocalised
+  std::uint64_t relocalisation_matches = 0;    // descriptor matches found, summed over runs
+  std::uint64_t relocalisation_no_motion = 0;  // ... runs that measured no motion
+  std::uint64_t relocalisation_recovered = 0;  // tracks the relocalised motion recovered
   std::uint64_t scale_predicted = 0;         // guesses with a template scale != 1
   std::uint64_t scale_clamped = 0;     // ... whose scale was clamped to [kLkMinScale, kLkMaxScale]
   std::uint64_t mono_depth_guess = 0;  // mono guesses at a stereo neighbour's depth
@@ -119,6 +126,9 @@ struct FrontendHealth {
   FrameStats last;
   std::uint64_t track_length_histogram[kTrackLengthBins] = {};  // ended tracks, by length [frames]
 };
+
+// Corners of a new frame that relocalisation matches (the strongest of every half grid cell).
+constexpr int kMaxRelocQuery = 1024;
 
 class StereoFrontend {
  public:
@@ -183,8 +193,13 @@ class StereoFrontend {
   Status CheckContent(const ImageView& left, const ImageView& right) noexcept;
   // Temporal tracking and stereo matching: frontend_track.cpp.
   void TrackPrevious() noexcept;
-  void RetryFailed(VectorRef<std::uint16_t>& failed, Attempt* failed_how,
-                   const Guess* tried) noexcept;
+  void RetryFailed(VectorRef<std::uint16_t>& failed, Attempt* failed_how, Guess* tried) noexcept;
+  std::uint64_t Repredict(VectorRef<std::uint16_t>& failed, Attempt* failed_how, Guess* tried,
+                          const Mat3& R, const Vec3& t) noexcept;
+  // Relocalisation: frontend_relocalise.cpp.
+  bool Relocalise(Mat3* R, Vec3* t) noexcept;
+  int RelocaliseTrainSet() noexcept;
+  int RelocaliseQuerySet() noexcept;
   bool PredictTrack(const Track& p, float disparity, const Mat3& R, const Vec3& t,
                     Guess* g) noexcept;
   float NeighbourDisparity(float u, float v) const noexcept;
@@ -231,6 +246,17 @@ class StereoFrontend {
   float interval_ratio_ = 1.0f;     // this frame's interval / the previous one
   Mat3 pred_R_ = Mat3::Identity();
   Vec3 pred_t_ = Vec3::Zero();      // [m]
+  // Relocalisation's descriptors: the previous frame's failed stereo features (train, with
+  // their 3D points) and the new frame's corners (query).
+  struct RelocalisationBuffers {
+    Descriptor train[kMaxFeatures];
+    Vec3 train_point[kMaxFeatures];  // previous rectified left frame [m]
+    Descriptor query[kMaxRelocQuery];
+    float query_u[kMaxRelocQuery], query_v[kMaxRelocQuery];  // [px]
+    int match[kMaxRelocQuery];       // query -> train index, -1: none
+  };
+  RelocalisationBuffers reloc_;
+  std::vector<Candidate> reloc_candidates_;  // one per half grid cell, sized at Init
   std::uint32_t next_id_ = 0;
   std::uint64_t frame_index_ = 0;
   FrontendHealth health_;

@@ -223,8 +223,36 @@ void StereoFrontend::TrackPrevious() noexcept {
   RetryFailed(failed, failed_how, tried);
 }
 
+std::uint64_t StereoFrontend::Repredict(VectorRef<std::uint16_t>& failed, Attempt* failed_how,
+                                        Guess* tried, const Mat3& R, const Vec3& t) noexcept {
+  // Every failed track from where the motion (R, t) puts it, unless that repeats a guess
+  // already tried; the ones that still fail stay in `failed` (compacted in order).
+  const VectorRef<Track>& previous = tracks_[1 - cur_];
+  std::uint64_t recovered = 0;
+  std::size_t w = 0;
+  for (std::size_t k = 0; k < failed.size(); ++k) {
+    const Track& p = previous[failed[k]];
+    Guess g{p.u, p.v, 1.0f, NAN};
+    float u = 0.0f, v = 0.0f;
+    if (GuessFor(p, R, t, &g) && Dist2(g.u, g.v, tried[k].u, tried[k].v) > kSameGuessPx2 &&
+        Dist2(g.u, g.v, p.u, p.v) > kSameGuessPx2) {
+      if (TryTrack(p, g, &u, &v) == Attempt::kOk) {
+        ++recovered;
+        AcceptTrack(p, u, v, g.disparity);
+        continue;
+      }
+      tried[k] = g;
+    }
+    tried[w] = tried[k];
+    failed_how[w] = failed_how[k];
+    failed[w++] = failed[k];
+  }
+  while (failed.size() > w) failed.pop_back();
+  return recovered;
+}
+
 void StereoFrontend::RetryFailed(VectorRef<std::uint16_t>& failed, Attempt* failed_how,
-                                 const Guess* tried) noexcept {
+                                 Guess* tried) noexcept {
   const VectorRef<Track>& previous = tracks_[1 - cur_];
   auto many_failed = [&](std::size_t n_failed) {
     return config_.rescue_failed_fraction > 0.0f &&
@@ -237,34 +265,33 @@ void StereoFrontend::RetryFailed(VectorRef<std::uint16_t>& failed, Attempt* fail
   // Pass 2 (re-prediction): the tracks that did come through (mostly far ones, which move
   // little under any motion) measure the motion, which re-predicts the failed ones at their
   // depths and scales.
+  bool motion_measured = false;
   if (config_.reprediction && many_failed(failed.size())) {
     ++health_.totals.reprediction_runs;
     Mat3 R;
     Vec3 t;
-    if (!MeasureMotion(&R, &t)) {
+    motion_measured = MeasureMotion(&R, &t);
+    if (!motion_measured) {
       ++health_.totals.reprediction_no_motion;
     } else {
-      std::size_t w = 0;
-      for (std::size_t k = 0; k < failed.size(); ++k) {
-        const Track& p = previous[failed[k]];
-        Guess g{p.u, p.v, 1.0f, NAN};
-        float u = 0.0f, v = 0.0f;
-        if (GuessFor(p, R, t, &g) && Dist2(g.u, g.v, tried[k].u, tried[k].v) > kSameGuessPx2 &&
-            Dist2(g.u, g.v, p.u, p.v) > kSameGuessPx2) {
-          const Attempt a = TryTrack(p, g, &u, &v);
-          if (a == Attempt::kOk) {
-            ++health_.totals.reprediction_recovered;
-            AcceptTrack(p, u, v, g.disparity);
-            continue;
-          }
-        }
-        failed_how[w] = failed_how[k];
-        failed[w++] = failed[k];
-      }
-      while (failed.size() > w) failed.pop_back();
+      health_.totals.reprediction_recovered += Repredict(failed, failed_how, tried, R, t);
     }
   }
-  // Pass 3 (rescue): still many failures and no motion measured from them: an angular
+  // Pass 3 (relocalisation): still many failures and too few came through to measure the
+  // motion (a long gap, a jump, everything near lost at once): the motion is measured by
+  // descriptor matching, which assumes nothing about it (frontend_relocalise.cpp), and
+  // re-predicts the failed tracks.
+  if (config_.relocalisation && !motion_measured && many_failed(failed.size())) {
+    ++health_.totals.relocalisation_runs;
+    Mat3 R;
+    Vec3 t;
+    if (!Relocalise(&R, &t)) {
+      ++health_.totals.relocalisation_no_motion;
+    } else {
+      health_.totals.relocalisation_recovered += Repredict(failed, failed_how, tried, R, t);
+    }
+  }
+  // Pass 4 (rescue): still many failures and no motion measured: an angular
   // acceleration (the start of a turn, or a dropped frame in one). A rotation moves every
   // pixel by about the same amount, which the coarsest level measures in one exhaustive
   // search; the failed tracks are retried from that shift.

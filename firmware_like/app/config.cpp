@@ -312,6 +312,8 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
   r.Bool("frontend.predicted_scale", &f.predicted_scale);
   r.Bool("frontend.predicted_disparity", &f.predicted_disparity);
   r.Integer("frontend.mono_depth_radius_px", 0, 4096, &f.mono_depth_radius_px);
+  r.Bool("frontend.relocalisation", &f.relocalisation);
+  r.Integer("frontend.relocalisation_min_inliers", 6, 300, &f.relocalisation_min_inliers);
   double contrast = static_cast<double>(f.min_contrast), clipped = static_cast<double>(f.max_clipped_fraction);
   r.Number("frontend.min_contrast", 0.0, 128.0, &contrast);
   r.Number("frontend.max_clipped_fraction", 0.0, 1.0, &clipped);
