@@ -43,7 +43,7 @@ bool CanRun(const std::string& root) {
 
 // What swba_replay --kitti ROOT --deterministic [--stride K] [--palindrome] [--mode M] runs.
 Figures Replay(const std::string& root, std::uint32_t stride, int order, WindowMode mode,
-               const char* out) {
+               const char* out, std::uint64_t* frontend_motion_frames = nullptr) {
   AppConfig c;
   c.board = BoardKind::kReplay;
   c.replay.kitti = true;
@@ -66,6 +66,9 @@ Figures Replay(const std::string& root, std::uint32_t stride, int order, WindowM
   REQUIRE(RunApplication(app.get(), c, "test_kitti_speed", &f.run) == 0);
   f.degraded = app->health().degraded;
   f.reinitialisations = app->health().reinitialisations;
+  if (frontend_motion_frames != nullptr) {
+    *frontend_motion_frames = app->estimator().health().frontend_motion_frames;
+  }
   CHECK(f.run.allocs_after_init == 0u);
   CHECK(f.reinitialisations == 0u);
   return f;
@@ -119,5 +122,29 @@ TEST_CASE(
     CHECK(f.run.frames == 101u);
     CHECK(f.run.closure_pct <= 0.5);
     CHECK(f.degraded <= 2u);
+  }
+}
+
+TEST_CASE(
+    "KITTI reversing at 7.2 m per frame (stride 6 palindrome): the reversal is tracked from the "
+    "front-end's motion, closure <= 0.5 %, no degraded frame") {
+  // The prediction at the turning pair is 14 m off: tracked from it, the pose found 47
+  // inliers and the motion gate flagged it (closure 0.80 %, one degraded frame); the
+  // front-end's own RANSAC motion of that pair tracks it.
+  const std::string root = test::DataDir() + "/kitti_seq1";
+  if (!CanRun(root)) return;
+  for (WindowMode mode : {WindowMode::kMarginalize, WindowMode::kFixed}) {
+    std::uint64_t from_frontend = 0;
+    const Figures f = Replay(
+        root, 6, 2, mode,
+        (std::string("test_kitti_speed_out/stride6_palindrome_") + ModeName(mode)).c_str(),
+        &from_frontend);
+    INFO(ModeName(mode) << ": closure " << f.run.closure_pct << " %, drift " << f.run.drift_pct
+                        << " %, degraded " << f.degraded << ", from the front-end's motion "
+                        << from_frontend);
+    CHECK(f.run.frames == 17u);
+    CHECK(f.run.closure_pct <= 0.5);
+    CHECK(f.degraded == 0u);
+    CHECK(from_frontend >= 1u);
   }
 }

@@ -8,6 +8,7 @@
 
 #include "common/static_vector.hpp"
 #include "estimator/core/capacities.hpp"
+#include "estimator/geometry/types.hpp"
 
 namespace swba {
 
@@ -25,6 +26,13 @@ struct FrameObservations {
   std::int64_t timestamp_ns = 0;  // exposure time of the pair [ns, monotonic or dataset clock]
   std::uint64_t frame_index = 0;  // running index of the frame
   StaticVector<StereoObservation, kMaxFeatures> observations;
+  // The front-end's own measure of the motion since its previous frame (stamped
+  // motion_from_ns): X_this = motion_R X_previous + motion_t, rectified left camera
+  // coordinates [m]. The estimator tries it when tracking from its prediction fails.
+  bool motion_valid = false;
+  std::int64_t motion_from_ns = 0;
+  Mat3 motion_R = Mat3::Identity();
+  Vec3 motion_t = Vec3::Zero();
 };
 
 }  // namespace swba

@@ -252,6 +252,7 @@ Status StereoFrontend::ProcessFrame(const ImageView& left, const ImageView& righ
                                     std::int64_t timestamp_ns, FrameObservations* out) noexcept {
   ++health_.totals.frames_in;
   out->observations.clear();
+  out->motion_valid = false;
   out->timestamp_ns = timestamp_ns;
   out->frame_index = frame_index_++;
   health_.last = FrameStats{};
@@ -308,6 +309,10 @@ Status StereoFrontend::ProcessFrame(const ImageView& left, const ImageView& righ
   MatchStereo();
   const std::int64_t t5 = Now();
   RejectOutliers();
+  out->motion_valid = motion_valid_ && have_timestamp_;
+  out->motion_from_ns = last_timestamp_ns_;
+  out->motion_R = motion_R_;
+  out->motion_t = motion_t_;
   motion_dt_ns_ = have_timestamp_ ? dt_ns : 0;
   last_timestamp_ns_ = timestamp_ns;
   have_timestamp_ = true;

@@ -11,6 +11,9 @@ namespace swba {
 
 namespace {
 constexpr int kMaxDim = 6 * static_cast<int>(kMaxKeyframes);
+// A frame is tracked again from the front-end's motion only when that motion agrees with
+// the prediction's rotation within this [rad] (ProcessFrame, "front-end motion").
+constexpr double kFrontendMotionMaxRotation = 0.05;
 using Mat63 = Eigen::Matrix<double, 6, 3>;
 
 // A reprojection residual r = (uvu - z) / sigma, whitened in place: its right column zeroed
@@ -860,6 +863,7 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
   std::uint32_t inliers = 0, near_inliers = 0;
   bool degraded = false;
   bool jumped = false;  // the motion gate: the pose is kept, the frame flagged
+  bool from_frontend = false;  // tracked from the front-end's motion: the gate starts over
   if (!first) {
     const double dt = have_last_ ? static_cast<double>(f.timestamp_ns - last_t_) * 1e-9 : 0.05;
     PoseTrackerOptions po;
@@ -891,9 +895,50 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
     // wrong motion among many tracks that no longer fit), of all of them or of the near
     // ones (a jump in a pool full of points at infinity keeps those).
     const double frac = cfg_.min_inlier_fraction;
-    degraded = inliers < cfg_.min_tracked ||
-               static_cast<double>(inliers) < frac * static_cast<double>(prev_inliers_) ||
-               static_cast<double>(near_inliers) < frac * static_cast<double>(prev_near_inliers_);
+    auto too_few = [&](std::uint32_t all, std::uint32_t near) {
+      return all < cfg_.min_tracked ||
+             static_cast<double>(all) < frac * static_cast<double>(prev_inliers_) ||
+             static_cast<double>(near) < frac * static_cast<double>(prev_near_inliers_);
+    };
+    // The motion gate: enough inliers, but the pose jumped where no motion the prior allows
+    // could take it (below).
+    auto gated = [&](double chi2) {
+      return cfg_.max_motion_chi2 > 0.0 && good_run_ >= 2 &&
+             (chi2 > cfg_.max_motion_chi2 ||
+              (good_run_ >= 3 && chi2 + prev_motion_chi2_ > cfg_.max_motion_chi2));
+    };
+    degraded = too_few(inliers, near_inliers);
+    bool gate = !degraded && gated(res.motion_chi2);
+    // The prediction may be what failed (a reversal or a stop at speed: the prediction is
+    // metres off, and the tracker converges to a few chance inliers or to the right pose
+    // that the gate then flags): the front-end measured this frame's motion from its own
+    // tracks. Tracked again from there, without the prior that contradicts it; kept when
+    // that tracks. Only for a surprise in translation: the rotation of the prediction is
+    // what a kidnapping breaks (the soak's land 0.2-0.4 rad off it, a reversal on KITTI at
+    // 3-8 mrad), and where the images may fit a wrong pose the gate stays the judge.
+    SE3 T_alt = SE3(SO3::FromMatrix(f.motion_R), f.motion_t) * last_T_wc_.Inverse();
+    if ((degraded || gate) && f.motion_valid && have_last_ && f.motion_from_ns == last_t_ &&
+        (T_alt * T_pred_wc).Log().tail<3>().norm() < kFrontendMotionMaxRotation) {
+      const PoseTrackerResult ta =
+          TrackPose(cam_, track_obs_, n_track, T_alt, Mat6::Zero(), po, &T_alt);
+      std::uint32_t near_alt = 0;
+      for (std::uint32_t k = 0; k < n_track; ++k) {
+        near_alt += track_obs_[k].inlier && (T_alt * track_obs_[k].X).z() < cfg_.max_depth_m ? 1u : 0u;
+      }
+      if (!too_few(ta.inliers, near_alt) && ta.inliers >= inliers) {
+        health_.tracking_outliers -= n_track - inliers;
+        health_.tracking_outliers += n_track - ta.inliers;
+        T_cw = T_alt;
+        inliers = ta.inliers;
+        near_inliers = near_alt;
+        res.motion_chi2 = InnovationChi2((T_cw * T_pred_wc).Log(), L_pred, ta.info_obs);
+        degraded = false;
+        gate = false;
+        from_frontend = true;
+        ++health_.frontend_motion_frames;
+      }
+      // Else the degraded path below decides the inlier flags again, at the prediction.
+    }
     if (degraded) {
       // Too few inliers: the solved pose is not trusted, the prediction is used. The
       // inlier flags were decided at the solved pose, so they are decided again at the
@@ -910,9 +955,7 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
         t.inlier = ReprojectionChi2(cam_, T_cw, t.X, t.z, t.stereo, cfg_.sigma_px, &chi2) &&
                    chi2 <= (t.stereo ? cfg_.chi2_stereo : cfg_.chi2_mono);
       }
-    } else if (cfg_.max_motion_chi2 > 0.0 && good_run_ >= 2 &&
-               (res.motion_chi2 > cfg_.max_motion_chi2 ||
-                (good_run_ >= 3 && res.motion_chi2 + prev_motion_chi2_ > cfg_.max_motion_chi2))) {
+    } else if (gate) {
       // Enough inliers, but the pose jumped where no motion the prior allows could take it
       // (measured over 20,000 soak frames: after two good frames, normal frames of every
       // scenario stay below 23 but for two at 64 and 67 with 15-23 inliers; the kidnappings
@@ -992,8 +1035,8 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
   const bool flagged = degraded || jumped;
   prev_inliers_ = flagged ? 0u : inliers;  // after a degraded frame the map starts over: no collapse test
   prev_near_inliers_ = flagged ? 0u : near_inliers;
-  prev_motion_chi2_ = flagged ? 0.0 : res.motion_chi2;
-  good_run_ = first || flagged ? 0u : good_run_ + 1u;
+  prev_motion_chi2_ = flagged || from_frontend ? 0.0 : res.motion_chi2;
+  good_run_ = first || flagged || from_frontend ? 0u : good_run_ + 1u;
   res.quality = first ? PoseQuality::kInitial : (flagged ? PoseQuality::kDegraded : PoseQuality::kGood);
   if (jumped && have_prev_ && last_t_ > prev_t_) {
     // A jump is not a velocity: the next prediction carries the motion from before it.

@@ -161,6 +161,8 @@ struct WindowHealth {
   std::uint64_t tracking_outliers_attached = 0;  // ... attached to a keyframe all the same
                                                  // (below attach_chi2_scale x the gate)
   std::uint64_t degraded_frames = 0;        // fell back to the motion model
+  std::uint64_t frontend_motion_frames = 0;  // tracked from the front-end's measured motion
+                                             // after the prediction failed; not gated
   std::uint64_t motion_gate_frames = 0;     // flagged degraded: the tracked pose jumped off the
                                             // prediction (max_motion_chi2); pose kept
   std::uint64_t skipped_frames = 0;         // SkipFrame: no image content, prediction only
