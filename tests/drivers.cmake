@@ -9,7 +9,7 @@ swba_add_test(test_replay SOURCES test_replay.cpp test_replay_playback.cpp LIBS 
 if(CMAKE_CROSSCOMPILING)
   target_compile_definitions(test_replay PRIVATE SWBA_TEST_EMULATED=1)
 endif()
-swba_add_test(test_hal_contract SOURCES test_hal_contract.cpp LIBS swba_drivers)
+swba_add_test(test_hal_contract SOURCES test_hal_contract.cpp test_hal_contract_rig.cpp LIBS swba_drivers)
 swba_add_test(test_v4l2 SOURCES test_v4l2.cpp LIBS swba_drivers)
 swba_add_test(test_gpio SOURCES test_gpio.cpp LIBS swba_drivers)
 if(SWBA_SANITIZE)

@@ -50,6 +50,7 @@ class GpiodTrigger final : public hal::TriggerOutput {
   Status Stop() noexcept override;
   bool PopPulse(hal::TriggerPulse* out) noexcept override { return ring_.TryPop(out); }
   hal::TriggerStats Stats() const noexcept override;
+  bool running() const noexcept { return running_; }
 
  private:
   static void* ThreadMain(void* self) noexcept;

@@ -22,6 +22,7 @@
 #include "drivers/sim/sim_trigger.hpp"
 #include "drivers/sim/sim_types.hpp"
 #include "drivers/sim/sim_world.hpp"
+#include "drivers/support/camera_rig.hpp"
 #include "drivers/support/frame_pool.hpp"
 #include "drivers/sync/pair_sync.hpp"
 #include "hal/stereo_camera.hpp"
@@ -156,28 +157,25 @@ class SimStereoCamera final : public hal::StereoCamera {
 class SimRig {
  public:
   explicit SimRig(const SimRigConfig& config) noexcept
-      : clock_(config.start_time_ns), trigger_(&clock_), camera_(config, &clock_, &trigger_),
-        external_(true) {}
+      : clock_(config.start_time_ns), trigger_(&clock_), camera_(config, &clock_, &trigger_) {
+    rig_.Attach(&camera_, &trigger_);
+  }
   Status Open() noexcept { return camera_.Open(); }
   // Configures the camera and, in external-trigger mode, the trigger at the camera's rate.
   Status Configure(const hal::CameraConfig& config) noexcept {
-    external_ = config.trigger_mode == hal::TriggerMode::kExternal;
-    if (external_) {
+    const bool external = config.trigger_mode == hal::TriggerMode::kExternal;
+    if (external) {
       hal::TriggerConfig t;
       t.rate_hz = config.fps;
       SWBA_RETURN_IF_ERROR(trigger_.Configure(t));
     }
+    rig_.Attach(&camera_, external ? &trigger_ : nullptr);
     return camera_.Configure(config);
   }
-  Status Start() noexcept {
-    if (external_) SWBA_RETURN_IF_ERROR(trigger_.Start());
-    return camera_.Start();
-  }
-  Status Stop() noexcept {
-    const Status s = camera_.Stop();
-    if (external_ && trigger_.running()) SWBA_RETURN_IF_ERROR(trigger_.Stop());
-    return s;
-  }
+  // Trigger, then camera; Stop: trigger (if still running), then camera (CameraRig).
+  Status Start() noexcept { return rig_.Start(); }
+  void StopTrigger() noexcept { rig_.StopTrigger(); }
+  Status Stop() noexcept { return rig_.Stop(); }
   SimClock& clock() noexcept { return clock_; }
   SimTrigger& trigger() noexcept { return trigger_; }
   SimStereoCamera& camera() noexcept { return camera_; }
@@ -186,7 +184,7 @@ class SimRig {
   SimClock clock_;
   SimTrigger trigger_;
   SimStereoCamera camera_;
-  bool external_;
+  CameraRig rig_;
 };
 
 }  // namespace swba::drivers

@@ -3,9 +3,7 @@
 // Kalibr camchain, EuRoC sensor.yaml pair or KITTI calib.txt): a real camera does not know it.
 #include <cstdio>
 
-#include "drivers/linux/gpiod_trigger.hpp"
-#include "drivers/linux/monotonic_clock.hpp"
-#include "drivers/linux/v4l2_stereo_camera.hpp"
+#include "drivers/linux/linux_rig.hpp"
 #include "firmware_like/app/text.hpp"
 #include "firmware_like/app/board.hpp"
 #include "firmware_like/app/static_slot.hpp"
@@ -25,56 +23,42 @@ class LinuxBoardImpl final : public Board {
                     "calibration.source");
     }
     calibration_ = config.calibration.inline_calibration;
-    hal::TriggerOutput* trigger = nullptr;
-    if (lc.external_trigger) {
-      drivers::GpiodTriggerConfig tc;
-      tc.chip_path = lc.trigger_chip;
-      tc.line_offset = lc.trigger_line;
-      tc.realtime_priority = lc.trigger_priority;
-      drivers::GpiodTrigger& t = trigger_.Emplace(tc);
-      SWBA_RETURN_IF_ERROR(t.Open());
-      hal::TriggerConfig trc;
-      trc.rate_hz = config.fps;
-      SWBA_RETURN_IF_ERROR(t.Configure(trc));
-      trigger = &t;
-    }
-    drivers::V4l2StereoConfig vc;
-    vc.left_path = lc.left_device;
-    vc.right_path = lc.right_device;
-    vc.v4l2_buffers = lc.v4l2_buffers;
-    vc.trigger_control_id = lc.trigger_control_id;
-    if (!lc.external_trigger) vc.sync.mode = hal::TriggerMode::kFreeRunning;
-    drivers::V4l2StereoCamera& cam = camera_.Emplace(vc, &clock_, trigger);
-    SWBA_RETURN_IF_ERROR(cam.Open());
+    drivers::LinuxRigConfig rc;
+    rc.external_trigger = lc.external_trigger;
+    rc.trigger.chip_path = lc.trigger_chip;
+    rc.trigger.line_offset = lc.trigger_line;
+    rc.trigger.realtime_priority = lc.trigger_priority;
+    rc.camera.left_path = lc.left_device;
+    rc.camera.right_path = lc.right_device;
+    rc.camera.v4l2_buffers = lc.v4l2_buffers;
+    rc.camera.trigger_control_id = lc.trigger_control_id;
+    drivers::LinuxRig& rig = rig_.Emplace(rc);
+    SWBA_RETURN_IF_ERROR(rig.Open());
     hal::CameraConfig cc;
     cc.width = config.width;
     cc.height = config.height;
     cc.fps = config.fps;
-    cc.trigger_mode = lc.external_trigger ? hal::TriggerMode::kExternal : hal::TriggerMode::kFreeRunning;
-    SWBA_RETURN_IF_ERROR(cam.Configure(cc));
+    SWBA_RETURN_IF_ERROR(rig.Configure(cc));
     FormatTo(description_, sizeof(description_), "linux: %s + %s, %dx%d at %.0f Hz, %s", lc.left_device,
                   lc.right_device, config.width, config.height, config.fps,
                   lc.external_trigger ? "gpio trigger" : "free-running");
     return Status::Ok();
   }
-  Status Start() noexcept override {
-    if (trigger_) SWBA_RETURN_IF_ERROR(trigger_->Start());
-    return camera_->Start();
-  }
-  void StopTrigger() noexcept override {
-    if (trigger_) (void)trigger_->Stop();
-  }
-  Status Stop() noexcept override { return camera_->Stop(); }
-  hal::StereoCamera& camera() noexcept override { return *camera_.get(); }
-  const hal::Clock& clock() const noexcept override { return clock_; }
+  // Trigger, then cameras; Stop: the trigger if it still runs, then the cameras
+  // (drivers::CameraRig), so App::Run's Stop/Start recovery restarts both.
+  Status Start() noexcept override { return rig_->Start(); }
+  void StopTrigger() noexcept override { rig_->StopTrigger(); }
+  Status Stop() noexcept override { return rig_->Stop(); }
+  hal::StereoCamera& camera() noexcept override { return rig_->camera(); }
+  const hal::Clock& clock() const noexcept override { return rig_->clock(); }
   const StereoCalibration& calibration() const noexcept override { return calibration_; }
-  std::uint64_t trigger_pulses() const noexcept override { return trigger_ ? trigger_->Stats().pulses_issued : 0; }
+  std::uint64_t trigger_pulses() const noexcept override {
+    return rig_ && rig_->trigger() != nullptr ? rig_->trigger()->Stats().pulses_issued : 0;
+  }
   const char* description() const noexcept override { return description_; }
 
  private:
-  drivers::MonotonicClock clock_;
-  StaticSlot<drivers::GpiodTrigger> trigger_;
-  StaticSlot<drivers::V4l2StereoCamera> camera_;
+  StaticSlot<drivers::LinuxRig> rig_;
   StereoCalibration calibration_;
   char description_[400] = {};
 };

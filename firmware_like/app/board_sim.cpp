@@ -56,9 +56,7 @@ class SimBoardImpl final : public Board {
     return Status::Ok();
   }
   Status Start() noexcept override { return rig_->Start(); }
-  void StopTrigger() noexcept override {
-    if (rig_->trigger().running()) (void)rig_->trigger().Stop();
-  }
+  void StopTrigger() noexcept override { rig_->StopTrigger(); }
   Status Stop() noexcept override { return rig_->Stop(); }
   hal::StereoCamera& camera() noexcept override { return rig_->camera(); }
   const hal::Clock& clock() const noexcept override { return rig_ptr_->clock(); }

@@ -29,11 +29,12 @@ rc=$?
 /test_v4l2 --durations yes
 rc=$((rc + $?))
 echo "swba-vm: contract suite rc=$rc"
-# ThreadSanitizer over the threaded part: the libgpiod trigger thread, its lock-free pulse
-# ring and the GPIO input, on gpio-sim. (The V4L2 capture has no thread of its own; under
+# ThreadSanitizer over the threaded part: the libgpiod trigger thread (alone, and started and
+# stopped with the vivid cameras in the rig), its lock-free pulse ring and the GPIO input, on
+# gpio-sim. (The V4L2 capture has no thread of its own; under
 # TSan's slowdown two unlocked vivid streams drift beyond the pairing tolerance.)
 TSAN_OPTIONS="halt_on_error=1 exitcode=66 second_deadlock_stack=1" /test_hal_contract_tsan \
-  "contract trigger*,contract gpio*" --durations yes
+  "contract trigger*,contract gpio*,contract rig*" --durations yes
 rc_tsan=$?
 echo "swba-vm: contract suite under TSan rc=$rc_tsan"
 [ $rc_tsan -ne 0 ] && rc=$((rc + 100))
