@@ -123,8 +123,9 @@ Status V4l2Device::SetControl(std::uint32_t id, std::int32_t value) noexcept {
 
 Status V4l2Device::MapBuffers(int count) noexcept {
   if (fd_ < 0) return Status(StatusCode::kFailedPrecondition, "device not open");
-  if (count < 2 || count > kMaxBuffers) {
-    return Status(StatusCode::kInvalidArgument, "V4L2 buffer count must be in [2, 8]", "v4l2_buffers", count);
+  if (count < kMinBuffers || count > kMaxBuffers) {
+    return Status(StatusCode::kInvalidArgument, "V4L2 buffer count outside [kMinBuffers, kMaxBuffers]",
+                  "v4l2_buffers", count);
   }
   SWBA_RETURN_IF_ERROR(FreeBuffers());
   v4l2_requestbuffers req{};
@@ -132,7 +133,9 @@ Status V4l2Device::MapBuffers(int count) noexcept {
   req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   req.memory = V4L2_MEMORY_MMAP;
   if (Xioctl(fd_, VIDIOC_REQBUFS, &req) < 0) return ErrnoStatus(errno, "VIDIOC_REQBUFS");
-  if (req.count < 2) return Status(StatusCode::kCapacityExceeded, "device granted fewer than 2 buffers");
+  if (req.count < static_cast<std::uint32_t>(kMinBuffers)) {
+    return Status(StatusCode::kCapacityExceeded, "device granted fewer than kMinBuffers buffers");
+  }
   buffer_count_ = static_cast<int>(req.count > static_cast<std::uint32_t>(kMaxBuffers) ? kMaxBuffers : req.count);
   for (int i = 0; i < buffer_count_; ++i) {
     v4l2_buffer b{};

@@ -27,6 +27,9 @@ struct V4l2Frame {
 
 class V4l2Device {
  public:
+  // mmap buffers per device: the one range of V4l2StereoConfig::v4l2_buffers and of the
+  // config key linux.v4l2_buffers.
+  static constexpr int kMinBuffers = 2;
   static constexpr int kMaxBuffers = 8;
 
   V4l2Device() = default;

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstring>
 
+#include "drivers/linux/v4l2_device.hpp"
 #include "estimator/core/capacities.hpp"
 #include "estimator/frontend/image_ops.hpp"
 #include "firmware_like/app/text.hpp"
@@ -375,7 +376,7 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
   r.Text("linux.trigger_chip", b.trigger_chip, sizeof(Path));
   r.Integer("linux.trigger_line", 0, 4095, &b.trigger_line);
   r.Bool("linux.external_trigger", &b.external_trigger);
-  r.Integer("linux.v4l2_buffers", 2, 32, &b.v4l2_buffers);
+  r.Integer("linux.v4l2_buffers", drivers::V4l2Device::kMinBuffers, drivers::V4l2Device::kMaxBuffers, &b.v4l2_buffers);
   r.Integer("linux.trigger_control_id", 0, kMaxU32, &b.trigger_control_id);
   r.Integer("linux.trigger_priority", 0, 99, &b.trigger_priority);
 
