@@ -29,6 +29,8 @@ linux:
   left_device: /dev/video0
   right_device: /dev/video1
   v4l2_buffers: 4
+  # GREY, Y10, Y16 or YUYV (converted to 8-bit grey)
+  pixel_format: GREY
   external_trigger: true
   trigger_chip: /dev/gpiochip0
   trigger_line: 17

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "drivers/linux/v4l2_device.hpp"
+#include "firmware_like/app/board_linux.hpp"
 #include "firmware_like/app/config.hpp"
 #include "test_support.hpp"
 
@@ -48,4 +49,51 @@ TEST_CASE("linux.v4l2_buffers takes exactly the range the V4L2 driver maps") {
   CHECK(over.error.find("[2, 8]") != std::string::npos);
   const Parsed under = ParseText("linux:\n  v4l2_buffers: " + std::to_string(V4l2Device::kMinBuffers - 1) + "\n");
   CHECK(under.status.code() == StatusCode::kOutOfRange);
+}
+
+TEST_CASE("linux.pixel_format selects what the cameras are asked for") {
+  const char* const names[] = {"GREY", "Y10", "Y16", "YUYV"};
+  for (int i = 0; i < 4; ++i) {
+    const auto format = static_cast<hal::PixelFormat>(i);
+    INFO(names[i]);
+    CHECK(std::string(hal::PixelFormatName(format)) == names[i]);
+    const Parsed p = ParseText(std::string("board: linux\nlinux:\n  pixel_format: ") + names[i] + "\n");
+    REQUIRE_OK(p.status);
+    CHECK(p.config.linux_board.pixel_format == format);
+    LinuxBoardSetup setup;
+    REQUIRE_OK(LinuxBoardSetupFor(p.config, &setup));
+    CHECK(setup.camera.format == format);
+  }
+  const Parsed p = ParseText("linux:\n  pixel_format: RGB3\n");
+  CHECK(p.status.code() == StatusCode::kInvalidArgument);
+  CHECK(Key(p.status) == "linux.pixel_format");
+  INFO(p.error);
+  CHECK(p.error.find("GREY, Y10, Y16, YUYV") != std::string::npos);
+  // The default stays GREY.
+  const Parsed d = ParseText("board: linux\n");
+  REQUIRE_OK(d.status);
+  CHECK(d.config.linux_board.pixel_format == hal::PixelFormat::kGrey8);
+}
+
+TEST_CASE("the linux keys reach the rig") {
+  const Parsed p = ParseText(
+      "board: linux\ncamera:\n  width: 640\n  height: 360\n  fps: 30\n"
+      "linux:\n  left_device: /dev/video4\n  right_device: /dev/video5\n  v4l2_buffers: 3\n"
+      "  external_trigger: false\n  trigger_chip: /dev/gpiochip2\n  trigger_line: 7\n  trigger_priority: 50\n"
+      "  trigger_control_id: 10094865\n");
+  REQUIRE_OK(p.status);
+  LinuxBoardSetup s;
+  REQUIRE_OK(LinuxBoardSetupFor(p.config, &s));
+  CHECK(std::string(s.rig.camera.left_path) == "/dev/video4");
+  CHECK(std::string(s.rig.camera.right_path) == "/dev/video5");
+  CHECK(s.rig.camera.v4l2_buffers == 3);
+  CHECK_FALSE(s.rig.external_trigger);
+  CHECK(std::string(s.rig.trigger.chip_path) == "/dev/gpiochip2");
+  CHECK(s.rig.trigger.line_offset == 7u);
+  CHECK(s.rig.trigger.realtime_priority == 50);
+  CHECK(s.rig.camera.trigger_control_id == 10094865u);
+  CHECK(s.camera.width == 640);
+  CHECK(s.camera.height == 360);
+  CHECK(s.camera.fps == Approx(30.0));
+  CHECK(s.camera.trigger_mode == hal::TriggerMode::kFreeRunning);
 }

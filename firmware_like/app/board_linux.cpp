@@ -4,8 +4,9 @@
 #include <cstdio>
 
 #include "drivers/linux/linux_rig.hpp"
-#include "firmware_like/app/text.hpp"
 #include "firmware_like/app/board.hpp"
+#include "firmware_like/app/board_linux.hpp"
+#include "firmware_like/app/text.hpp"
 #include "firmware_like/app/static_slot.hpp"
 
 namespace swba::app {
@@ -23,25 +24,14 @@ class LinuxBoardImpl final : public Board {
                     "calibration.source");
     }
     calibration_ = config.calibration.inline_calibration;
-    drivers::LinuxRigConfig rc;
-    rc.external_trigger = lc.external_trigger;
-    rc.trigger.chip_path = lc.trigger_chip;
-    rc.trigger.line_offset = lc.trigger_line;
-    rc.trigger.realtime_priority = lc.trigger_priority;
-    rc.camera.left_path = lc.left_device;
-    rc.camera.right_path = lc.right_device;
-    rc.camera.v4l2_buffers = lc.v4l2_buffers;
-    rc.camera.trigger_control_id = lc.trigger_control_id;
-    drivers::LinuxRig& rig = rig_.Emplace(rc);
+    LinuxBoardSetup setup;
+    SWBA_RETURN_IF_ERROR(LinuxBoardSetupFor(config, &setup));
+    drivers::LinuxRig& rig = rig_.Emplace(setup.rig);
     SWBA_RETURN_IF_ERROR(rig.Open());
-    hal::CameraConfig cc;
-    cc.width = config.width;
-    cc.height = config.height;
-    cc.fps = config.fps;
-    SWBA_RETURN_IF_ERROR(rig.Configure(cc));
-    FormatTo(description_, sizeof(description_), "linux: %s + %s, %dx%d at %.0f Hz, %s", lc.left_device,
-                  lc.right_device, config.width, config.height, config.fps,
-                  lc.external_trigger ? "gpio trigger" : "free-running");
+    SWBA_RETURN_IF_ERROR(rig.Configure(setup.camera));
+    FormatTo(description_, sizeof(description_), "linux: %s + %s, %s %dx%d at %.0f Hz, %s", lc.left_device,
+             lc.right_device, hal::PixelFormatName(lc.pixel_format), config.width, config.height, config.fps,
+             lc.external_trigger ? "gpio trigger" : "free-running");
     return Status::Ok();
   }
   // Trigger, then cameras; Stop: the trigger if it still runs, then the cameras
@@ -66,6 +56,28 @@ class LinuxBoardImpl final : public Board {
 LinuxBoardImpl g_linux_board;
 
 }  // namespace
+
+Status LinuxBoardSetupFor(const AppConfig& config, LinuxBoardSetup* out) noexcept {
+  const LinuxBoardConfig& lc = config.linux_board;
+  LinuxBoardSetup s;
+  drivers::LinuxRigConfig& rc = s.rig;
+  rc.external_trigger = lc.external_trigger;
+  rc.trigger.chip_path = lc.trigger_chip;
+  rc.trigger.line_offset = lc.trigger_line;
+  rc.trigger.realtime_priority = lc.trigger_priority;
+  rc.camera.left_path = lc.left_device;
+  rc.camera.right_path = lc.right_device;
+  rc.camera.v4l2_buffers = lc.v4l2_buffers;
+  rc.camera.trigger_control_id = lc.trigger_control_id;
+  hal::CameraConfig& cc = s.camera;
+  cc.format = lc.pixel_format;
+  cc.width = config.width;
+  cc.height = config.height;
+  cc.fps = config.fps;
+  cc.trigger_mode = lc.external_trigger ? hal::TriggerMode::kExternal : hal::TriggerMode::kFreeRunning;
+  *out = s;
+  return Status::Ok();
+}
 
 Board* LinuxBoard() noexcept { return &g_linux_board; }
 

@@ -379,6 +379,12 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
   r.Integer("linux.v4l2_buffers", drivers::V4l2Device::kMinBuffers, drivers::V4l2Device::kMaxBuffers, &b.v4l2_buffers);
   r.Integer("linux.trigger_control_id", 0, kMaxU32, &b.trigger_control_id);
   r.Integer("linux.trigger_priority", 0, 99, &b.trigger_priority);
+  // In hal::PixelFormat order (the names of hal::PixelFormatName).
+  static_assert(static_cast<int>(hal::PixelFormat::kGrey8) == 0 && static_cast<int>(hal::PixelFormat::kY10) == 1 &&
+                    static_cast<int>(hal::PixelFormat::kY16) == 2 && static_cast<int>(hal::PixelFormat::kYuyv) == 3,
+                "linux.pixel_format lists the formats in enum order");
+  static const char* const kPixelFormats[] = {"GREY", "Y10", "Y16", "YUYV", nullptr};
+  r.Choice("linux.pixel_format", kPixelFormats, &b.pixel_format);
 
   if (!r.status().ok()) return r.status();
   if (const ConfigEntry* e = tree.FirstUnused()) {

@@ -14,6 +14,7 @@
 #include "estimator/frontend/frontend.hpp"
 #include "estimator/window/sliding_window.hpp"
 #include "firmware_like/app/config_tree.hpp"
+#include "hal/stereo_camera.hpp"
 
 namespace swba::app {
 
@@ -101,6 +102,7 @@ struct LinuxBoardConfig {
   int v4l2_buffers = 4;
   std::uint32_t trigger_control_id = 0;
   int trigger_priority = 80;
+  hal::PixelFormat pixel_format = hal::PixelFormat::kGrey8;  // what the cameras deliver (converted to 8-bit grey)
 };
 
 struct AppConfig {

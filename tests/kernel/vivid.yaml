@@ -28,4 +28,6 @@ linux:
   left_device: /dev/video0
   right_device: /dev/video1
   v4l2_buffers: 4
+  # vivid's default format: the YUYV luma path end to end (the contract suite streams GREY)
+  pixel_format: YUYV
   external_trigger: false
