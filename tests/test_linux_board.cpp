@@ -7,6 +7,7 @@
 #include <string>
 
 #include "drivers/linux/v4l2_device.hpp"
+#include "firmware_like/app/app.hpp"
 #include "firmware_like/app/board_linux.hpp"
 #include "firmware_like/app/config.hpp"
 #include "test_support.hpp"
@@ -96,4 +97,100 @@ TEST_CASE("the linux keys reach the rig") {
   CHECK(s.camera.height == 360);
   CHECK(s.camera.fps == Approx(30.0));
   CHECK(s.camera.trigger_mode == hal::TriggerMode::kFreeRunning);
+}
+
+namespace {
+
+// A linux-board config that gets past the calibration (inline) to the board's own checks.
+const char* const kLinuxBase =
+    "board: linux\ncamera:\n  width: 640\n  height: 480\n  fps: 20\n"
+    "calibration:\n  source: inline\n  left:\n    intrinsics: [400, 400, 320, 240]\n"
+    "  right:\n    intrinsics: [400, 400, 320, 240]\n"
+    "  T_right_left: [1, 0, 0, -0.1, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]\n"
+    "output:\n  quiet: true\n  directory: test_linux_board_out\n";
+
+constexpr std::int64_t kMs = 1000000;
+
+}  // namespace
+
+TEST_CASE("the pair-sync window is derived from the frame period by default") {
+  const Parsed p = ParseText(std::string(kLinuxBase) + "linux:\n  external_trigger: true\n");
+  REQUIRE_OK(p.status);
+  LinuxBoardSetup s;
+  REQUIRE_OK(LinuxBoardSetupFor(p.config, &s));
+  // 20 Hz: T = 50 ms; window [0.1 T, 0.9 T], grace 0.8 T, tolerance 0.4 T.
+  const drivers::PairSyncConfig& sync = s.rig.camera.sync;
+  CHECK(sync.mode == hal::TriggerMode::kExternal);
+  CHECK(sync.min_latency_ns == 5 * kMs);
+  CHECK(sync.max_latency_ns == 45 * kMs);
+  CHECK(sync.max_latency_ns - sync.min_latency_ns < 50 * kMs);
+  CHECK(sync.grace_ns == 40 * kMs);
+  CHECK(sync.tolerance_ns == 20 * kMs);
+  CHECK(s.rig.pulse_width_ns == 1 * kMs);
+  CHECK(s.rig.camera.buffers_per_side == 6);
+  CHECK(s.rig.camera.trigger_control_external == 1);
+  CHECK(s.rig.camera.trigger_control_free_running == 0);
+  // 100 Hz: the window follows the period.
+  Parsed fast = ParseText(std::string(kLinuxBase) + "linux:\n  external_trigger: true\n");
+  fast.config.fps = 100.0;
+  REQUIRE_OK(LinuxBoardSetupFor(fast.config, &s));
+  CHECK(s.rig.camera.sync.min_latency_ns == 1 * kMs);
+  CHECK(s.rig.camera.sync.max_latency_ns == 9 * kMs);
+}
+
+TEST_CASE("the sync, trigger and buffer keys reach the rig") {
+  const Parsed p = ParseText(std::string(kLinuxBase) +
+                             "linux:\n  sync_window_min_ms: 2\n  sync_window_max_ms: 30.5\n  sync_grace_ms: 10\n"
+                             "  sync_tolerance_ms: 5\n  trigger_pulse_width_us: 200\n  trigger_control_external: 3\n"
+                             "  trigger_control_free_running: -4\n  buffers_per_side: 8\n");
+  REQUIRE_OK(p.status);
+  LinuxBoardSetup s;
+  REQUIRE_OK(LinuxBoardSetupFor(p.config, &s));
+  CHECK(s.rig.camera.sync.min_latency_ns == 2 * kMs);
+  CHECK(s.rig.camera.sync.max_latency_ns == 30500000);
+  CHECK(s.rig.camera.sync.grace_ns == 10 * kMs);
+  CHECK(s.rig.camera.sync.tolerance_ns == 5 * kMs);
+  CHECK(s.rig.pulse_width_ns == 200000);
+  CHECK(s.rig.camera.trigger_control_external == 3);
+  CHECK(s.rig.camera.trigger_control_free_running == -4);
+  CHECK(s.rig.camera.buffers_per_side == 8);
+  const Parsed big = ParseText("linux:\n  buffers_per_side: 16\n");
+  CHECK(Key(big.status) == "linux.buffers_per_side");
+}
+
+TEST_CASE("a sync window or pulse that does not fit the frame period is refused at Init, naming the key") {
+  struct Case {
+    const char* keys;
+    const char* key;
+    const char* says;
+  };
+  const Case cases[] = {
+      {"  sync_window_min_ms: 0\n  sync_window_max_ms: 50\n", "linux.sync_window_max_ms", "narrower than the frame period"},
+      {"  sync_window_min_ms: 30\n  sync_window_max_ms: 20\n", "linux.sync_window_max_ms", "inverted"},
+      {"  sync_window_max_ms: 60\n", "linux.sync_window_max_ms", "narrower than the frame period"},
+      {"  external_trigger: false\n  sync_tolerance_ms: 25\n", "linux.sync_tolerance_ms", "below half the frame period"},
+      {"  trigger_pulse_width_us: 50000\n", "linux.trigger_pulse_width_us", "shorter than the frame period"},
+  };
+  for (const Case& c : cases) {
+    INFO(c.keys);
+    const Parsed p = ParseText(std::string(kLinuxBase) + "linux:\n" + c.keys);
+    REQUIRE_OK(p.status);
+    LinuxBoardSetup s;
+    const Status st = LinuxBoardSetupFor(p.config, &s);
+    CHECK_FALSE(st.ok());
+    CHECK(Key(st) == c.key);
+    CHECK(std::string(st.message()).find(c.says) != std::string::npos);
+    // App::Init refuses the same before it touches a device (there are none on the host).
+    App app;
+    ConfigError err;
+    const Status init = app.Init(p.config, &err);
+    CHECK(Key(init) == c.key);
+    INFO(err.text);
+    CHECK(std::string(err.text).find(c.key) != std::string::npos);
+  }
+  // The same window fits at 10 Hz (T = 100 ms).
+  Parsed slow = ParseText(std::string(kLinuxBase) + "linux:\n  sync_window_min_ms: 0\n  sync_window_max_ms: 50\n");
+  slow.config.fps = 10.0;
+  LinuxBoardSetup s;
+  REQUIRE_OK(LinuxBoardSetupFor(slow.config, &s));
 }

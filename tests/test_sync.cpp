@@ -1,4 +1,5 @@
 // Pair sync: every fault class with exact counters, and every released buffer accounted for.
+#include <string>
 #include <vector>
 
 #include "drivers/sync/pair_sync.hpp"
@@ -456,4 +457,33 @@ TEST_CASE("sync: no allocation while matching") {
     }
   }
   REQUIRE_NO_ALLOCATIONS(scope);
+}
+
+TEST_CASE("sync: fields left to the rate are derived from the frame period, and the window must fit it") {
+  using swba::drivers::kSyncFromRate;
+  using swba::drivers::ResolveSyncForRate;
+  PairSyncConfig c{swba::hal::TriggerMode::kExternal, kSyncFromRate, kSyncFromRate, kSyncFromRate, kSyncFromRate};
+  REQUIRE_OK(ResolveSyncForRate(20.0, &c));
+  CHECK(c.min_latency_ns == 5 * kMs);
+  CHECK(c.max_latency_ns == 45 * kMs);
+  CHECK(c.grace_ns == 40 * kMs);
+  CHECK(c.tolerance_ns == 20 * kMs);
+  // Given fields are kept; a window as wide as the period is refused and `c` stays as it was.
+  PairSyncConfig wide{swba::hal::TriggerMode::kExternal, 0, kPeriod, kSyncFromRate, kSyncFromRate};
+  const PairSyncConfig before = wide;
+  const swba::Status s = ResolveSyncForRate(20.0, &wide);
+  CHECK(s.code() == swba::StatusCode::kInvalidArgument);
+  CHECK(std::string(s.key()) == "max_latency_ns");
+  CHECK(wide.grace_ns == before.grace_ns);
+  // Field order: mode, min_latency, max_latency, tolerance, grace.
+  PairSyncConfig narrow{swba::hal::TriggerMode::kExternal, 0, kPeriod - 1, kSyncFromRate, 3 * kMs};
+  REQUIRE_OK(ResolveSyncForRate(20.0, &narrow));
+  CHECK(narrow.max_latency_ns == kPeriod - 1);
+  CHECK(narrow.grace_ns == 3 * kMs);
+  // Free-running: the tolerance must stay below half the period; the window is not used.
+  PairSyncConfig free{swba::hal::TriggerMode::kFreeRunning, 0, 10 * kPeriod, kPeriod / 2, kSyncFromRate};
+  CHECK(std::string(ResolveSyncForRate(20.0, &free).key()) == "tolerance_ns");
+  free.tolerance_ns = kPeriod / 2 - 1;
+  REQUIRE_OK(ResolveSyncForRate(20.0, &free));
+  CHECK(std::string(ResolveSyncForRate(0.0, &free).key()) == "fps");
 }

@@ -44,6 +44,9 @@ Status V4l2StereoCamera::Configure(const hal::CameraConfig& config) noexcept {
   if (!opened_) return Status(StatusCode::kFailedPrecondition, "configure before open");
   if (streaming_) return Status(StatusCode::kFailedPrecondition, "configure while streaming");
   if (!(config.fps > 0.0)) return Status(StatusCode::kInvalidArgument, "fps must be positive", "fps");
+  PairSyncConfig sync = config_.sync;
+  sync.mode = config.trigger_mode;
+  SWBA_RETURN_IF_ERROR(ResolveSyncForRate(config.fps, &sync));
   camera_config_ = config;
   for (int s = 0; s < 2; ++s) {
     const Status st = SetUp(s);
@@ -52,8 +55,6 @@ Status V4l2StereoCamera::Configure(const hal::CameraConfig& config) noexcept {
       return st;
     }
   }
-  PairSyncConfig sync = config_.sync;
-  sync.mode = config.trigger_mode;
   SWBA_RETURN_IF_ERROR(sync_.Configure(sync, &OnRelease, this));
   SWBA_RETURN_IF_ERROR(pool_.Allocate(config_.buffers_per_side, config.width, config.height));
   configured_ = true;

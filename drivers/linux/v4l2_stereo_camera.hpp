@@ -30,8 +30,10 @@ struct V4l2StereoConfig {
   std::uint32_t trigger_control_id = 0;
   std::int32_t trigger_control_external = 1;
   std::int32_t trigger_control_free_running = 0;
-  // Window for end-of-frame stamps: exposure + readout after the pulse.
-  PairSyncConfig sync{hal::TriggerMode::kExternal, 5000000, 60000000, 20000000, 40000000};
+  // Window for end-of-frame stamps (exposure + readout after the pulse), grace and
+  // free-running tolerance; kSyncFromRate fields are derived from the configured fps at
+  // Configure (ResolveSyncForRate: window [0.1, 0.9] of the period, grace 0.8, tolerance 0.4).
+  PairSyncConfig sync{hal::TriggerMode::kExternal, kSyncFromRate, kSyncFromRate, kSyncFromRate, kSyncFromRate};
   std::int64_t reopen_backoff_initial_ns = 100000000;  // [ns]
   std::int64_t reopen_backoff_max_ns = 2000000000;     // [ns]
 };
@@ -62,6 +64,8 @@ class V4l2StereoCamera final : public hal::StereoCamera {
   hal::CameraStats Stats() const noexcept override;
   hal::CameraConfig Config() const noexcept override { return camera_config_; }
   const V4l2Stats& v4l2_stats() const noexcept { return v4l2_stats_; }
+  // The sync settings in force (after Configure, with the derived fields filled in).
+  const PairSyncConfig& sync_config() const noexcept { return sync_.config(); }
 
  private:
   static void OnRelease(void* context, Side side, std::uint32_t buffer) noexcept;

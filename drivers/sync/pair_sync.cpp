@@ -10,6 +10,39 @@ bool SaneStamp(std::int64_t t) { return t >= -hal::kMaxTimestampNs && t <= hal::
 bool SaneSpan(std::int64_t v) { return v >= -hal::kMaxSyncSpanNs && v <= hal::kMaxSyncSpanNs; }
 }  // namespace
 
+Status ResolveSyncForRate(double fps, PairSyncConfig* sync) noexcept {
+  if (!(fps > 0.0) || fps > 1e6) return Status(StatusCode::kInvalidArgument, "frame rate must be in (0, 1e6] Hz", "fps");
+  const double period = 1e9 / fps;
+  PairSyncConfig c = *sync;
+  auto derive = [period](std::int64_t* field, double fraction) {
+    if (*field == kSyncFromRate) *field = static_cast<std::int64_t>(fraction * period + 0.5);
+  };
+  derive(&c.min_latency_ns, kSyncWindowMinFraction);
+  derive(&c.max_latency_ns, kSyncWindowMaxFraction);
+  derive(&c.grace_ns, kSyncGraceFraction);
+  derive(&c.tolerance_ns, kSyncToleranceFraction);
+  if (!SaneSpan(c.min_latency_ns) || !SaneSpan(c.max_latency_ns) || !SaneSpan(c.tolerance_ns) ||
+      !SaneSpan(c.grace_ns)) {
+    return Status(StatusCode::kInvalidArgument, "latency, tolerance and grace must be within +-2^60 ns",
+                  "max_latency_ns");
+  }
+  if (c.mode == hal::TriggerMode::kExternal) {
+    if (c.max_latency_ns < c.min_latency_ns) {
+      return Status(StatusCode::kInvalidArgument, "latency window is inverted (max < min)", "max_latency_ns");
+    }
+    if (static_cast<double>(c.max_latency_ns - c.min_latency_ns) >= period) {
+      return Status(StatusCode::kInvalidArgument,
+                    "latency window (max - min) must be narrower than the frame period (1 / fps)", "max_latency_ns");
+    }
+  } else if (c.tolerance_ns <= 0 || static_cast<double>(c.tolerance_ns) >= 0.5 * period) {
+    return Status(StatusCode::kInvalidArgument,
+                  "free-running tolerance must be positive and below half the frame period (1 / fps)", "tolerance_ns");
+  }
+  if (c.grace_ns < 0) return Status(StatusCode::kInvalidArgument, "grace period must not be negative", "grace_ns");
+  *sync = c;
+  return Status::Ok();
+}
+
 Status PairSync::Configure(const PairSyncConfig& config, ReleaseFn release, void* context) noexcept {
   if (config.mode == hal::TriggerMode::kExternal && config.max_latency_ns < config.min_latency_ns) {
     return Status(StatusCode::kInvalidArgument, "latency window is inverted (max < min)",

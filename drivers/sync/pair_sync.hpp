@@ -48,6 +48,23 @@ struct PairSyncConfig {
   std::int64_t grace_ns = 20000000;        // wait this long past a window before giving up [ns]
 };
 
+// A PairSyncConfig field set to this is derived from the frame rate by ResolveSyncForRate.
+inline constexpr std::int64_t kSyncFromRate = INT64_MIN;
+// The fractions of the frame period T the derived fields take. The window [0.1 T, 0.9 T]
+// fits end-of-frame stamps (exposure + readout after the pulse, both below T at that rate)
+// and stays 0.2 T narrower than T, so no stamp fits two pulses; grace 0.8 T; the
+// free-running tolerance 0.4 T stays below T / 2, so no stamp fits two neighbours.
+inline constexpr double kSyncWindowMinFraction = 0.1;
+inline constexpr double kSyncWindowMaxFraction = 0.9;
+inline constexpr double kSyncGraceFraction = 0.8;
+inline constexpr double kSyncToleranceFraction = 0.4;
+
+// Fills the kSyncFromRate fields of `sync` for frames at `fps` [Hz] and checks the rules
+// that depend on the rate: triggered, the window (max - min) narrower than the period;
+// free-running, the tolerance below half the period. A refusal's key names the field
+// (min_latency_ns, max_latency_ns, tolerance_ns, grace_ns); `sync` is untouched then.
+Status ResolveSyncForRate(double fps, PairSyncConfig* sync) noexcept;
+
 // Hands a buffer back to its driver. Called from inside PushImage/PushPulse/Advance/Reset.
 using ReleaseFn = void (*)(void* context, Side side, std::uint32_t buffer) noexcept;
 

@@ -1,7 +1,9 @@
 // Board "linux": two V4L2 cameras (mmap capture) and, in external-trigger mode, a libgpiod
 // output line that fires both exposures. The calibration comes from the config (inline,
 // Kalibr camchain, EuRoC sensor.yaml pair or KITTI calib.txt): a real camera does not know it.
+#include <cmath>
 #include <cstdio>
+#include <cstring>
 
 #include "drivers/linux/linux_rig.hpp"
 #include "firmware_like/app/board.hpp"
@@ -29,9 +31,16 @@ class LinuxBoardImpl final : public Board {
     drivers::LinuxRig& rig = rig_.Emplace(setup.rig);
     SWBA_RETURN_IF_ERROR(rig.Open());
     SWBA_RETURN_IF_ERROR(rig.Configure(setup.camera));
+    const drivers::PairSyncConfig& sync = setup.rig.camera.sync;
+    char mode[96];
+    if (lc.external_trigger) {
+      FormatTo(mode, sizeof(mode), "gpio trigger, window [%.1f, %.1f] ms", static_cast<double>(sync.min_latency_ns) * 1e-6,
+               static_cast<double>(sync.max_latency_ns) * 1e-6);
+    } else {
+      FormatTo(mode, sizeof(mode), "free-running, tolerance %.1f ms", static_cast<double>(sync.tolerance_ns) * 1e-6);
+    }
     FormatTo(description_, sizeof(description_), "linux: %s + %s, %s %dx%d at %.0f Hz, %s", lc.left_device,
-             lc.right_device, hal::PixelFormatName(lc.pixel_format), config.width, config.height, config.fps,
-             lc.external_trigger ? "gpio trigger" : "free-running");
+             lc.right_device, hal::PixelFormatName(lc.pixel_format), config.width, config.height, config.fps, mode);
     return Status::Ok();
   }
   // Trigger, then cameras; Stop: the trigger if it still runs, then the cameras
@@ -69,12 +78,43 @@ Status LinuxBoardSetupFor(const AppConfig& config, LinuxBoardSetup* out) noexcep
   rc.camera.right_path = lc.right_device;
   rc.camera.v4l2_buffers = lc.v4l2_buffers;
   rc.camera.trigger_control_id = lc.trigger_control_id;
+  rc.camera.trigger_control_external = lc.trigger_control_external;
+  rc.camera.trigger_control_free_running = lc.trigger_control_free_running;
+  rc.camera.buffers_per_side = lc.buffers_per_side;
+  rc.pulse_width_ns = static_cast<std::int64_t>(std::llround(lc.trigger_pulse_width_us * 1e3));
   hal::CameraConfig& cc = s.camera;
   cc.format = lc.pixel_format;
   cc.width = config.width;
   cc.height = config.height;
   cc.fps = config.fps;
   cc.trigger_mode = lc.external_trigger ? hal::TriggerMode::kExternal : hal::TriggerMode::kFreeRunning;
+
+  // The rules that depend on the frame period, checked here so the refusal names the key.
+  const double period_ns = 1e9 / config.fps;
+  if (lc.external_trigger && static_cast<double>(rc.pulse_width_ns) >= period_ns) {
+    return Status(StatusCode::kOutOfRange, "trigger pulse must be shorter than the frame period (1 / camera.fps)",
+                  "linux.trigger_pulse_width_us");
+  }
+  auto ns_or_derived = [](double ms) {
+    return ms < 0.0 ? drivers::kSyncFromRate : static_cast<std::int64_t>(std::llround(ms * 1e6));
+  };
+  drivers::PairSyncConfig& sync = rc.camera.sync;
+  sync.mode = cc.trigger_mode;
+  sync.min_latency_ns = ns_or_derived(lc.sync_window_min_ms);
+  sync.max_latency_ns = ns_or_derived(lc.sync_window_max_ms);
+  sync.grace_ns = ns_or_derived(lc.sync_grace_ms);
+  sync.tolerance_ns = ns_or_derived(lc.sync_tolerance_ms);
+  const Status st = drivers::ResolveSyncForRate(config.fps, &sync);
+  if (!st.ok()) {
+    // The driver's field -> the config key.
+    const char* field = st.key() != nullptr ? st.key() : "";
+    const char* key = std::strcmp(field, "min_latency_ns") == 0 ? "linux.sync_window_min_ms"
+                      : std::strcmp(field, "tolerance_ns") == 0 ? "linux.sync_tolerance_ms"
+                      : std::strcmp(field, "grace_ns") == 0     ? "linux.sync_grace_ms"
+                      : std::strcmp(field, "fps") == 0          ? "camera.fps"
+                                                                : "linux.sync_window_max_ms";
+    return st.WithKey(key);
+  }
   *out = s;
   return Status::Ok();
 }

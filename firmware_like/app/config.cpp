@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "drivers/linux/v4l2_device.hpp"
+#include "drivers/support/frame_pool.hpp"
 #include "estimator/core/capacities.hpp"
 #include "estimator/frontend/image_ops.hpp"
 #include "firmware_like/app/text.hpp"
@@ -385,6 +386,14 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
                 "linux.pixel_format lists the formats in enum order");
   static const char* const kPixelFormats[] = {"GREY", "Y10", "Y16", "YUYV", nullptr};
   r.Choice("linux.pixel_format", kPixelFormats, &b.pixel_format);
+  r.Integer("linux.buffers_per_side", 2, drivers::FramePool::kMaxSlotsPerSide, &b.buffers_per_side);
+  r.Integer("linux.trigger_control_external", -2147483648.0, 2147483647.0, &b.trigger_control_external);
+  r.Integer("linux.trigger_control_free_running", -2147483648.0, 2147483647.0, &b.trigger_control_free_running);
+  r.Number("linux.trigger_pulse_width_us", 1.0, 1e6, &b.trigger_pulse_width_us);
+  r.Number("linux.sync_window_min_ms", 0.0, 1000.0, &b.sync_window_min_ms);
+  r.Number("linux.sync_window_max_ms", 0.0, 1000.0, &b.sync_window_max_ms);
+  r.Number("linux.sync_grace_ms", 0.0, 10000.0, &b.sync_grace_ms);
+  r.Number("linux.sync_tolerance_ms", 0.001, 1000.0, &b.sync_tolerance_ms);
 
   if (!r.status().ok()) return r.status();
   if (const ConfigEntry* e = tree.FirstUnused()) {

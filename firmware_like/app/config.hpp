@@ -103,6 +103,15 @@ struct LinuxBoardConfig {
   std::uint32_t trigger_control_id = 0;
   int trigger_priority = 80;
   hal::PixelFormat pixel_format = hal::PixelFormat::kGrey8;  // what the cameras deliver (converted to 8-bit grey)
+  int buffers_per_side = 6;                 // converted 8-bit frame slots per camera
+  std::int32_t trigger_control_external = 1;      // trigger_control_id value for external trigger
+  std::int32_t trigger_control_free_running = 0;  // trigger_control_id value for free-running
+  double trigger_pulse_width_us = 1000.0;   // trigger high time [us]
+  // Pair sync; < 0: derived from camera.fps (drivers/sync/pair_sync.hpp, ResolveSyncForRate).
+  double sync_window_min_ms = -1.0;         // earliest frame stamp after its pulse [ms] (0.1 period)
+  double sync_window_max_ms = -1.0;         // latest frame stamp after its pulse [ms] (0.9 period)
+  double sync_grace_ms = -1.0;              // wait past a window for the other side's frame [ms] (0.8 period)
+  double sync_tolerance_ms = -1.0;          // free-running: largest |t_left - t_right| [ms] (0.4 period)
 };
 
 struct AppConfig {
