@@ -194,3 +194,31 @@ TEST_CASE("a sync window or pulse that does not fit the frame period is refused 
   LinuxBoardSetup s;
   REQUIRE_OK(LinuxBoardSetupFor(slow.config, &s));
 }
+
+TEST_CASE("a calibration of another image size than camera.width/height is refused at Init") {
+  // config/camchain-example.yaml is calibrated at 752x480.
+  const std::string camchain = std::string(SWBA_SOURCE_DIR) + "/config/camchain-example.yaml";
+  const std::string devices = "linux:\n  left_device: /nonexistent/video0\n  trigger_chip: /nonexistent/gpiochip0\n";
+  const Parsed p = ParseText("board: linux\ncamera:\n  width: 640\n  height: 480\n"
+                             "calibration:\n  source: kalibr\n  file: " + camchain + "\n" + devices +
+                             "output:\n  quiet: true\n  directory: test_linux_board_out\n");
+  REQUIRE_OK(p.status);
+  App app;
+  ConfigError err;
+  const Status st = app.Init(p.config, &err);
+  CHECK(st.code() == StatusCode::kInvalidArgument);
+  CHECK(Key(st) == "calibration.file");
+  INFO(err.text);
+  CHECK(std::string(err.text).find("calibration image size differs from camera.width x camera.height") !=
+        std::string::npos);
+  // At 752x480 the calibration passes and Init goes on to the devices (absent on the host:
+  // whatever it says then, it is not the calibration).
+  Parsed ok = ParseText("board: linux\ncamera:\n  width: 752\n  height: 480\n"
+                        "calibration:\n  source: kalibr\n  file: " + camchain + "\n" + devices +
+                        "output:\n  quiet: true\n  directory: test_linux_board_out\n");
+  REQUIRE_OK(ok.status);
+  App app2;
+  const Status st2 = app2.Init(ok.config, nullptr);
+  CHECK_FALSE(st2.ok());
+  CHECK(Key(st2) != "calibration.file");
+}

@@ -26,6 +26,15 @@ class LinuxBoardImpl final : public Board {
                     "calibration.source");
     }
     calibration_ = config.calibration.inline_calibration;
+    // The cameras deliver camera.width x camera.height: a calibration of another size would
+    // only show, frame after frame, as front-end errors. Refused before any device opens.
+    const StereoCalibration& cal = calibration_;
+    if (cal.left.width != config.width || cal.left.height != config.height || cal.right.width != config.width ||
+        cal.right.height != config.height) {
+      const bool from_file = config.calibration.source != CalibrationSource::kInline;
+      return Status(StatusCode::kInvalidArgument, "calibration image size differs from camera.width x camera.height",
+                    from_file ? "calibration.file" : "camera.width");
+    }
     LinuxBoardSetup setup;
     SWBA_RETURN_IF_ERROR(LinuxBoardSetupFor(config, &setup));
     drivers::LinuxRig& rig = rig_.Emplace(setup.rig);
