@@ -6,8 +6,9 @@
 #   make build-armhf cross-build the product for 32-bit ARM (Cortex-A7, NEON)
 #   make sanitize   ASan + UBSan build of the tests, run
 #   make tsan       ThreadSanitizer build of the threaded parts' tests (the SPSC ring with a
-#                   producer thread, sync, sim rig, HAL contracts), run; the libgpiod trigger
-#                   thread itself runs under TSan inside make test-kernel (needs gpio-sim)
+#                   producer thread, sync, sim rig, HAL contracts, the trigger thread on an
+#                   injected line), run; the libgpiod trigger thread on a real line runs under
+#                   TSan inside make test-kernel (needs gpio-sim)
 #   make fuzz       libFuzzer targets (clang, build-fuzz/), FUZZ_SECONDS per target (default 600)
 #   make fuzz-smoke the same, FUZZ_SMOKE_SECONDS (default 20) per target from the committed corpus (CI)
 #   make soak       the soak test: SOAK_FRAMES (default 100000) frames under injected faults (docs/soak.md)
@@ -67,7 +68,7 @@ sanitize:
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
 	  ctest $(CTEST_FLAGS) -j $(JOBS)
 
-TSAN_TESTS = test_common test_sync test_sim test_hal_contract
+TSAN_TESTS = test_common test_sync test_sim test_hal_contract test_gpio
 TSAN_BUILD = build-tsan
 .PHONY: tsan-configure
 tsan-configure:

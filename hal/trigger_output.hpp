@@ -22,9 +22,11 @@ struct TriggerPulse {
 };
 
 struct TriggerStats {
-  std::uint64_t pulses_issued = 0;
+  std::uint64_t pulses_issued = 0;     // rising edges that went out (each has a record)
   std::uint64_t records_overrun = 0;   // pulse issued but its record did not fit the queue
   std::uint64_t deadlines_missed = 0;  // the pulse could not be issued on time and was skipped
+  std::uint64_t line_errors = 0;       // writes to the line that failed; a failed rising edge is no
+                                       // pulse: no record, its sequence number is skipped
   bool realtime_scheduling = false;    // SCHED_FIFO granted (real drivers); true in sim
 };
 

@@ -70,7 +70,9 @@ Status GpiodTrigger::Configure(const hal::TriggerConfig& config) noexcept {
 Status GpiodTrigger::Start() noexcept {
   if (!configured_) return Status(StatusCode::kFailedPrecondition, "trigger not configured");
   if (running_) return Status(StatusCode::kFailedPrecondition, "trigger already running");
-  if (line_ == nullptr) return Status(StatusCode::kFailedPrecondition, "trigger line not open");
+  if (line_ == nullptr && config_.line_writer == nullptr) {
+    return Status(StatusCode::kFailedPrecondition, "trigger line not open");
+  }
   hal::TriggerPulse stale;
   while (ring_.TryPop(&stale)) {
   }
@@ -122,15 +124,26 @@ void GpiodTrigger::Run() noexcept {
       next += skipped * period_ns_;
       continue;
     }
-    if (gpiod_line_set_value(line_, 1) != 0) line_errors_.fetch_add(1, std::memory_order_relaxed);
+    if (WriteLine(1) != 0) {
+      // No edge: the cameras saw nothing. No pulse, no record; the sequence gap says so.
+      line_errors_.fetch_add(1, std::memory_order_relaxed);
+      ++sequence;
+      next += period_ns_;
+      continue;
+    }
     const hal::TriggerPulse pulse{sequence++, NowNs()};
     issued_.fetch_add(1, std::memory_order_relaxed);
     if (!ring_.TryPush(pulse)) overrun_.fetch_add(1, std::memory_order_relaxed);
     SleepUntil(pulse.time_ns + width_ns_);
-    if (gpiod_line_set_value(line_, 0) != 0) line_errors_.fetch_add(1, std::memory_order_relaxed);
+    if (WriteLine(0) != 0) line_errors_.fetch_add(1, std::memory_order_relaxed);
     next += period_ns_;
   }
-  (void)gpiod_line_set_value(line_, 0);
+  (void)WriteLine(0);
+}
+
+int GpiodTrigger::WriteLine(int value) noexcept {
+  if (config_.line_writer != nullptr) return config_.line_writer(config_.line_writer_context, value);
+  return gpiod_line_set_value(line_, value);
 }
 
 hal::TriggerStats GpiodTrigger::Stats() const noexcept {
@@ -138,6 +151,7 @@ hal::TriggerStats GpiodTrigger::Stats() const noexcept {
   s.pulses_issued = issued_.load();
   s.records_overrun = overrun_.load();
   s.deadlines_missed = missed_.load();
+  s.line_errors = line_errors_.load();
   s.realtime_scheduling = realtime_;
   return s;
 }

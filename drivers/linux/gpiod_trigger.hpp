@@ -6,7 +6,10 @@
 // that is not permitted it runs at normal priority and says so in Stats().realtime_scheduling.
 // A pulse that cannot be issued within half a period of its deadline is skipped and counted
 // (a late trigger would expose the cameras at the wrong time). The ring never blocks the
-// thread: a full ring counts an overrun and the pulse still goes out.
+// thread: a full ring counts an overrun and the pulse still goes out. A write to the line
+// that fails is counted (line_errors); when it is the rising edge the cameras saw nothing,
+// so there is no pulse and no record, and its sequence number is skipped: the pair sync
+// sees the gap (trigger_sequence_gaps) as it does for a skipped deadline.
 //
 // libgpiod v2 port: only Open/Close and SetLine touch the gpiod API (chip/line request in
 // v1, gpiod_line_request in v2); the thread and the ring stay.
@@ -25,11 +28,18 @@ struct gpiod_line;
 
 namespace swba::drivers {
 
+// Writes `value` (0/1) to the line; 0 on success. Called from the trigger thread.
+using TriggerLineWriter = int (*)(void* context, int value) noexcept;
+
 struct GpiodTriggerConfig {
   const char* chip_path = "/dev/gpiochip0";
   unsigned line_offset = 0;
   const char* consumer = "swba-trigger";
   int realtime_priority = 80;  // SCHED_FIFO priority when permitted
+  // Fault injection (tests): replaces the libgpiod write; Start then needs no open line.
+  // Null in the product.
+  TriggerLineWriter line_writer = nullptr;
+  void* line_writer_context = nullptr;
 };
 
 class GpiodTrigger final : public hal::TriggerOutput {
@@ -55,6 +65,7 @@ class GpiodTrigger final : public hal::TriggerOutput {
  private:
   static void* ThreadMain(void* self) noexcept;
   void Run() noexcept;
+  int WriteLine(int value) noexcept;
 
   GpiodTriggerConfig config_;
   gpiod_chip* chip_ = nullptr;

@@ -69,7 +69,7 @@ class SimTrigger final : public hal::TriggerOutput {
   std::int64_t period_ns_ = 50000000;
   std::int64_t next_ns_ = 0;
   std::uint64_t next_sequence_ = 0;
-  hal::TriggerStats stats_{0, 0, 0, true};
+  hal::TriggerStats stats_{0, 0, 0, 0, true};
   SpscRing<hal::TriggerPulse, kRecordCapacity> records_;
 };
 
