@@ -2,6 +2,7 @@
 // and clean failures when the devices are absent.
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -158,4 +159,116 @@ TEST_CASE("v4l2: a vanished device is reported, reopened and streams again (vivi
   }
   CHECK(cam.v4l2_stats().non_monotonic_stamps == 0);
   REQUIRE_OK(cam.Stop());
+}
+
+namespace {
+
+// The vivid pair, free-running at 640x360, 30 Hz, started, three pairs taken. False (and a
+// skip message) outside the kernel VM.
+bool StartVivid(V4l2StereoCamera** out, MonotonicClock* clock, std::unique_ptr<V4l2StereoCamera>* holder) {
+  const char* left = std::getenv("SWBA_V4L2_LEFT");
+  const char* right = std::getenv("SWBA_V4L2_RIGHT");
+  if (left == nullptr || right == nullptr) {
+    std::printf("SWBA-SKIP: needs vivid (SWBA_V4L2_LEFT/RIGHT; make test-kernel)\n");
+    return false;
+  }
+  V4l2StereoConfig c;
+  c.left_path = left;
+  c.right_path = right;
+  *holder = std::make_unique<V4l2StereoCamera>(c, clock, nullptr);
+  V4l2StereoCamera& cam = **holder;
+  swba::hal::CameraConfig cc;
+  cc.width = 640;
+  cc.height = 360;
+  cc.fps = 30.0;
+  cc.trigger_mode = swba::hal::TriggerMode::kFreeRunning;
+  REQUIRE_OK(cam.Open());
+  REQUIRE_OK(cam.Configure(cc));
+  REQUIRE_OK(cam.Start());
+  swba::hal::StereoFrame f;
+  for (int i = 0; i < 3; ++i) {
+    REQUIRE_OK(cam.WaitPair(2000000000, &f));
+    REQUIRE_OK(cam.Release(f));
+  }
+  *out = &cam;
+  return true;
+}
+
+// Presses one of vivid's error-injection buttons on the left node (a second open of it:
+// controls belong to the device, not to the file handle).
+void PressLeft(const char* control) {
+  V4l2Device aux;
+  REQUIRE_OK(aux.Open(std::getenv("SWBA_V4L2_LEFT")));
+  std::uint32_t id = 0;
+  INFO(control);
+  REQUIRE_OK(aux.FindControl(control, &id));
+  REQUIRE_OK(aux.SetControl(id, 1));
+}
+
+}  // namespace
+
+// Only in the kernel VM: vivid flags the next buffer with V4L2_BUF_FLAG_ERROR on request.
+TEST_CASE("v4l2: buffers flagged ERROR are queued back, counted and never paired (vivid)") {
+  MonotonicClock clock;
+  std::unique_ptr<V4l2StereoCamera> holder;
+  V4l2StereoCamera* cam = nullptr;
+  if (!StartVivid(&cam, &clock, &holder)) return;
+  swba::hal::StereoFrame f;
+  for (int k = 0; k < 3; ++k) {
+    PressLeft("Inject V4L2_BUF_FLAG_ERROR");
+    for (int i = 0; i < 5; ++i) {
+      REQUIRE_OK(cam->WaitPair(2000000000, &f));
+      REQUIRE_OK(cam->Release(f));
+    }
+  }
+  const V4l2Stats v = cam->v4l2_stats();
+  const swba::hal::CameraStats s = cam->Stats();
+  CHECK(v.error_buffers == 3);
+  // The left camera's sequence skips each errored frame: the sync counts the gap.
+  CHECK(s.sync.left.sequence_gaps >= 3);
+  // Every dequeued buffer is accounted for once: offered to the sync, or refused and counted.
+  CHECK(v.buffers_dequeued == s.sync.left.frames + s.sync.right.frames + v.error_buffers + v.non_monotonic_stamps +
+                                  v.conversion_errors + s.no_buffer_drops);
+  CHECK(v.non_monotonic_stamps == 0);
+  // Each errored buffer went back to the kernel: the stream goes on.
+  for (int i = 0; i < 5; ++i) {
+    REQUIRE_OK(cam->WaitPair(2000000000, &f));
+    REQUIRE_OK(cam->Release(f));
+  }
+  REQUIRE_OK(cam->Stop());
+}
+
+// Only in the kernel VM: vivid puts its capture queue in error (vb2_queue_error), after
+// which DQBUF and QBUF fail with EIO until STREAMOFF.
+TEST_CASE("v4l2: a queue in error (EIO) is restarted in place, not reported lost (vivid)") {
+  MonotonicClock clock;
+  std::unique_ptr<V4l2StereoCamera> holder;
+  V4l2StereoCamera* cam = nullptr;
+  if (!StartVivid(&cam, &clock, &holder)) return;
+  PressLeft("Inject Fatal Streaming Error");
+  int pairs = 0;
+  swba::hal::StereoFrame f;
+  for (int i = 0; i < 20 && pairs < 5; ++i) {
+    const swba::Status s = cam->WaitPair(500000000, &f);
+    INFO(s.ToText().c_str);
+    CHECK((s.ok() || s.code() == StatusCode::kTimeout));
+    if (!s.ok()) continue;
+    ++pairs;
+    REQUIRE_OK(cam->Release(f));
+  }
+  CHECK(pairs == 5);
+  CHECK(cam->v4l2_stats().stream_restarts == 1);
+  CHECK(cam->Stats().device_lost == 0);
+  CHECK(cam->Stats().io_errors >= 1);
+  REQUIRE_OK(cam->Stop());
+}
+
+TEST_CASE("v4l2: EIO is told apart from other I/O errors") {
+  CHECK(IsEio(ErrnoStatus(EIO, "VIDIOC_DQBUF")));
+  CHECK(ErrnoStatus(EIO, "VIDIOC_DQBUF").code() == StatusCode::kIoError);
+  CHECK_FALSE(IsEio(ErrnoStatus(EBADF, "VIDIOC_DQBUF")));
+  CHECK_FALSE(IsEio(ErrnoStatus(ENODEV, "VIDIOC_DQBUF")));
+  V4l2Device d;
+  std::uint32_t id = 0;
+  CHECK(d.FindControl("Gain", &id).code() == StatusCode::kFailedPrecondition);
 }

@@ -35,9 +35,12 @@ Status ErrnoStatus(int err, const char* what) noexcept {
     case ENOSYS:  // e.g. an ioctl qemu-user does not translate
     case EINVAL: return Status(StatusCode::kNotSupported, "request not supported by the device", what);
     case ENOMEM: return Status(StatusCode::kCapacityExceeded, "out of memory in the driver", what);
+    case EIO: return Status(StatusCode::kIoError, "I/O error (EIO): the stream is in error", what, EIO);
     default: return Status(StatusCode::kIoError, "system call failed", what, err);
   }
 }
+
+bool IsEio(const Status& status) noexcept { return status.code() == StatusCode::kIoError && status.index() == EIO; }
 
 std::uint32_t FourCc(hal::PixelFormat format) noexcept {
   switch (format) {
@@ -119,6 +122,22 @@ Status V4l2Device::SetControl(std::uint32_t id, std::int32_t value) noexcept {
   c.value = value;
   if (Xioctl(fd_, VIDIOC_S_CTRL, &c) < 0) return ErrnoStatus(errno, "VIDIOC_S_CTRL");
   return Status::Ok();
+}
+
+Status V4l2Device::FindControl(const char* name, std::uint32_t* id) noexcept {
+  if (fd_ < 0) return Status(StatusCode::kFailedPrecondition, "device not open");
+  if (name == nullptr || id == nullptr) return Status(StatusCode::kInvalidArgument, "null control name or id");
+  v4l2_queryctrl q{};
+  q.id = V4L2_CTRL_FLAG_NEXT_CTRL;
+  while (Xioctl(fd_, VIDIOC_QUERYCTRL, &q) == 0) {
+    if ((q.flags & V4L2_CTRL_FLAG_DISABLED) == 0 &&
+        std::strncmp(reinterpret_cast<const char*>(q.name), name, sizeof(q.name)) == 0) {
+      *id = q.id;
+      return Status::Ok();
+    }
+    q.id |= V4L2_CTRL_FLAG_NEXT_CTRL;
+  }
+  return Status(StatusCode::kNotFound, "the device has no control of that name", "control");
 }
 
 Status V4l2Device::MapBuffers(int count) noexcept {

@@ -2,7 +2,7 @@
 //
 // Every errno is translated at this boundary: ENOENT -> kNotFound, ENODEV/ENXIO -> kDeviceLost
 // (the device vanished), EAGAIN -> kTimeout (nothing ready), EINTR is retried, the rest
-// kIoError. Buffers are mmap'd once (REQBUFS with a bounded count) and re-queued after
+// kIoError with the errno as the Status index (IsEio tells EIO, a queue in error, apart). Buffers are mmap'd once (REQBUFS with a bounded count) and re-queued after
 // STREAMOFF, so a restart needs no new mapping.
 #pragma once
 
@@ -45,6 +45,8 @@ class V4l2Device {
   Status SetFrameRate(double fps) noexcept;
   // VIDIOC_S_CTRL, e.g. a sensor's vendor "trigger mode" control.
   Status SetControl(std::uint32_t id, std::int32_t value) noexcept;
+  // The id of the control called `name` (VIDIOC_QUERYCTRL enumeration); kNotFound if none.
+  Status FindControl(const char* name, std::uint32_t* id) noexcept;
   Status MapBuffers(int count) noexcept;
   // Unmaps and REQBUFS(0): needed before a new S_FMT.
   Status FreeBuffers() noexcept;
@@ -75,6 +77,9 @@ class V4l2Device {
 
 // Translates an errno from a V4L2/GPIO call into a Status with a static message.
 Status ErrnoStatus(int err, const char* what) noexcept;
+// EIO from the streaming ioctls: the queue is in error (vb2_queue_error) or the driver hit
+// a transient fault; DQBUF/QBUF fail until STREAMOFF, and a buffer may be lost with it.
+bool IsEio(const Status& status) noexcept;
 std::uint32_t FourCc(hal::PixelFormat format) noexcept;
 
 }  // namespace swba::drivers

@@ -72,6 +72,7 @@ Status V4l2StereoCamera::Start() noexcept {
     }
   }
   sync_.Reset();
+  restarts_without_frame_ = 0;
   streaming_ = true;
   return Status::Ok();
 }
@@ -98,6 +99,27 @@ void V4l2StereoCamera::Close() noexcept {
   opened_ = configured_ = false;
 }
 
+void V4l2StereoCamera::FlushSync() noexcept {
+  sync_.Reset();
+  for (int s = 0; s < 2; ++s) {
+    for (int i = 0; i < pool_.slots(); ++i) {
+      if (pool_.GetState(s, i) != FramePool::State::kHeld) pool_.Free(s, i);
+    }
+  }
+}
+
+Status V4l2StereoCamera::RestartStreams() noexcept {
+  ++v4l2_stats_.stream_restarts;
+  ++restarts_without_frame_;
+  // Both sides: the sequences restart from 0 together and the sync starts clean.
+  for (int s = 0; s < 2; ++s) {
+    if (device_[s].streaming()) (void)device_[s].StreamOff();
+  }
+  FlushSync();
+  for (int s = 0; s < 2; ++s) SWBA_RETURN_IF_ERROR(device_[s].StreamOn());
+  return Status::Ok();
+}
+
 void V4l2StereoCamera::Lose(int side) noexcept {
   (void)side;
   ++stats_.device_lost;
@@ -105,12 +127,7 @@ void V4l2StereoCamera::Lose(int side) noexcept {
   // Close both: the pair restarts together so sequences and the sync start clean.
   device_[0].Close();
   device_[1].Close();
-  sync_.Reset();
-  for (int s = 0; s < 2; ++s) {
-    for (int i = 0; i < pool_.slots(); ++i) {
-      if (pool_.GetState(s, i) != FramePool::State::kHeld) pool_.Free(s, i);
-    }
-  }
+  FlushSync();
   backoff_ns_ = NextBackoffNs(0, config_.reopen_backoff_initial_ns, config_.reopen_backoff_max_ns);
   next_reopen_ns_ = clock_->NowNs() + backoff_ns_;
 }
@@ -133,6 +150,7 @@ void V4l2StereoCamera::TryReopen() noexcept {
     return;
   }
   lost_ = false;
+  restarts_without_frame_ = 0;
   ++stats_.device_recovered;
 }
 
@@ -142,10 +160,15 @@ Status V4l2StereoCamera::Drain(int side) noexcept {
     const Status st = device_[side].Dequeue(&f);
     if (st.code() == StatusCode::kTimeout) return Status::Ok();
     if (!st.ok()) return st;
-    if (!f.monotonic) ++v4l2_stats_.non_monotonic_stamps;
-    if (f.error) ++v4l2_stats_.error_buffers;
-    const int slot = pool_.Acquire(side);
-    if (slot < 0) {
+    ++v4l2_stats_.buffers_dequeued;
+    // An errored buffer's data may be corrupt; a stamp on another clock cannot be matched
+    // to the trigger's CLOCK_MONOTONIC pulses (nor to the other camera's stamps).
+    const int slot = f.error || !f.monotonic ? -1 : pool_.Acquire(side);
+    if (f.error) {
+      ++v4l2_stats_.error_buffers;
+    } else if (!f.monotonic) {
+      ++v4l2_stats_.non_monotonic_stamps;
+    } else if (slot < 0) {
       ++stats_.no_buffer_drops;
     } else {
       MutableImageView out = pool_.Image(side, slot);
@@ -162,6 +185,7 @@ Status V4l2StereoCamera::Drain(int side) noexcept {
         if ((m.flags & hal::kImageBlack) != 0) ++stats_.black_frames;
         if ((m.flags & hal::kImageSaturated) != 0) ++stats_.saturated_frames;
         pool_.SetState(side, slot, FramePool::State::kQueued);
+        restarts_without_frame_ = 0;
         sync_.PushImage(side == 0 ? Side::kLeft : Side::kRight,
                         SyncImage{f.sequence, f.timestamp_ns, static_cast<std::uint32_t>(slot)});
       }
@@ -217,22 +241,20 @@ Status V4l2StereoCamera::WaitPair(std::int64_t timeout_ns, hal::StereoFrame* out
       return ErrnoStatus(errno, "poll");
     }
     for (int s = 0; s < 2; ++s) {
-      if ((fds[s].revents & (POLLERR | POLLHUP | POLLNVAL)) != 0 && (fds[s].revents & POLLIN) == 0) {
-        // A vanished device reports POLLERR; DQBUF then says ENODEV.
-        const Status st = Drain(s);
-        if (st.code() == StatusCode::kDeviceLost || st.code() == StatusCode::kIoError) {
-          Lose(s);
-          return Status(StatusCode::kDeviceLost, "camera vanished; reopening with backoff",
-                        s == 0 ? "left_path" : "right_path");
-        }
-      } else if ((fds[s].revents & POLLIN) != 0) {
-        const Status st = Drain(s);
-        if (st.code() == StatusCode::kDeviceLost) {
-          Lose(s);
-          return Status(StatusCode::kDeviceLost, "camera vanished; reopening with backoff",
-                        s == 0 ? "left_path" : "right_path");
-        }
-        if (!st.ok()) ++stats_.io_errors;
+      const bool error_only = (fds[s].revents & (POLLERR | POLLHUP | POLLNVAL)) != 0 && (fds[s].revents & POLLIN) == 0;
+      if (!error_only && (fds[s].revents & POLLIN) == 0) continue;
+      // A vanished device reports POLLERR and DQBUF says ENODEV; a queue in error reports
+      // POLLERR and DQBUF says EIO.
+      const Status st = Drain(s);
+      if (st.ok()) continue;
+      if (st.code() != StatusCode::kDeviceLost) ++stats_.io_errors;
+      // Restarting in place is bounded: a queue that is in error again before any frame
+      // came through kMaxRestartsWithoutFrame times is handed to the reopen path.
+      if (IsEio(st) && restarts_without_frame_ < kMaxRestartsWithoutFrame && RestartStreams().ok()) continue;
+      if (st.code() == StatusCode::kDeviceLost || error_only || IsEio(st)) {
+        Lose(s);
+        return Status(StatusCode::kDeviceLost, "camera vanished; reopening with backoff",
+                      s == 0 ? "left_path" : "right_path");
       }
     }
     if (trigger_ != nullptr) {

@@ -6,6 +6,11 @@
 // sequence (gaps = dropped frames) and timestamp; pulses come from the TriggerOutput's ring.
 // A device that vanishes (ENODEV) is reported (kDeviceLost), closed, and reopened on later
 // WaitPair calls with an exponential backoff; streaming resumes with the same format.
+// Buffers flagged V4L2_BUF_FLAG_ERROR or without a CLOCK_MONOTONIC stamp are queued back
+// and counted, never paired (the trigger pulses are CLOCK_MONOTONIC). EIO from DQBUF (a
+// queue in error: every DQBUF/QBUF fails until STREAMOFF, and a buffer may be lost with it)
+// restarts both streams in place — STREAMOFF, then STREAMON with every buffer queued — and
+// resets the sync; only when that fails is the device treated as lost.
 #pragma once
 
 #include <cstdint>
@@ -38,17 +43,24 @@ struct V4l2StereoConfig {
   std::int64_t reopen_backoff_max_ns = 2000000000;     // [ns]
 };
 
+// Every dequeued buffer is in exactly one of: offered to the pair sync (sync.left/right.frames),
+// error_buffers, non_monotonic_stamps, conversion_errors, CameraStats::no_buffer_drops.
 struct V4l2Stats {
-  std::uint64_t non_monotonic_stamps = 0;  // buffers without V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC
-  std::uint64_t error_buffers = 0;         // V4L2_BUF_FLAG_ERROR
+  std::uint64_t buffers_dequeued = 0;      // DQBUF successes, both sides
+  std::uint64_t non_monotonic_stamps = 0;  // no V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC: requeued, never paired
+  std::uint64_t error_buffers = 0;         // V4L2_BUF_FLAG_ERROR (data may be corrupt): requeued, never paired
+  std::uint64_t conversion_errors = 0;     // too short for its format: requeued, never paired
+  std::uint64_t stream_restarts = 0;       // EIO (a queue in error): both streams restarted in place
   std::uint64_t interrupted_polls = 0;     // EINTR
   std::uint64_t reopen_attempts = 0;
-  std::uint64_t conversion_errors = 0;
   bool frame_rate_set = false;             // S_PARM accepted (else the device's own rate)
 };
 
 class V4l2StereoCamera final : public hal::StereoCamera {
  public:
+  // EIO restarts in a row without a frame in between before the device counts as lost.
+  static constexpr int kMaxRestartsWithoutFrame = 3;
+
   // trigger may be null (free-running, or a trigger the application drains itself);
   // clock is used for deadlines and the reopen backoff.
   V4l2StereoCamera(const V4l2StereoConfig& config, const hal::Clock* clock, hal::TriggerOutput* trigger) noexcept
@@ -71,6 +83,8 @@ class V4l2StereoCamera final : public hal::StereoCamera {
   static void OnRelease(void* context, Side side, std::uint32_t buffer) noexcept;
   Status SetUp(int side) noexcept;  // format, rate, control, buffers (device already open)
   Status Drain(int side) noexcept;
+  void FlushSync() noexcept;
+  Status RestartStreams() noexcept;
   void Lose(int side) noexcept;
   void TryReopen() noexcept;
   bool TakePair(hal::StereoFrame* out) noexcept;
@@ -90,6 +104,7 @@ class V4l2StereoCamera final : public hal::StereoCamera {
   bool configured_ = false;
   bool streaming_ = false;
   bool lost_ = false;
+  int restarts_without_frame_ = 0;  // stream restarts since the last frame reached the sync
   std::int64_t backoff_ns_ = 0;
   std::int64_t next_reopen_ns_ = 0;
 };
