@@ -9,8 +9,10 @@
 #include <fstream>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "firmware_like/app/app.hpp"
+#include "firmware_like/app/run.hpp"
 #include "test_length.hpp"
 #include "test_support.hpp"
 
@@ -406,4 +408,40 @@ TEST_CASE("GIVEN the EuRoC micro sequence WHEN replayed THEN ATE stays under 3 c
   CHECK(app->health().frames == 95);
   CHECK(app->allocations_after_init() == 0);
   CHECK(MaxPositionError(*app) < 0.03);
+}
+
+TEST_CASE("GIVEN the sim board with timestamp jumps THEN the health line and the report show the device counters") {
+  auto app = std::make_unique<App>();
+  AppConfig c = SimConfig("test_app_out/devices", Frames(60, 20));
+  c.sim.timestamp_jump = 0.2;  // one side's stamp off by 30 ms: unmatched frames
+  c.output.quiet = true;
+  RunFigures figures;
+  REQUIRE(RunApplication(app.get(), c, "test_app", &figures) == 0);
+  const DeviceCounters d = app->board().device_counters();
+  const hal::CameraStats cs = app->board().camera().Stats();
+  REQUIRE(d.has_trigger);
+  CHECK_FALSE(d.has_capture);
+  CHECK(d.trigger.pulses_issued > 0);
+  REQUIRE(cs.sync.left.unmatched + cs.sync.right.unmatched > 0);
+  char line[1024];
+  app->FormatHealth(line, sizeof(line));
+  const std::string health = std::string(line) + " ";
+  INFO(health);
+  using std::to_string;
+  const std::vector<std::string> fields = {
+      "loop_rt=0", "trig_rt=1", "trig_pulses=" + to_string(d.trigger.pulses_issued),
+      "trig_overrun=" + to_string(d.trigger.records_overrun), "trig_late=" + to_string(d.trigger.deadlines_missed),
+      "trig_line_err=0", "unmatched_l=" + to_string(cs.sync.left.unmatched),
+      "unmatched_r=" + to_string(cs.sync.right.unmatched), "err_buf=0", "nonmono=0", "conv_err=0",
+      "stream_restarts=0"};
+  for (const std::string& field : fields) CHECK(health.find(" " + field + " ") != std::string::npos);
+  const std::string json = ReadFile("test_app_out/devices/report.json");
+  INFO(json);
+  CHECK(json.find("\"unmatched_left\": " + to_string(cs.sync.left.unmatched) + ",") != std::string::npos);
+  CHECK(json.find("\"unmatched_right\": " + to_string(cs.sync.right.unmatched)) != std::string::npos);
+  CHECK(json.find("\"loop_realtime_scheduling\": false") != std::string::npos);
+  CHECK(json.find("\"trigger\": {\"pulses\": " + to_string(d.trigger.pulses_issued) +
+                  ", \"records_overrun\": 0, \"deadlines_missed\": 0, \"line_errors\": 0, \"realtime_scheduling\": true}") !=
+        std::string::npos);
+  CHECK(json.find("\"capture\"") == std::string::npos);  // the sim board has no V4L2 driver
 }

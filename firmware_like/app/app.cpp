@@ -351,7 +351,7 @@ void App::ProcessPair(const hal::StereoFrame& f, bool draining) noexcept {
   }
   if (config_.loop.health_period_s > 0.0 && stamp >= next_health_ns_) {
     next_health_ns_ += static_cast<std::int64_t>(config_.loop.health_period_s * 1e9);
-    char line[512];
+    char line[1024];
     FormatHealth(line, sizeof(line));
     Log("%s", line);
   }
@@ -415,8 +415,21 @@ void App::FormatHealth(char* out, std::size_t n) const noexcept {
   put(FormatTo(out + used, n - used, "fe_errors=%llu uninformative_frames=%llu outliers=%llu evicted=%llu ",
                static_cast<U>(health_.frontend_errors), static_cast<U>(health_.uninformative),
                static_cast<U>(w.outliers_removed + w.tracking_outliers), static_cast<U>(w.landmarks_evicted)));
-  put(FormatTo(out + used, n - used, "solver_deadline=%llu heap_after_init=%llu",
+  put(FormatTo(out + used, n - used, "solver_deadline=%llu heap_after_init=%llu ",
                static_cast<U>(w.solver_deadline), static_cast<U>(allocations_after_init())));
+  // The devices: SCHED_FIFO of the loop and of the trigger thread, the trigger line, the
+  // frames each side could not match, the capture driver's refusals.
+  const DeviceCounters d = board_->device_counters();
+  put(FormatTo(out + used, n - used,
+               "loop_rt=%d trig_rt=%d trig_pulses=%llu trig_overrun=%llu trig_late=%llu trig_line_err=%llu ",
+               realtime_scheduling_ ? 1 : 0, d.has_trigger && d.trigger.realtime_scheduling ? 1 : 0,
+               static_cast<U>(d.trigger.pulses_issued), static_cast<U>(d.trigger.records_overrun),
+               static_cast<U>(d.trigger.deadlines_missed), static_cast<U>(d.trigger.line_errors)));
+  put(FormatTo(out + used, n - used,
+               "unmatched_l=%llu unmatched_r=%llu err_buf=%llu nonmono=%llu conv_err=%llu stream_restarts=%llu",
+               static_cast<U>(cs.sync.left.unmatched), static_cast<U>(cs.sync.right.unmatched),
+               static_cast<U>(d.error_buffers), static_cast<U>(d.non_monotonic_stamps),
+               static_cast<U>(d.conversion_errors), static_cast<U>(d.stream_restarts)));
 }
 
 Status App::Shutdown() noexcept {

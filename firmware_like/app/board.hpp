@@ -15,8 +15,24 @@
 #include "firmware_like/app/config.hpp"
 #include "hal/clock.hpp"
 #include "hal/stereo_camera.hpp"
+#include "hal/trigger_output.hpp"
 
 namespace swba::app {
+
+// The board's own devices beyond hal::CameraStats, for the health line and the report:
+// the trigger line and the capture driver. Zeros (and has_* false) where there is none.
+struct DeviceCounters {
+  bool has_trigger = false;
+  hal::TriggerStats trigger;                 // pulses, record overruns, skipped deadlines, line errors, SCHED_FIFO
+  bool has_capture = false;                  // a V4L2 capture driver (board linux)
+  std::uint64_t buffers_dequeued = 0;        // both cameras
+  std::uint64_t error_buffers = 0;           // V4L2_BUF_FLAG_ERROR: never paired
+  std::uint64_t non_monotonic_stamps = 0;    // not CLOCK_MONOTONIC: never paired
+  std::uint64_t conversion_errors = 0;       // too short for the pixel format: never paired
+  std::uint64_t stream_restarts = 0;         // EIO: both streams restarted in place
+  std::uint64_t reopen_attempts = 0;         // after a lost device
+  bool frame_rate_set = false;               // the devices accepted camera.fps (S_PARM)
+};
 
 class Board {
  public:
@@ -44,8 +60,8 @@ class Board {
     (void)T_wc;
     return false;
   }
-  // Trigger statistics when the board drives a trigger line (else zeros).
-  virtual std::uint64_t trigger_pulses() const noexcept { return 0; }
+  // Trigger and capture-driver counters (zeros where the board has no such device).
+  virtual DeviceCounters device_counters() const noexcept { return DeviceCounters{}; }
   // Text for the report header: the board's devices and settings.
   virtual const char* description() const noexcept { return name(); }
 };

@@ -60,8 +60,23 @@ class LinuxBoardImpl final : public Board {
   hal::StereoCamera& camera() noexcept override { return rig_->camera(); }
   const hal::Clock& clock() const noexcept override { return rig_->clock(); }
   const StereoCalibration& calibration() const noexcept override { return calibration_; }
-  std::uint64_t trigger_pulses() const noexcept override {
-    return rig_ && rig_->trigger() != nullptr ? rig_->trigger()->Stats().pulses_issued : 0;
+  DeviceCounters device_counters() const noexcept override {
+    DeviceCounters d;
+    if (!rig_) return d;
+    if (rig_->trigger() != nullptr) {
+      d.has_trigger = true;
+      d.trigger = rig_->trigger()->Stats();
+    }
+    const drivers::V4l2Stats& v = rig_->camera().v4l2_stats();
+    d.has_capture = true;
+    d.buffers_dequeued = v.buffers_dequeued;
+    d.error_buffers = v.error_buffers;
+    d.non_monotonic_stamps = v.non_monotonic_stamps;
+    d.conversion_errors = v.conversion_errors;
+    d.stream_restarts = v.stream_restarts;
+    d.reopen_attempts = v.reopen_attempts;
+    d.frame_rate_set = v.frame_rate_set;
+    return d;
   }
   const char* description() const noexcept override { return description_; }
 

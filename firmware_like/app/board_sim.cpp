@@ -69,8 +69,11 @@ class SimBoardImpl final : public Board {
     *T_wc = SE3(SO3::FromQuaternion(gt.pose.rotation_wc), gt.pose.position_w);
     return true;
   }
-  std::uint64_t trigger_pulses() const noexcept override {
-    return rig_ptr_->trigger().Stats().pulses_issued;
+  DeviceCounters device_counters() const noexcept override {
+    DeviceCounters d;
+    d.has_trigger = true;
+    d.trigger = rig_ptr_->trigger().Stats();
+    return d;
   }
   const char* description() const noexcept override { return description_; }
 

@@ -229,10 +229,31 @@ int RunApplication(App* app, const AppConfig& config, const char* program, RunFi
               static_cast<unsigned long long>(h.deadline_misses), static_cast<unsigned long long>(h.timeouts),
               static_cast<unsigned long long>(h.device_lost), static_cast<unsigned long long>(h.camera_errors),
               static_cast<unsigned long long>(h.camera_restarts), static_cast<unsigned long long>(h.frontend_errors));
-  std::printf("sync: pairs %llu, dropped left %llu, right %llu, both %llu; trigger pulses %llu\n",
-              static_cast<unsigned long long>(cs.sync.pairs), static_cast<unsigned long long>(cs.sync.dropped_left),
-              static_cast<unsigned long long>(cs.sync.dropped_right), static_cast<unsigned long long>(cs.sync.dropped_both),
-              static_cast<unsigned long long>(app->board().trigger_pulses()));
+  const DeviceCounters dc = app->board().device_counters();
+  using U = unsigned long long;
+  std::printf("sync: pairs %llu, dropped left %llu, right %llu, both %llu; unmatched left %llu, right %llu\n",
+              static_cast<U>(cs.sync.pairs), static_cast<U>(cs.sync.dropped_left), static_cast<U>(cs.sync.dropped_right),
+              static_cast<U>(cs.sync.dropped_both), static_cast<U>(cs.sync.left.unmatched),
+              static_cast<U>(cs.sync.right.unmatched));
+  std::printf("scheduling: loop SCHED_FIFO %s", config.loop.realtime_priority > 0
+                                                     ? (app->realtime_scheduling() ? "granted" : "refused")
+                                                     : "not asked");
+  if (dc.has_trigger) {
+    std::printf("; trigger thread SCHED_FIFO %s\n", dc.trigger.realtime_scheduling ? "granted" : "refused");
+    std::printf("trigger: pulses %llu, record overruns %llu, late (skipped) %llu, line errors %llu\n",
+                static_cast<U>(dc.trigger.pulses_issued), static_cast<U>(dc.trigger.records_overrun),
+                static_cast<U>(dc.trigger.deadlines_missed), static_cast<U>(dc.trigger.line_errors));
+  } else {
+    std::printf("; no trigger line\n");
+  }
+  if (dc.has_capture) {
+    std::printf("capture: buffers %llu, error buffers %llu, non-monotonic stamps %llu, conversion errors %llu, "
+                "stream restarts %llu, reopen attempts %llu; frame rate %s\n",
+                static_cast<U>(dc.buffers_dequeued), static_cast<U>(dc.error_buffers),
+                static_cast<U>(dc.non_monotonic_stamps), static_cast<U>(dc.conversion_errors),
+                static_cast<U>(dc.stream_restarts), static_cast<U>(dc.reopen_attempts),
+                dc.frame_rate_set ? "set" : "the device's own");
+  }
   std::printf("estimator: outliers %llu, evicted %llu, refused %llu, marginalizations %llu, solver deadline %llu, "
               "failures %llu, motion gate %llu\n",
               static_cast<unsigned long long>(w.outliers_removed + w.tracking_outliers),
@@ -258,7 +279,7 @@ int RunApplication(App* app, const AppConfig& config, const char* program, RunFi
   rr.deadline_misses = f.deadline_misses;
   rr.allocs_after_init = f.allocs_after_init;
   rr.mode = mode;
-  char extra_buf[1536];
+  char extra_buf[2560];
   report::JsonFields extra(extra_buf, sizeof(extra_buf));
   extra.String("board", BoardName(config.board))
       .String("ended", RunEndName(end))
@@ -281,9 +302,32 @@ int RunApplication(App* app, const AppConfig& config, const char* program, RunFi
       .Unsigned("dropped_left", cs.sync.dropped_left)
       .Unsigned("dropped_right", cs.sync.dropped_right)
       .Unsigned("dropped_both", cs.sync.dropped_both)
-      .EndObject();
+      .Unsigned("unmatched_left", cs.sync.left.unmatched)
+      .Unsigned("unmatched_right", cs.sync.right.unmatched)
+      .EndObject()
+      .Bool("loop_realtime_scheduling", app->realtime_scheduling());
+  if (dc.has_trigger) {
+    extra.BeginObject("trigger")
+        .Unsigned("pulses", dc.trigger.pulses_issued)
+        .Unsigned("records_overrun", dc.trigger.records_overrun)
+        .Unsigned("deadlines_missed", dc.trigger.deadlines_missed)
+        .Unsigned("line_errors", dc.trigger.line_errors)
+        .Bool("realtime_scheduling", dc.trigger.realtime_scheduling)
+        .EndObject();
+  }
+  if (dc.has_capture) {
+    extra.BeginObject("capture")
+        .Unsigned("buffers_dequeued", dc.buffers_dequeued)
+        .Unsigned("error_buffers", dc.error_buffers)
+        .Unsigned("non_monotonic_stamps", dc.non_monotonic_stamps)
+        .Unsigned("conversion_errors", dc.conversion_errors)
+        .Unsigned("stream_restarts", dc.stream_restarts)
+        .Unsigned("reopen_attempts", dc.reopen_attempts)
+        .Bool("frame_rate_set", dc.frame_rate_set)
+        .EndObject();
+  }
   AddMotionFields(motion, config, &extra);
-  char json[3072];
+  char json[4096];
   (void)report::FormatRunReportJson(rr, extra.c_str(), json, sizeof(json));
   if (config.output.write_report) {
     char path[sizeof(Path) + 32];

@@ -49,6 +49,13 @@ case "$json" in
   *'"allocs_after_init": 0,'*'"board": "linux", "ended": "max_frames"'*) echo "swba-vm: swba_fw ran its frames, 0 allocations after init" ;;
   *) echo "swba-vm: swba_fw report not as expected"; rc_fw=1 ;;
 esac
+# The capture driver's counters reach the report, and its health lines.
+case "$json" in
+  *'"capture": {"buffers_dequeued": '[1-9]*) echo "swba-vm: swba_fw reports the V4L2 counters" ;;
+  *) echo "swba-vm: swba_fw report has no V4L2 counters"; rc_fw=1 ;;
+esac
+grep -q ' err_buf=0 nonmono=0 conv_err=0 stream_restarts=0' /tmp/fw/stdout.txt || {
+  echo "swba-vm: swba_fw health line has no V4L2 counters"; rc_fw=1; }
 [ $rc_fw -ne 0 ] && rc=$((rc + 1000))
 # The trigger line (0) loops back through gpio-sim: its value attribute must read 0 when idle.
 echo "swba-vm: trigger line value after the suite: $(cat /sys/devices/platform/$dev/$chip/sim_gpio0/value)"
