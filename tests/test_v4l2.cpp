@@ -272,3 +272,49 @@ TEST_CASE("v4l2: EIO is told apart from other I/O errors") {
   std::uint32_t id = 0;
   CHECK(d.FindControl("Gain", &id).code() == StatusCode::kFailedPrecondition);
 }
+
+// Only in the kernel VM: vivid's third instance is multi-planar (multiplanar=2), the API of
+// many SoC camera interfaces; paired with a single-planar node.
+TEST_CASE("v4l2: a multi-planar capture node streams like a single-planar one (vivid)") {
+  const char* mplane = std::getenv("SWBA_V4L2_MPLANE");
+  const char* right = std::getenv("SWBA_V4L2_RIGHT");
+  if (mplane == nullptr || right == nullptr) {
+    std::printf("SWBA-SKIP: needs vivid's multi-planar node (SWBA_V4L2_MPLANE; make test-kernel)\n");
+    return;
+  }
+  {
+    V4l2Device d;
+    REQUIRE_OK(d.Open(mplane));
+    CHECK(d.multiplanar());
+    V4l2Device single;
+    REQUIRE_OK(single.Open(right));
+    CHECK_FALSE(single.multiplanar());
+  }
+  MonotonicClock clock;
+  V4l2StereoConfig c;
+  c.left_path = mplane;
+  c.right_path = right;
+  V4l2StereoCamera cam(c, &clock, nullptr);
+  REQUIRE_OK(cam.Open());
+  for (PixelFormat format : {PixelFormat::kGrey8, PixelFormat::kYuyv}) {
+    INFO(swba::hal::PixelFormatName(format));
+    swba::hal::CameraConfig cc;
+    cc.format = format;
+    cc.width = 640;
+    cc.height = 360;
+    cc.fps = 30.0;
+    cc.trigger_mode = swba::hal::TriggerMode::kFreeRunning;
+    REQUIRE_OK(cam.Configure(cc));
+    REQUIRE_OK(cam.Start());
+    for (int i = 0; i < 5; ++i) {
+      swba::hal::StereoFrame f;
+      REQUIRE_OK(cam.WaitPair(2000000000, &f));
+      CHECK(f.left.width == 640);
+      CHECK(f.left.height == 360);
+      CHECK((f.left_meta.flags & swba::hal::kImageBlack) == 0);  // vivid's colour bars, not zeros
+      REQUIRE_OK(cam.Release(f));
+    }
+    CHECK(cam.v4l2_stats().conversion_errors == 0);
+    REQUIRE_OK(cam.Stop());
+  }
+}

@@ -12,6 +12,9 @@
 namespace swba::drivers {
 namespace {
 
+constexpr std::uint32_t kSinglePlane = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+constexpr std::uint32_t kMultiPlane = V4L2_BUF_TYPE_VIDEO_CAPTURE_MPLANE;
+
 int Xioctl(int fd, unsigned long request, void* arg) {
   int r;
   do {
@@ -68,10 +71,12 @@ Status V4l2Device::Open(const char* path) noexcept {
                        : ErrnoStatus(e, "VIDIOC_QUERYCAP");
   }
   const std::uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) != 0 ? cap.device_caps : cap.capabilities;
-  if ((caps & V4L2_CAP_VIDEO_CAPTURE) == 0 || (caps & V4L2_CAP_STREAMING) == 0) {
+  if ((caps & (V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_VIDEO_CAPTURE_MPLANE)) == 0 || (caps & V4L2_CAP_STREAMING) == 0) {
     ::close(fd);
     return Status(StatusCode::kNotSupported, "not a streaming video capture device", "capabilities");
   }
+  // The single-planar API where the node offers it; the multi-planar one (one plane) else.
+  multiplanar_ = (caps & V4L2_CAP_VIDEO_CAPTURE) == 0;
   fd_ = fd;
   return Status::Ok();
 }
@@ -82,22 +87,45 @@ Status V4l2Device::SetFormat(hal::PixelFormat format, int width, int height) noe
   // S_FMT is refused (EBUSY) while buffers exist: a renegotiation frees them first.
   SWBA_RETURN_IF_ERROR(FreeBuffers());
   v4l2_format f{};
-  f.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-  f.fmt.pix.width = static_cast<std::uint32_t>(width);
-  f.fmt.pix.height = static_cast<std::uint32_t>(height);
-  f.fmt.pix.pixelformat = FourCc(format);
-  f.fmt.pix.field = V4L2_FIELD_NONE;
-  if (Xioctl(fd_, VIDIOC_S_FMT, &f) < 0) return ErrnoStatus(errno, "VIDIOC_S_FMT");
+  f.type = multiplanar_ ? kMultiPlane : kSinglePlane;
+  std::uint32_t got_format = 0, got_width = 0, got_height = 0, bytes_per_line = 0, size_image = 0;
+  if (multiplanar_) {
+    v4l2_pix_format_mplane& mp = f.fmt.pix_mp;
+    mp.width = static_cast<std::uint32_t>(width);
+    mp.height = static_cast<std::uint32_t>(height);
+    mp.pixelformat = FourCc(format);
+    mp.field = V4L2_FIELD_NONE;
+    mp.num_planes = 1;
+    if (Xioctl(fd_, VIDIOC_S_FMT, &f) < 0) return ErrnoStatus(errno, "VIDIOC_S_FMT");
+    // Every format swba asks for is one plane; a driver that splits it is refused.
+    if (mp.num_planes != 1) return Status(StatusCode::kNotSupported, "format comes in more than one plane", "format");
+    got_format = mp.pixelformat;
+    got_width = mp.width;
+    got_height = mp.height;
+    bytes_per_line = mp.plane_fmt[0].bytesperline;
+    size_image = mp.plane_fmt[0].sizeimage;
+  } else {
+    f.fmt.pix.width = static_cast<std::uint32_t>(width);
+    f.fmt.pix.height = static_cast<std::uint32_t>(height);
+    f.fmt.pix.pixelformat = FourCc(format);
+    f.fmt.pix.field = V4L2_FIELD_NONE;
+    if (Xioctl(fd_, VIDIOC_S_FMT, &f) < 0) return ErrnoStatus(errno, "VIDIOC_S_FMT");
+    got_format = f.fmt.pix.pixelformat;
+    got_width = f.fmt.pix.width;
+    got_height = f.fmt.pix.height;
+    bytes_per_line = f.fmt.pix.bytesperline;
+    size_image = f.fmt.pix.sizeimage;
+  }
   // Drivers adjust instead of failing: a substituted format or size is a refusal.
-  if (f.fmt.pix.pixelformat != FourCc(format)) {
+  if (got_format != FourCc(format)) {
     return Status(StatusCode::kNotSupported, "device does not offer this pixel format", "format");
   }
-  if (f.fmt.pix.width != static_cast<std::uint32_t>(width) || f.fmt.pix.height != static_cast<std::uint32_t>(height)) {
+  if (got_width != static_cast<std::uint32_t>(width) || got_height != static_cast<std::uint32_t>(height)) {
     return Status(StatusCode::kNotSupported, "device does not offer this size", "width");
   }
-  bytes_per_line_ = f.fmt.pix.bytesperline != 0 ? f.fmt.pix.bytesperline
-                                                 : static_cast<std::size_t>(width) * (format == hal::PixelFormat::kGrey8 ? 1u : 2u);
-  image_bytes_ = f.fmt.pix.sizeimage != 0 ? f.fmt.pix.sizeimage : bytes_per_line_ * static_cast<std::size_t>(height);
+  bytes_per_line_ = bytes_per_line != 0 ? bytes_per_line
+                                        : static_cast<std::size_t>(width) * (format == hal::PixelFormat::kGrey8 ? 1u : 2u);
+  image_bytes_ = size_image != 0 ? size_image : bytes_per_line_ * static_cast<std::size_t>(height);
   return Status::Ok();
 }
 
@@ -105,7 +133,7 @@ Status V4l2Device::SetFrameRate(double fps) noexcept {
   if (fd_ < 0) return Status(StatusCode::kFailedPrecondition, "device not open");
   if (!(fps > 0.0)) return Status(StatusCode::kInvalidArgument, "fps must be positive", "fps");
   v4l2_streamparm p{};
-  p.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  p.type = multiplanar_ ? kMultiPlane : kSinglePlane;
   if (Xioctl(fd_, VIDIOC_G_PARM, &p) < 0 || (p.parm.capture.capability & V4L2_CAP_TIMEPERFRAME) == 0) {
     return Status(StatusCode::kNotSupported, "no frame-rate control", "VIDIOC_S_PARM");
   }
@@ -149,7 +177,7 @@ Status V4l2Device::MapBuffers(int count) noexcept {
   SWBA_RETURN_IF_ERROR(FreeBuffers());
   v4l2_requestbuffers req{};
   req.count = static_cast<std::uint32_t>(count);
-  req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  req.type = multiplanar_ ? kMultiPlane : kSinglePlane;
   req.memory = V4L2_MEMORY_MMAP;
   if (Xioctl(fd_, VIDIOC_REQBUFS, &req) < 0) return ErrnoStatus(errno, "VIDIOC_REQBUFS");
   if (req.count < static_cast<std::uint32_t>(kMinBuffers)) {
@@ -158,14 +186,21 @@ Status V4l2Device::MapBuffers(int count) noexcept {
   buffer_count_ = static_cast<int>(req.count > static_cast<std::uint32_t>(kMaxBuffers) ? kMaxBuffers : req.count);
   for (int i = 0; i < buffer_count_; ++i) {
     v4l2_buffer b{};
-    b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    v4l2_plane planes[VIDEO_MAX_PLANES] = {};
+    b.type = multiplanar_ ? kMultiPlane : kSinglePlane;
     b.memory = V4L2_MEMORY_MMAP;
     b.index = static_cast<std::uint32_t>(i);
+    if (multiplanar_) {
+      b.m.planes = planes;
+      b.length = VIDEO_MAX_PLANES;
+    }
     if (Xioctl(fd_, VIDIOC_QUERYBUF, &b) < 0) return ErrnoStatus(errno, "VIDIOC_QUERYBUF");
-    void* p = ::mmap(nullptr, b.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, static_cast<off_t>(b.m.offset));
+    const std::size_t length = multiplanar_ ? planes[0].length : b.length;
+    const off_t offset = static_cast<off_t>(multiplanar_ ? planes[0].m.mem_offset : b.m.offset);
+    void* p = ::mmap(nullptr, length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, offset);
     if (p == MAP_FAILED) return ErrnoStatus(errno, "mmap");
     map_[i] = p;
-    map_length_[i] = b.length;
+    map_length_[i] = length;
   }
   return Status::Ok();
 }
@@ -173,9 +208,14 @@ Status V4l2Device::MapBuffers(int count) noexcept {
 Status V4l2Device::Queue(int index) noexcept {
   if (index < 0 || index >= buffer_count_) return Status(StatusCode::kInvalidArgument, "bad buffer index");
   v4l2_buffer b{};
-  b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  v4l2_plane planes[1] = {};
+  b.type = multiplanar_ ? kMultiPlane : kSinglePlane;
   b.memory = V4L2_MEMORY_MMAP;
   b.index = static_cast<std::uint32_t>(index);
+  if (multiplanar_) {
+    b.m.planes = planes;
+    b.length = 1;
+  }
   if (Xioctl(fd_, VIDIOC_QBUF, &b) < 0) return ErrnoStatus(errno, "VIDIOC_QBUF");
   return Status::Ok();
 }
@@ -184,7 +224,7 @@ Status V4l2Device::StreamOn() noexcept {
   if (buffer_count_ == 0) return Status(StatusCode::kFailedPrecondition, "buffers not mapped");
   // STREAMOFF dequeued everything: (re-)queue all buffers before streaming.
   for (int i = 0; i < buffer_count_; ++i) SWBA_RETURN_IF_ERROR(Queue(i));
-  int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  int type = static_cast<int>(multiplanar_ ? kMultiPlane : kSinglePlane);
   if (Xioctl(fd_, VIDIOC_STREAMON, &type) < 0) return ErrnoStatus(errno, "VIDIOC_STREAMON");
   streaming_ = true;
   return Status::Ok();
@@ -192,7 +232,7 @@ Status V4l2Device::StreamOn() noexcept {
 
 Status V4l2Device::StreamOff() noexcept {
   if (fd_ < 0) return Status(StatusCode::kFailedPrecondition, "device not open");
-  int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  int type = static_cast<int>(multiplanar_ ? kMultiPlane : kSinglePlane);
   streaming_ = false;
   if (Xioctl(fd_, VIDIOC_STREAMOFF, &type) < 0) return ErrnoStatus(errno, "VIDIOC_STREAMOFF");
   return Status::Ok();
@@ -200,8 +240,13 @@ Status V4l2Device::StreamOff() noexcept {
 
 Status V4l2Device::Dequeue(V4l2Frame* out) noexcept {
   v4l2_buffer b{};
-  b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  v4l2_plane planes[1] = {};
+  b.type = multiplanar_ ? kMultiPlane : kSinglePlane;
   b.memory = V4L2_MEMORY_MMAP;
+  if (multiplanar_) {
+    b.m.planes = planes;
+    b.length = 1;
+  }
   if (Xioctl(fd_, VIDIOC_DQBUF, &b) < 0) return ErrnoStatus(errno, "VIDIOC_DQBUF");
   if (b.index >= static_cast<std::uint32_t>(buffer_count_)) {
     return Status(StatusCode::kIoError, "driver returned an unknown buffer index");
@@ -209,6 +254,12 @@ Status V4l2Device::Dequeue(V4l2Frame* out) noexcept {
   out->index = static_cast<int>(b.index);
   out->data = static_cast<const std::uint8_t*>(map_[b.index]);
   out->bytes_used = b.bytesused;
+  if (multiplanar_) {
+    // The plane's payload starts data_offset bytes into the buffer (a header before it).
+    const std::uint32_t offset = planes[0].data_offset < planes[0].bytesused ? planes[0].data_offset : planes[0].bytesused;
+    out->data += offset;
+    out->bytes_used = planes[0].bytesused - offset;
+  }
   out->sequence = b.sequence;
   out->timestamp_ns = static_cast<std::int64_t>(b.timestamp.tv_sec) * 1000000000LL +
                       static_cast<std::int64_t>(b.timestamp.tv_usec) * 1000LL;
@@ -226,7 +277,7 @@ Status V4l2Device::FreeBuffers() noexcept {
   Unmap();
   v4l2_requestbuffers req{};
   req.count = 0;
-  req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  req.type = multiplanar_ ? kMultiPlane : kSinglePlane;
   req.memory = V4L2_MEMORY_MMAP;
   if (Xioctl(fd_, VIDIOC_REQBUFS, &req) < 0) return ErrnoStatus(errno, "VIDIOC_REQBUFS(0)");
   return Status::Ok();

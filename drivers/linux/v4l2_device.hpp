@@ -1,5 +1,9 @@
 // V4l2Device: one V4L2 capture node, mmap streaming, non-blocking dequeue.
 //
+// Single-planar (V4L2_BUF_TYPE_VIDEO_CAPTURE) where the node offers it, else multi-planar
+// (VIDEO_CAPTURE_MPLANE, as on many SoC camera interfaces) with the one plane every
+// supported format has; the rest of the driver sees no difference.
+//
 // Every errno is translated at this boundary: ENOENT -> kNotFound, ENODEV/ENXIO -> kDeviceLost
 // (the device vanished), EAGAIN -> kTimeout (nothing ready), EINTR is retried, the rest
 // kIoError with the errno as the Status index (IsEio tells EIO, a queue in error, apart). Buffers are mmap'd once (REQBUFS with a bounded count) and re-queued after
@@ -63,11 +67,13 @@ class V4l2Device {
   std::size_t bytes_per_line() const noexcept { return bytes_per_line_; }
   std::size_t image_bytes() const noexcept { return image_bytes_; }
   int buffer_count() const noexcept { return buffer_count_; }
+  bool multiplanar() const noexcept { return multiplanar_; }
 
  private:
   void Unmap() noexcept;
   int fd_ = -1;
   bool streaming_ = false;
+  bool multiplanar_ = false;  // VIDEO_CAPTURE_MPLANE: every buffer call carries one v4l2_plane
   std::size_t bytes_per_line_ = 0;
   std::size_t image_bytes_ = 0;
   int buffer_count_ = 0;

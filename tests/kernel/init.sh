@@ -1,5 +1,5 @@
 #!/bin/busybox sh
-# PID 1 of the test VM: load vivid (two capture nodes) and gpio-sim (one bank, 8 lines),
+# PID 1 of the test VM: load vivid (three capture nodes) and gpio-sim (one bank, 8 lines),
 # run the HAL contract suite on them, print the result for the host, power off.
 /bin/busybox --install -s /bin
 export PATH=/bin
@@ -9,7 +9,8 @@ mount -t devtmpfs dev /dev
 for m in $(cat /modules.order); do
   insmod "/modules/$m" || echo "swba-vm: insmod $m failed"
 done
-insmod /modules/vivid.ko n_devs=2 node_types=0x1,0x1 || echo "swba-vm: insmod vivid failed"
+# Three capture nodes: /dev/video0 and /dev/video1 single-planar, /dev/video2 multi-planar.
+insmod /modules/vivid.ko n_devs=3 node_types=0x1,0x1,0x1 multiplanar=1,1,2 || echo "swba-vm: insmod vivid failed"
 mount -t configfs none /sys/kernel/config
 cfg=/sys/kernel/config/gpio-sim/swba
 mkdir -p $cfg/bank0
@@ -19,7 +20,7 @@ chip=$(cat $cfg/bank0/chip_name)
 dev=$(cat $cfg/dev_name)
 sleep 1
 ls -l /dev/video* /dev/gpiochip* 2>&1
-export SWBA_V4L2_LEFT=/dev/video0 SWBA_V4L2_RIGHT=/dev/video1
+export SWBA_V4L2_LEFT=/dev/video0 SWBA_V4L2_RIGHT=/dev/video1 SWBA_V4L2_MPLANE=/dev/video2
 export SWBA_VIVID_SYSFS=/sys/bus/platform/drivers/vivid
 export SWBA_GPIO_CHIP=/dev/$chip
 export SWBA_GPIO_SIM_LINE1=/sys/devices/platform/$dev/$chip/sim_gpio1/pull
