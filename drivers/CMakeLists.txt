@@ -4,6 +4,7 @@ find_package(Threads REQUIRED)
 add_library(swba_drivers STATIC
   linux/monotonic_clock.cpp
   linux/v4l2_device.cpp
+  linux/v4l2_probe.cpp
   linux/v4l2_stereo_camera.cpp
   linux/gpiod_trigger.cpp
   linux/gpiod_input.cpp

@@ -5,10 +5,14 @@
 // 1 when a device cannot be initialised.
 //
 //   swba_fw --config config/sim.yaml [--out DIR] [--frames N] [--mode fixed|marginalize] [--quiet]
+//   swba_fw --probe [DEVICE ...] [--config FILE]   what the cameras offer (formats, sizes,
+//            rates, controls); the devices default to the config's linux.left/right_device,
+//            else /dev/video0 and /dev/video1. Exit 0 when every device could be listed.
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 
+#include "drivers/linux/v4l2_probe.hpp"
 #include "firmware_like/app/app.hpp"
 #include "firmware_like/app/run.hpp"
 
@@ -21,10 +25,27 @@ swba::app::App g_app;
 int Usage() {
   std::fprintf(stderr,
                "usage: swba_fw --config FILE.yaml [--out DIR] [--frames N] [--mode fixed|marginalize] [--quiet]\n"
+               "       swba_fw --probe [DEVICE ...] [--config FILE.yaml]\n"
                "  --config   the application config (config/sim.yaml, config/euroc.yaml, config/kitti.yaml, config/board.yaml)\n"
                "  --out      output folder (overrides output.directory)\n"
-               "  --frames   stop after N frames (overrides loop.max_frames; 0 = until stopped)\n");
+               "  --frames   stop after N frames (overrides loop.max_frames; 0 = until stopped)\n"
+               "  --probe    list the formats, sizes, rates and controls of V4L2 devices (default: the\n"
+               "             config's linux.left_device and linux.right_device, else /dev/video0 /dev/video1)\n");
   return 2;
+}
+
+int Probe(const char* const* devices, int n) {
+  int failed = 0;
+  for (int i = 0; i < n; ++i) {
+    const swba::Status s = swba::drivers::ProbeV4l2Device(devices[i], stdout);
+    if (!s.ok()) {
+      std::fprintf(stderr, "swba_fw: %s: cannot probe: %s%s%s\n", devices[i], s.key() ? s.key() : "",
+                   s.key() ? ": " : "", s.message());
+      ++failed;
+    }
+    std::fflush(stdout);
+  }
+  return failed == 0 ? 0 : 1;
 }
 
 }  // namespace
@@ -36,14 +57,32 @@ int main(int argc, char** argv) {
   const char* mode = nullptr;
   long long frames = -1;
   bool quiet = false;
+  bool probe = false;
+  const char* devices[8];
+  int n_devices = 0;
   for (int i = 1; i < argc; ++i) {
     const char* a = argv[i];
+    if (std::strcmp(a, "--probe") == 0) {
+      probe = true;
+      while (i + 1 < argc && std::strncmp(argv[i + 1], "--", 2) != 0) {
+        if (n_devices == 8) return Usage();
+        devices[n_devices++] = argv[++i];
+      }
+      continue;
+    }
     if (std::strcmp(a, "--config") == 0 && i + 1 < argc) config_path = argv[++i];
     else if (std::strcmp(a, "--out") == 0 && i + 1 < argc) out_dir = argv[++i];
     else if (std::strcmp(a, "--frames") == 0 && i + 1 < argc) frames = std::atoll(argv[++i]);
     else if (std::strcmp(a, "--mode") == 0 && i + 1 < argc) mode = argv[++i];
     else if (std::strcmp(a, "--quiet") == 0) quiet = true;
     else return Usage();
+  }
+  if (probe && config_path == nullptr) {
+    if (n_devices == 0) {
+      static const char* const kDefault[] = {"/dev/video0", "/dev/video1"};
+      return Probe(kDefault, 2);
+    }
+    return Probe(devices, n_devices);
   }
   if (config_path == nullptr) return Usage();
 
@@ -53,6 +92,11 @@ int main(int argc, char** argv) {
   if (!st.ok()) {
     std::fprintf(stderr, "swba_fw: config error: %s\n", error.text);
     return 2;
+  }
+  if (probe) {
+    if (n_devices > 0) return Probe(devices, n_devices);
+    const char* const from_config[] = {config.linux_board.left_device, config.linux_board.right_device};
+    return Probe(from_config, 2);
   }
   if (out_dir != nullptr) std::snprintf(config.output.directory, sizeof(config.output.directory), "%s", out_dir);
   if (frames >= 0) config.loop.max_frames = static_cast<std::uint64_t>(frames);

@@ -58,6 +58,17 @@ esac
 grep -q ' err_buf=0 nonmono=0 conv_err=0 stream_restarts=0' /tmp/fw/stdout.txt || {
   echo "swba-vm: swba_fw health line has no V4L2 counters"; rc_fw=1; }
 [ $rc_fw -ne 0 ] && rc=$((rc + 1000))
+# swba_fw --probe on a single- and the multi-planar node: formats swba takes, sizes, controls.
+/swba_fw --probe /dev/video0 /dev/video2 > /tmp/fw/probe.txt
+rc_probe=$?
+head -n 4 /tmp/fw/probe.txt
+if [ $rc_probe -eq 0 ] && grep -q '(linux.pixel_format: GREY)' /tmp/fw/probe.txt &&
+   grep -q '(linux.pixel_format: YUYV)' /tmp/fw/probe.txt && grep -q '/dev/video2: .*multi-planar' /tmp/fw/probe.txt &&
+   grep -q 'Inject V4L2_BUF_FLAG_ERROR' /tmp/fw/probe.txt; then
+  echo "swba-vm: swba_fw --probe lists formats, planes and controls"
+else
+  echo "swba-vm: swba_fw --probe rc=$rc_probe, listing not as expected"; rc=$((rc + 10000))
+fi
 # The trigger line (0) loops back through gpio-sim: its value attribute must read 0 when idle.
 echo "swba-vm: trigger line value after the suite: $(cat /sys/devices/platform/$dev/$chip/sim_gpio0/value)"
 echo "SWBA-KERNEL-RESULT $rc"
