@@ -43,7 +43,8 @@ class Board {
   virtual Status Start() noexcept = 0;
   // Stops the trigger only: frames already exposed can still be drained with WaitPair.
   virtual void StopTrigger() noexcept = 0;
-  // Stops the cameras (after StopTrigger and the drain).
+  // Stops the trigger if it still runs, then the cameras (at shutdown: after StopTrigger and
+  // the drain). Stop then Start restarts both: App::Run's recovery from a wedged stream.
   virtual Status Stop() noexcept = 0;
   virtual hal::StereoCamera& camera() noexcept = 0;
   // The clock the frames are stamped in (virtual for sim and replay).
