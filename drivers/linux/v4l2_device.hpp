@@ -1,8 +1,12 @@
 // V4l2Device: one V4L2 capture node, mmap streaming, non-blocking dequeue.
 //
+// Single-planar (V4L2_BUF_TYPE_VIDEO_CAPTURE) where the node offers it, else multi-planar
+// (VIDEO_CAPTURE_MPLANE, as on many SoC camera interfaces) with the one plane every
+// supported format has; the rest of the driver sees no difference.
+//
 // Every errno is translated at this boundary: ENOENT -> kNotFound, ENODEV/ENXIO -> kDeviceLost
 // (the device vanished), EAGAIN -> kTimeout (nothing ready), EINTR is retried, the rest
-// kIoError. Buffers are mmap'd once (REQBUFS with a bounded count) and re-queued after
+// kIoError with the errno as the Status index (IsEio tells EIO, a queue in error, apart). Buffers are mmap'd once (REQBUFS with a bounded count) and re-queued after
 // STREAMOFF, so a restart needs no new mapping.
 #pragma once
 
@@ -27,6 +31,9 @@ struct V4l2Frame {
 
 class V4l2Device {
  public:
+  // mmap buffers per device: the one range of V4l2StereoConfig::v4l2_buffers and of the
+  // config key linux.v4l2_buffers.
+  static constexpr int kMinBuffers = 2;
   static constexpr int kMaxBuffers = 8;
 
   V4l2Device() = default;
@@ -42,6 +49,8 @@ class V4l2Device {
   Status SetFrameRate(double fps) noexcept;
   // VIDIOC_S_CTRL, e.g. a sensor's vendor "trigger mode" control.
   Status SetControl(std::uint32_t id, std::int32_t value) noexcept;
+  // The id of the control called `name` (VIDIOC_QUERYCTRL enumeration); kNotFound if none.
+  Status FindControl(const char* name, std::uint32_t* id) noexcept;
   Status MapBuffers(int count) noexcept;
   // Unmaps and REQBUFS(0): needed before a new S_FMT.
   Status FreeBuffers() noexcept;
@@ -58,11 +67,13 @@ class V4l2Device {
   std::size_t bytes_per_line() const noexcept { return bytes_per_line_; }
   std::size_t image_bytes() const noexcept { return image_bytes_; }
   int buffer_count() const noexcept { return buffer_count_; }
+  bool multiplanar() const noexcept { return multiplanar_; }
 
  private:
   void Unmap() noexcept;
   int fd_ = -1;
   bool streaming_ = false;
+  bool multiplanar_ = false;  // VIDEO_CAPTURE_MPLANE: every buffer call carries one v4l2_plane
   std::size_t bytes_per_line_ = 0;
   std::size_t image_bytes_ = 0;
   int buffer_count_ = 0;
@@ -72,6 +83,9 @@ class V4l2Device {
 
 // Translates an errno from a V4L2/GPIO call into a Status with a static message.
 Status ErrnoStatus(int err, const char* what) noexcept;
+// EIO from the streaming ioctls: the queue is in error (vb2_queue_error) or the driver hit
+// a transient fault; DQBUF/QBUF fail until STREAMOFF, and a buffer may be lost with it.
+bool IsEio(const Status& status) noexcept;
 std::uint32_t FourCc(hal::PixelFormat format) noexcept;
 
 }  // namespace swba::drivers

@@ -1,5 +1,5 @@
 #!/bin/busybox sh
-# PID 1 of the test VM: load vivid (two capture nodes) and gpio-sim (one bank, 8 lines),
+# PID 1 of the test VM: load vivid (three capture nodes) and gpio-sim (one bank, 8 lines),
 # run the HAL contract suite on them, print the result for the host, power off.
 /bin/busybox --install -s /bin
 export PATH=/bin
@@ -9,7 +9,8 @@ mount -t devtmpfs dev /dev
 for m in $(cat /modules.order); do
   insmod "/modules/$m" || echo "swba-vm: insmod $m failed"
 done
-insmod /modules/vivid.ko n_devs=2 node_types=0x1,0x1 || echo "swba-vm: insmod vivid failed"
+# Three capture nodes: /dev/video0 and /dev/video1 single-planar, /dev/video2 multi-planar.
+insmod /modules/vivid.ko n_devs=3 node_types=0x1,0x1,0x1 multiplanar=1,1,2 || echo "swba-vm: insmod vivid failed"
 mount -t configfs none /sys/kernel/config
 cfg=/sys/kernel/config/gpio-sim/swba
 mkdir -p $cfg/bank0
@@ -19,7 +20,7 @@ chip=$(cat $cfg/bank0/chip_name)
 dev=$(cat $cfg/dev_name)
 sleep 1
 ls -l /dev/video* /dev/gpiochip* 2>&1
-export SWBA_V4L2_LEFT=/dev/video0 SWBA_V4L2_RIGHT=/dev/video1
+export SWBA_V4L2_LEFT=/dev/video0 SWBA_V4L2_RIGHT=/dev/video1 SWBA_V4L2_MPLANE=/dev/video2
 export SWBA_VIVID_SYSFS=/sys/bus/platform/drivers/vivid
 export SWBA_GPIO_CHIP=/dev/$chip
 export SWBA_GPIO_SIM_LINE1=/sys/devices/platform/$dev/$chip/sim_gpio1/pull
@@ -29,11 +30,12 @@ rc=$?
 /test_v4l2 --durations yes
 rc=$((rc + $?))
 echo "swba-vm: contract suite rc=$rc"
-# ThreadSanitizer over the threaded part: the libgpiod trigger thread, its lock-free pulse
-# ring and the GPIO input, on gpio-sim. (The V4L2 capture has no thread of its own; under
+# ThreadSanitizer over the threaded part: the libgpiod trigger thread (alone, and started and
+# stopped with the vivid cameras in the rig), its lock-free pulse ring and the GPIO input, on
+# gpio-sim. (The V4L2 capture has no thread of its own; under
 # TSan's slowdown two unlocked vivid streams drift beyond the pairing tolerance.)
 TSAN_OPTIONS="halt_on_error=1 exitcode=66 second_deadlock_stack=1" /test_hal_contract_tsan \
-  "contract trigger*,contract gpio*" --durations yes
+  "contract trigger*,contract gpio*,contract rig*" --durations yes
 rc_tsan=$?
 echo "swba-vm: contract suite under TSan rc=$rc_tsan"
 [ $rc_tsan -ne 0 ] && rc=$((rc + 100))
@@ -48,7 +50,25 @@ case "$json" in
   *'"allocs_after_init": 0,'*'"board": "linux", "ended": "max_frames"'*) echo "swba-vm: swba_fw ran its frames, 0 allocations after init" ;;
   *) echo "swba-vm: swba_fw report not as expected"; rc_fw=1 ;;
 esac
+# The capture driver's counters reach the report, and its health lines.
+case "$json" in
+  *'"capture": {"buffers_dequeued": '[1-9]*) echo "swba-vm: swba_fw reports the V4L2 counters" ;;
+  *) echo "swba-vm: swba_fw report has no V4L2 counters"; rc_fw=1 ;;
+esac
+grep -q ' err_buf=0 nonmono=0 conv_err=0 stream_restarts=0' /tmp/fw/stdout.txt || {
+  echo "swba-vm: swba_fw health line has no V4L2 counters"; rc_fw=1; }
 [ $rc_fw -ne 0 ] && rc=$((rc + 1000))
+# swba_fw --probe on a single- and the multi-planar node: formats swba takes, sizes, controls.
+/swba_fw --probe /dev/video0 /dev/video2 > /tmp/fw/probe.txt
+rc_probe=$?
+head -n 4 /tmp/fw/probe.txt
+if [ $rc_probe -eq 0 ] && grep -q '(linux.pixel_format: GREY)' /tmp/fw/probe.txt &&
+   grep -q '(linux.pixel_format: YUYV)' /tmp/fw/probe.txt && grep -q '/dev/video2: .*multi-planar' /tmp/fw/probe.txt &&
+   grep -q 'Inject V4L2_BUF_FLAG_ERROR' /tmp/fw/probe.txt; then
+  echo "swba-vm: swba_fw --probe lists formats, planes and controls"
+else
+  echo "swba-vm: swba_fw --probe rc=$rc_probe, listing not as expected"; rc=$((rc + 10000))
+fi
 # The trigger line (0) loops back through gpio-sim: its value attribute must read 0 when idle.
 echo "swba-vm: trigger line value after the suite: $(cat /sys/devices/platform/$dev/$chip/sim_gpio0/value)"
 echo "SWBA-KERNEL-RESULT $rc"

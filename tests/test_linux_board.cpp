@@ -1,0 +1,224 @@
+// The Linux board's configuration: its config keys, how they reach the rig
+// (LinuxRigConfigFor), and what Init refuses before any device is touched. The devices
+// themselves run under make test-kernel (tests/test_hal_contract_rig.cpp, tests/test_v4l2.cpp).
+#include <catch2/catch.hpp>
+
+#include <memory>
+#include <string>
+
+#include "drivers/linux/v4l2_device.hpp"
+#include "firmware_like/app/app.hpp"
+#include "firmware_like/app/board_linux.hpp"
+#include "firmware_like/app/config.hpp"
+#include "test_support.hpp"
+
+using namespace swba;
+using namespace swba::app;
+
+namespace {
+
+struct Parsed {
+  Status status;  // its key may point into the tree: the tree lives as long as this
+  AppConfig config;
+  std::string error;
+  std::unique_ptr<ConfigTree> tree;
+};
+
+Parsed ParseText(const std::string& yaml) {
+  Parsed p;
+  p.tree = std::make_unique<ConfigTree>();
+  ConfigError err;
+  p.status = p.tree->LoadFromString(("%YAML:1.0\n" + yaml).c_str());
+  if (p.status.ok()) p.status = ParseConfig(*p.tree, &p.config, &err);
+  p.error = err.text;
+  return p;
+}
+
+std::string Key(const Status& s) { return s.key() != nullptr ? s.key() : ""; }
+
+}  // namespace
+
+TEST_CASE("linux.v4l2_buffers takes exactly the range the V4L2 driver maps") {
+  using drivers::V4l2Device;
+  const Parsed top = ParseText("linux:\n  v4l2_buffers: " + std::to_string(V4l2Device::kMaxBuffers) + "\n");
+  REQUIRE_OK(top.status);
+  CHECK(top.config.linux_board.v4l2_buffers == V4l2Device::kMaxBuffers);
+  const Parsed over = ParseText("linux:\n  v4l2_buffers: " + std::to_string(V4l2Device::kMaxBuffers + 1) + "\n");
+  CHECK(over.status.code() == StatusCode::kOutOfRange);
+  CHECK(Key(over.status) == "linux.v4l2_buffers");
+  INFO(over.error);
+  CHECK(over.error.find("[2, 8]") != std::string::npos);
+  const Parsed under = ParseText("linux:\n  v4l2_buffers: " + std::to_string(V4l2Device::kMinBuffers - 1) + "\n");
+  CHECK(under.status.code() == StatusCode::kOutOfRange);
+}
+
+TEST_CASE("linux.pixel_format selects what the cameras are asked for") {
+  const char* const names[] = {"GREY", "Y10", "Y16", "YUYV"};
+  for (int i = 0; i < 4; ++i) {
+    const auto format = static_cast<hal::PixelFormat>(i);
+    INFO(names[i]);
+    CHECK(std::string(hal::PixelFormatName(format)) == names[i]);
+    const Parsed p = ParseText(std::string("board: linux\nlinux:\n  pixel_format: ") + names[i] + "\n");
+    REQUIRE_OK(p.status);
+    CHECK(p.config.linux_board.pixel_format == format);
+    LinuxBoardSetup setup;
+    REQUIRE_OK(LinuxBoardSetupFor(p.config, &setup));
+    CHECK(setup.camera.format == format);
+  }
+  const Parsed p = ParseText("linux:\n  pixel_format: RGB3\n");
+  CHECK(p.status.code() == StatusCode::kInvalidArgument);
+  CHECK(Key(p.status) == "linux.pixel_format");
+  INFO(p.error);
+  CHECK(p.error.find("GREY, Y10, Y16, YUYV") != std::string::npos);
+  // The default stays GREY.
+  const Parsed d = ParseText("board: linux\n");
+  REQUIRE_OK(d.status);
+  CHECK(d.config.linux_board.pixel_format == hal::PixelFormat::kGrey8);
+}
+
+TEST_CASE("the linux keys reach the rig") {
+  const Parsed p = ParseText(
+      "board: linux\ncamera:\n  width: 640\n  height: 360\n  fps: 30\n"
+      "linux:\n  left_device: /dev/video4\n  right_device: /dev/video5\n  v4l2_buffers: 3\n"
+      "  external_trigger: false\n  trigger_chip: /dev/gpiochip2\n  trigger_line: 7\n  trigger_priority: 50\n"
+      "  trigger_control_id: 10094865\n");
+  REQUIRE_OK(p.status);
+  LinuxBoardSetup s;
+  REQUIRE_OK(LinuxBoardSetupFor(p.config, &s));
+  CHECK(std::string(s.rig.camera.left_path) == "/dev/video4");
+  CHECK(std::string(s.rig.camera.right_path) == "/dev/video5");
+  CHECK(s.rig.camera.v4l2_buffers == 3);
+  CHECK_FALSE(s.rig.external_trigger);
+  CHECK(std::string(s.rig.trigger.chip_path) == "/dev/gpiochip2");
+  CHECK(s.rig.trigger.line_offset == 7u);
+  CHECK(s.rig.trigger.realtime_priority == 50);
+  CHECK(s.rig.camera.trigger_control_id == 10094865u);
+  CHECK(s.camera.width == 640);
+  CHECK(s.camera.height == 360);
+  CHECK(s.camera.fps == Approx(30.0));
+  CHECK(s.camera.trigger_mode == hal::TriggerMode::kFreeRunning);
+}
+
+namespace {
+
+// A linux-board config that gets past the calibration (inline) to the board's own checks.
+const char* const kLinuxBase =
+    "board: linux\ncamera:\n  width: 640\n  height: 480\n  fps: 20\n"
+    "calibration:\n  source: inline\n  left:\n    intrinsics: [400, 400, 320, 240]\n"
+    "  right:\n    intrinsics: [400, 400, 320, 240]\n"
+    "  T_right_left: [1, 0, 0, -0.1, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]\n"
+    "output:\n  quiet: true\n  directory: test_linux_board_out\n";
+
+constexpr std::int64_t kMs = 1000000;
+
+}  // namespace
+
+TEST_CASE("the pair-sync window is derived from the frame period by default") {
+  const Parsed p = ParseText(std::string(kLinuxBase) + "linux:\n  external_trigger: true\n");
+  REQUIRE_OK(p.status);
+  LinuxBoardSetup s;
+  REQUIRE_OK(LinuxBoardSetupFor(p.config, &s));
+  // 20 Hz: T = 50 ms; window [0.1 T, 0.9 T], grace 0.8 T, tolerance 0.4 T.
+  const drivers::PairSyncConfig& sync = s.rig.camera.sync;
+  CHECK(sync.mode == hal::TriggerMode::kExternal);
+  CHECK(sync.min_latency_ns == 5 * kMs);
+  CHECK(sync.max_latency_ns == 45 * kMs);
+  CHECK(sync.max_latency_ns - sync.min_latency_ns < 50 * kMs);
+  CHECK(sync.grace_ns == 40 * kMs);
+  CHECK(sync.tolerance_ns == 20 * kMs);
+  CHECK(s.rig.pulse_width_ns == 1 * kMs);
+  CHECK(s.rig.camera.buffers_per_side == 6);
+  CHECK(s.rig.camera.trigger_control_external == 1);
+  CHECK(s.rig.camera.trigger_control_free_running == 0);
+  // 100 Hz: the window follows the period.
+  Parsed fast = ParseText(std::string(kLinuxBase) + "linux:\n  external_trigger: true\n");
+  fast.config.fps = 100.0;
+  REQUIRE_OK(LinuxBoardSetupFor(fast.config, &s));
+  CHECK(s.rig.camera.sync.min_latency_ns == 1 * kMs);
+  CHECK(s.rig.camera.sync.max_latency_ns == 9 * kMs);
+}
+
+TEST_CASE("the sync, trigger and buffer keys reach the rig") {
+  const Parsed p = ParseText(std::string(kLinuxBase) +
+                             "linux:\n  sync_window_min_ms: 2\n  sync_window_max_ms: 30.5\n  sync_grace_ms: 10\n"
+                             "  sync_tolerance_ms: 5\n  trigger_pulse_width_us: 200\n  trigger_control_external: 3\n"
+                             "  trigger_control_free_running: -4\n  buffers_per_side: 8\n");
+  REQUIRE_OK(p.status);
+  LinuxBoardSetup s;
+  REQUIRE_OK(LinuxBoardSetupFor(p.config, &s));
+  CHECK(s.rig.camera.sync.min_latency_ns == 2 * kMs);
+  CHECK(s.rig.camera.sync.max_latency_ns == 30500000);
+  CHECK(s.rig.camera.sync.grace_ns == 10 * kMs);
+  CHECK(s.rig.camera.sync.tolerance_ns == 5 * kMs);
+  CHECK(s.rig.pulse_width_ns == 200000);
+  CHECK(s.rig.camera.trigger_control_external == 3);
+  CHECK(s.rig.camera.trigger_control_free_running == -4);
+  CHECK(s.rig.camera.buffers_per_side == 8);
+  const Parsed big = ParseText("linux:\n  buffers_per_side: 16\n");
+  CHECK(Key(big.status) == "linux.buffers_per_side");
+}
+
+TEST_CASE("a sync window or pulse that does not fit the frame period is refused at Init, naming the key") {
+  struct Case {
+    const char* keys;
+    const char* key;
+    const char* says;
+  };
+  const Case cases[] = {
+      {"  sync_window_min_ms: 0\n  sync_window_max_ms: 50\n", "linux.sync_window_max_ms", "narrower than the frame period"},
+      {"  sync_window_min_ms: 30\n  sync_window_max_ms: 20\n", "linux.sync_window_max_ms", "inverted"},
+      {"  sync_window_max_ms: 60\n", "linux.sync_window_max_ms", "narrower than the frame period"},
+      {"  external_trigger: false\n  sync_tolerance_ms: 25\n", "linux.sync_tolerance_ms", "below half the frame period"},
+      {"  trigger_pulse_width_us: 50000\n", "linux.trigger_pulse_width_us", "shorter than the frame period"},
+  };
+  for (const Case& c : cases) {
+    INFO(c.keys);
+    const Parsed p = ParseText(std::string(kLinuxBase) + "linux:\n" + c.keys);
+    REQUIRE_OK(p.status);
+    LinuxBoardSetup s;
+    const Status st = LinuxBoardSetupFor(p.config, &s);
+    CHECK_FALSE(st.ok());
+    CHECK(Key(st) == c.key);
+    CHECK(std::string(st.message()).find(c.says) != std::string::npos);
+    // App::Init refuses the same before it touches a device (there are none on the host).
+    App app;
+    ConfigError err;
+    const Status init = app.Init(p.config, &err);
+    CHECK(Key(init) == c.key);
+    INFO(err.text);
+    CHECK(std::string(err.text).find(c.key) != std::string::npos);
+  }
+  // The same window fits at 10 Hz (T = 100 ms).
+  Parsed slow = ParseText(std::string(kLinuxBase) + "linux:\n  sync_window_min_ms: 0\n  sync_window_max_ms: 50\n");
+  slow.config.fps = 10.0;
+  LinuxBoardSetup s;
+  REQUIRE_OK(LinuxBoardSetupFor(slow.config, &s));
+}
+
+TEST_CASE("a calibration of another image size than camera.width/height is refused at Init") {
+  // config/camchain-example.yaml is calibrated at 752x480.
+  const std::string camchain = std::string(SWBA_SOURCE_DIR) + "/config/camchain-example.yaml";
+  const std::string devices = "linux:\n  left_device: /nonexistent/video0\n  trigger_chip: /nonexistent/gpiochip0\n";
+  const Parsed p = ParseText("board: linux\ncamera:\n  width: 640\n  height: 480\n"
+                             "calibration:\n  source: kalibr\n  file: " + camchain + "\n" + devices +
+                             "output:\n  quiet: true\n  directory: test_linux_board_out\n");
+  REQUIRE_OK(p.status);
+  App app;
+  ConfigError err;
+  const Status st = app.Init(p.config, &err);
+  CHECK(st.code() == StatusCode::kInvalidArgument);
+  CHECK(Key(st) == "calibration.file");
+  INFO(err.text);
+  CHECK(std::string(err.text).find("calibration image size differs from camera.width x camera.height") !=
+        std::string::npos);
+  // At 752x480 the calibration passes and Init goes on to the devices (absent on the host:
+  // whatever it says then, it is not the calibration).
+  Parsed ok = ParseText("board: linux\ncamera:\n  width: 752\n  height: 480\n"
+                        "calibration:\n  source: kalibr\n  file: " + camchain + "\n" + devices +
+                        "output:\n  quiet: true\n  directory: test_linux_board_out\n");
+  REQUIRE_OK(ok.status);
+  App app2;
+  const Status st2 = app2.Init(ok.config, nullptr);
+  CHECK_FALSE(st2.ok());
+  CHECK(Key(st2) != "calibration.file");
+}
