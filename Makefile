@@ -120,12 +120,12 @@ test-kernel: configure tsan-configure
 
 # The real-data stress suite (docs/evaluation.md): every clip of ../shared/data (or
 # $SWBA_DATA_DIR) through swba_replay for each playback variant (stride 1/2/3, reverse,
-# palindrome, start 5/10/20, gain 0.5/1.5) in both window modes, EVAL_JOBS runs at a time.
-# One table on stdout; out/eval.json, out/eval.svg, each run's files under out/eval/.
-EVAL_JOBS ?= 2
-EVAL_DATA ?= $(or $(SWBA_DATA_DIR),../shared/data)
-.PHONY: eval
-eval: configure
-	cmake --build $(BUILD) -j $(JOBS) --target swba_replay swba_eval
-	@echo "eval: commit $$(git rev-parse --short HEAD 2>/dev/null || echo unknown)$$(git diff --quiet HEAD 2>/dev/null || echo ' (with local changes)'), $$(date -u +%Y-%m-%d), host $$(uname -n), $$(nproc) cores"
-	$(BUILD)/bin/swba_eval --replay $(BUILD)/bin/swba_replay --data $(EVAL_DATA) --out out --jobs $(EVAL_JOBS)
+# palindrome, start 5/10/20, gain 0.5/1.5) in both window modes, STRESS_JOBS runs at a time.
+# One table on stdout; out/stress.json, out/stress.svg, each run's files under out/stress/.
+STRESS_JOBS ?= 2
+STRESS_DATA ?= $(or $(SWBA_DATA_DIR),../shared/data)
+.PHONY: stress
+stress: configure
+	cmake --build $(BUILD) -j $(JOBS) --target swba_replay swba_stress
+	@echo "stress: commit $$(git rev-parse --short HEAD 2>/dev/null || echo unknown)$$(git diff --quiet HEAD 2>/dev/null || echo ' (with local changes)'), $$(date -u +%Y-%m-%d), host $$(uname -n), $$(nproc) cores"
+	$(BUILD)/bin/swba_stress --replay $(BUILD)/bin/swba_replay --data $(STRESS_DATA) --out out --jobs $(STRESS_JOBS)

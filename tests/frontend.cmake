@@ -9,7 +9,7 @@ if(TARGET swba_png_reader)
   swba_add_test(test_frontend_real SOURCES test_frontend_real.cpp LIBS swba_frontend swba_png_reader)
 endif()
 # The loop on KITTI seq 1 at speed (stride 2 and 3, the palindrome), both window modes: the
-# short form of the targets make eval measures (skipped without ../shared/data).
+# short form of the targets make stress measures (skipped without ../shared/data).
 if(TARGET swba_app)
   swba_add_test(test_kitti_speed SOURCES test_kitti_speed.cpp LIBS swba_app COST 30)
 endif()

@@ -2,7 +2,7 @@
 // through swba_replay's path (RunApplication, board replay, deterministic) at every 2nd and
 // every 3rd recorded pair (2.4 and 3.6 m per frame, 200 and 300 ms apart) and as a palindrome
 // (forward and back over the same frames), in both window modes: the short form of the
-// targets of docs/frontend.md, "Measured at speed" (make eval runs the whole matrix).
+// targets of docs/frontend.md, "Measured at speed" (make stress runs the whole matrix).
 // Skipped without ../shared/data (SWBA-SKIP), under emulation and the sanitizers (seconds on
 // the host, minutes there; the same code runs in their other tests).
 #include <cmath>

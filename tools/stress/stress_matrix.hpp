@@ -1,11 +1,11 @@
-// The real-data stress matrix of swba_eval: clips, playback variants, window modes, and
+// The real-data stress matrix of swba_stress: clips, playback variants, window modes, and
 // what one run of swba_replay reported. Host code (std::string, std::vector).
 #pragma once
 
 #include <string>
 #include <vector>
 
-namespace swba::eval {
+namespace swba::stress {
 
 struct Clip {
   std::string name;    // folder under the data directory, e.g. "kitti_seq1"
@@ -41,4 +41,4 @@ std::string JsonToken(const std::string& line, const char* key);
 // Fills the figures from swba_replay's stdout (its last line that starts with '{').
 void ParseReport(const std::string& stdout_text, RunResult* r);
 
-}  // namespace swba::eval
+}  // namespace swba::stress

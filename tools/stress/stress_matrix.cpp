@@ -1,10 +1,10 @@
-#include "eval_matrix.hpp"
+#include "stress_matrix.hpp"
 
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 
-namespace swba::eval {
+namespace swba::stress {
 
 std::vector<Clip> Clips() { return {{"kitti_seq1", "--kitti"}, {"euroc_v101_micro", "--euroc"}}; }
 
@@ -66,4 +66,4 @@ void ParseReport(const std::string& text, RunResult* r) {
   r->drift = r->has_drift ? d : std::nan("");
 }
 
-}  // namespace swba::eval
+}  // namespace swba::stress

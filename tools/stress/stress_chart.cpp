@@ -1,4 +1,4 @@
-#include "eval_chart.hpp"
+#include "stress_chart.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +6,7 @@
 
 #include "firmware_like/report/svg_writer.hpp"
 
-namespace swba::eval {
+namespace swba::stress {
 namespace {
 
 using report::PixelRect;
@@ -138,4 +138,4 @@ Status WriteDriftChart(const char* path, const std::vector<std::string>& clips, 
   return s;
 }
 
-}  // namespace swba::eval
+}  // namespace swba::stress

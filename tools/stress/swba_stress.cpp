@@ -1,14 +1,14 @@
-// swba_eval: the real-data stress suite. Every clip found under the data directory
+// swba_stress: the real-data stress suite. Every clip found under the data directory
 // (kitti_seq1, euroc_v101_micro) goes through swba_replay for every playback variant
 // (stride 1/2/3, reverse, palindrome, start 5/10/20, gain 0.5/1.5) in both window modes
 // (marginalize, fixed), `--jobs` runs at a time, each with --deterministic so the figures do
 // not depend on the machine's load. Prints one Markdown table on stdout, writes
-// OUT/eval.json (every run's figures, in matrix order) and OUT/eval.svg (drift per variant);
+// OUT/stress.json (every run's figures, in matrix order) and OUT/stress.svg (drift per variant);
 // each run's own files (trajectory.tum, frames.csv, report.json/.svg, its stdout and
-// stderr) go to OUT/eval/<clip>/<mode>/<variant>/. A clip whose folder is absent is skipped
+// stderr) go to OUT/stress/<clip>/<mode>/<variant>/. A clip whose folder is absent is skipped
 // with a SKIP line. Exit code 0 when every run exited 0, 1 when one failed, 2 on bad usage.
 //
-//   swba_eval [--replay PATH] [--data DIR] [--out DIR] [--jobs N]
+//   swba_stress [--replay PATH] [--data DIR] [--out DIR] [--jobs N]
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/stat.h>
@@ -25,14 +25,14 @@
 #include <string>
 #include <vector>
 
-#include "eval_chart.hpp"
-#include "eval_matrix.hpp"
+#include "stress_chart.hpp"
+#include "stress_matrix.hpp"
 
 extern char** environ;
 
 namespace {
 
-using swba::eval::RunResult;
+using swba::stress::RunResult;
 
 struct Options {
   std::string replay, data, out = "out";
@@ -73,7 +73,7 @@ std::string ReadAll(const std::string& path) {
 }
 
 int Usage(const char* message) {
-  std::fprintf(stderr, "swba_eval: %s\nusage: swba_eval [--replay PATH] [--data DIR] [--out DIR] [--jobs N (1..16)]\n",
+  std::fprintf(stderr, "swba_stress: %s\nusage: swba_stress [--replay PATH] [--data DIR] [--out DIR] [--jobs N (1..16)]\n",
                message);
   return 2;
 }
@@ -138,9 +138,9 @@ void RunAll(std::vector<Job>* jobs, int parallel) {
     for (Job& j : *jobs) {
       if (j.pid != pid) continue;
       j.result->exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      swba::eval::ParseReport(ReadAll(j.dir + "/stdout.txt"), j.result);
+      swba::stress::ParseReport(ReadAll(j.dir + "/stdout.txt"), j.result);
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - j.started).count();
-      std::fprintf(stderr, "eval: [%zu/%zu] %s %s %s: exit %d (%.1f s)\n", done + 1, total, j.result->clip.c_str(),
+      std::fprintf(stderr, "stress: [%zu/%zu] %s %s %s: exit %d (%.1f s)\n", done + 1, total, j.result->clip.c_str(),
                    j.result->variant.c_str(), j.result->mode.c_str(), j.result->exit_code, s);
       j.pid = -1;
       --running;
@@ -219,22 +219,22 @@ void WriteJson(const std::string& path, const Options& o, const std::vector<std:
 int main(int argc, char** argv) {
   Options o;
   if (const int rc = ParseOptions(argc, argv, &o); rc != 0) return rc;
-  const auto variants = swba::eval::Variants();
-  const auto modes = swba::eval::Modes();
+  const auto variants = swba::stress::Variants();
+  const auto modes = swba::stress::Modes();
   std::vector<std::string> clips, skipped;
-  for (const auto& c : swba::eval::Clips()) {
+  for (const auto& c : swba::stress::Clips()) {
     if (IsDir(o.data + "/" + c.name)) {
       clips.push_back(c.name);
     } else {
       skipped.push_back(c.name);
-      std::printf("eval: SKIP %s: %s/%s not found (clone ../shared beside the checkout or set SWBA_DATA_DIR)\n",
+      std::printf("stress: SKIP %s: %s/%s not found (clone ../shared beside the checkout or set SWBA_DATA_DIR)\n",
                   c.name.c_str(), o.data.c_str(), c.name.c_str());
     }
   }
   std::vector<RunResult> runs;
   runs.reserve(clips.size() * variants.size() * modes.size());
   std::vector<Job> jobs;
-  for (const auto& c : swba::eval::Clips()) {
+  for (const auto& c : swba::stress::Clips()) {
     if (!IsDir(o.data + "/" + c.name)) continue;
     for (const auto& v : variants) {
       for (const auto& m : modes) {
@@ -246,11 +246,11 @@ int main(int argc, char** argv) {
         runs.push_back(r);
         Job j;
         j.result = &runs.back();
-        j.dir = o.out + "/eval/" + c.name + "/" + m + "/" + v.name;
+        j.dir = o.out + "/stress/" + c.name + "/" + m + "/" + v.name;
         j.argv = {o.replay, c.option, o.data + "/" + c.name, "--mode", m, "--deterministic", "--quiet", "--out", j.dir};
         j.argv.insert(j.argv.end(), v.args.begin(), v.args.end());
         if (MakeDirs(j.dir) != 0) {
-          std::fprintf(stderr, "swba_eval: cannot create %s\n", j.dir.c_str());
+          std::fprintf(stderr, "swba_stress: cannot create %s\n", j.dir.c_str());
           return 1;
         }
         jobs.push_back(j);
@@ -259,10 +259,10 @@ int main(int argc, char** argv) {
   }
   RunAll(&jobs, o.jobs);
   PrintTable(runs);
-  WriteJson(o.out + "/eval.json", o, skipped, runs);
-  const swba::Status s = swba::eval::WriteDriftChart((o.out + "/eval.svg").c_str(), clips, variants, modes, runs);
-  if (!s.ok()) std::fprintf(stderr, "swba_eval: %s/eval.svg: %s\n", o.out.c_str(), s.message());
-  std::printf("eval: %zu runs, table above; wrote %s/eval.json, %s/eval.svg\n", runs.size(), o.out.c_str(),
+  WriteJson(o.out + "/stress.json", o, skipped, runs);
+  const swba::Status s = swba::stress::WriteDriftChart((o.out + "/stress.svg").c_str(), clips, variants, modes, runs);
+  if (!s.ok()) std::fprintf(stderr, "swba_stress: %s/stress.svg: %s\n", o.out.c_str(), s.message());
+  std::printf("stress: %zu runs, table above; wrote %s/stress.json, %s/stress.svg\n", runs.size(), o.out.c_str(),
               o.out.c_str());
   for (const RunResult& r : runs) {
     if (r.exit_code != 0) return 1;
