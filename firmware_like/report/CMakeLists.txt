@@ -1,10 +1,14 @@
-# swba_report: trajectory evaluation (ATE/RPE/KITTI drift), the run report (one JSON line,
-# TUM trajectory lines, latency percentiles) and SVG plots. Called by swba_fw and the tools
-# after the real-time loop; the metric computations themselves never allocate.
+# swba_report: trajectory evaluation (alignment, ATE/RPE, KITTI sub-sequence errors, the
+# kitti-odom-eval pipeline), the run report (one JSON line, TUM trajectory lines, latency
+# percentiles) and SVG plots.
+# Called by swba_fw and the tools after the real-time loop; nothing here allocates (stdio's
+# file buffers aside).
 swba_layer_root(firmware_like SWBA_FIRMWARE_LIKE_ROOT)
 add_library(swba_report STATIC
   svg_writer.cpp
+  pose_matrix.cpp
   trajectory_metrics.cpp
+  odometry_eval.cpp
   step_metrics.cpp
   run_report.cpp
   report_plots.cpp
