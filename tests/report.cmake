@@ -1,3 +1,3 @@
 # Tests of firmware_like/report: trajectory metrics, the run report and the SVG writer.
 swba_add_test(test_report SOURCES test_report_svg.cpp test_report_metrics.cpp test_report_run.cpp test_report_real.cpp
-  test_report_steps.cpp test_report_odometry.cpp LIBS swba_report)
+  test_report_steps.cpp test_report_odometry.cpp test_report_files.cpp LIBS swba_report)
