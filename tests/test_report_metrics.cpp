@@ -206,6 +206,26 @@ TEST_CASE("metrics: drift equals an independent devkit-order implementation") {
   CHECK(m2.drift.trans_pct == Approx(DevkitDriftPct(t.gt, t.est, {5.0, 20.0}, 10)).epsilon(1e-9));
 }
 
+TEST_CASE("metrics: the KITTI benchmark errors appear once the path exceeds 100 m") {
+  // 20 Hz at 1 m/s: 95 m give no 100 m segment, 125 m do; a straight line with 1 % scale error.
+  for (std::size_t n : {std::size_t{1900}, std::size_t{2500}}) {
+    Traj t = MakeCurve(n, 20.0, 1.0, 0.0);
+    for (std::size_t i = 0; i < t.est.size(); ++i) t.est[i] = SE3(t.gt[i].rotation(), 1.01 * t.gt[i].translation());
+    const TrajectoryMetrics m = Metrics(t);
+    INFO(n << " poses, path " << m.path_length_m << " m: " << m.kitti.segments << " segments, " << m.kitti.trans_pct
+           << " %");
+    if (n == 1900) {
+      CHECK(m.kitti.segments == 0);
+      continue;
+    }
+    CHECK(m.kitti.segments > 0);
+    CHECK(m.kitti.trans_pct == Approx(1.0).epsilon(0.01));
+    CHECK(m.kitti.trans_pct == Approx(DevkitDriftPct(t.gt, t.est, {100, 200, 300, 400, 500, 600, 700, 800}, 10))
+                                   .epsilon(1e-9));
+    CHECK(m.kitti.rot_deg_per_m == Approx(0.0).margin(1e-6));
+  }
+}
+
 TEST_CASE("metrics: position noise of known sigma gives ATE of sqrt(3) sigma") {
   const double sigma = 0.05;  // per axis [m]
   Traj t = MakeCurve(4000);

@@ -149,7 +149,8 @@ bool ParseJsonObject(const std::string& s, std::vector<std::string>* keys = null
 
 const std::vector<std::string> kReportKeys = {
     "frames",       "keyframes",    "path_length_m", "ate_rmse_m",      "rpe_trans_pct",     "drift_pct",
-    "frame_ms_p50", "frame_ms_p99", "frame_ms_max",  "deadline_misses", "allocs_after_init", "mode"};
+    "t_err_pct",    "r_err_deg_per_100m",             "frame_ms_p50",    "frame_ms_p99",      "frame_ms_max",
+    "deadline_misses", "allocs_after_init", "mode"};
 
 std::string Format(const RunReport& r, const char* extra = nullptr) {
   char buf[2048];
@@ -174,7 +175,8 @@ TEST_CASE("run report: a default report prints every field, unmeasured ones as n
   const std::string line = Format(r);
   CHECK(line ==
         "{\"frames\": 0, \"keyframes\": 0, \"path_length_m\": null, \"ate_rmse_m\": null, "
-        "\"rpe_trans_pct\": null, \"drift_pct\": null, \"frame_ms_p50\": null, "
+        "\"rpe_trans_pct\": null, \"drift_pct\": null, \"t_err_pct\": null, "
+        "\"r_err_deg_per_100m\": null, \"frame_ms_p50\": null, "
         "\"frame_ms_p99\": null, \"frame_ms_max\": null, \"deadline_misses\": 0, "
         "\"allocs_after_init\": 0, \"mode\": \"\"}");
   std::vector<std::string> keys;
@@ -385,6 +387,14 @@ TEST_CASE("report fields from metrics: unmeasured figures become null") {
   CHECK(r.ate_rmse_m == 0.1);
   CHECK(std::isnan(r.rpe_trans_pct));
   CHECK(r.drift_pct == 1.5);
+  CHECK(std::isnan(r.t_err_pct));  // no 100 m segment
+  CHECK(std::isnan(r.r_err_deg_per_100m));
+  m.kitti.segments = 3;
+  m.kitti.trans_pct = 2.5;
+  m.kitti.rot_deg_per_m = 0.004;
+  SetTrajectoryFields(m, &r);
+  CHECK(r.t_err_pct == 2.5);
+  CHECK(r.r_err_deg_per_100m == Approx(0.4));
 }
 
 TEST_CASE("TUM: one line with exact seconds and the pose") {

@@ -200,6 +200,9 @@ int RunApplication(App* app, const AppConfig& config, const char* program, RunFi
     f.ate_rmse_m = metrics.ate.rmse_m;
     f.rpe_trans_pct = metrics.rpe.trans_pct;
     f.drift_pct = metrics.drift.trans_pct;
+    const bool kitti = metrics.kitti.segments > 0;
+    f.t_err_pct = kitti ? metrics.kitti.trans_pct : report::kNotMeasured;
+    f.r_err_deg_per_100m = kitti ? 100.0 * metrics.kitti.rot_deg_per_m : report::kNotMeasured;
   }
 
   // ---- Text summary.
@@ -217,6 +220,12 @@ int RunApplication(App* app, const AppConfig& config, const char* program, RunFi
                 metrics.path_length_m > 0 ? 100.0 * metrics.ate.rmse_m / metrics.path_length_m : 0.0,
                 metrics.ate.unaligned_rmse_m, metrics.rpe.trans_rmse_m, metrics.rpe.trans_pct,
                 metrics.rpe.kind == report::SegmentKind::kTime ? "1 s" : "10 m", metrics.drift.trans_pct);
+    if (metrics.kitti.segments > 0) {
+      std::printf("KITTI sub-sequences (100..800 m): t_err %.2f%%, r_err %.3f deg/100m over %zu segments\n",
+                  f.t_err_pct, f.r_err_deg_per_100m, metrics.kitti.segments);
+    } else {
+      std::printf("KITTI sub-sequences (100..800 m): none, the path has no 100 m segment\n");
+    }
   } else {
     std::printf("no ground truth: no trajectory errors\n");
   }

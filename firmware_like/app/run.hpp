@@ -13,6 +13,8 @@ namespace swba::app {
 struct RunFigures {
   std::uint64_t frames = 0, keyframes = 0;
   double path_length_m = 0.0, ate_rmse_m = 0.0, rpe_trans_pct = 0.0, drift_pct = 0.0;
+  // The KITTI benchmark's sub-sequence errors [%], [deg/100 m]; NaN without a 100 m segment.
+  double t_err_pct = 0.0, r_err_deg_per_100m = 0.0;
   double frame_ms_p50 = 0.0, frame_ms_p99 = 0.0, frame_ms_max = 0.0;
   std::uint64_t deadline_misses = 0, allocs_after_init = 0;
   bool has_truth = false;

@@ -95,6 +95,10 @@ void EmitReport(Out* o, const RunReport& r, const char* extra) noexcept {
   o->Number(r.rpe_trans_pct);
   o->Put(", \"drift_pct\": ");
   o->Number(r.drift_pct);
+  o->Put(", \"t_err_pct\": ");
+  o->Number(r.t_err_pct);
+  o->Put(", \"r_err_deg_per_100m\": ");
+  o->Number(r.r_err_deg_per_100m);
   o->Put(", \"frame_ms_p50\": ");
   o->Number(r.frame_ms_p50);
   o->Put(", \"frame_ms_p99\": ");
@@ -350,6 +354,8 @@ void SetTrajectoryFields(const TrajectoryMetrics& m, RunReport* r) noexcept {
   r->ate_rmse_m = m.poses > 0 ? m.ate.rmse_m : kNotMeasured;
   r->rpe_trans_pct = m.rpe.pct_pairs > 0 ? m.rpe.trans_pct : kNotMeasured;
   r->drift_pct = m.drift.segments > 0 ? m.drift.trans_pct : kNotMeasured;
+  r->t_err_pct = m.kitti.segments > 0 ? m.kitti.trans_pct : kNotMeasured;
+  r->r_err_deg_per_100m = m.kitti.segments > 0 ? 100.0 * m.kitti.rot_deg_per_m : kNotMeasured;
 }
 
 void SetLatencyFields(const LatencyStats& s, RunReport* r) noexcept {

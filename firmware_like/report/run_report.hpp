@@ -29,6 +29,10 @@ struct RunReport {
   double ate_rmse_m = kNotMeasured;     // ATE RMSE after SE(3) alignment [m]
   double rpe_trans_pct = kNotMeasured;  // translational RPE [% of segment length]
   double drift_pct = kNotMeasured;      // KITTI-style translational drift [%]
+  // The KITTI benchmark's sub-sequence errors (100..800 m, every 10th frame); null until
+  // the ground truth's path exceeds 100 m past a start frame.
+  double t_err_pct = kNotMeasured;           // translation [%]
+  double r_err_deg_per_100m = kNotMeasured;  // rotation [deg/100 m]
   double frame_ms_p50 = kNotMeasured;   // per-frame latency percentiles [ms]
   double frame_ms_p99 = kNotMeasured;
   double frame_ms_max = kNotMeasured;
@@ -105,7 +109,7 @@ Status ComputeLatencyStats(const double* samples, std::size_t n, double* scratch
 double PercentileInPlace(double* v, std::size_t n, double p) noexcept;
 
 // Fills the trajectory / latency fields of a report (not-measured figures become NaN:
-// no RPE segment long enough, no drift segment, no latency sample).
+// no RPE segment long enough, no drift or KITTI segment, no latency sample).
 void SetTrajectoryFields(const TrajectoryMetrics& m, RunReport* r) noexcept;
 void SetLatencyFields(const LatencyStats& s, RunReport* r) noexcept;
 

@@ -10,6 +10,7 @@
 // subset of the recording in another order, or brighter/darker; bad values exit 2 with the
 // option and its accepted range (replay_options.hpp). The last stdout line is one JSON object:
 // {"frames", "keyframes", "path_length_m", "ate_rmse_m", "rpe_trans_pct", "drift_pct",
+//  "t_err_pct", "r_err_deg_per_100m" (null until the path has a 100 m segment),
 //  "frame_ms_p50", "frame_ms_p99", "frame_ms_max", "deadline_misses", "allocs_after_init", "mode", ...,
 //  "closure_pct", "step_ratio_mean", "step_ratio_median", "step_rot_err_mean_deg", "playback": {...}}
 #include <cstdio>
