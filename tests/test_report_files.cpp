@@ -139,6 +139,10 @@ TEST_CASE("association: mismatched lengths, frames and stamps are counted, never
     CHECK(r.est_unmatched == 2);
     CHECK(r.gt_unmatched == 0);
     CHECK(out[4] == kUnmatched);
+    std::vector<std::size_t> in_place = est_frame;  // one array for both, as AssociateTrajectories does
+    REQUIRE_OK(AssociateByFrame(in_place.data(), in_place.size(), 4, in_place.data(), &r));
+    CHECK(r.est_unmatched == 2);
+    CHECK(in_place[5] == kUnmatched);
   }
   SECTION("by frame: a shorter estimate with an index column that skips frames") {
     const std::vector<std::size_t> est_frame{2, 3, 7};
@@ -163,6 +167,10 @@ TEST_CASE("association: mismatched lengths, frames and stamps are counted, never
     CHECK(r.est_unmatched == 3);
     CHECK(r.gt_unmatched == 3);
     CHECK(r.max_dt_ns == 40);
+    const std::vector<std::int64_t> early{-3, 97};  // before the first stamp: still the nearest
+    REQUIRE_OK(AssociateByTime(gt.data(), gt.size(), early.data(), 2, 45, out.data(), &r));
+    CHECK(out[0] == 0);
+    CHECK(out[1] == 1);
     const std::vector<std::int64_t> back{0, 100, 50};
     CHECK(AssociateByTime(gt.data(), gt.size(), back.data(), 3, 45, out.data(), &r).index() == 2);
   }

@@ -331,13 +331,16 @@ Status AssociateByFrame(const std::size_t* est_frame, std::size_t n_est, std::si
     return Status(StatusCode::kInvalidArgument, "no frames", "frame");
   }
   AssociationResult r;
+  std::size_t prev = 0;  // est_frame may be gt_frame_of_est itself (in place)
   for (std::size_t k = 0; k < n_est; ++k) {
-    if (k > 0 && est_frame[k] <= est_frame[k - 1]) {
+    const std::size_t f = est_frame[k];
+    if (k > 0 && f <= prev) {
       return Status(StatusCode::kInvalidArgument, "frames must increase strictly", "frame",
                     k > INT_MAX ? INT_MAX : static_cast<int>(k));
     }
-    const bool ok = est_frame[k] < n_gt;
-    gt_frame_of_est[k] = ok ? est_frame[k] : kUnmatched;
+    prev = f;
+    const bool ok = f < n_gt;
+    gt_frame_of_est[k] = ok ? f : kUnmatched;
     r.matched += ok ? 1 : 0;
   }
   r.est_unmatched = n_est - r.matched;
@@ -372,9 +375,11 @@ Status AssociateByTime(const std::int64_t* gt_t_ns, std::size_t n_gt, const std:
     if (n_gt == 0) continue;
     const std::int64_t t = est_t_ns[k];
     while (g + 1 < n_gt && gt_t_ns[g + 1] <= t) ++g;
+    // gt[g] <= t < gt[g + 1], except before the first stamp (g = 0, t < gt[0]).
+    auto dist = [&](std::size_t i) { return gt_t_ns[i] > t ? gt_t_ns[i] - t : t - gt_t_ns[i]; };
     std::size_t best = g;
-    if (g + 1 < n_gt && (gt_t_ns[best] > t || gt_t_ns[g + 1] - t < t - gt_t_ns[best])) best = g + 1;
-    const std::int64_t dt = gt_t_ns[best] > t ? gt_t_ns[best] - t : t - gt_t_ns[best];
+    if (g + 1 < n_gt && dist(g + 1) < dist(g)) best = g + 1;
+    const std::int64_t dt = dist(best);
     if (dt > max_dt_ns || best < next_free) continue;
     gt_frame_of_est[k] = best;
     next_free = best + 1;

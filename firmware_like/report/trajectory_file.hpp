@@ -76,7 +76,8 @@ struct AssociationResult {
 };
 
 // By frame: estimated pose k gets ground-truth frame est_frame[k] when that is < n_gt
-// (the frames of the estimate must increase strictly), else kUnmatched.
+// (the frames of the estimate must increase strictly), else kUnmatched. The two arrays may
+// be the same.
 Status AssociateByFrame(const std::size_t* est_frame, std::size_t n_est, std::size_t n_gt,
                         std::size_t* gt_frame_of_est, AssociationResult* out) noexcept;
 // By time: estimated pose k gets the ground-truth pose with the nearest stamp when it is
