@@ -22,3 +22,15 @@ if(TARGET swba_replay)
             -P ${CMAKE_CURRENT_SOURCE_DIR}/check_replay_cli.cmake)
   set_tests_properties(swba_replay_cli PROPERTIES SKIP_REGULAR_EXPRESSION "SWBA-SKIP" TIMEOUT 300)
 endif()
+# swba_eval: the command line and its options (no data), then the program on
+# ../shared/data/kitti_odom_eval and the EuRoC ground truth (skipped without the data).
+if(TARGET swba_eval_options)
+  swba_add_test(test_eval_options SOURCES test_eval_options.cpp LIBS swba_eval_options)
+endif()
+if(TARGET swba_eval)
+  add_test(NAME swba_eval_cli
+    COMMAND ${CMAKE_COMMAND} -DEVAL=$<TARGET_FILE:swba_eval> -DDATA=${SWBA_SHARED_DATA_DIR}
+            -DOUT=${CMAKE_BINARY_DIR}/eval_cli_test "-DEMU=${CMAKE_CROSSCOMPILING_EMULATOR}"
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/check_eval_cli.cmake)
+  set_tests_properties(swba_eval_cli PROPERTIES SKIP_REGULAR_EXPRESSION "SWBA-SKIP" TIMEOUT 300)
+endif()

@@ -1,0 +1,80 @@
+# swba_eval's command line: bad usage is exit 2 naming what is accepted; a malformed file is
+# exit 1 naming the file and the line; on ../shared/data: KITTI with missing frames (reported,
+# the figures of kitti-odom-eval in the JSON line, the JSON file and the SVG written), an
+# estimate longer than its ground truth (reported), EuRoC CSV against TUM text by time.
+# EMU: the cross-compiling emulator (a list), empty on the host. DATA: ../shared/data
+# ($ENV{SWBA_DATA_DIR} wins, as for the unit tests).
+set(run ${EMU} ${EVAL})
+if(DEFINED ENV{SWBA_DATA_DIR})
+  set(DATA $ENV{SWBA_DATA_DIR})
+endif()
+file(MAKE_DIRECTORY ${OUT})
+
+function(expect rc_expected pattern)
+  execute_process(COMMAND ${run} ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL ${rc_expected})
+    message(FATAL_ERROR "swba_eval ${ARGN}: exit code ${rc}, expected ${rc_expected}\n${out}${err}")
+  endif()
+  if(NOT "${out}${err}" MATCHES "${pattern}")
+    message(FATAL_ERROR "swba_eval ${ARGN}: '${pattern}' not in the output\n${out}${err}")
+  endif()
+  set(last_out "${out}" PARENT_SCOPE)
+  set(last_err "${err}" PARENT_SCOPE)
+endfunction()
+
+expect(2 "needs the ground-truth file and the estimate file")
+expect(2 "--align 8dof: accepted: none, scale, 6dof, 7dof" a b --align 8dof)
+expect(2 "--delta 0: accepted: an integer in \\[1, 100000\\]" a b --delta 0)
+expect(2 "unknown option --frobnicate" a b --frobnicate 1)
+file(WRITE ${OUT}/good.txt "1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 1 0 1 0 0 0 0 1 0\n")
+file(WRITE ${OUT}/bad.txt "# a comment\n1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 1 0 1 0 zero 0 0 1 0\n")
+expect(1 "bad.txt: parse error: estimate\\[7\\]: not a finite number \\(line 3\\)" ${OUT}/good.txt ${OUT}/bad.txt)
+expect(1 "missing.txt: not found: ground_truth" ${OUT}/missing.txt ${OUT}/good.txt)
+message(STATUS "swba_eval: bad usage exits 2, a malformed file 1 with its line")
+
+set(kitti ${DATA}/kitti_odom_eval)
+if(NOT EXISTS ${kitti}/reference.json)
+  message(STATUS "SWBA-SKIP: real data not found at ${kitti} (clone ../shared beside the checkout or set SWBA_DATA_DIR)")
+  return()
+endif()
+expect(0 "\"t_err_pct\": 2\\.88411251140" ${kitti}/gt_poses/09.txt ${kitti}/example_0/09.txt --align 7dof
+       --json ${OUT}/e0_09.json --svg ${OUT}/e0_09.svg)
+foreach(p "\"gt_poses\": 1591, \"est_poses\": 1589, \"match\": \"frame\", \"matched\": 1589, \"gt_unmatched\": 2, \"est_unmatched\": 0"
+          "\"ate_m\": 8\\.3866192287" "\"rpe_m\": 0\\.343413077" "\"rpe_deg\": 0\\.0633886066")
+  if(NOT last_out MATCHES "${p}")
+    message(FATAL_ERROR "KITTI 09, example_0: '${p}' not in the JSON line\n${last_out}")
+  endif()
+endforeach()
+if(NOT last_err MATCHES "2 of 1591 ground-truth frames have no estimate")
+  message(FATAL_ERROR "KITTI 09, example_0: the missing frames are not reported\n${last_err}")
+endif()
+file(READ ${OUT}/e0_09.json json)
+file(READ ${OUT}/e0_09.svg svg)
+if(NOT json MATCHES "^{\"gt\": .*\"end_error_pct\": [0-9.e-]+}\n$")
+  message(FATAL_ERROR "--json: not one JSON line: ${json}")
+endif()
+foreach(c ground_truth estimate position_error)
+  if(NOT svg MATCHES "class=\"${c}\"")
+    message(FATAL_ERROR "--svg: no element of class ${c}")
+  endif()
+endforeach()
+
+# The first 100 ground-truth frames of 10 against a full estimate: 1101 poses left out.
+file(STRINGS ${kitti}/gt_poses/10.txt rows LIMIT_COUNT 100)
+string(REPLACE ";" "\n" rows "${rows}")
+file(WRITE ${OUT}/gt10_short.txt "${rows}\n")
+expect(0 "1101 of 1201 estimated poses have no ground truth" ${OUT}/gt10_short.txt ${kitti}/example_1/10.txt)
+if(NOT last_out MATCHES "\"est_unmatched\": 1101" OR NOT last_out MATCHES "\"t_err_pct\": null")
+  message(FATAL_ERROR "short ground truth: ${last_out}")
+endif()
+message(STATUS "swba_eval: KITTI figures, unmatched frames reported, JSON and SVG written")
+
+set(euroc ${DATA}/euroc_v101_micro/groundtruth_openvins)
+if(EXISTS ${euroc}/V1_01_easy.csv)
+  expect(0 "\"match\": \"time\", \"matched\": 2895, \"gt_unmatched\": 0, \"est_unmatched\": 0"
+         ${euroc}/V1_01_easy.csv ${euroc}/V1_01_easy.txt --align 6dof --quiet)
+  if(NOT last_out MATCHES "\"ate_m\": [0-9.]+e-0[5-9]")
+    message(FATAL_ERROR "EuRoC CSV vs TUM text of the same ground truth: ATE not below 1e-4 m\n${last_out}")
+  endif()
+  message(STATUS "swba_eval: EuRoC CSV against TUM text, by time")
+endif()
