@@ -140,7 +140,9 @@ Status ParsePose(char** f, int n, TrajectoryFormat format, const char* role, int
       out->has_index = n == 13;
       if (out->has_index) {
         double idx = 0.0;
-        if (!ParseDouble(f[0], &idx) || idx < 0.0 || idx != std::floor(idx) || idx > 1e15) {
+        // Below half of SIZE_MAX (kUnmatched is SIZE_MAX), also where size_t has 32 bits.
+        constexpr double kMaxIndex = static_cast<double>(static_cast<std::size_t>(-1) / 2);
+        if (!ParseDouble(f[0], &idx) || idx < 0.0 || idx != std::floor(idx) || idx > kMaxIndex) {
           return ParseError("frame index must be a whole number >= 0", role, line, 0);
         }
         out->index = static_cast<std::size_t>(idx);
@@ -336,7 +338,7 @@ Status AssociateByFrame(const std::size_t* est_frame, std::size_t n_est, std::si
     const std::size_t f = est_frame[k];
     if (k > 0 && f <= prev) {
       return Status(StatusCode::kInvalidArgument, "frames must increase strictly", "frame",
-                    k > INT_MAX ? INT_MAX : static_cast<int>(k));
+                    k > static_cast<std::size_t>(INT_MAX) ? INT_MAX : static_cast<int>(k));
     }
     prev = f;
     const bool ok = f < n_gt;
@@ -360,7 +362,7 @@ Status AssociateByTime(const std::int64_t* gt_t_ns, std::size_t n_gt, const std:
   for (std::size_t g = 1; g < n_gt; ++g) {
     if (gt_t_ns[g] <= gt_t_ns[g - 1]) {
       return Status(StatusCode::kInvalidArgument, "timestamps must increase", "ground_truth",
-                    g > INT_MAX ? INT_MAX : static_cast<int>(g));
+                    g > static_cast<std::size_t>(INT_MAX) ? INT_MAX : static_cast<int>(g));
     }
   }
   AssociationResult r;
@@ -370,7 +372,7 @@ Status AssociateByTime(const std::int64_t* gt_t_ns, std::size_t n_gt, const std:
     gt_frame_of_est[k] = kUnmatched;
     if (k > 0 && est_t_ns[k] <= est_t_ns[k - 1]) {
       return Status(StatusCode::kInvalidArgument, "timestamps must increase", "estimate",
-                    k > INT_MAX ? INT_MAX : static_cast<int>(k));
+                    k > static_cast<std::size_t>(INT_MAX) ? INT_MAX : static_cast<int>(k));
     }
     if (n_gt == 0) continue;
     const std::int64_t t = est_t_ns[k];
