@@ -1,2 +1,2 @@
 add_executable(swba_sim_run swba_sim_run.cpp)
-target_link_libraries(swba_sim_run PRIVATE swba_app swba_frontend swba_estimator swba_drivers swba_alloc_guard swba_warnings)
+target_link_libraries(swba_sim_run PRIVATE swba_app swba_report swba_frontend swba_estimator swba_drivers swba_alloc_guard swba_warnings)

@@ -24,6 +24,7 @@
 #include "firmware_like/app/board.hpp"
 #include "estimator/frontend/frontend.hpp"
 #include "estimator/window/sliding_window.hpp"
+#include "firmware_like/report/trajectory_metrics.hpp"
 
 using namespace swba;
 
@@ -225,12 +226,11 @@ int main(int argc, char** argv) {
   }
   const std::uint64_t allocs_after_init = alloc_guard::AllocationCount() - allocs_at_run;
 
-  double path = 0.0, sum2 = 0.0;
-  for (std::size_t i = 0; i < gt_poses.size(); ++i) {
-    if (i > 0) path += (gt_poses[i].translation() - gt_poses[i - 1].translation()).norm();
-    sum2 += (est_poses[i].translation() - gt_poses[i].translation()).squaredNorm();
-  }
-  const double ate = gt_poses.empty() ? 0.0 : std::sqrt(sum2 / static_cast<double>(gt_poses.size()));
+  // The estimate starts at the true first pose, so its ATE needs no alignment (identity).
+  const double path = report::PathLength(gt_poses.data(), gt_poses.size());
+  report::AteResult ate_result;
+  const report::TrajectorySpan span{nullptr, est_poses.data(), gt_poses.data(), gt_poses.size()};
+  const double ate = report::ComputeAte(span, SE3(), &ate_result).ok() ? ate_result.rmse_m : 0.0;
   const hal::CameraStats cs = rig->camera().Stats();
   const WindowHealth& h = est->health();
   std::printf("frames %d, keyframes %lu, path %.2f m, ATE RMSE %.4f m (%.2f%% of path), degraded %lu\n",
