@@ -1,271 +1,212 @@
-// swba_eval: the real-data stress suite. Every clip found under the data directory
-// (kitti_seq1, euroc_v101_micro) goes through swba_replay for every playback variant
-// (stride 1/2/3, reverse, palindrome, start 5/10/20, gain 0.5/1.5) in both window modes
-// (marginalize, fixed), `--jobs` runs at a time, each with --deterministic so the figures do
-// not depend on the machine's load. Prints one Markdown table on stdout, writes
-// OUT/eval.json (every run's figures, in matrix order) and OUT/eval.svg (drift per variant);
-// each run's own files (trajectory.tum, frames.csv, report.json/.svg, its stdout and
-// stderr) go to OUT/eval/<clip>/<mode>/<variant>/. A clip whose folder is absent is skipped
-// with a SKIP line. Exit code 0 when every run exited 0, 1 when one failed, 2 on bad usage.
+// swba_eval: an estimated trajectory against its ground truth, with the figures users compare
+// on: the KITTI benchmark's sub-sequence errors t_err [%] and r_err [deg/100 m], ATE RMSE,
+// RPE (translation, rotation) from frame f to f + delta, path length and end-point error,
+// as the public tool kitti-odom-eval computes them (docs/evaluation.md, "swba_eval"; the
+// figures are those of firmware_like/report/odometry_eval.hpp).
 //
-//   swba_eval [--replay PATH] [--data DIR] [--out DIR] [--jobs N]
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/stat.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
-#include <cerrno>
-#include <chrono>
+//   swba_eval GT EST [--align none|scale|6dof|7dof] [--delta N] [--json FILE] [--svg FILE]
+//             [--gt-format F] [--est-format F] [--match auto|frame|time] [--max-dt S]
+//             [--plane xy|xz|yz] [--quiet]
+//
+// GT and EST: KITTI, TUM or EuRoC files (detected, or given by --gt-format/--est-format).
+// Poses are matched by frame (KITTI) or by time (both stamped); what does not match is
+// reported on stderr and in the JSON line, never dropped silently. The last stdout line is one
+// JSON object. Exit code 0, 1 when a file is malformed or nothing matches (the message names
+// the file and the line), 2 on bad usage.
 #include <cstdio>
-#include <cstdlib>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
-#include "eval_chart.hpp"
-#include "eval_matrix.hpp"
-
-extern char** environ;
+#include "eval_options.hpp"
+#include "eval_plot.hpp"
+#include "firmware_like/report/odometry_eval.hpp"
+#include "firmware_like/report/run_report.hpp"
+#include "firmware_like/report/trajectory_file.hpp"
 
 namespace {
 
-using swba::eval::RunResult;
+using namespace swba;
+using namespace swba::report;
 
-struct Options {
-  std::string replay, data, out = "out";
-  int jobs = 2;
+struct File {
+  const char* path = nullptr;
+  const char* role = nullptr;
+  std::vector<Mat34> poses;
+  std::vector<std::int64_t> t_ns;
+  std::vector<std::size_t> frame;
+  TrajectoryFileInfo info;
+  LoadedTrajectory view;
 };
 
-struct Job {
-  RunResult* result;
-  std::vector<std::string> argv;
-  std::string dir;
-  pid_t pid = -1;
-  std::chrono::steady_clock::time_point started;
-};
-
-bool IsDir(const std::string& p) {
-  struct stat st {};
-  return ::stat(p.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+int Fail(const File& f, const Status& st) {
+  std::fprintf(stderr, "swba_eval: %s: %s\n", f.path, st.ToText().c_str);
+  return 1;
 }
 
-int MakeDirs(const std::string& path) {
-  std::string partial;
-  std::stringstream ss(path);
-  std::string part;
-  if (!path.empty() && path[0] == '/') partial = "/";
-  while (std::getline(ss, part, '/')) {
-    if (part.empty()) continue;
-    partial += part + "/";
-    if (::mkdir(partial.c_str(), 0755) != 0 && errno != EEXIST) return -1;
-  }
+int Load(File* f, TrajectoryFormat format) {
+  std::size_t n = 0;
+  Status st = CountTrajectoryLines(f->path, f->role, &n);
+  if (!st.ok()) return Fail(*f, st);
+  f->poses.resize(n);
+  f->t_ns.resize(n);
+  f->frame.resize(n);
+  st = ReadTrajectory(f->path, format, f->role, TrajectoryBuffers{f->poses.data(), f->t_ns.data(), f->frame.data(), n},
+                      &f->info);
+  if (!st.ok()) return Fail(*f, st);
+  if (f->info.poses == 0) return Fail(*f, Status(StatusCode::kParseError, "no pose in the file", f->role));
+  f->view = LoadedTrajectory{f->poses.data(), f->t_ns.data(), f->frame.data(), f->info.poses, f->info.has_stamps};
   return 0;
 }
 
-std::string ReadAll(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+void Describe(const File& f) {
+  std::printf("%s %s: %s%s, %zu poses\n", f.role, f.path, TrajectoryFormatName(f.info.format),
+              f.info.has_frame_index ? " with frame index" : "", f.info.poses);
 }
 
-int Usage(const char* message) {
-  std::fprintf(stderr, "swba_eval: %s\nusage: swba_eval [--replay PATH] [--data DIR] [--out DIR] [--jobs N (1..16)]\n",
-               message);
-  return 2;
-}
-
-int ParseOptions(int argc, char** argv, Options* o) {
-  const std::string self = argv[0];
-  const std::size_t slash = self.rfind('/');
-  o->replay = (slash == std::string::npos ? std::string(".") : self.substr(0, slash)) + "/swba_replay";
-  const char* env = std::getenv("SWBA_DATA_DIR");
-  o->data = env != nullptr ? env : "../shared/data";
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (i + 1 >= argc) return Usage(("unknown option or missing value: " + a).c_str());
-    const std::string v = argv[++i];
-    if (a == "--replay") o->replay = v;
-    else if (a == "--data") o->data = v;
-    else if (a == "--out") o->out = v;
-    else if (a == "--jobs") {
-      char* end = nullptr;
-      const long n = std::strtol(v.c_str(), &end, 10);
-      if (end == v.c_str() || *end != '\0' || n < 1 || n > 16) return Usage(("--jobs " + v + ": accepted 1..16").c_str());
-      o->jobs = static_cast<int>(n);
-    } else {
-      return Usage(("unknown option " + a).c_str());
-    }
+PlotPlane Plane(const tools::EvalOptions& o, const File& gt) {
+  if (o.plane != nullptr) {
+    return std::strcmp(o.plane, "xy") == 0 ? PlotPlane::kXY : std::strcmp(o.plane, "yz") == 0 ? PlotPlane::kYZ : PlotPlane::kXZ;
   }
-  if (::access(o->replay.c_str(), X_OK) != 0) return Usage((o->replay + ": not an executable (--replay PATH)").c_str());
-  return 0;
+  return gt.info.format == TrajectoryFormat::kKitti ? PlotPlane::kXZ : PlotPlane::kXY;
 }
 
-bool Spawn(Job* job) {
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 1, (job->dir + "/stdout.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&fa, 2, (job->dir + "/stderr.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  std::vector<char*> args;
-  for (std::string& s : job->argv) args.push_back(s.data());
-  args.push_back(nullptr);
-  job->started = std::chrono::steady_clock::now();
-  const int rc = posix_spawn(&job->pid, args[0], &fa, nullptr, args.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  return rc == 0;
+// The JSON line's inside.
+void Json(JsonFields* j, const tools::EvalOptions& o, const File& gt, const File& est, MatchMode used,
+          const AssociationResult& a, const OdometryMetrics& m) {
+  j->String("gt", gt.path).String("est", est.path);
+  j->String("gt_format", TrajectoryFormatName(gt.info.format)).String("est_format", TrajectoryFormatName(est.info.format));
+  j->Unsigned("gt_poses", gt.info.poses).Unsigned("est_poses", est.info.poses).String("match", MatchModeName(used));
+  j->Unsigned("matched", a.matched).Unsigned("gt_unmatched", a.gt_unmatched).Unsigned("est_unmatched", a.est_unmatched);
+  j->Number("max_dt_s", used == MatchMode::kTime ? 1e-9 * static_cast<double>(a.max_dt_ns) : kNotMeasured);
+  j->String("align", AlignModeName(o.align)).Number("scale", m.alignment.scale);
+  const bool seg = m.subsequences.segments > 0;
+  j->Number("t_err_pct", seg ? m.t_err_pct : kNotMeasured)
+      .Number("r_err_deg_per_100m", seg ? m.r_err_deg_per_100m : kNotMeasured)
+      .Unsigned("segments", m.subsequences.segments)
+      .Unsigned("segments_unmatched", m.subsequences.unmatched);
+  j->Number("ate_m", m.ate.rmse_m).Number("ate_max_m", m.ate.max_m);
+  const bool rpe = m.rpe.pairs > 0;
+  j->Integer("rpe_delta_frames", o.delta_frames)
+      .Number("rpe_m", rpe ? m.rpe.trans_mean_m : kNotMeasured)
+      .Number("rpe_deg", rpe ? m.rpe.rot_mean_deg : kNotMeasured)
+      .Unsigned("rpe_pairs", m.rpe.pairs)
+      .Unsigned("rpe_skipped", m.rpe.skipped);
+  j->Number("path_length_m", m.path_length_m).Number("end_error_m", m.end_error_m).Number("end_error_pct", m.end_error_pct);
 }
 
-// Runs the jobs, `parallel` at a time; fills exit codes and figures.
-void RunAll(std::vector<Job>* jobs, int parallel) {
-  std::size_t next = 0, done = 0, running = 0;
-  const std::size_t total = jobs->size();
-  while (done < total) {
-    while (running < static_cast<std::size_t>(parallel) && next < total) {
-      Job& j = (*jobs)[next++];
-      if (Spawn(&j)) {
-        ++running;
-      } else {
-        j.result->exit_code = 127;
-        ++done;
-      }
-    }
-    int status = 0;
-    const pid_t pid = ::waitpid(-1, &status, 0);
-    if (pid < 0) break;
-    for (Job& j : *jobs) {
-      if (j.pid != pid) continue;
-      j.result->exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      swba::eval::ParseReport(ReadAll(j.dir + "/stdout.txt"), j.result);
-      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - j.started).count();
-      std::fprintf(stderr, "eval: [%zu/%zu] %s %s %s: exit %d (%.1f s)\n", done + 1, total, j.result->clip.c_str(),
-                   j.result->variant.c_str(), j.result->mode.c_str(), j.result->exit_code, s);
-      j.pid = -1;
-      --running;
-      ++done;
-    }
+void PrintText(const tools::EvalOptions& o, MatchMode used, const AssociationResult& a, const OdometryMetrics& m) {
+  std::printf("matched by %s: %zu estimated poses", MatchModeName(used), a.matched);
+  if (used == MatchMode::kTime) std::printf(" (largest stamp difference %.6f s)", 1e-9 * static_cast<double>(a.max_dt_ns));
+  std::printf("; ground-truth poses without an estimate: %zu; estimated poses without ground truth: %zu\n",
+              a.gt_unmatched, a.est_unmatched);
+  const Alignment& al = m.alignment;
+  std::printf("alignment %s: scale %.6f, rotation %.4f deg, translation %.4f m\n", AlignModeName(o.align), al.scale,
+              al.T_gt_est.rotation().Log().norm() * 180.0 / 3.14159265358979323846, al.T_gt_est.translation().norm());
+  if (m.subsequences.segments > 0) {
+    std::printf("KITTI sub-sequences (100..800 m, every 10th frame): t_err %.4f %%, r_err %.4f deg/100m over %zu segments",
+                m.t_err_pct, m.r_err_deg_per_100m, m.subsequences.segments);
+  } else {
+    std::printf("KITTI sub-sequences (100..800 m, every 10th frame): none, the path has no 100 m segment");
   }
-}
-
-std::string Cell(const std::string& token, const char* fmt) {
-  if (token.empty() || token == "null") return "-";
-  char buf[48];
-  std::snprintf(buf, sizeof(buf), fmt, std::strtod(token.c_str(), nullptr));
-  return buf;
-}
-
-void PrintTable(const std::vector<RunResult>& runs) {
-  std::printf("| clip | variant | mode | frames | drift %% | ATE m | closure %% | step ratio mean | degraded |\n");
-  std::printf("|---|---|---|---:|---:|---:|---:|---:|---:|\n");
-  for (const RunResult& r : runs) {
-    if (r.exit_code != 0) {
-      std::printf("| %s | %s | %s | FAILED (exit %d) | | | | | |\n", r.clip.c_str(), r.variant.c_str(), r.mode.c_str(),
-                  r.exit_code);
-      continue;
-    }
-    std::printf("| %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", r.clip.c_str(), r.variant.c_str(), r.mode.c_str(),
-                Cell(r.frames, "%.0f").c_str(), Cell(r.drift_pct, "%.2f").c_str(), Cell(r.ate_rmse_m, "%.4f").c_str(),
-                Cell(r.closure_pct, "%.2f").c_str(), Cell(r.step_ratio_mean, "%.3f").c_str(),
-                Cell(r.degraded, "%.0f").c_str());
-  }
-}
-
-std::string JsonValue(const std::string& token) { return token.empty() ? "null" : token; }
-
-// A JSON string literal (quotes, backslashes and control characters escaped).
-std::string Quoted(const std::string& s) {
-  std::string out = "\"";
-  for (const char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof(buf), "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
-      out += buf;
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
-}
-
-void WriteJson(const std::string& path, const Options& o, const std::vector<std::string>& skipped,
-               const std::vector<RunResult>& runs) {
-  std::ofstream f(path);
-  f << "{\"data_dir\": " << Quoted(o.data) << ", \"skipped_clips\": [";
-  for (std::size_t i = 0; i < skipped.size(); ++i) f << (i ? ", " : "") << Quoted(skipped[i]);
-  f << "], \"runs\": [\n";
-  for (std::size_t i = 0; i < runs.size(); ++i) {
-    const RunResult& r = runs[i];
-    f << "  {\"clip\": \"" << r.clip << "\", \"variant\": \"" << r.variant << "\", \"mode\": \"" << r.mode
-      << "\", \"args\": \"" << r.args << "\", \"exit_code\": " << r.exit_code
-      << ", \"frames\": " << JsonValue(r.frames) << ", \"keyframes\": " << JsonValue(r.keyframes)
-      << ", \"path_length_m\": " << JsonValue(r.path_length_m) << ", \"drift_pct\": " << JsonValue(r.drift_pct)
-      << ", \"ate_rmse_m\": " << JsonValue(r.ate_rmse_m) << ", \"closure_pct\": " << JsonValue(r.closure_pct)
-      << ", \"step_ratio_mean\": " << JsonValue(r.step_ratio_mean)
-      << ", \"step_ratio_median\": " << JsonValue(r.step_ratio_median)
-      << ", \"step_rot_err_mean_deg\": " << JsonValue(r.step_rot_err_mean_deg)
-      << ", \"degraded\": " << JsonValue(r.degraded) << ", \"reinitialisations\": " << JsonValue(r.reinitialisations)
-      << "}" << (i + 1 < runs.size() ? "," : "") << "\n";
-  }
-  f << "]}\n";
+  if (m.subsequences.unmatched > 0) std::printf(" (%zu left out: an end without an estimate)", m.subsequences.unmatched);
+  std::printf("\nATE RMSE %.4f m (max %.4f m), before the alignment %.4f m\n", m.ate.rmse_m, m.ate.max_m,
+              m.ate.unaligned_rmse_m);
+  std::printf("RPE over %lld frame%s: %.4f m, %.4f deg (means over %zu pairs", o.delta_frames, o.delta_frames == 1 ? "" : "s",
+              m.rpe.trans_mean_m, m.rpe.rot_mean_deg, m.rpe.pairs);
+  if (m.rpe.skipped > 0) std::printf("; %zu skipped: end frame without an estimate", m.rpe.skipped);
+  std::printf(")\npath %.3f m; end-point error %.4f m (%.3f %% of the path)\n", m.path_length_m, m.end_error_m,
+              m.end_error_pct);
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  Options o;
-  if (const int rc = ParseOptions(argc, argv, &o); rc != 0) return rc;
-  const auto variants = swba::eval::Variants();
-  const auto modes = swba::eval::Modes();
-  std::vector<std::string> clips, skipped;
-  for (const auto& c : swba::eval::Clips()) {
-    if (IsDir(o.data + "/" + c.name)) {
-      clips.push_back(c.name);
-    } else {
-      skipped.push_back(c.name);
-      std::printf("eval: SKIP %s: %s/%s not found (clone ../shared beside the checkout or set SWBA_DATA_DIR)\n",
-                  c.name.c_str(), o.data.c_str(), c.name.c_str());
+  tools::EvalOptions o;
+  std::string error;
+  if (tools::ParseEvalOptions(argc, argv, &o, &error) != 0) {
+    if (!error.empty()) std::fprintf(stderr, "swba_eval: %s\n", error.c_str());
+    std::fputs(tools::EvalUsage(), stderr);
+    return 2;
+  }
+  File gt, est;
+  gt.path = o.gt_path;
+  gt.role = "ground_truth";
+  est.path = o.est_path;
+  est.role = "estimate";
+  if (Load(&gt, o.gt_format) != 0 || Load(&est, o.est_format) != 0) return 1;
+  if (!o.quiet) {
+    Describe(gt);
+    Describe(est);
+  }
+
+  AssociationResult assoc;
+  AssociatedPoses poses;
+  MatchMode used = MatchMode::kAuto;
+  const auto max_dt_ns = static_cast<std::int64_t>(o.max_dt_s * 1e9 + 0.5);
+  Status st = AssociateTrajectories(&gt.view, &est.view, o.match, max_dt_ns, &assoc, &poses, &used);
+  if (!st.ok()) {
+    std::fprintf(stderr, "swba_eval: %s vs %s: %s\n", est.path, gt.path, st.ToText().c_str);
+    return 1;
+  }
+  if (assoc.est_unmatched > 0) {
+    std::fprintf(stderr, "swba_eval: %zu of %zu estimated poses have no ground truth (matched by %s); left out\n",
+                 assoc.est_unmatched, est.info.poses, MatchModeName(used));
+  }
+  if (assoc.gt_unmatched > 0 && used == MatchMode::kFrame) {
+    std::fprintf(stderr, "swba_eval: %zu of %zu ground-truth frames have no estimate; evaluated without them\n",
+                 assoc.gt_unmatched, gt.info.poses);
+  }
+
+  std::vector<Mat34> gt_work(poses.gt.size()), est_work(poses.est.size());
+  std::vector<double> scratch(MetricsScratchSize(poses.gt.size()));
+  OdometryConfig cfg;
+  cfg.align = o.align;
+  cfg.rpe_delta_frames = static_cast<std::size_t>(o.delta_frames);
+  OdometryMetrics m;
+  st = EvaluateOdometry(poses, cfg, gt_work.data(), gt_work.size(), est_work.data(), est_work.size(), scratch.data(),
+                        scratch.size(), &m);
+  if (!st.ok()) {
+    std::fprintf(stderr, "swba_eval: evaluation: %s\n", st.ToText().c_str);
+    return 1;
+  }
+  if (!o.quiet) PrintText(o, used, assoc, m);
+
+  char fields[4096];
+  JsonFields j(fields, sizeof(fields));
+  Json(&j, o, gt, est, used, assoc, m);
+  if (!j.ok()) {
+    std::fprintf(stderr, "swba_eval: the JSON line is longer than %zu characters (file names?)\n", sizeof(fields));
+    return 1;
+  }
+  std::printf("{%s}\n", j.c_str());
+  int rc = 0;
+  if (o.json_path != nullptr) {
+    std::FILE* f = std::fopen(o.json_path, "w");
+    if (f == nullptr || std::fprintf(f, "{%s}\n", j.c_str()) < 0 || std::fclose(f) != 0) {
+      std::fprintf(stderr, "swba_eval: %s: cannot write the JSON line\n", o.json_path);
+      rc = 1;
     }
   }
-  std::vector<RunResult> runs;
-  runs.reserve(clips.size() * variants.size() * modes.size());
-  std::vector<Job> jobs;
-  for (const auto& c : swba::eval::Clips()) {
-    if (!IsDir(o.data + "/" + c.name)) continue;
-    for (const auto& v : variants) {
-      for (const auto& m : modes) {
-        RunResult r;
-        r.clip = c.name;
-        r.variant = v.name;
-        r.mode = m;
-        for (const std::string& a : v.args) r.args += (r.args.empty() ? "" : " ") + a;
-        runs.push_back(r);
-        Job j;
-        j.result = &runs.back();
-        j.dir = o.out + "/eval/" + c.name + "/" + m + "/" + v.name;
-        j.argv = {o.replay, c.option, o.data + "/" + c.name, "--mode", m, "--deterministic", "--quiet", "--out", j.dir};
-        j.argv.insert(j.argv.end(), v.args.begin(), v.args.end());
-        if (MakeDirs(j.dir) != 0) {
-          std::fprintf(stderr, "swba_eval: cannot create %s\n", j.dir.c_str());
-          return 1;
-        }
-        jobs.push_back(j);
-      }
+  if (o.svg_path != nullptr) {
+    char summary[256];
+    std::snprintf(summary, sizeof(summary), "align %s | t_err %.3f %% | r_err %.3f deg/100m | ATE %.3f m | RPE %.4f m, %.4f deg",
+                  AlignModeName(o.align), m.t_err_pct, m.r_err_deg_per_100m, m.ate.rmse_m, m.rpe.trans_mean_m,
+                  m.rpe.rot_mean_deg);
+    tools::EvalPlotInput plot;
+    plot.gt = gt_work.data();
+    plot.n_gt = gt_work.size();
+    plot.est = est_work.data();
+    plot.frame = poses.frame;
+    plot.n_est = est_work.size();
+    plot.plane = Plane(o, gt);
+    plot.title = est.path;
+    plot.summary = summary;
+    st = tools::WriteEvalPlot(o.svg_path, plot);
+    if (!st.ok()) {
+      std::fprintf(stderr, "swba_eval: %s: %s\n", o.svg_path, st.ToText().c_str);
+      rc = 1;
     }
   }
-  RunAll(&jobs, o.jobs);
-  PrintTable(runs);
-  WriteJson(o.out + "/eval.json", o, skipped, runs);
-  const swba::Status s = swba::eval::WriteDriftChart((o.out + "/eval.svg").c_str(), clips, variants, modes, runs);
-  if (!s.ok()) std::fprintf(stderr, "swba_eval: %s/eval.svg: %s\n", o.out.c_str(), s.message());
-  std::printf("eval: %zu runs, table above; wrote %s/eval.json, %s/eval.svg\n", runs.size(), o.out.c_str(),
-              o.out.c_str());
-  for (const RunResult& r : runs) {
-    if (r.exit_code != 0) return 1;
-  }
-  return 0;
+  return rc;
 }
