@@ -4,8 +4,11 @@
 //   swba_solve --calibration F --poses F --factors F   (or --prefix P for P_calibration.txt,
 //              P_camera_poses.txt, P_stereo_factors.txt)
 //              [--huber DELTA] [--iters K] [--tol zero] [--reps R] [--write-solution FILE]
-// --iters defaults to 1000, a cap the tolerances end first (the real problem with Huber 1
-// converges after 721 iterations; the default was 100 and stopped it at the cap).
+// Tolerances: cost and step 1e-12, gradient 1e-10, far tighter than Ceres' defaults (1e-6,
+// 1e-8, 1e-10), so its iteration counts compare only with a Ceres run at the same tolerances
+// (swba_bench prints both). --iters defaults to 1000, a cap the tolerances end first: the
+// real problem with Huber 1 ends by the cost tolerance after 721 iterations (Ceres at 1e-12:
+// 720; at Ceres' defaults both take 28-29).
 // Exit codes: 0 ok, 2 malformed input or bad arguments, 1 solver failure.
 #include <algorithm>
 #include <chrono>
