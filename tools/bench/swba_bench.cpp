@@ -69,10 +69,12 @@ struct Timing {
   double pre_ms = 0, min_ms = 0, total_ms = 0;
 };
 
+#ifdef SWBA_HAVE_CERES
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
 }
+#endif
 
 Timing Summarise(std::vector<double> ms, std::uint64_t allocs, int reps) {
   std::sort(ms.begin(), ms.end());
