@@ -20,6 +20,9 @@ enum class PixelFormat : std::uint8_t {
   kYuyv,   // packed 4:2:2; the Y samples are kept
 };
 const char* PixelFormatName(PixelFormat format) noexcept;
+// Every PixelFormat, in enum order (probe listings, config parsing, the contract suite).
+inline constexpr PixelFormat kPixelFormats[] = {PixelFormat::kGrey8, PixelFormat::kY10, PixelFormat::kY16,
+                                                PixelFormat::kYuyv};
 
 enum class TriggerMode : std::uint8_t {
   kExternal,     // both cameras expose on the trigger line; pairs matched to pulses

@@ -59,6 +59,8 @@ struct SimCamera {
     return c;
   }
   Status Configure(const CameraConfig& c) { return rig->Configure(c); }
+  // The simulated rig renders 8-bit grey only.
+  bool Advertises(swba::hal::PixelFormat f) { return f == swba::hal::PixelFormat::kGrey8; }
   Status StartAll() { return rig->Start(); }
   Status StopAll() { return rig->Stop(); }
 };
@@ -86,6 +88,8 @@ struct ReplayCamera {
   Status Open() { return replay->Open(); }
   CameraConfig Native() { return replay->NativeConfig(); }
   Status Configure(const CameraConfig& c) { return replay->Configure(c); }
+  // A dataset holds one format: the one its images are stored in.
+  bool Advertises(swba::hal::PixelFormat f) { return f == replay->NativeConfig().format; }
   Status StartAll() { return replay->Start(); }
   Status StopAll() { return replay->Stop(); }
 };
@@ -126,6 +130,12 @@ struct V4l2Camera {
     return c;
   }
   Status Configure(const CameraConfig& c) { return camera->Configure(c); }
+  // What both nodes list in VIDIOC_ENUM_FMT (a second open of each node, as v4l2-ctl does).
+  bool Advertises(swba::hal::PixelFormat f) {
+    drv::V4l2Device left, right;
+    return left.Open(Env("SWBA_V4L2_LEFT")).ok() && right.Open(Env("SWBA_V4L2_RIGHT")).ok() &&
+           left.OffersFormat(f) && right.OffersFormat(f);
+  }
   Status StartAll() { return camera->Start(); }
   Status StopAll() { return camera->Stop(); }
 };
@@ -180,14 +190,18 @@ TEMPLATE_TEST_CASE("contract camera: format negotiation", "[contract]", CAMERA_I
   const Status s = fx.Configure(odd);
   CHECK_FALSE(s.ok());
   CHECK((s.code() == StatusCode::kNotSupported || s.code() == StatusCode::kInvalidArgument));
-  // Other pixel formats: supported (and still delivered as 8-bit grey) or refused cleanly.
-  for (auto format : {swba::hal::PixelFormat::kY10, swba::hal::PixelFormat::kY16, swba::hal::PixelFormat::kYuyv}) {
+  // Every pixel format: accepted (and delivered as 8-bit grey) when the implementation
+  // advertises it, else accepted or refused cleanly. A device that refuses all fails.
+  int accepted = 0;
+  for (auto format : swba::hal::kPixelFormats) {
     CameraConfig c = fx.Native();
     c.format = format;
     const Status fs = fx.Configure(c);
     INFO(swba::hal::PixelFormatName(format) << ": " << fs.ToText().c_str);
     CHECK((fs.ok() || fs.code() == StatusCode::kNotSupported));
+    if (fx.Advertises(format)) CHECK(fs.ok());
     if (!fs.ok()) continue;
+    ++accepted;
     // Supported: frames still arrive as 8-bit grey of the configured size.
     REQUIRE_OK(fx.StartAll());
     StereoFrame f;
@@ -197,6 +211,7 @@ TEMPLATE_TEST_CASE("contract camera: format negotiation", "[contract]", CAMERA_I
     REQUIRE_OK(fx.cam().Release(f));
     REQUIRE_OK(fx.StopAll());
   }
+  CHECK(accepted >= 1);
   REQUIRE_OK(fx.Configure(fx.Native()));
   CHECK(fx.cam().Config().width == fx.Native().width);
   REQUIRE_OK(fx.StartAll());

@@ -55,6 +55,16 @@ std::uint32_t FourCc(hal::PixelFormat format) noexcept {
   return 0;
 }
 
+bool V4l2Device::OffersFormat(hal::PixelFormat format) const noexcept {
+  if (fd_ < 0) return false;
+  v4l2_fmtdesc d{};
+  d.type = multiplanar_ ? kMultiPlane : kSinglePlane;
+  for (d.index = 0; d.index < 256 && Xioctl(fd_, VIDIOC_ENUM_FMT, &d) == 0; ++d.index) {
+    if (d.pixelformat == FourCc(format)) return true;
+  }
+  return false;
+}
+
 Status V4l2Device::Open(const char* path) noexcept {
   Close();
   if (path == nullptr) return Status(StatusCode::kInvalidArgument, "null device path");

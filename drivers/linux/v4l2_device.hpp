@@ -51,6 +51,9 @@ class V4l2Device {
   Status SetControl(std::uint32_t id, std::int32_t value) noexcept;
   // The id of the control called `name` (VIDIOC_QUERYCTRL enumeration); kNotFound if none.
   Status FindControl(const char* name, std::uint32_t* id) noexcept;
+  // VIDIOC_ENUM_FMT lists the fourcc of `format` (on the node's buffer type); false when not
+  // open or not listed.
+  bool OffersFormat(hal::PixelFormat format) const noexcept;
   Status MapBuffers(int count) noexcept;
   // Unmaps and REQBUFS(0): needed before a new S_FMT.
   Status FreeBuffers() noexcept;

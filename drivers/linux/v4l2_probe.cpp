@@ -29,8 +29,7 @@ void FourCcText(std::uint32_t f, char out[12]) {
 
 // The linux.pixel_format name of a fourcc swba converts, else null.
 const char* SwbaFormat(std::uint32_t fourcc) {
-  for (hal::PixelFormat p : {hal::PixelFormat::kGrey8, hal::PixelFormat::kY10, hal::PixelFormat::kY16,
-                             hal::PixelFormat::kYuyv}) {
+  for (hal::PixelFormat p : hal::kPixelFormats) {
     if (FourCc(p) == fourcc) return hal::PixelFormatName(p);
   }
   return nullptr;
