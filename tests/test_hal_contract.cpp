@@ -10,7 +10,9 @@
 #include <string>
 #include <vector>
 
+#include <fcntl.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <fstream>
 
@@ -467,6 +469,57 @@ TEMPLATE_TEST_CASE("contract trigger: pulses are numbered and spaced, stop stops
   REQUIRE_OK(fx.out().Stop());
   REQUIRE(fx.out().PopPulse(&p));
   CHECK(p.sequence == 0);
+}
+
+// The contract above sees only the pulse records; this looks at the line itself. gpio-sim's
+// sim_gpio0/value (SWBA_GPIO_SIM_LINE0) reads what the requester drives on line 0, so
+// sampling it every millisecond while 50 ms pulses go out at 10 Hz must see it rise once per
+// pulse and rest low after Stop. A trigger thread that records pulses but never writes the
+// line fails here.
+static int ReadSimValue(const char* path) {
+  const int fd = ::open(path, O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return -1;
+  char c = 0;
+  const ssize_t n = ::read(fd, &c, 1);
+  ::close(fd);
+  return n == 1 && (c == '0' || c == '1') ? c - '0' : -1;
+}
+
+TEST_CASE("contract trigger: the gpio-sim line goes high and low", "[contract]") {
+  if (Env("SWBA_GPIO_CHIP") == nullptr) {
+    std::printf("SWBA-SKIP: implementation not available here (set SWBA_GPIO_CHIP and SWBA_GPIO_SIM_LINE0)\n");
+    return;
+  }
+  const char* value_path = Env("SWBA_GPIO_SIM_LINE0");
+  REQUIRE(value_path != nullptr);  // a gpio-sim chip without its value attribute: the stage is broken
+  drv::GpiodTriggerConfig tc;
+  tc.chip_path = Env("SWBA_GPIO_CHIP");
+  tc.line_offset = 0;
+  drv::GpiodTrigger trigger(tc);
+  REQUIRE_OK(trigger.Open());
+  CHECK(ReadSimValue(value_path) == 0);  // requested as an output, low
+  swba::hal::TriggerConfig c;
+  c.rate_hz = 10.0;
+  c.pulse_width_ns = 50000000;
+  REQUIRE_OK(trigger.Configure(c));
+  REQUIRE_OK(trigger.Start());
+  int rises = 0, lows = 0, highs = 0, last = 0;
+  for (int i = 0; i < 1200; ++i) {  // 1.2 s: 12 pulses
+    const int v = ReadSimValue(value_path);
+    REQUIRE(v >= 0);
+    if (v == 1 && last == 0) ++rises;
+    (v == 1 ? highs : lows) += 1;
+    last = v;
+    SleepNs(1000000);
+  }
+  REQUIRE_OK(trigger.Stop());
+  const auto st = trigger.Stats();
+  INFO("rises " << rises << ", samples high " << highs << ", low " << lows << ", pulses " << st.pulses_issued);
+  CHECK(rises >= 5);
+  CHECK(rises <= static_cast<int>(st.pulses_issued));
+  CHECK(highs > 0);
+  CHECK(lows > 0);
+  CHECK(ReadSimValue(value_path) == 0);
 }
 
 TEMPLATE_TEST_CASE("contract gpio input: edges alternate with increasing stamps, and time out", "[contract]",

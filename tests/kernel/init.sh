@@ -24,6 +24,8 @@ export SWBA_V4L2_LEFT=/dev/video0 SWBA_V4L2_RIGHT=/dev/video1 SWBA_V4L2_MPLANE=/
 export SWBA_VIVID_SYSFS=/sys/bus/platform/drivers/vivid
 export SWBA_GPIO_CHIP=/dev/$chip
 export SWBA_GPIO_SIM_LINE1=/sys/devices/platform/$dev/$chip/sim_gpio1/pull
+# Line 0's value attribute reads what the trigger drives (the suite samples it while pulsing).
+export SWBA_GPIO_SIM_LINE0=/sys/devices/platform/$dev/$chip/sim_gpio0/value
 echo "swba-vm: gpio-sim chip $chip ($dev), line 1 pull at $SWBA_GPIO_SIM_LINE1"
 /test_hal_contract --durations yes
 rc=$?
@@ -69,7 +71,10 @@ if [ $rc_probe -eq 0 ] && grep -q '(linux.pixel_format: GREY)' /tmp/fw/probe.txt
 else
   echo "swba-vm: swba_fw --probe rc=$rc_probe, listing not as expected"; rc=$((rc + 10000))
 fi
-# The trigger line (0) loops back through gpio-sim: its value attribute must read 0 when idle.
-echo "swba-vm: trigger line value after the suite: $(cat /sys/devices/platform/$dev/$chip/sim_gpio0/value)"
+# The trigger line (0): the suite saw it toggle (contract trigger: the gpio-sim line goes high
+# and low); released, gpio-sim lets it rest low.
+idle=$(cat "$SWBA_GPIO_SIM_LINE0")
+echo "swba-vm: trigger line value after the suite: $idle"
+[ "$idle" = 0 ] || { echo "swba-vm: trigger line not low when idle"; rc=$((rc + 100000)); }
 echo "SWBA-KERNEL-RESULT $rc"
 poweroff -f
