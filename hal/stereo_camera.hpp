@@ -5,6 +5,7 @@
 // Lifecycle: Open -> Configure -> Start -> (WaitPair/Release)* -> Stop -> [Start ...] -> Close.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 
 #include "common/image_view.hpp"
@@ -18,11 +19,27 @@ enum class PixelFormat : std::uint8_t {
   kY10,    // 10-bit in 16-bit little-endian words; shifted down to 8 bits
   kY16,    // 16-bit; the top 8 bits are kept
   kYuyv,   // packed 4:2:2; the Y samples are kept
+  kY10p,   // V4L2 Y10P, MIPI RAW10: 4 pixels in 5 bytes; the high 8 bits are kept
+  kY12,    // 12-bit in 16-bit little-endian words; shifted down to 8 bits
+  kY16Be,  // 16-bit big-endian (V4L2 Y16_BE); the top 8 bits are kept
+  kBayerRggb8,  // 8-bit raw Bayer, RGRG../GBGB..; the green plane (drivers/linux/pixel_convert.hpp)
+  kBayerBggr8,  // 8-bit raw Bayer, BGBG../GRGR.. (V4L2 BA81)
+  kBayerGrbg8,  // 8-bit raw Bayer, GRGR../BGBG..
+  kBayerGbrg8,  // 8-bit raw Bayer, GBGB../RGRG..
 };
 const char* PixelFormatName(PixelFormat format) noexcept;
 // Every PixelFormat, in enum order (probe listings, config parsing, the contract suite).
-inline constexpr PixelFormat kPixelFormats[] = {PixelFormat::kGrey8, PixelFormat::kY10, PixelFormat::kY16,
-                                                PixelFormat::kYuyv};
+inline constexpr PixelFormat kPixelFormats[] = {
+    PixelFormat::kGrey8,      PixelFormat::kY10,        PixelFormat::kY16,        PixelFormat::kYuyv,
+    PixelFormat::kY10p,       PixelFormat::kY12,        PixelFormat::kY16Be,      PixelFormat::kBayerRggb8,
+    PixelFormat::kBayerBggr8, PixelFormat::kBayerGrbg8, PixelFormat::kBayerGbrg8};
+constexpr bool PixelFormatsInEnumOrder() {
+  for (std::size_t i = 0; i < sizeof(kPixelFormats) / sizeof(kPixelFormats[0]); ++i) {
+    if (static_cast<std::size_t>(kPixelFormats[i]) != i) return false;
+  }
+  return true;
+}
+static_assert(PixelFormatsInEnumOrder(), "kPixelFormats lists every PixelFormat in enum order");
 
 enum class TriggerMode : std::uint8_t {
   kExternal,     // both cameras expose on the trigger line; pairs matched to pulses
@@ -145,6 +162,13 @@ inline const char* PixelFormatName(PixelFormat format) noexcept {
     case PixelFormat::kY10: return "Y10";
     case PixelFormat::kY16: return "Y16";
     case PixelFormat::kYuyv: return "YUYV";
+    case PixelFormat::kY10p: return "Y10P";
+    case PixelFormat::kY12: return "Y12";
+    case PixelFormat::kY16Be: return "Y16_BE";
+    case PixelFormat::kBayerRggb8: return "SRGGB8";
+    case PixelFormat::kBayerBggr8: return "SBGGR8";
+    case PixelFormat::kBayerGrbg8: return "SGRBG8";
+    case PixelFormat::kBayerGbrg8: return "SGBRG8";
   }
   return "unknown";
 }

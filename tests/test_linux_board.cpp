@@ -53,8 +53,11 @@ TEST_CASE("linux.v4l2_buffers takes exactly the range the V4L2 driver maps") {
 }
 
 TEST_CASE("linux.pixel_format selects what the cameras are asked for") {
-  const char* const names[] = {"GREY", "Y10", "Y16", "YUYV"};
-  for (int i = 0; i < 4; ++i) {
+  const char* const names[] = {"GREY", "Y10",    "Y16",    "YUYV",   "Y10P",  "Y12",
+                               "Y16_BE", "SRGGB8", "SBGGR8", "SGRBG8", "SGBRG8"};
+  static_assert(sizeof(names) / sizeof(names[0]) == sizeof(hal::kPixelFormats) / sizeof(hal::kPixelFormats[0]),
+                "one spelling per format");
+  for (int i = 0; i < 11; ++i) {
     const auto format = static_cast<hal::PixelFormat>(i);
     INFO(names[i]);
     CHECK(std::string(hal::PixelFormatName(format)) == names[i]);
@@ -69,7 +72,7 @@ TEST_CASE("linux.pixel_format selects what the cameras are asked for") {
   CHECK(p.status.code() == StatusCode::kInvalidArgument);
   CHECK(Key(p.status) == "linux.pixel_format");
   INFO(p.error);
-  CHECK(p.error.find("GREY, Y10, Y16, YUYV") != std::string::npos);
+  CHECK(p.error.find("GREY, Y10, Y16, YUYV, Y10P, Y12, Y16_BE, SRGGB8, SBGGR8, SGRBG8, SGBRG8") != std::string::npos);
   // The default stays GREY.
   const Parsed d = ParseText("board: linux\n");
   REQUIRE_OK(d.status);

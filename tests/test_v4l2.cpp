@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include <linux/videodev2.h>
+
 #include "drivers/linux/monotonic_clock.hpp"
 #include "drivers/linux/pixel_convert.hpp"
 #include "drivers/linux/v4l2_device.hpp"
@@ -46,6 +48,71 @@ TEST_CASE("v4l2: Y10 and Y16 keep the top 8 bits, YUYV keeps luma") {
   for (std::size_t i = 0; i < w * h; ++i) CHECK(out[i] == ((i * 8000 + 77) >> 8));
   REQUIRE_OK(ConvertToGrey(PixelFormat::kYuyv, yuyv.data(), yuyv.size(), w * 2, view));
   for (std::size_t i = 0; i < w * h; ++i) CHECK(out[i] == i * 30);
+}
+
+TEST_CASE("v4l2: Y10P keeps the high bytes of each 5-byte group, Y12 shifts by 4, Y16_BE keeps byte 0") {
+  std::vector<std::uint8_t> out(6);
+  swba::MutableImageView view{out.data(), 6, 1, 6};
+  // Two MIPI RAW10 groups; the fifth byte of each (the 2-bit remainders) is never shown.
+  const std::vector<std::uint8_t> y10p = {0x12, 0x34, 0x56, 0x78, 0xff, 0x9a, 0xbc};
+  CHECK(MinLineBytes(PixelFormat::kY10p, 6) == 7);
+  REQUIRE_OK(ConvertToGrey(PixelFormat::kY10p, y10p.data(), y10p.size(), 7, view));
+  CHECK(out == std::vector<std::uint8_t>{0x12, 0x34, 0x56, 0x78, 0x9a, 0xbc});
+  CHECK(ConvertToGrey(PixelFormat::kY10p, y10p.data(), 6, 6, view).code() == StatusCode::kInvalidArgument);
+  // Y12, little-endian words: 0x0abc -> 0xab, 0x0fff -> 0xff, 0xf123 (stray top bits) -> 0x12.
+  std::vector<std::uint8_t> out3(3);
+  swba::MutableImageView view3{out3.data(), 3, 1, 3};
+  const std::vector<std::uint8_t> y12 = {0xbc, 0x0a, 0xff, 0x0f, 0x23, 0xf1};
+  REQUIRE_OK(ConvertToGrey(PixelFormat::kY12, y12.data(), y12.size(), 6, view3));
+  CHECK(out3 == std::vector<std::uint8_t>{0xab, 0xff, 0x12});
+  // Y16_BE: the first byte of each word is the top one.
+  const std::vector<std::uint8_t> y16be = {0xab, 0xcd, 0x01, 0x02, 0xfe, 0x00};
+  REQUIRE_OK(ConvertToGrey(PixelFormat::kY16Be, y16be.data(), y16be.size(), 6, view3));
+  CHECK(out3 == std::vector<std::uint8_t>{0xab, 0x01, 0xfe});
+}
+
+TEST_CASE("v4l2: 8-bit Bayer becomes the green plane, interpolated at red and blue sites") {
+  // 4x4 mosaic, rows 6 bytes apart (2 padding bytes of 0xee must never be read as pixels).
+  //   RGGB: R G R G / G B G B / ...   values 10, 20, ... 160 in raster order.
+  const std::size_t w = 4, h = 4, bpl = 6;
+  std::vector<std::uint8_t> src(bpl * h, 0xee);
+  for (std::size_t y = 0; y < h; ++y)
+    for (std::size_t x = 0; x < w; ++x) src[y * bpl + x] = static_cast<std::uint8_t>(10 * (y * w + x + 1));
+  std::vector<std::uint8_t> out(w * h);
+  swba::MutableImageView view{out.data(), 4, 4, 4};
+  // Hand-computed: green kept; elsewhere the rounded mean of the 2-4 axial neighbours, e.g.
+  // (0,0) (20 + 50) / 2 = 35; (2,0) (20 + 40 + 70) / 3 = 43.3 -> 43; (1,1) (50 + 70 + 20 + 100) / 4 = 60;
+  // (3,1) (70 + 40 + 120) / 3 = 76.7 -> 77; (1,3) (130 + 150 + 100) / 3 = 126.7 -> 127; (3,3) (150 + 120) / 2 = 135.
+  const std::vector<std::uint8_t> rggb = {35, 20, 43, 40, 50, 60, 70, 77, 93, 100, 110, 120, 130, 127, 150, 135};
+  REQUIRE_OK(ConvertToGrey(PixelFormat::kBayerRggb8, src.data(), src.size(), bpl, view));
+  CHECK(out == rggb);
+  // BGGR has its greens where RGGB has them: the same plane.
+  REQUIRE_OK(ConvertToGrey(PixelFormat::kBayerBggr8, src.data(), src.size(), bpl, view));
+  CHECK(out == rggb);
+  // GRBG / GBRG: green where x + y is even. (1,0) (10 + 30 + 60) / 3 = 33.3 -> 33;
+  // (3,0) (30 + 80) / 2 = 55; (0,1) (60 + 10 + 90) / 3 = 53.3 -> 53; (2,1) (60 + 80 + 30 + 110) / 4 = 70;
+  // (1,2) (90 + 110 + 60 + 140) / 4 = 100; (3,2) (110 + 80 + 160) / 3 = 116.7 -> 117;
+  // (0,3) (140 + 90) / 2 = 115; (2,3) (140 + 160 + 110) / 3 = 136.7 -> 137.
+  const std::vector<std::uint8_t> grbg = {10, 33, 30, 55, 53, 60, 70, 80, 90, 100, 110, 117, 115, 140, 137, 160};
+  REQUIRE_OK(ConvertToGrey(PixelFormat::kBayerGrbg8, src.data(), src.size(), bpl, view));
+  CHECK(out == grbg);
+  REQUIRE_OK(ConvertToGrey(PixelFormat::kBayerGbrg8, src.data(), src.size(), bpl, view));
+  CHECK(out == grbg);
+  // A 1x1 Bayer image has no neighbour: its own sample.
+  swba::MutableImageView one{out.data(), 1, 1, 1};
+  REQUIRE_OK(ConvertToGrey(PixelFormat::kBayerRggb8, src.data(), 1, 1, one));
+  CHECK(out[0] == 10);
+}
+
+TEST_CASE("v4l2: every pixel format has a name, a fourcc and a config spelling") {
+  for (PixelFormat f : swba::hal::kPixelFormats) {
+    INFO(swba::hal::PixelFormatName(f));
+    CHECK(std::string(swba::hal::PixelFormatName(f)) != "unknown");
+    CHECK(FourCc(f) != 0);
+  }
+  CHECK(FourCc(PixelFormat::kBayerBggr8) == v4l2_fourcc('B', 'A', '8', '1'));
+  CHECK(FourCc(PixelFormat::kY16Be) == (v4l2_fourcc('Y', '1', '6', ' ') | (1u << 31)));
+  CHECK(FourCc(PixelFormat::kY10p) == v4l2_fourcc('Y', '1', '0', 'P'));
 }
 
 TEST_CASE("v4l2: truncated or malformed buffers are refused") {

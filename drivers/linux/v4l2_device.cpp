@@ -9,6 +9,8 @@
 
 #include <cstring>
 
+#include "drivers/linux/pixel_convert.hpp"
+
 namespace swba::drivers {
 namespace {
 
@@ -51,6 +53,13 @@ std::uint32_t FourCc(hal::PixelFormat format) noexcept {
     case hal::PixelFormat::kY10: return V4L2_PIX_FMT_Y10;
     case hal::PixelFormat::kY16: return V4L2_PIX_FMT_Y16;
     case hal::PixelFormat::kYuyv: return V4L2_PIX_FMT_YUYV;
+    case hal::PixelFormat::kY10p: return V4L2_PIX_FMT_Y10P;
+    case hal::PixelFormat::kY12: return V4L2_PIX_FMT_Y12;
+    case hal::PixelFormat::kY16Be: return V4L2_PIX_FMT_Y16_BE;
+    case hal::PixelFormat::kBayerRggb8: return V4L2_PIX_FMT_SRGGB8;
+    case hal::PixelFormat::kBayerBggr8: return V4L2_PIX_FMT_SBGGR8;
+    case hal::PixelFormat::kBayerGrbg8: return V4L2_PIX_FMT_SGRBG8;
+    case hal::PixelFormat::kBayerGbrg8: return V4L2_PIX_FMT_SGBRG8;
   }
   return 0;
 }
@@ -133,8 +142,7 @@ Status V4l2Device::SetFormat(hal::PixelFormat format, int width, int height) noe
   if (got_width != static_cast<std::uint32_t>(width) || got_height != static_cast<std::uint32_t>(height)) {
     return Status(StatusCode::kNotSupported, "device does not offer this size", "width");
   }
-  bytes_per_line_ = bytes_per_line != 0 ? bytes_per_line
-                                        : static_cast<std::size_t>(width) * (format == hal::PixelFormat::kGrey8 ? 1u : 2u);
+  bytes_per_line_ = bytes_per_line != 0 ? bytes_per_line : MinLineBytes(format, static_cast<std::size_t>(width));
   image_bytes_ = size_image != 0 ? size_image : bytes_per_line_ * static_cast<std::size_t>(height);
   return Status::Ok();
 }

@@ -1,6 +1,7 @@
 #include "firmware_like/app/config.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
@@ -386,12 +387,14 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
   r.Integer("linux.v4l2_buffers", drivers::V4l2Device::kMinBuffers, drivers::V4l2Device::kMaxBuffers, &b.v4l2_buffers);
   r.Integer("linux.trigger_control_id", 0, kMaxU32, &b.trigger_control_id);
   r.Integer("linux.trigger_priority", 0, 99, &b.trigger_priority);
-  // In hal::PixelFormat order (the names of hal::PixelFormatName).
-  static_assert(static_cast<int>(hal::PixelFormat::kGrey8) == 0 && static_cast<int>(hal::PixelFormat::kY10) == 1 &&
-                    static_cast<int>(hal::PixelFormat::kY16) == 2 && static_cast<int>(hal::PixelFormat::kYuyv) == 3,
-                "linux.pixel_format lists the formats in enum order");
-  static const char* const kPixelFormats[] = {"GREY", "Y10", "Y16", "YUYV", nullptr};
-  r.Choice("linux.pixel_format", kPixelFormats, &b.pixel_format);
+  // The names of hal::PixelFormatName, in enum order (Choice stores the index).
+  static const auto kPixelFormatNames = [] {
+    constexpr std::size_t n = sizeof(hal::kPixelFormats) / sizeof(hal::kPixelFormats[0]);
+    std::array<const char*, n + 1> names{};
+    for (std::size_t i = 0; i < n; ++i) names[i] = hal::PixelFormatName(hal::kPixelFormats[i]);
+    return names;
+  }();
+  r.Choice("linux.pixel_format", kPixelFormatNames.data(), &b.pixel_format);
   r.Integer("linux.buffers_per_side", 2, drivers::FramePool::kMaxSlotsPerSide, &b.buffers_per_side);
   r.Integer("linux.trigger_control_external", -2147483648.0, 2147483647.0, &b.trigger_control_external);
   r.Integer("linux.trigger_control_free_running", -2147483648.0, 2147483647.0, &b.trigger_control_free_running);
