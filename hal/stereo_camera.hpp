@@ -51,6 +51,7 @@ enum class TimestampMarks : std::uint8_t {
   kUnknown,
   kStartOfExposure,
   kEndOfFrame,  // V4L2 default: the time the last line was received
+  kMidExposure,  // triggered: the pulse's rising edge plus the configured stamp offset
 };
 
 struct CameraConfig {

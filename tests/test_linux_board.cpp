@@ -145,7 +145,7 @@ TEST_CASE("the sync, trigger and buffer keys reach the rig") {
   const Parsed p = ParseText(std::string(kLinuxBase) +
                              "linux:\n  sync_window_min_ms: 2\n  sync_window_max_ms: 30.5\n  sync_grace_ms: 10\n"
                              "  sync_tolerance_ms: 5\n  trigger_pulse_width_us: 200\n  trigger_control_external: 3\n"
-                             "  trigger_control_free_running: -4\n  buffers_per_side: 8\n");
+                             "  trigger_control_free_running: -4\n  buffers_per_side: 8\n  stamp_offset_us: 2500.5\n");
   REQUIRE_OK(p.status);
   LinuxBoardSetup s;
   REQUIRE_OK(LinuxBoardSetupFor(p.config, &s));
@@ -157,6 +157,7 @@ TEST_CASE("the sync, trigger and buffer keys reach the rig") {
   CHECK(s.rig.camera.trigger_control_external == 3);
   CHECK(s.rig.camera.trigger_control_free_running == -4);
   CHECK(s.rig.camera.buffers_per_side == 8);
+  CHECK(s.rig.camera.trigger_stamp_offset_ns == 2500500);
   const Parsed big = ParseText("linux:\n  buffers_per_side: 16\n");
   CHECK(Key(big.status) == "linux.buffers_per_side");
 }
@@ -173,6 +174,7 @@ TEST_CASE("a sync window or pulse that does not fit the frame period is refused 
       {"  sync_window_max_ms: 60\n", "linux.sync_window_max_ms", "narrower than the frame period"},
       {"  external_trigger: false\n  sync_tolerance_ms: 25\n", "linux.sync_tolerance_ms", "below half the frame period"},
       {"  trigger_pulse_width_us: 50000\n", "linux.trigger_pulse_width_us", "shorter than the frame period"},
+      {"  stamp_offset_us: 50000\n", "linux.stamp_offset_us", "shorter than the frame period"},
   };
   for (const Case& c : cases) {
     INFO(c.keys);

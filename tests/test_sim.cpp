@@ -76,6 +76,42 @@ double StdDev(const swba::ImageView& im) {
 
 }  // namespace
 
+TEST_CASE("sim: GIVEN a trigger stamp offset WHEN triggered THEN both images are stamped at mid-exposure") {
+  SimRigConfig c = SmallConfig();
+  c.render = false;
+  // The sensor starts exposing exposure_delay_ns after the edge: + half the exposure = the
+  // instant the sim's ground truth is taken at.
+  c.trigger_stamp_offset_ns = c.exposure_delay_ns + c.exposure_ns / 2;
+  auto rig = StartedRig(c);
+  int got = 0;
+  for (int i = 0; i < 60 && got < 20; ++i) {
+    StereoFrame f;
+    const swba::Status s = rig->camera().WaitPair(200000000, &f);
+    if (s.code() == StatusCode::kTimeout) continue;
+    REQUIRE_OK(s);
+    REQUIRE(f.triggered);
+    swba::drivers::SimGroundTruth gt;
+    REQUIRE_OK(rig->camera().GroundTruth(f, &gt));
+    CHECK(f.left_meta.timestamp_ns == f.trigger_time_ns + c.trigger_stamp_offset_ns);
+    CHECK(f.left_meta.timestamp_ns == gt.time_ns);
+    CHECK(f.right_meta.timestamp_ns == f.left_meta.timestamp_ns);
+    CHECK(f.left_meta.marks == swba::hal::TimestampMarks::kMidExposure);
+    CHECK(f.right_meta.marks == swba::hal::TimestampMarks::kMidExposure);
+    REQUIRE_OK(rig->camera().Release(f));
+    ++got;
+  }
+  CHECK(got == 20);
+  // Free-running pairs have no pulse: they keep the sensors' stamps.
+  auto free = StartedRig(c, false);
+  std::vector<StereoFrame> frames;
+  REQUIRE(Pump(*free, 5, &frames) == 5);
+  for (const StereoFrame& f : frames) {
+    CHECK_FALSE(f.triggered);
+    CHECK(f.left_meta.marks == swba::hal::TimestampMarks::kStartOfExposure);
+    CHECK(f.right_meta.timestamp_ns - f.left_meta.timestamp_ns == c.right_extra_delay_ns + c.free_running_offset_ns);
+  }
+}
+
 TEST_CASE("sim: GIVEN the corridor rig WHEN streaming THEN pairs match pulses one to one") {
   SimRigConfig c = SmallConfig();
   auto rig = StartedRig(c);

@@ -200,7 +200,7 @@ bool V4l2StereoCamera::TakePair(hal::StereoFrame* out) noexcept {
   SyncedPair p;
   if (!sync_.PopPair(&p)) return false;
   const int l = static_cast<int>(p.left.buffer), r = static_cast<int>(p.right.buffer);
-  *out = DeliverPair(p, meta_[0][l], meta_[1][r], pair_index_++, &pool_);
+  *out = DeliverPair(p, meta_[0][l], meta_[1][r], pair_index_++, &pool_, config_.trigger_stamp_offset_ns);
   ++stats_.pairs_delivered;
   return true;
 }

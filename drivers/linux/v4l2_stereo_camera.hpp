@@ -39,6 +39,10 @@ struct V4l2StereoConfig {
   // free-running tolerance; kSyncFromRate fields are derived from the configured fps at
   // Configure (ResolveSyncForRate: window [0.1, 0.9] of the period, grace 0.8, tolerance 0.4).
   PairSyncConfig sync{hal::TriggerMode::kExternal, kSyncFromRate, kSyncFromRate, kSyncFromRate, kSyncFromRate};
+  // Triggered: both images of a pair are stamped pulse + this (the sensor's trigger delay
+  // plus half its exposure: mid-exposure), marks kMidExposure (drivers/support/deliver_pair.hpp);
+  // negative keeps the V4L2 end-of-frame stamps. Free-running pairs keep theirs. [ns]
+  std::int64_t trigger_stamp_offset_ns = 0;
   std::int64_t reopen_backoff_initial_ns = 100000000;  // [ns]
   std::int64_t reopen_backoff_max_ns = 2000000000;     // [ns]
 };

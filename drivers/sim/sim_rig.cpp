@@ -195,7 +195,7 @@ bool SimStereoCamera::TakePair(hal::StereoFrame* out) noexcept {
   SyncedPair p;
   if (!sync_.PopPair(&p)) return false;
   const int l = static_cast<int>(p.left.buffer), r = static_cast<int>(p.right.buffer);
-  *out = DeliverPair(p, info_[0][l].meta, info_[1][r].meta, pair_index_++, &pool_);
+  *out = DeliverPair(p, info_[0][l].meta, info_[1][r].meta, pair_index_++, &pool_, config_.trigger_stamp_offset_ns);
   ++stats_.pairs_delivered;
   return true;
 }

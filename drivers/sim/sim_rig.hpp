@@ -78,6 +78,9 @@ struct SimRigConfig {
   std::int64_t exposure_ns = 4000000;         // [ns]
   std::int64_t readout_ns = 12000000;         // exposure end to buffer delivered [ns]
   std::int64_t free_running_offset_ns = 300000;  // right vs left when not triggered [ns]
+  // Triggered: stamp both images pulse + this, as V4l2StereoConfig does; negative keeps the
+  // simulated start-of-exposure stamps [ns]
+  std::int64_t trigger_stamp_offset_ns = -1;
   int noise_amplitude = 0;                    // uniform pixel noise +-[grey levels]
   bool render = true;                         // false: skip rendering (timing-only tests)
   PairSyncConfig sync{hal::TriggerMode::kExternal, 0, 2000000, 2000000, 20000000};

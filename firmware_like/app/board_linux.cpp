@@ -106,6 +106,7 @@ Status LinuxBoardSetupFor(const AppConfig& config, LinuxBoardSetup* out) noexcep
   rc.camera.trigger_control_free_running = lc.trigger_control_free_running;
   rc.camera.buffers_per_side = lc.buffers_per_side;
   rc.pulse_width_ns = static_cast<std::int64_t>(std::llround(lc.trigger_pulse_width_us * 1e3));
+  rc.camera.trigger_stamp_offset_ns = static_cast<std::int64_t>(std::llround(lc.stamp_offset_us * 1e3));
   hal::CameraConfig& cc = s.camera;
   cc.format = lc.pixel_format;
   cc.width = config.width;
@@ -118,6 +119,10 @@ Status LinuxBoardSetupFor(const AppConfig& config, LinuxBoardSetup* out) noexcep
   if (lc.external_trigger && static_cast<double>(rc.pulse_width_ns) >= period_ns) {
     return Status(StatusCode::kOutOfRange, "trigger pulse must be shorter than the frame period (1 / camera.fps)",
                   "linux.trigger_pulse_width_us");
+  }
+  if (lc.external_trigger && static_cast<double>(rc.camera.trigger_stamp_offset_ns) >= period_ns) {
+    return Status(StatusCode::kOutOfRange, "stamp offset must be shorter than the frame period (1 / camera.fps)",
+                  "linux.stamp_offset_us");
   }
   auto ns_or_derived = [](double ms) {
     return ms < 0.0 ? drivers::kSyncFromRate : static_cast<std::int64_t>(std::llround(ms * 1e6));

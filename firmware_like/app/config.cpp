@@ -399,6 +399,7 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
   r.Integer("linux.trigger_control_external", -2147483648.0, 2147483647.0, &b.trigger_control_external);
   r.Integer("linux.trigger_control_free_running", -2147483648.0, 2147483647.0, &b.trigger_control_free_running);
   r.Number("linux.trigger_pulse_width_us", 1.0, 1e6, &b.trigger_pulse_width_us);
+  r.Number("linux.stamp_offset_us", 0.0, 1e6, &b.stamp_offset_us);
   r.Number("linux.sync_window_min_ms", 0.0, 1000.0, &b.sync_window_min_ms);
   r.Number("linux.sync_window_max_ms", 0.0, 1000.0, &b.sync_window_max_ms);
   r.Number("linux.sync_grace_ms", 0.0, 10000.0, &b.sync_grace_ms);

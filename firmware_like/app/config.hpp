@@ -107,6 +107,7 @@ struct LinuxBoardConfig {
   std::int32_t trigger_control_external = 1;      // trigger_control_id value for external trigger
   std::int32_t trigger_control_free_running = 0;  // trigger_control_id value for free-running
   double trigger_pulse_width_us = 1000.0;   // trigger high time [us]
+  double stamp_offset_us = 0.0;             // triggered: pair stamp = rising edge + this (delay + exposure / 2) [us]
   // Pair sync; < 0: derived from camera.fps (drivers/sync/pair_sync.hpp, ResolveSyncForRate).
   double sync_window_min_ms = -1.0;         // earliest frame stamp after its pulse [ms] (0.1 period)
   double sync_window_max_ms = -1.0;         // latest frame stamp after its pulse [ms] (0.9 period)
