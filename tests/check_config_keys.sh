@@ -5,12 +5,13 @@ set -u
 root=${1:-$(dirname "$0")/..}
 cd "$root" || exit 2
 sections='board|camera|calibration|window|solver|frontend|loop|output|sim|replay|linux'
-code=$(grep -oE "\"(board|($sections)\.[A-Za-z_0-9.]+)\"" firmware_like/app/config.cpp | tr -d '"' | sort -u)
+code=$(grep -ohE "\"(board|($sections)\.[A-Za-z_0-9.]+)\"" firmware_like/app/config.cpp firmware_like/app/config_linux.cpp |
+  tr -d '"' | sort -u)
 doc=$(grep -E '^\| `' docs/configuration.md | cut -d'|' -f2 | grep -oE '`[^`]+`' | tr -d '`' | sort -u)
 missing=$(comm -23 <(echo "$code") <(echo "$doc"))
 extra=$(comm -13 <(echo "$code") <(echo "$doc"))
 fail=0
-[ -n "$missing" ] && { echo "keys read by firmware_like/app/config.cpp but not in docs/configuration.md:"; echo "$missing"; fail=1; }
+[ -n "$missing" ] && { echo "keys read by firmware_like/app/config*.cpp but not in docs/configuration.md:"; echo "$missing"; fail=1; }
 [ -n "$extra" ] && { echo "keys in docs/configuration.md that the parser does not read:"; echo "$extra"; fail=1; }
 [ $fail -eq 0 ] && echo "config keys documented: $(echo "$code" | wc -l) keys"
 exit $fail

@@ -4,6 +4,7 @@ add_library(swba_app STATIC
   config_tree.cpp
   config_tree_yaml.cpp
   config.cpp
+  config_linux.cpp
   board_sim.cpp
   board_replay.cpp
   board_linux.cpp
