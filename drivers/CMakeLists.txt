@@ -3,6 +3,7 @@ swba_layer_root(drivers SWBA_DRIVERS_ROOT)
 find_package(Threads REQUIRED)
 add_library(swba_drivers STATIC
   linux/monotonic_clock.cpp
+  linux/v4l2_controls.cpp
   linux/v4l2_device.cpp
   linux/v4l2_probe.cpp
   linux/v4l2_stereo_camera.cpp

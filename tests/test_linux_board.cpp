@@ -162,6 +162,36 @@ TEST_CASE("the sync, trigger and buffer keys reach the rig") {
   CHECK(Key(big.status) == "linux.buffers_per_side");
 }
 
+TEST_CASE("linux.exposure and linux.gain: auto, a value, or left as the device has it") {
+  using swba::drivers::ControlSetting;
+  const Parsed p = ParseText(std::string(kLinuxBase) +
+                             "linux:\n  exposure: auto\n  gain: 120\n  left_control_device: /dev/v4l-subdev2\n");
+  REQUIRE_OK(p.status);
+  LinuxBoardSetup s;
+  REQUIRE_OK(LinuxBoardSetupFor(p.config, &s));
+  CHECK(s.rig.camera.exposure.mode == ControlSetting::Mode::kAuto);
+  CHECK(s.rig.camera.gain.mode == ControlSetting::Mode::kManual);
+  CHECK(s.rig.camera.gain.value == 120);
+  CHECK(std::string(s.rig.camera.left_control_path) == "/dev/v4l-subdev2");
+  CHECK(std::string(s.rig.camera.right_control_path).empty());
+  const Parsed d = ParseText(std::string(kLinuxBase));
+  REQUIRE_OK(d.status);
+  CHECK(d.config.linux_board.exposure.mode == ControlSetting::Mode::kKeep);
+  CHECK(d.config.linux_board.gain.mode == ControlSetting::Mode::kKeep);
+  struct Case {
+    const char* keys;
+    const char* key;
+  };
+  for (const Case& c : {Case{"  exposure: fast\n", "linux.exposure"}, Case{"  gain: 1.5\n", "linux.gain"},
+                        Case{"  gain: [1, 2]\n", "linux.gain"}, Case{"  exposure: 3e9\n", "linux.exposure"}}) {
+    INFO(c.keys);
+    const Parsed bad = ParseText(std::string(kLinuxBase) + "linux:\n" + c.keys);
+    CHECK_FALSE(bad.status.ok());
+    CHECK(Key(bad.status) == c.key);
+    CHECK(bad.error.find(c.key) != std::string::npos);
+  }
+}
+
 TEST_CASE("a sync window or pulse that does not fit the frame period is refused at Init, naming the key") {
   struct Case {
     const char* keys;

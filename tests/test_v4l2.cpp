@@ -7,14 +7,17 @@
 #include <vector>
 
 #include <linux/videodev2.h>
+#include <sys/ioctl.h>
 
 #include "drivers/linux/monotonic_clock.hpp"
 #include "drivers/linux/pixel_convert.hpp"
+#include "drivers/linux/v4l2_controls.hpp"
 #include "drivers/linux/v4l2_device.hpp"
 #include "drivers/linux/v4l2_stereo_camera.hpp"
 #include "test_support.hpp"
 
 using namespace swba::drivers;
+using swba::Status;
 using swba::StatusCode;
 using swba::hal::PixelFormat;
 
@@ -113,6 +116,108 @@ TEST_CASE("v4l2: every pixel format has a name, a fourcc and a config spelling")
   CHECK(FourCc(PixelFormat::kBayerBggr8) == v4l2_fourcc('B', 'A', '8', '1'));
   CHECK(FourCc(PixelFormat::kY16Be) == (v4l2_fourcc('Y', '1', '6', ' ') | (1u << 31)));
   CHECK(FourCc(PixelFormat::kY10p) == v4l2_fourcc('Y', '1', '0', 'P'));
+}
+
+namespace {
+
+// A node offering the controls listed (id, minimum, maximum).
+struct FakeControls {
+  struct Entry {
+    std::uint32_t id;
+    std::int64_t minimum, maximum;
+  };
+  std::vector<Entry> entries;
+  static bool Query(void* context, std::uint32_t id, ControlRange* range) noexcept {
+    for (const Entry& e : static_cast<FakeControls*>(context)->entries) {
+      if (e.id != id) continue;
+      *range = ControlRange{e.minimum, e.maximum};
+      return true;
+    }
+    return false;
+  }
+};
+
+ControlSetting Manual(std::int32_t v) { return ControlSetting{ControlSetting::Mode::kManual, v}; }
+const ControlSetting kAuto{ControlSetting::Mode::kAuto, 0};
+
+}  // namespace
+
+TEST_CASE("v4l2: exposure and gain requests map onto the controls the node offers") {
+  ControlPlan plan;
+  // A sensor subdev: V4L2_CID_EXPOSURE and V4L2_CID_ANALOGUE_GAIN, no auto modes.
+  FakeControls subdev{{{V4L2_CID_EXPOSURE, 4, 1000}, {V4L2_CID_ANALOGUE_GAIN, 0, 232}}};
+  REQUIRE_OK(PlanExposure(Manual(500), &FakeControls::Query, &subdev, &plan));
+  REQUIRE(plan.count == 1);
+  CHECK(plan.writes[0].id == V4L2_CID_EXPOSURE);
+  CHECK(plan.writes[0].value == 500);
+  REQUIRE_OK(PlanGain(Manual(16), &FakeControls::Query, &subdev, &plan));
+  REQUIRE(plan.count == 1);
+  CHECK(plan.writes[0].id == V4L2_CID_ANALOGUE_GAIN);
+  const Status no_auto = PlanExposure(kAuto, &FakeControls::Query, &subdev, &plan);
+  CHECK(no_auto.code() == StatusCode::kNotSupported);
+  CHECK(std::string(no_auto.key()) == "exposure");
+  const Status high = PlanExposure(Manual(1001), &FakeControls::Query, &subdev, &plan);
+  CHECK(high.code() == StatusCode::kOutOfRange);
+  CHECK(std::string(high.key()) == "exposure");
+  CHECK(PlanGain(Manual(-1), &FakeControls::Query, &subdev, &plan).code() == StatusCode::kOutOfRange);
+  // A UVC-like node: the auto menu, EXPOSURE_ABSOLUTE, AUTOGAIN + GAIN.
+  FakeControls uvc{{{V4L2_CID_EXPOSURE_AUTO, 0, 3},
+                    {V4L2_CID_EXPOSURE_ABSOLUTE, 1, 5000},
+                    {V4L2_CID_AUTOGAIN, 0, 1},
+                    {V4L2_CID_GAIN, 0, 255}}};
+  REQUIRE_OK(PlanExposure(Manual(100), &FakeControls::Query, &uvc, &plan));
+  REQUIRE(plan.count == 2);
+  CHECK(plan.writes[0].id == V4L2_CID_EXPOSURE_AUTO);
+  CHECK(plan.writes[0].value == V4L2_EXPOSURE_MANUAL);  // manual first, else the value is ignored
+  CHECK(plan.writes[1].id == V4L2_CID_EXPOSURE_ABSOLUTE);
+  CHECK(plan.writes[1].value == 100);
+  REQUIRE_OK(PlanExposure(kAuto, &FakeControls::Query, &uvc, &plan));
+  REQUIRE(plan.count == 1);
+  CHECK(plan.writes[0].id == V4L2_CID_EXPOSURE_AUTO);
+  CHECK(plan.writes[0].value == V4L2_EXPOSURE_AUTO);
+  REQUIRE_OK(PlanGain(Manual(42), &FakeControls::Query, &uvc, &plan));
+  REQUIRE(plan.count == 2);
+  CHECK(plan.writes[0].id == V4L2_CID_AUTOGAIN);
+  CHECK(plan.writes[0].value == 0);
+  CHECK(plan.writes[1].id == V4L2_CID_GAIN);
+  REQUIRE_OK(PlanGain(kAuto, &FakeControls::Query, &uvc, &plan));
+  REQUIRE(plan.count == 1);
+  CHECK(plan.writes[0].value == 1);
+  // Keep: nothing written; a node with no such control refuses a value.
+  REQUIRE_OK(PlanGain(ControlSetting{}, &FakeControls::Query, &uvc, &plan));
+  CHECK(plan.count == 0);
+  FakeControls none;
+  const Status missing = PlanGain(Manual(1), &FakeControls::Query, &none, &plan);
+  CHECK(missing.code() == StatusCode::kNotSupported);
+  CHECK(std::string(missing.key()) == "gain");
+}
+
+// vivid's user controls include AUTOGAIN and GAIN (0..255) in one auto cluster.
+TEST_CASE("v4l2: gain set by value and handed to auto on vivid") {
+  const char* left = std::getenv("SWBA_V4L2_LEFT");
+  if (left == nullptr) {
+    std::printf("SWBA-SKIP: needs vivid (SWBA_V4L2_LEFT; make test-kernel)\n");
+    return;
+  }
+  V4l2Device d;
+  REQUIRE_OK(d.Open(left));
+  auto get = [&](std::uint32_t id) {
+    v4l2_control c{};
+    c.id = id;
+    REQUIRE(ioctl(d.fd(), VIDIOC_G_CTRL, &c) == 0);
+    return c.value;
+  };
+  REQUIRE_OK(ApplyExposureGain(d.fd(), ControlSetting{}, Manual(42)));
+  CHECK(get(V4L2_CID_AUTOGAIN) == 0);
+  CHECK(get(V4L2_CID_GAIN) == 42);
+  REQUIRE_OK(ApplyExposureGain(d.fd(), ControlSetting{}, Manual(7)));
+  CHECK(get(V4L2_CID_GAIN) == 7);
+  const Status high = ApplyExposureGain(d.fd(), ControlSetting{}, Manual(256));
+  CHECK(high.code() == StatusCode::kOutOfRange);
+  CHECK(std::string(high.key()) == "gain");
+  CHECK(get(V4L2_CID_GAIN) == 7);  // refused before any write
+  REQUIRE_OK(ApplyExposureGain(d.fd(), ControlSetting{}, kAuto));
+  CHECK(get(V4L2_CID_AUTOGAIN) == 1);
 }
 
 TEST_CASE("v4l2: truncated or malformed buffers are refused") {

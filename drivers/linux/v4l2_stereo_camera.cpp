@@ -1,7 +1,9 @@
 #include "drivers/linux/v4l2_stereo_camera.hpp"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <poll.h>
+#include <unistd.h>
 
 #include "drivers/linux/pixel_convert.hpp"
 #include "drivers/support/deliver_pair.hpp"
@@ -36,6 +38,21 @@ Status V4l2StereoCamera::SetUp(int side) noexcept {
                                    ? config_.trigger_control_external
                                    : config_.trigger_control_free_running;
     SWBA_RETURN_IF_ERROR(d.SetControl(config_.trigger_control_id, value));
+  }
+  if (config_.exposure.mode != ControlSetting::Mode::kKeep || config_.gain.mode != ControlSetting::Mode::kKeep) {
+    const char* path = side == 0 ? config_.left_control_path : config_.right_control_path;
+    if (path == nullptr || path[0] == '\0') {
+      SWBA_RETURN_IF_ERROR(ApplyExposureGain(d.fd(), config_.exposure, config_.gain));
+    } else {
+      int fd;
+      do {
+        fd = ::open(path, O_RDWR | O_CLOEXEC);
+      } while (fd < 0 && errno == EINTR);
+      if (fd < 0) return ErrnoStatus(errno, "open").WithKey(side == 0 ? "left_control_path" : "right_control_path");
+      const Status st = ApplyExposureGain(fd, config_.exposure, config_.gain);
+      ::close(fd);
+      SWBA_RETURN_IF_ERROR(st);
+    }
   }
   return d.MapBuffers(config_.v4l2_buffers);
 }

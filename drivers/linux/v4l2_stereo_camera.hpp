@@ -16,6 +16,7 @@
 #include <cstdint>
 
 #include "common/status.hpp"
+#include "drivers/linux/v4l2_controls.hpp"
 #include "drivers/linux/v4l2_device.hpp"
 #include "drivers/support/frame_pool.hpp"
 #include "drivers/sync/pair_sync.hpp"
@@ -43,6 +44,13 @@ struct V4l2StereoConfig {
   // plus half its exposure: mid-exposure), marks kMidExposure (drivers/support/deliver_pair.hpp);
   // negative keeps the V4L2 end-of-frame stamps. Free-running pairs keep theirs. [ns]
   std::int64_t trigger_stamp_offset_ns = 0;
+  // Exposure and gain (drivers/linux/v4l2_controls.hpp), set at every SetUp (Configure and
+  // after a reopen) on each side's control path, or on its video node when that is null/empty
+  // (a sensor subdev, /dev/v4l-subdevN, on SoC camera pipelines).
+  ControlSetting exposure;
+  ControlSetting gain;
+  const char* left_control_path = nullptr;
+  const char* right_control_path = nullptr;
   std::int64_t reopen_backoff_initial_ns = 100000000;  // [ns]
   std::int64_t reopen_backoff_max_ns = 2000000000;     // [ns]
 };

@@ -39,7 +39,17 @@ class LinuxBoardImpl final : public Board {
     SWBA_RETURN_IF_ERROR(LinuxBoardSetupFor(config, &setup));
     drivers::LinuxRig& rig = rig_.Emplace(setup.rig);
     SWBA_RETURN_IF_ERROR(rig.Open());
-    SWBA_RETURN_IF_ERROR(rig.Configure(setup.camera));
+    const Status configured = rig.Configure(setup.camera);
+    if (!configured.ok()) {
+      // The driver's exposure/gain fields -> the config keys.
+      const char* field = configured.key() != nullptr ? configured.key() : "";
+      const char* key = std::strcmp(field, "exposure") == 0             ? "linux.exposure"
+                        : std::strcmp(field, "gain") == 0               ? "linux.gain"
+                        : std::strcmp(field, "left_control_path") == 0  ? "linux.left_control_device"
+                        : std::strcmp(field, "right_control_path") == 0 ? "linux.right_control_device"
+                                                                        : nullptr;
+      return key != nullptr ? configured.WithKey(key) : configured;
+    }
     const drivers::PairSyncConfig& sync = setup.rig.camera.sync;
     char mode[96];
     if (lc.external_trigger) {
@@ -105,6 +115,10 @@ Status LinuxBoardSetupFor(const AppConfig& config, LinuxBoardSetup* out) noexcep
   rc.camera.trigger_control_external = lc.trigger_control_external;
   rc.camera.trigger_control_free_running = lc.trigger_control_free_running;
   rc.camera.buffers_per_side = lc.buffers_per_side;
+  rc.camera.exposure = lc.exposure;
+  rc.camera.gain = lc.gain;
+  rc.camera.left_control_path = lc.left_control_device;
+  rc.camera.right_control_path = lc.right_control_device;
   rc.pulse_width_ns = static_cast<std::int64_t>(std::llround(lc.trigger_pulse_width_us * 1e3));
   rc.camera.trigger_stamp_offset_ns = static_cast<std::int64_t>(std::llround(lc.stamp_offset_us * 1e3));
   hal::CameraConfig& cc = s.camera;

@@ -10,6 +10,7 @@
 #include <cstdint>
 
 #include "common/status.hpp"
+#include "drivers/linux/v4l2_controls.hpp"
 #include "estimator/camera/calibration.hpp"
 #include "estimator/frontend/frontend.hpp"
 #include "estimator/window/sliding_window.hpp"
@@ -107,6 +108,10 @@ struct LinuxBoardConfig {
   std::int32_t trigger_control_external = 1;      // trigger_control_id value for external trigger
   std::int32_t trigger_control_free_running = 0;  // trigger_control_id value for free-running
   double trigger_pulse_width_us = 1000.0;   // trigger high time [us]
+  drivers::ControlSetting exposure;         // absent: as the device has it; "auto"; or a value (control units)
+  drivers::ControlSetting gain;             // absent: as the device has it; "auto"; or a value (control units)
+  Path left_control_device = "";            // exposure/gain on this node (a sensor subdev); empty: the video node
+  Path right_control_device = "";
   double stamp_offset_us = 0.0;             // triggered: pair stamp = rising edge + this (delay + exposure / 2) [us]
   // Pair sync; < 0: derived from camera.fps (drivers/sync/pair_sync.hpp, ResolveSyncForRate).
   double sync_window_min_ms = -1.0;         // earliest frame stamp after its pulse [ms] (0.1 period)

@@ -1,5 +1,5 @@
 // The linux.* keys of the config (docs/configuration.md, "linux"): devices, trigger, sync,
-// pixel format, stamps.
+// pixel format, exposure and gain, stamps.
 #include <array>
 
 #include "drivers/linux/v4l2_device.hpp"
@@ -32,6 +32,10 @@ void ReadLinuxKeys(Reader& r, LinuxBoardConfig* out) {
   r.Integer("linux.trigger_control_free_running", -2147483648.0, 2147483647.0, &b.trigger_control_free_running);
   r.Number("linux.trigger_pulse_width_us", 1.0, 1e6, &b.trigger_pulse_width_us);
   r.Number("linux.stamp_offset_us", 0.0, 1e6, &b.stamp_offset_us);
+  r.Control("linux.exposure", -2147483648.0, 2147483647.0, &b.exposure);
+  r.Control("linux.gain", -2147483648.0, 2147483647.0, &b.gain);
+  r.Text("linux.left_control_device", b.left_control_device, sizeof(Path));
+  r.Text("linux.right_control_device", b.right_control_device, sizeof(Path));
   r.Number("linux.sync_window_min_ms", 0.0, 1000.0, &b.sync_window_min_ms);
   r.Number("linux.sync_window_max_ms", 0.0, 1000.0, &b.sync_window_max_ms);
   r.Number("linux.sync_grace_ms", 0.0, 10000.0, &b.sync_grace_ms);

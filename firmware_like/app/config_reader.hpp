@@ -8,6 +8,7 @@
 #include <cstring>
 
 #include "common/status.hpp"
+#include "drivers/linux/v4l2_controls.hpp"
 #include "firmware_like/app/config.hpp"
 #include "firmware_like/app/config_tree.hpp"
 #include "firmware_like/app/text.hpp"
@@ -87,6 +88,25 @@ class Reader {
       return;
     }
     FormatTo(out, n, "%s", e->text);
+  }
+  // "auto", or an integer in [lo, hi] (kManual); absent: kKeep (the device's own setting).
+  void Control(const char* key, double lo, double hi, drivers::ControlSetting* out) {
+    const ConfigEntry* e = Find(key);
+    if (e == nullptr) return;
+    if (e->kind == ConfigEntry::Kind::kText) {
+      if (std::strcmp(e->text, "auto") == 0) {
+        out->mode = drivers::ControlSetting::Mode::kAuto;
+        return;
+      }
+      Fail(Status(StatusCode::kInvalidArgument, "neither auto nor a number", key), e,
+           "auto, or an integer in [%.0f, %.0f] in the control's units", lo, hi);
+      return;
+    }
+    std::int32_t v = 0;
+    Integer(key, lo, hi, &v);
+    if (!status_.ok()) return;
+    out->mode = drivers::ControlSetting::Mode::kManual;
+    out->value = v;
   }
   // Exactly `n` finite numbers (a nested list is flattened row by row).
   bool Numbers(const char* key, std::uint32_t n, double* out) {
