@@ -4,6 +4,7 @@ if(TARGET swba_app)
   target_compile_definitions(test_config PRIVATE SWBA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   # The Linux board's keys, their way to the rig, and what its Init refuses (no devices).
   swba_add_test(test_linux_board SOURCES test_linux_board.cpp LIBS swba_app)
+  swba_add_test(test_sd_notify SOURCES test_sd_notify.cpp LIBS swba_app)
   target_compile_definitions(test_linux_board PRIVATE SWBA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   swba_add_test(test_app SOURCES test_app.cpp LIBS swba_app COST 40)
   # Under an emulator or a sanitizer the loop tests run shorter sequences

@@ -10,6 +10,7 @@ add_library(swba_app STATIC
   board_linux.cpp
   app.cpp
   run.cpp
+  sd_notify.cpp
 )
 # The one exception boundary of firmware_like: cv::FileStorage throws on malformed YAML.
 set_source_files_properties(config_tree_yaml.cpp PROPERTIES COMPILE_OPTIONS "-fexceptions")

@@ -193,6 +193,8 @@ RunEnd App::Run(const volatile std::sig_atomic_t* stop_flag) noexcept {
   hal::StereoCamera& cam = board_->camera();
   const std::int64_t timeout_ns = static_cast<std::int64_t>(config_.loop.wait_timeout_ms * 1e6);
   for (;;) {
+    // Every turn: after a pair, a timeout or an error (each at most loop.wait_timeout_ms).
+    if (watchdog_ != nullptr) watchdog_->Tick(WallNs());
     if (stop_flag != nullptr && *stop_flag != 0) return RunEnd::kStopRequested;
     if (config_.loop.max_frames > 0 && health_.frames >= config_.loop.max_frames) return RunEnd::kMaxFrames;
     hal::StereoFrame f;

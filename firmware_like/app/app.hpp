@@ -34,6 +34,7 @@
 #include "estimator/window/sliding_window.hpp"
 #include "firmware_like/app/board.hpp"
 #include "firmware_like/app/config.hpp"
+#include "firmware_like/app/sd_notify.hpp"
 #include "firmware_like/app/static_slot.hpp"
 
 namespace swba::app {
@@ -108,6 +109,9 @@ class App {
     hook_ctx_ = ctx;
   }
 
+  // The systemd watchdog fed from the loop (sd_notify.hpp); null: none. Not owned.
+  void SetWatchdog(SdNotifier* notifier) noexcept { watchdog_ = notifier; }
+
   void SetObservationHook(ObservationHook hook, void* ctx) noexcept {
     obs_hook_ = hook;
     obs_hook_ctx_ = ctx;
@@ -158,6 +162,7 @@ class App {
   void* hook_ctx_ = nullptr;
   ObservationHook obs_hook_ = nullptr;
   void* obs_hook_ctx_ = nullptr;
+  SdNotifier* watchdog_ = nullptr;
   std::uint64_t allocs_at_arm_ = 0, violations_at_arm_ = 0, allocs_at_stop_ = 0, violations_at_stop_ = 0;
   std::int64_t wall_start_ns_ = 0;
   std::int64_t next_health_ns_ = 0, next_progress_ns_ = 0, first_stamp_ns_ = -1;

@@ -108,11 +108,20 @@ int RunApplication(App* app, const AppConfig& config, const char* program, RunFi
     std::fprintf(stderr, "%s: init failed: %s\n", program, error.text[0] != '\0' ? error.text : st.message());
     return 1;
   }
+  // systemd (Type=notify, WatchdogSec=): READY=1 once the devices stream, WATCHDOG=1 from
+  // the loop. A broken $NOTIFY_SOCKET is reported and the run goes on without it.
+  static SdNotifier notifier;
+  const Status ns = notifier.OpenFromEnvironment();
+  if (!ns.ok()) std::fprintf(stderr, "%s: systemd notification off: %s\n", program, ns.message());
   st = app->Arm();
   if (!st.ok()) {
     std::fprintf(stderr, "%s: cannot start the devices: %s%s%s\n", program, st.key() ? st.key() : "",
                  st.key() ? ": " : "", st.message());
     return 1;
+  }
+  if (notifier.enabled()) {
+    if (!notifier.Ready().ok()) std::fprintf(stderr, "%s: sd_notify READY=1 failed\n", program);
+    app->SetWatchdog(&notifier);
   }
   const RunEnd end = app->Run(&g_stop);
   const Status stop = app->Shutdown();
