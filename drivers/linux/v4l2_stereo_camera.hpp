@@ -1,6 +1,6 @@
 // V4l2StereoCamera: two V4L2 capture devices, optionally triggered, paired by PairSync.
 //
-// Each dequeued V4L2 buffer is converted (GREY copy, Y10/Y16 shift, YUYV luma) into a
+// Each dequeued V4L2 buffer is converted (pixel_convert.hpp: grey, packed, YUYV, Bayer) into a
 // driver-owned 8-bit slot and queued back to the device at once, so the kernel never runs
 // dry while the application holds frames. Frames go to the pair sync with the driver's
 // sequence (gaps = dropped frames) and timestamp; pulses come from the TriggerOutput's ring.
