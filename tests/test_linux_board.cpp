@@ -53,8 +53,11 @@ TEST_CASE("linux.v4l2_buffers takes exactly the range the V4L2 driver maps") {
 }
 
 TEST_CASE("linux.pixel_format selects what the cameras are asked for") {
-  const char* const names[] = {"GREY", "Y10", "Y16", "YUYV"};
-  for (int i = 0; i < 4; ++i) {
+  const char* const names[] = {"GREY", "Y10",    "Y16",    "YUYV",   "Y10P",  "Y12",
+                               "Y16_BE", "SRGGB8", "SBGGR8", "SGRBG8", "SGBRG8"};
+  static_assert(sizeof(names) / sizeof(names[0]) == sizeof(hal::kPixelFormats) / sizeof(hal::kPixelFormats[0]),
+                "one spelling per format");
+  for (int i = 0; i < 11; ++i) {
     const auto format = static_cast<hal::PixelFormat>(i);
     INFO(names[i]);
     CHECK(std::string(hal::PixelFormatName(format)) == names[i]);
@@ -69,7 +72,7 @@ TEST_CASE("linux.pixel_format selects what the cameras are asked for") {
   CHECK(p.status.code() == StatusCode::kInvalidArgument);
   CHECK(Key(p.status) == "linux.pixel_format");
   INFO(p.error);
-  CHECK(p.error.find("GREY, Y10, Y16, YUYV") != std::string::npos);
+  CHECK(p.error.find("GREY, Y10, Y16, YUYV, Y10P, Y12, Y16_BE, SRGGB8, SBGGR8, SGRBG8, SGBRG8") != std::string::npos);
   // The default stays GREY.
   const Parsed d = ParseText("board: linux\n");
   REQUIRE_OK(d.status);
@@ -142,7 +145,7 @@ TEST_CASE("the sync, trigger and buffer keys reach the rig") {
   const Parsed p = ParseText(std::string(kLinuxBase) +
                              "linux:\n  sync_window_min_ms: 2\n  sync_window_max_ms: 30.5\n  sync_grace_ms: 10\n"
                              "  sync_tolerance_ms: 5\n  trigger_pulse_width_us: 200\n  trigger_control_external: 3\n"
-                             "  trigger_control_free_running: -4\n  buffers_per_side: 8\n");
+                             "  trigger_control_free_running: -4\n  buffers_per_side: 8\n  stamp_offset_us: 2500.5\n");
   REQUIRE_OK(p.status);
   LinuxBoardSetup s;
   REQUIRE_OK(LinuxBoardSetupFor(p.config, &s));
@@ -154,8 +157,39 @@ TEST_CASE("the sync, trigger and buffer keys reach the rig") {
   CHECK(s.rig.camera.trigger_control_external == 3);
   CHECK(s.rig.camera.trigger_control_free_running == -4);
   CHECK(s.rig.camera.buffers_per_side == 8);
+  CHECK(s.rig.camera.trigger_stamp_offset_ns == 2500500);
   const Parsed big = ParseText("linux:\n  buffers_per_side: 16\n");
   CHECK(Key(big.status) == "linux.buffers_per_side");
+}
+
+TEST_CASE("linux.exposure and linux.gain: auto, a value, or left as the device has it") {
+  using swba::drivers::ControlSetting;
+  const Parsed p = ParseText(std::string(kLinuxBase) +
+                             "linux:\n  exposure: auto\n  gain: 120\n  left_control_device: /dev/v4l-subdev2\n");
+  REQUIRE_OK(p.status);
+  LinuxBoardSetup s;
+  REQUIRE_OK(LinuxBoardSetupFor(p.config, &s));
+  CHECK(s.rig.camera.exposure.mode == ControlSetting::Mode::kAuto);
+  CHECK(s.rig.camera.gain.mode == ControlSetting::Mode::kManual);
+  CHECK(s.rig.camera.gain.value == 120);
+  CHECK(std::string(s.rig.camera.left_control_path) == "/dev/v4l-subdev2");
+  CHECK(std::string(s.rig.camera.right_control_path).empty());
+  const Parsed d = ParseText(std::string(kLinuxBase));
+  REQUIRE_OK(d.status);
+  CHECK(d.config.linux_board.exposure.mode == ControlSetting::Mode::kKeep);
+  CHECK(d.config.linux_board.gain.mode == ControlSetting::Mode::kKeep);
+  struct Case {
+    const char* keys;
+    const char* key;
+  };
+  for (const Case& c : {Case{"  exposure: fast\n", "linux.exposure"}, Case{"  gain: 1.5\n", "linux.gain"},
+                        Case{"  gain: [1, 2]\n", "linux.gain"}, Case{"  exposure: 3e9\n", "linux.exposure"}}) {
+    INFO(c.keys);
+    const Parsed bad = ParseText(std::string(kLinuxBase) + "linux:\n" + c.keys);
+    CHECK_FALSE(bad.status.ok());
+    CHECK(Key(bad.status) == c.key);
+    CHECK(bad.error.find(c.key) != std::string::npos);
+  }
 }
 
 TEST_CASE("a sync window or pulse that does not fit the frame period is refused at Init, naming the key") {
@@ -170,6 +204,7 @@ TEST_CASE("a sync window or pulse that does not fit the frame period is refused 
       {"  sync_window_max_ms: 60\n", "linux.sync_window_max_ms", "narrower than the frame period"},
       {"  external_trigger: false\n  sync_tolerance_ms: 25\n", "linux.sync_tolerance_ms", "below half the frame period"},
       {"  trigger_pulse_width_us: 50000\n", "linux.trigger_pulse_width_us", "shorter than the frame period"},
+      {"  stamp_offset_us: 50000\n", "linux.stamp_offset_us", "shorter than the frame period"},
   };
   for (const Case& c : cases) {
     INFO(c.keys);

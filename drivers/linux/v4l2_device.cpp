@@ -9,6 +9,8 @@
 
 #include <cstring>
 
+#include "drivers/linux/pixel_convert.hpp"
+
 namespace swba::drivers {
 namespace {
 
@@ -51,8 +53,25 @@ std::uint32_t FourCc(hal::PixelFormat format) noexcept {
     case hal::PixelFormat::kY10: return V4L2_PIX_FMT_Y10;
     case hal::PixelFormat::kY16: return V4L2_PIX_FMT_Y16;
     case hal::PixelFormat::kYuyv: return V4L2_PIX_FMT_YUYV;
+    case hal::PixelFormat::kY10p: return V4L2_PIX_FMT_Y10P;
+    case hal::PixelFormat::kY12: return V4L2_PIX_FMT_Y12;
+    case hal::PixelFormat::kY16Be: return V4L2_PIX_FMT_Y16_BE;
+    case hal::PixelFormat::kBayerRggb8: return V4L2_PIX_FMT_SRGGB8;
+    case hal::PixelFormat::kBayerBggr8: return V4L2_PIX_FMT_SBGGR8;
+    case hal::PixelFormat::kBayerGrbg8: return V4L2_PIX_FMT_SGRBG8;
+    case hal::PixelFormat::kBayerGbrg8: return V4L2_PIX_FMT_SGBRG8;
   }
   return 0;
+}
+
+bool V4l2Device::OffersFormat(hal::PixelFormat format) const noexcept {
+  if (fd_ < 0) return false;
+  v4l2_fmtdesc d{};
+  d.type = multiplanar_ ? kMultiPlane : kSinglePlane;
+  for (d.index = 0; d.index < 256 && Xioctl(fd_, VIDIOC_ENUM_FMT, &d) == 0; ++d.index) {
+    if (d.pixelformat == FourCc(format)) return true;
+  }
+  return false;
 }
 
 Status V4l2Device::Open(const char* path) noexcept {
@@ -123,8 +142,7 @@ Status V4l2Device::SetFormat(hal::PixelFormat format, int width, int height) noe
   if (got_width != static_cast<std::uint32_t>(width) || got_height != static_cast<std::uint32_t>(height)) {
     return Status(StatusCode::kNotSupported, "device does not offer this size", "width");
   }
-  bytes_per_line_ = bytes_per_line != 0 ? bytes_per_line
-                                        : static_cast<std::size_t>(width) * (format == hal::PixelFormat::kGrey8 ? 1u : 2u);
+  bytes_per_line_ = bytes_per_line != 0 ? bytes_per_line : MinLineBytes(format, static_cast<std::size_t>(width));
   image_bytes_ = size_image != 0 ? size_image : bytes_per_line_ * static_cast<std::size_t>(height);
   return Status::Ok();
 }

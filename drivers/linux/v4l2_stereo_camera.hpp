@@ -1,6 +1,6 @@
 // V4l2StereoCamera: two V4L2 capture devices, optionally triggered, paired by PairSync.
 //
-// Each dequeued V4L2 buffer is converted (GREY copy, Y10/Y16 shift, YUYV luma) into a
+// Each dequeued V4L2 buffer is converted (pixel_convert.hpp: grey, packed, YUYV, Bayer) into a
 // driver-owned 8-bit slot and queued back to the device at once, so the kernel never runs
 // dry while the application holds frames. Frames go to the pair sync with the driver's
 // sequence (gaps = dropped frames) and timestamp; pulses come from the TriggerOutput's ring.
@@ -16,6 +16,7 @@
 #include <cstdint>
 
 #include "common/status.hpp"
+#include "drivers/linux/v4l2_controls.hpp"
 #include "drivers/linux/v4l2_device.hpp"
 #include "drivers/support/frame_pool.hpp"
 #include "drivers/sync/pair_sync.hpp"
@@ -39,6 +40,17 @@ struct V4l2StereoConfig {
   // free-running tolerance; kSyncFromRate fields are derived from the configured fps at
   // Configure (ResolveSyncForRate: window [0.1, 0.9] of the period, grace 0.8, tolerance 0.4).
   PairSyncConfig sync{hal::TriggerMode::kExternal, kSyncFromRate, kSyncFromRate, kSyncFromRate, kSyncFromRate};
+  // Triggered: both images of a pair are stamped pulse + this (the sensor's trigger delay
+  // plus half its exposure: mid-exposure), marks kMidExposure (drivers/support/deliver_pair.hpp);
+  // negative keeps the V4L2 end-of-frame stamps. Free-running pairs keep theirs. [ns]
+  std::int64_t trigger_stamp_offset_ns = 0;
+  // Exposure and gain (drivers/linux/v4l2_controls.hpp), set at every SetUp (Configure and
+  // after a reopen) on each side's control path, or on its video node when that is null/empty
+  // (a sensor subdev, /dev/v4l-subdevN, on SoC camera pipelines).
+  ControlSetting exposure;
+  ControlSetting gain;
+  const char* left_control_path = nullptr;
+  const char* right_control_path = nullptr;
   std::int64_t reopen_backoff_initial_ns = 100000000;  // [ns]
   std::int64_t reopen_backoff_max_ns = 2000000000;     // [ns]
 };

@@ -4,11 +4,13 @@ add_library(swba_app STATIC
   config_tree.cpp
   config_tree_yaml.cpp
   config.cpp
+  config_linux.cpp
   board_sim.cpp
   board_replay.cpp
   board_linux.cpp
   app.cpp
   run.cpp
+  sd_notify.cpp
 )
 # The one exception boundary of firmware_like: cv::FileStorage throws on malformed YAML.
 set_source_files_properties(config_tree_yaml.cpp PROPERTIES COMPILE_OPTIONS "-fexceptions")
