@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "drivers/linux/monotonic_clock.hpp"
+#include "test_length.hpp"
 #include "firmware_like/app/app.hpp"
 #include "firmware_like/app/sd_notify.hpp"
 #include "test_support.hpp"
@@ -136,7 +137,7 @@ TEST_CASE("sd_notify: the frame loop feeds the watchdog") {
   REQUIRE_OK(n.Open(l.name.c_str(), "20000", nullptr));  // 20 ms: WATCHDOG=1 every 10 ms
   swba::app::AppConfig c;
   c.board = swba::app::BoardKind::kSim;
-  c.loop.max_frames = 40;
+  c.loop.max_frames = swba::test::kSlowBuild ? 10 : 40;  // seconds per frame under qemu
   c.loop.health_period_s = 0.0;
   c.loop.progress_period_s = 0.0;
   c.output.quiet = true;
@@ -155,8 +156,8 @@ TEST_CASE("sd_notify: the frame loop feeds the watchdog") {
   INFO("run " << elapsed / 1000000 << " ms, " << n.watchdog_sent() << " sent, " << n.send_errors() << " errors");
   CHECK(n.send_errors() == 0);
   CHECK(n.watchdog_sent() >= 2);  // the first turn of the loop, and later ones
-  // At most one per turn of the loop (one per frame here) and one per 10 ms.
-  CHECK(n.watchdog_sent() <= 41);
+  // At most one per 10 ms (the loop also turns while it waits for a frame, so per frame
+  // there can be several).
   CHECK(n.watchdog_sent() <= static_cast<std::uint64_t>(elapsed / 10000000) + 1);
   CHECK(got.watchdog == static_cast<int>(n.watchdog_sent()));
   CHECK(got.other == 0);
