@@ -5,6 +5,9 @@ add_library(swba_estimator STATIC
   camera/calibration.cpp
   camera/calibration_yaml.cpp
   ba/solver.cpp
+  ba/cost.cpp
+  ba/linearize.cpp
+  ba/reduced_system.cpp
   ba/marginalization.cpp
   window/pose_tracker.cpp
   window/sliding_window.cpp

@@ -175,7 +175,7 @@ TEST_CASE("Schur step equals the dense solve of the full normal equations") {
 
 TEST_CASE("Schur step equals the dense solve with duplicate, unordered and gapped observations") {
   // The reduced system is built per landmark over the span of pose blocks that see it
-  // (solver.cpp): a pose seeing a point twice sums its W blocks, a pose in the middle of the
+  // (reduced_system.cpp): a pose seeing a point twice sums its W blocks, a pose in the middle of the
   // span that does not see it splits the span into runs, and the within-landmark order of
   // the observations must not matter. Also: poses with an observation count that is not a
   // multiple of the 4 SIMD lanes, and a landmark seen only by the fixed pose.

@@ -16,7 +16,7 @@
 
 namespace swba::timing {
 
-// ---- window bundle adjustment (estimator/ba/solver.cpp) ------------------------------
+// ---- window bundle adjustment (estimator/ba/) -----------------------------------------
 
 struct BaShape {
   double poses = 0;          // N (one of them fixed: the gauge)
@@ -31,7 +31,7 @@ struct BaShape {
   double accepted = 0;       // accepted steps (each relinearizes)
 };
 
-// One Linearize (solver.cpp BaSolver::Linearize: pose by pose, four observations per lane
+// One Linearize (linearize.cpp BaSolver::Linearize: pose by pose, four observations per lane
 // vector; each pose's run of slots is padded to a multiple of 4 with zero-weight lanes,
 // which cost the same as observations).
 inline double LinearizeFlops(const BaShape& s) {
