@@ -97,7 +97,17 @@ class BaSolver {
                      double* cost) noexcept;
   double PoseFactorCost(const BaProblem& p, const SE3* poses) const noexcept;
   double LandmarkPriorCost(const BaProblem& p, const SE3* poses, const Vec3* landmarks) const noexcept;
+  // Linearize, in the order it runs: the normal equations cleared, each pose's
+  // reprojections on lanes, the lower triangle of the V blocks, the point priors
+  // (LinearizePointPriors), landmark priors, relative-pose factors and the pose prior.
+  // Each adds its cost to `cost` and returns the sum.
   bool Linearize(const BaProblem& p, double* cost) noexcept;
+  void ClearNormalEquations(const BaProblem& p) noexcept;
+  double LinearizePoseObservations(const BaProblem& p, std::uint32_t pose, double cost) noexcept;
+  void MirrorLandmarkBlocks(const BaProblem& p) noexcept;
+  double LinearizeLandmarkPriors(const BaProblem& p, double cost) noexcept;
+  double LinearizeRelativePoses(const BaProblem& p, double cost) noexcept;
+  double LinearizePosePrior(const BaProblem& p, double cost) noexcept;
   // The prior's linearization point of a pose when the problem asks for strict FEJ, else null.
   static const SE3* FejPose(const BaProblem& p, std::uint32_t pose) noexcept;
   // Adds the problem's camera-frame point priors to the normal equations (after the
