@@ -42,6 +42,14 @@ using internal::Off6;
 using internal::PriorDelta;
 
 void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
+  InitReducedSystem(p, mu);
+  EliminateLandmarks(p, mu);
+  AddRelativePoseBlocks(p);
+  AddPosePriorBlocks(p);
+}
+
+void BaSolver::InitReducedSystem(const BaProblem& p, double mu) noexcept {
+  // S = blockdiag(U_i + mu D_i) over the free poses, rhs = -g_p.
   const int n = 6 * n_blocks_;
   Eigen::Map<Eigen::MatrixXd> S(S_, n, n);
   Eigen::Map<Eigen::VectorXd> rhs(rhs_, n);
@@ -57,86 +65,40 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
     S.block<6, 6>(6 * b, 6 * b) = Ud;
     rhs.segment<6>(6 * b) = -g_p_[i];
   }
+}
+
+void BaSolver::EliminateLandmarks(const BaProblem& p, double mu) noexcept {
   // Landmarks in the order of OrderLandmarks (by span): consecutive landmarks seen once by
   // every block of the same span [lo, hi] form a group of up to kGroup, whose Schur terms
   // go into S by one rank-3g update per block column (AddRank3Group). Others go alone.
   int group = 0, group_lo = -1, group_hi = -1;
-  // Locals: the stores into present_ and wblock_ below could alias p's arrays, which
-  // would make the compiler reload them for every observation.
-  const BaObservation* const observations = p.observations;
-  const std::uint32_t* const landmark_begin = p.landmark_begin;
-  const std::uint8_t* const used = obs_used_;
-  const std::int32_t* const block_of = block_;
-  std::uint8_t* const present_abs = present_;
-  const double** const wblock_abs = wblock_;
   for (std::uint32_t q = 0; q < p.num_landmarks; ++q) {
     const std::uint32_t j = lm_order_[q];
-    const std::uint32_t begin = landmark_begin[j], end = landmark_begin[j + 1];
     lm_ok_[j] = 0;
     dl_[j].setZero();
-    // One pass over the landmark's observations: its span [lo, hi] of pose blocks, and per
-    // block of the span its W (a pose seeing the point twice sums its W, since sum_ab W_a
-    // V^-1 W_b^T over observation pairs equals the same sum over blocks of the per-block
-    // sums). present_ and wblock_ are indexed by block and cleared again below.
-    bool any = false, twice = false;
-    int lo = n_blocks_, hi = -1, blocks = 0;
-    for (std::uint32_t a = begin; a < end; ++a) {
-      if (used[a] == 0) continue;
-      any = true;
-      const int b = block_of[observations[a].pose];
-      if (b < 0) continue;
-      lo = b < lo ? b : lo;
-      hi = b > hi ? b : hi;
-      if (present_abs[b] == 0) {
-        present_abs[b] = 1;
-        wblock_abs[b] = W_[a].data();
-        ++blocks;
-      } else {  // a second observation from this pose
-        twice = true;
-        Mat63& sum = wsum_[b];
-        if (wblock_abs[b] != sum.data()) sum = Eigen::Map<const Mat63>(wblock_abs[b]);
-        sum += W_[a];
-        wblock_abs[b] = sum.data();
-      }
-    }
-    if (!any) continue;
-    Mat3 Vd = V_[j];
-    for (int d = 0; d < 3; ++d) Vd(d, d) += mu * Clamp(V_[j](d, d), min_diagonal_, max_diagonal_);
-    const double det = Vd.determinant();
-    if (!(det > 0.0) || !std::isfinite(det)) {  // left out of this step
+    LandmarkSpan sp;
+    if (!GatherLandmarkBlocks(p, j, &sp)) continue;  // no observation used
+    const int lo = sp.lo, hi = sp.hi;
+    if (!InvertDampedLandmark(j, mu)) {  // left out of this step
       for (int b = lo; b <= hi; ++b) present_[b] = 0;
       continue;
     }
-    const Mat3 Vinv = Vd.inverse();
-    V_inv_[j] = Vinv;
-    lm_ok_[j] = 1;
     if (hi < 0) continue;  // seen by fixed poses only
-    // Per block b of the span: Y_b = -W_b V^-1, stacked (ld x 3, column-major) so that the
-    // rows of consecutive blocks are contiguous like those of S. Blocks of the span that
-    // do not see the point are never read. From here on present_ and wblock_ are read
-    // relative to lo.
+    // From here on present_ and wblock_ are read relative to lo.
     const int span = hi - lo + 1;
     const Eigen::Index ld = 6 * span;
-    std::uint8_t* present = present_ + lo;
-    const double** wblock = wblock_ + lo;
     // A landmark whose W sums are in wsum_ cannot wait in a group (the next landmark
     // reuses wsum_), nor can one with gaps in its span.
-    const bool groupable = !twice && blocks == span;
+    const bool groupable = !sp.twice && sp.blocks == span;
     if (group > 0 && (!groupable || lo != group_lo || hi != group_hi || group == kGroup)) {
       FlushGroup(group, group_lo, group_hi);
       group = 0;
     }
     double* ys = groupable ? group_y_ + 3 * group * ld : ys_;
-    const Vec3 gl = g_l_[j];
-    const Mat3 minus_Vinv = -Vinv;
-    for (int b = 0; b < span; ++b) {
-      if (present[b] == 0) continue;
-      Eigen::Map<const Mat63> Wb(wblock[b]);
-      Eigen::Map<Mat63, 0, Eigen::OuterStride<>> Yb(ys + 6 * b, Eigen::OuterStride<>(ld));
-      Yb.noalias() = Wb * minus_Vinv;
-      rhs.segment<6>(6 * (lo + b)).noalias() -= Yb * gl;
-    }
+    StackLandmarkY(j, lo, span, ys);
     if (groupable) {
+      std::uint8_t* present = present_ + lo;
+      const double** wblock = wblock_ + lo;
       for (int b = 0; b < span; ++b) {
         group_w_[static_cast<std::size_t>(b) * kGroup + static_cast<std::size_t>(group)] = wblock[b];
         present[b] = 0;
@@ -146,36 +108,125 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
       ++group;
       continue;
     }
-    // Runs of consecutive present blocks: no update covers a pose that does not see it.
-    int num_runs = 0;
-    for (int b = 0; b < span; ++b) {
-      if (present[b] == 0) continue;
-      if (num_runs > 0 && run_end_[num_runs - 1] == b - 1) {
-        run_end_[num_runs - 1] = b;
-      } else {
-        run_begin_[num_runs] = b;
-        run_end_[num_runs] = b;
-        ++num_runs;
-      }
-    }
-    // Lower block triangle, by block column c: S(b, c) += Y_b W_c^T for the blocks b >= c
-    // of each run, which are contiguous rows of S's column-major storage. Two blocks (12
-    // rows) at a time fill whole SIMD packets (6 rows would leave a half packet).
-    for (int c = 0; c < span; ++c) {
-      if (present[c] == 0) continue;
-      const double* wc = wblock[c];
-      double* scol = S_ + static_cast<Eigen::Index>(6 * (lo + c)) * n + 6 * lo;
-      for (int r = 0; r < num_runs; ++r) {
-        if (run_end_[r] < c) continue;
-        const int e = run_end_[r];
-        int b = run_begin_[r] > c ? run_begin_[r] : c;
-        for (; b + 1 <= e; b += 2) AddRank3<12>(scol + 6 * b, n, ys_ + 6 * b, ld, wc, 6);
-        if (b == e) AddRank3<6>(scol + 6 * b, n, ys_ + 6 * b, ld, wc, 6);
-      }
-    }
-    for (int b = 0; b < span; ++b) present[b] = 0;
+    AddLandmarkSchur(lo, span);
   }
   if (group > 0) FlushGroup(group, group_lo, group_hi);
+}
+
+bool BaSolver::GatherLandmarkBlocks(const BaProblem& p, std::uint32_t j, LandmarkSpan* sp) noexcept {
+  // One pass over the landmark's observations: its span [lo, hi] of pose blocks, and per
+  // block of the span its W (a pose seeing the point twice sums its W, since sum_ab W_a
+  // V^-1 W_b^T over observation pairs equals the same sum over blocks of the per-block
+  // sums). present_ and wblock_ are indexed by block; the caller clears present_ again.
+  // Locals: the stores into present_ and wblock_ below could alias p's arrays, which
+  // would make the compiler reload them for every observation.
+  const BaObservation* const observations = p.observations;
+  const std::uint32_t* const landmark_begin = p.landmark_begin;
+  const std::uint8_t* const used = obs_used_;
+  const std::int32_t* const block_of = block_;
+  std::uint8_t* const present_abs = present_;
+  const double** const wblock_abs = wblock_;
+  const std::uint32_t begin = landmark_begin[j], end = landmark_begin[j + 1];
+  bool any = false, twice = false;
+  int lo = n_blocks_, hi = -1, blocks = 0;
+  for (std::uint32_t a = begin; a < end; ++a) {
+    if (used[a] == 0) continue;
+    any = true;
+    const int b = block_of[observations[a].pose];
+    if (b < 0) continue;
+    lo = b < lo ? b : lo;
+    hi = b > hi ? b : hi;
+    if (present_abs[b] == 0) {
+      present_abs[b] = 1;
+      wblock_abs[b] = W_[a].data();
+      ++blocks;
+    } else {  // a second observation from this pose
+      twice = true;
+      Mat63& sum = wsum_[b];
+      if (wblock_abs[b] != sum.data()) sum = Eigen::Map<const Mat63>(wblock_abs[b]);
+      sum += W_[a];
+      wblock_abs[b] = sum.data();
+    }
+  }
+  sp->lo = lo;
+  sp->hi = hi;
+  sp->blocks = blocks;
+  sp->twice = twice;
+  return any;
+}
+
+bool BaSolver::InvertDampedLandmark(std::uint32_t j, double mu) noexcept {
+  // (V_j + mu D_j)^-1 into V_inv_; false (lm_ok_ stays 0) if it is not positive definite
+  // by its determinant, or not finite.
+  Mat3 Vd = V_[j];
+  for (int d = 0; d < 3; ++d) Vd(d, d) += mu * Clamp(V_[j](d, d), min_diagonal_, max_diagonal_);
+  const double det = Vd.determinant();
+  if (!(det > 0.0) || !std::isfinite(det)) return false;
+  const Mat3 Vinv = Vd.inverse();
+  V_inv_[j] = Vinv;
+  lm_ok_[j] = 1;
+  return true;
+}
+
+void BaSolver::StackLandmarkY(std::uint32_t j, int lo, int span, double* ys) noexcept {
+  // Per block b of the span: Y_b = -W_b V^-1, stacked (6 span x 3, column-major) so that
+  // the rows of consecutive blocks are contiguous like those of S, and rhs_b -= Y_b g_l.
+  // Blocks of the span that do not see the point are never read.
+  const Eigen::Index ld = 6 * span;
+  Eigen::Map<Eigen::VectorXd> rhs(rhs_, 6 * n_blocks_);
+  const std::uint8_t* present = present_ + lo;
+  const double* const* wblock = wblock_ + lo;
+  const Vec3 gl = g_l_[j];
+  const Mat3 minus_Vinv = -V_inv_[j];
+  for (int b = 0; b < span; ++b) {
+    if (present[b] == 0) continue;
+    Eigen::Map<const Mat63> Wb(wblock[b]);
+    Eigen::Map<Mat63, 0, Eigen::OuterStride<>> Yb(ys + 6 * b, Eigen::OuterStride<>(ld));
+    Yb.noalias() = Wb * minus_Vinv;
+    rhs.segment<6>(6 * (lo + b)).noalias() -= Yb * gl;
+  }
+}
+
+void BaSolver::AddLandmarkSchur(int lo, int span) noexcept {
+  // The Schur terms of one landmark whose Y is in ys_, then present_ cleared.
+  const int n = 6 * n_blocks_;
+  const Eigen::Index ld = 6 * span;
+  std::uint8_t* present = present_ + lo;
+  const double* const* wblock = wblock_ + lo;
+  // Runs of consecutive present blocks: no update covers a pose that does not see it.
+  int num_runs = 0;
+  for (int b = 0; b < span; ++b) {
+    if (present[b] == 0) continue;
+    if (num_runs > 0 && run_end_[num_runs - 1] == b - 1) {
+      run_end_[num_runs - 1] = b;
+    } else {
+      run_begin_[num_runs] = b;
+      run_end_[num_runs] = b;
+      ++num_runs;
+    }
+  }
+  // Lower block triangle, by block column c: S(b, c) += Y_b W_c^T for the blocks b >= c
+  // of each run, which are contiguous rows of S's column-major storage. Two blocks (12
+  // rows) at a time fill whole SIMD packets (6 rows would leave a half packet).
+  for (int c = 0; c < span; ++c) {
+    if (present[c] == 0) continue;
+    const double* wc = wblock[c];
+    double* scol = S_ + static_cast<Eigen::Index>(6 * (lo + c)) * n + 6 * lo;
+    for (int r = 0; r < num_runs; ++r) {
+      if (run_end_[r] < c) continue;
+      const int e = run_end_[r];
+      int b = run_begin_[r] > c ? run_begin_[r] : c;
+      for (; b + 1 <= e; b += 2) AddRank3<12>(scol + 6 * b, n, ys_ + 6 * b, ld, wc, 6);
+      if (b == e) AddRank3<6>(scol + 6 * b, n, ys_ + 6 * b, ld, wc, 6);
+    }
+  }
+  for (int b = 0; b < span; ++b) present[b] = 0;
+}
+
+void BaSolver::AddRelativePoseBlocks(const BaProblem& p) noexcept {
+  // The off-diagonal blocks J_a^T J_b of the relative-pose factors (lower triangle).
+  const int n = 6 * n_blocks_;
+  Eigen::Map<Eigen::MatrixXd> S(S_, n, n);
   for (std::uint32_t k = 0; k < p.num_relative; ++k) {
     const RelativePoseFactor& f = p.relative[k];
     if (!f.active) continue;
@@ -189,20 +240,26 @@ void BaSolver::BuildReducedSystem(const BaProblem& p, double mu) noexcept {
       S.block<6, 6>(6 * ba, 6 * ba) += rel_cross_[k] + rel_cross_[k].transpose();
     }
   }
+}
+
+void BaSolver::AddPosePriorBlocks(const BaProblem& p) noexcept {
+  // The prior's off-diagonal blocks J_k^T H_kl J_l (lower triangle; the diagonal ones are
+  // in U from Linearize).
   const PosePriorView& pr = p.prior;
-  if (pr.num_poses > 0) {
-    const int m = static_cast<int>(6 * pr.num_poses);
-    Eigen::Map<const Eigen::MatrixXd> H(pr.H, m, m);
-    for (std::uint32_t k = 0; k < pr.num_poses; ++k) {
-      const int bk = block_[pr.pose_index[k]];
-      if (bk < 0) continue;
-      const Mat6 Jk = SE3::LeftJacobianInverse(PriorDelta(pr, p.poses, k));
-      for (std::uint32_t l = 0; l < pr.num_poses; ++l) {
-        const int bl = block_[pr.pose_index[l]];
-        if (bl < 0 || l == k || bl > bk) continue;
-        const Mat6 Jl = SE3::LeftJacobianInverse(PriorDelta(pr, p.poses, l));
-        S.block<6, 6>(6 * bk, 6 * bl) += Jk.transpose() * H.block<6, 6>(Off6(k), Off6(l)) * Jl;
-      }
+  if (pr.num_poses == 0) return;
+  const int n = 6 * n_blocks_;
+  Eigen::Map<Eigen::MatrixXd> S(S_, n, n);
+  const int m = static_cast<int>(6 * pr.num_poses);
+  Eigen::Map<const Eigen::MatrixXd> H(pr.H, m, m);
+  for (std::uint32_t k = 0; k < pr.num_poses; ++k) {
+    const int bk = block_[pr.pose_index[k]];
+    if (bk < 0) continue;
+    const Mat6 Jk = SE3::LeftJacobianInverse(PriorDelta(pr, p.poses, k));
+    for (std::uint32_t l = 0; l < pr.num_poses; ++l) {
+      const int bl = block_[pr.pose_index[l]];
+      if (bl < 0 || l == k || bl > bk) continue;
+      const Mat6 Jl = SE3::LeftJacobianInverse(PriorDelta(pr, p.poses, l));
+      S.block<6, 6>(6 * bk, 6 * bl) += Jk.transpose() * H.block<6, 6>(Off6(k), Off6(l)) * Jl;
     }
   }
 }

@@ -113,7 +113,29 @@ class BaSolver {
   // Adds the problem's camera-frame point priors to the normal equations (after the
   // reprojection terms of Linearize); returns their cost.
   double LinearizePointPriors(const BaProblem& p) noexcept;
+  // BuildReducedSystem, in the order it runs: S and rhs from the damped pose blocks, the
+  // landmarks eliminated (each: its blocks gathered, its damped 3x3 block inverted, its Y
+  // stacked, its Schur terms added alone or in a group), the relative-pose and the prior's
+  // off-diagonal blocks.
   void BuildReducedSystem(const BaProblem& p, double mu) noexcept;
+  void InitReducedSystem(const BaProblem& p, double mu) noexcept;
+  void EliminateLandmarks(const BaProblem& p, double mu) noexcept;
+  // The pose blocks that see one landmark: [lo, hi] (hi < 0: none free), how many, and
+  // whether one of them sees it twice (its W summed in wsum_).
+  struct LandmarkSpan {
+    int lo = 0, hi = -1, blocks = 0;
+    bool twice = false;
+  };
+  // The per-landmark steps of EliminateLandmarks. Inline (defined in reduced_system.cpp,
+  // called only there) so that they compile into its loop, without a call per landmark.
+  // GatherLandmarkBlocks fills present_/wblock_ for landmark j; false if none of its
+  // observations is used.
+  inline bool GatherLandmarkBlocks(const BaProblem& p, std::uint32_t j, LandmarkSpan* span) noexcept;
+  inline bool InvertDampedLandmark(std::uint32_t j, double mu) noexcept;
+  inline void StackLandmarkY(std::uint32_t j, int lo, int span, double* ys) noexcept;
+  inline void AddLandmarkSchur(int lo, int span) noexcept;
+  void AddRelativePoseBlocks(const BaProblem& p) noexcept;
+  void AddPosePriorBlocks(const BaProblem& p) noexcept;
   // Sorts the landmarks by the span of pose blocks that see them (lm_order_).
   void OrderLandmarks(const BaProblem& p) noexcept;
   // Adds the Schur terms of the g landmarks waiting in group_y_ / group_w_ to S.
