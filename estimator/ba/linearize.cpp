@@ -152,14 +152,6 @@ inline void ReducePoseLanes(const PoseLanes& acc, Mat6* U_out, Vec6* g_out) {
 
 }  // namespace
 
-const SE3* BaSolver::FejPose(const BaProblem& p, std::uint32_t pose) noexcept {
-  if (!p.fej_all_factors) return nullptr;
-  for (std::uint32_t k = 0; k < p.prior.num_poses; ++k) {
-    if (p.prior.pose_index[k] == pose) return &p.prior.linearization_point[k];
-  }
-  return nullptr;
-}
-
 // Per observation the Jacobians factor through the camera-frame point p_c:
 //   r = pi(p_c) - z,  J_pc = d r / d p_c (sparse: rows [a 0 b0; 0 c b1; a 0 b2]),
 //   E = J_pc R (landmark),  F = J_pc G with G = [I, -hat(p_c)] (pose, left perturbation).
@@ -200,13 +192,8 @@ double BaSolver::LinearizePoseObservations(const BaProblem& p, std::uint32_t i,
   const double inv_sigma = 1.0 / p.sigma_px;
   const double fx = p.camera.fx, fy = p.camera.fy, cx = p.camera.cx, cy = p.camera.cy;
   const double baseline = p.camera.baseline;
-  // Strict FEJ (BaProblem::fej_all_factors): on a prior pose the Jacobians are taken at
-  // its linearization point T0 (R, t below), the residual at the current pose.
-  const SE3* fej = FejPose(p, i);
-  Mat3 R_fej;
-  if (fej != nullptr) R_fej = fej->rotation().Matrix();
-  const Mat3& R = fej != nullptr ? R_fej : R_[i];
-  const Vec3& t = fej != nullptr ? fej->translation() : p.poses[i].translation();
+  const Mat3& R = R_[i];
+  const Vec3& t = p.poses[i].translation();
   const bool free_pose = p.pose_fixed[i] == 0;
   PoseLanes acc;
   for (std::uint32_t s0 = slot_begin_[i]; s0 < slot_begin_[i + 1]; s0 += kLanes) {
@@ -220,15 +207,6 @@ double BaSolver::LinearizePoseObservations(const BaProblem& p, std::uint32_t i,
     }
     LaneResidual res;
     ResidualLanes(R, t, in, fx, fy, cx, cy, baseline, inv_sigma, &res);
-    if (fej != nullptr) {
-      LaneResidual cur;
-      ResidualLanes(R_[i], p.poses[i].translation(), in, fx, fy, cx, cy, baseline, inv_sigma, &cur);
-      res.valid = res.valid & cur.valid;
-      res.r0 = cur.r0;
-      res.r1 = cur.r1;
-      res.r2 = cur.r2;
-      res.sq = cur.sq;
-    }
     Lanes rho, w;
     LossLanes(p.loss, res.sq, &rho, &w);
     rho = res.valid ? rho : 0.0;
@@ -295,11 +273,6 @@ double BaSolver::LinearizeRelativePoses(const BaProblem& p, double cost) noexcep
     if (!f.active) continue;
     Mat6 Ja, Jb;
     const Vec6 r = f.Evaluate(p.poses[f.a], p.poses[f.b], &Ja, &Jb);
-    const SE3* fa = FejPose(p, f.a);
-    const SE3* fb = FejPose(p, f.b);
-    if (fa != nullptr || fb != nullptr) {  // strict FEJ: Jacobians at the prior's T0
-      (void)f.Evaluate(fa != nullptr ? *fa : p.poses[f.a], fb != nullptr ? *fb : p.poses[f.b], &Ja, &Jb);
-    }
     cost += 0.5 * r.squaredNorm();
     if (p.pose_fixed[f.a] == 0) {
       U_[f.a].noalias() += Ja.transpose() * Ja;
@@ -360,15 +333,12 @@ double BaSolver::LinearizePointPriors(const BaProblem& p) noexcept {
     for (std::uint32_t k = p.landmark_begin[j]; k < p.landmark_begin[j + 1]; ++k) {
       if (p.observations[k].pose == i && p.observations[k].active) a = k;
     }
-    const Vec3 p_cur = p.poses[i] * p.landmarks[j];
-    cost += cp.Cost(p_cur);  // always, as LandmarkPriorCost counts it
+    const Vec3 p_c = p.poses[i] * p.landmarks[j];
+    cost += cp.Cost(p_c);  // always, as LandmarkPriorCost counts it
     // Its blocks live in the observation's W: skipped with it (behind the camera) this step.
     if (a == kNoObservation || obs_used_[a] == 0) continue;
-    const SE3* fej = FejPose(p, i);  // strict FEJ: Jacobians at the prior's T0
-    const SE3& T_lin = fej != nullptr ? *fej : p.poses[i];
-    const Vec3 p_c = fej != nullptr ? Vec3(T_lin * p.landmarks[j]) : p_cur;
-    const Mat3 R = T_lin.rotation().Matrix();
-    const Vec3 jv = cp.Gradient(p_cur);
+    const Mat3 R = p.poses[i].rotation().Matrix();
+    const Vec3 jv = cp.Gradient(p_c);
     const Mat3 HR = cp.H * R;
     V_[j].noalias() += R.transpose() * HR;
     g_l_[j].noalias() += R.transpose() * jv;

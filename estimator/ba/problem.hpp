@@ -38,10 +38,6 @@ struct BaProblem {
   const RelativePoseFactor* relative = nullptr;
   std::uint32_t num_relative = 0;
   PosePriorView prior;
-  // Strict first-estimate Jacobians: every factor on a pose of the prior (reprojection and
-  // relative pose) takes its Jacobians at that pose's T0, its residual at the current pose,
-  // so all the information on those poses is linearized at one point (docs/estimator.md).
-  bool fej_all_factors = false;
   // Optional: one LandmarkPrior per landmark (null: none); inactive entries are skipped.
   const LandmarkPrior* landmark_prior = nullptr;
   // Optional: one CameraPointPrior per landmark (null: none); an active one acts on

@@ -108,8 +108,6 @@ class BaSolver {
   double LinearizeLandmarkPriors(const BaProblem& p, double cost) noexcept;
   double LinearizeRelativePoses(const BaProblem& p, double cost) noexcept;
   double LinearizePosePrior(const BaProblem& p, double cost) noexcept;
-  // The prior's linearization point of a pose when the problem asks for strict FEJ, else null.
-  static const SE3* FejPose(const BaProblem& p, std::uint32_t pose) noexcept;
   // Adds the problem's camera-frame point priors to the normal equations (after the
   // reprojection terms of Linearize); returns their cost.
   double LinearizePointPriors(const BaProblem& p) noexcept;

@@ -643,7 +643,6 @@ void SlidingWindowEstimator::BuildProblem() noexcept {
     problem_.prior.linearization_point = prior_T0_;
     problem_.prior.H = prior_H_;
     problem_.prior.b = prior_b_;
-    problem_.fej_all_factors = cfg_.strict_fej;
   }
 }
 

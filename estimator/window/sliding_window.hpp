@@ -83,10 +83,6 @@ struct WindowConfig {
   // Marginalize mode: once a prior exists the oldest keyframe is a variable too and the
   // prior alone holds the gauge (otherwise the oldest keyframe is held constant).
   bool prior_gauge = false;
-  // Marginalize mode: strict first-estimate Jacobians; the window's reprojection and motion
-  // factors on a pose of the prior take their Jacobians at the prior's linearization point
-  // of that pose, as the prior does (otherwise at the current estimate).
-  bool strict_fej = false;
   // Marginalize mode, with keep_tracked_landmarks: the leaving keyframe's observation of a
   // landmark that stays is not dropped but carried: moved, as a Gaussian on the point in the
   // leaving camera's frame, into the frame of the oldest keyframe that still sees the
