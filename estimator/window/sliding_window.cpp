@@ -567,11 +567,10 @@ void SlidingWindowEstimator::BuildProblem() noexcept {
   // Gauge: the oldest keyframe is held constant in both modes. In marginalize mode the prior
   // then carries the relative information the leaving keyframes had. Its absolute part is
   // consistent (docs/estimator.md, "Consistency of the prior"), but a window gauged by the
-  // prior alone (prior_gauge) measured worse on the corridor (1.53x batch against 1.20x):
-  // the prior is weak where the leaving keyframe's views were dropped, and the oldest
-  // keyframe's estimate, made while it had them all, holds that information back.
-  const bool marginalize = cfg_.mode == WindowMode::kMarginalize;
-  prob_fixed_[0] = marginalize && cfg_.prior_gauge && prior_n_ > 0 ? 0 : 1;
+  // prior alone measured worse on the corridor (1.53x batch against 1.20x): the prior is
+  // weak where the leaving keyframe's views were dropped, and the oldest keyframe's
+  // estimate, made while it had them all, holds that information back.
+  prob_fixed_[0] = 1;
   std::uint32_t nl = 0, no = 0;
   pool_.ForEach([&](Handle h, Landmark& lm) {
     if (lm.obs.empty()) return;

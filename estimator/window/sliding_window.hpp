@@ -80,9 +80,6 @@ struct WindowConfig {
   // multiplied by this, in (0, 1] (its sigma by 1 / sqrt). 0.25 measured best of 1, 0.5,
   // 0.25, 0.1 in the sim pipeline, and better than 1 on the corridor.
   double anchor_weight = 0.25;
-  // Marginalize mode: once a prior exists the oldest keyframe is a variable too and the
-  // prior alone holds the gauge (otherwise the oldest keyframe is held constant).
-  bool prior_gauge = false;
   // Marginalize mode, with keep_tracked_landmarks: the leaving keyframe's observation of a
   // landmark that stays is not dropped but carried: moved, as a Gaussian on the point in the
   // leaving camera's frame, into the frame of the oldest keyframe that still sees the

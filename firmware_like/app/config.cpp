@@ -145,7 +145,6 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
   r.Number("window.carry_weight", 1e-3, 1.0, &w.carry_weight);
   r.Number("window.carry_max_depth_m", 0.1, 10000.0, &w.carry_max_depth_m);
   r.Number("window.attach_chi2_scale", 1.0, 1000.0, &w.attach_chi2_scale);
-  r.Bool("window.prior_gauge", &w.prior_gauge);
   r.Integer("solver.max_iterations", 1, 100, &w.window_solver.max_iterations);
 
   frontend::FrontendConfig& f = c.frontend;

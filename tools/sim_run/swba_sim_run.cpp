@@ -7,7 +7,7 @@
 //
 //   swba_sim_run [--frames N] [--mode marginalize|fixed] [--faults none|light] [--seed S]
 //                [--levels L] [--no-rescue] [--trace FROM TO] [--quiet]
-//                [--carry 0|1] [--prior-gauge 0|1]
+//                [--carry 0|1]
 // Last stdout line: one JSON object with the figures.
 #include <algorithm>
 #include <chrono>
@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
   int levels = 0;  // 0: the front-end's default
   bool rescue = true;
   const WindowConfig defaults;
-  bool carry = defaults.carry_observations, prior_gauge = defaults.prior_gauge;
+  bool carry = defaults.carry_observations;
   std::int64_t prev_ts = 0;
   std::vector<std::uint32_t> prev_ids;
   frontend::FrontendCounters prev_tot{};
@@ -62,18 +62,16 @@ int main(int argc, char** argv) {
     else if (a == "--levels" && i + 1 < argc) levels = std::atoi(argv[++i]);
     else if (a == "--no-rescue") rescue = false;
     else if (a == "--carry" && i + 1 < argc) carry = std::atoi(argv[++i]) != 0;
-    else if (a == "--prior-gauge" && i + 1 < argc) prior_gauge = std::atoi(argv[++i]) != 0;
     else if (a == "--trace" && i + 2 < argc) { trace_from = std::atoi(argv[++i]); trace_to = std::atoi(argv[++i]); }
     else {
       std::fprintf(stderr,
                    "usage: swba_sim_run [--frames N] [--mode marginalize|fixed] [--faults none|light] [--seed S]\n"
                    "                    [--levels L] [--no-rescue] [--trace FROM TO] [--quiet]\n"
-                   "                    [--carry 0|1] [--prior-gauge 0|1]\n"
+                   "                    [--carry 0|1]\n"
                    "  --seed S        fault seed (default 42)\n"
                    "  --levels L      front-end pyramid levels (default: the front-end's)\n"
                    "  --no-rescue     disable the front-end's global-shift rescue of failed tracks\n"
-                   "  --carry, --prior-gauge  window.carry_observations, prior_gauge (default: the\n"
-                   "                  estimator's defaults)\n"
+                   "  --carry 0|1     window.carry_observations (default: the estimator's)\n"
                    "  --trace A B     per-frame diagnostics of frames A..B (front-end losses, inliers, errors;\n"
                    "                  its printing allocates: heap count after init not 0)\n");
       return 2;
@@ -113,7 +111,6 @@ int main(int argc, char** argv) {
   WindowConfig wc;
   wc.mode = fixed ? WindowMode::kFixed : WindowMode::kMarginalize;
   wc.carry_observations = carry;
-  wc.prior_gauge = prior_gauge;
   std::vector<unsigned char> arena_memory(SlidingWindowEstimator::ArenaBytes());
   Arena arena(arena_memory.data(), arena_memory.size());
   auto est = std::make_unique<SlidingWindowEstimator>();
