@@ -97,15 +97,6 @@ DenseStep DenseReference(const BaProblem& p, double mu, const std::vector<double
       g.segment<6>(6 * bk) += Jk.transpose() * grad;
     }
   }
-  if (p.landmark_prior != nullptr) {
-    for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
-      const LandmarkPrior& lp = p.landmark_prior[j];
-      if (!lp.active) continue;
-      const int c = np + 3 * static_cast<int>(j);
-      H.block<3, 3>(c, c) += lp.H;
-      g.segment<3>(c) += lp.H * (p.landmarks[j] - lp.X0) + lp.b;
-    }
-  }
   if (p.point_prior != nullptr) {
     // Camera-frame point priors: p_c = T X, dp_c/d(pose) = [I, -hat(p_c)], dp_c/dX = R.
     for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
@@ -133,12 +124,10 @@ DenseStep DenseReference(const BaProblem& p, double mu, const std::vector<double
 
 void CheckStepMatchesDense(synth::Problem& sp, const std::vector<double>& Hp,
                            const std::vector<double>& bp, const PosePriorView& prior, double mu,
-                           const LandmarkPrior* landmark_prior = nullptr,
                            const CameraPointPrior* point_prior = nullptr) {
   SizedSolver s(SizedSolver::For(sp));
   BaProblem p = sp.View();
   p.prior = prior;
-  p.landmark_prior = landmark_prior;
   p.point_prior = point_prior;
   p.loss = RobustLoss{LossType::kHuber, 2.0};
   REQUIRE(s.solver.ComputeStep(&p, mu));
@@ -388,36 +377,6 @@ TEST_CASE("GIVEN poses away from the prior's linearization point THEN the solver
   }
 }
 
-TEST_CASE("Schur step equals the dense solve with landmark priors (anchors)") {
-  synth::Problem sp = SmallProblem(4, 30, 13);
-  for (std::size_t a = 0; a < sp.observations.size(); a += 5) sp.observations[a].stereo = false;
-  // Every third landmark anchored: a random SPD (or rank-2, as from a mono observation)
-  // 3x3, linearised away from the current estimate, with a linear term.
-  std::vector<LandmarkPrior> lp(sp.landmarks.size());
-  for (std::size_t j = 0; j < lp.size(); j += 3) {
-    const Eigen::Matrix3d A = Eigen::Matrix3d::Random();
-    lp[j].H = A * A.transpose() + (j % 2 == 0 ? 50.0 : 0.0) * Mat3::Identity();
-    if (j % 2 != 0) {
-      lp[j].H.row(2).setZero();
-      lp[j].H.col(2).setZero();
-    }
-    lp[j].b = Vec3::Random();
-    lp[j].X0 = sp.landmarks[j] + 0.1 * Vec3::Random();
-    lp[j].active = true;
-  }
-  for (double mu : {1e-6, 1e-2, 1.0}) {
-    INFO("mu = " << mu);
-    CheckStepMatchesDense(sp, {}, {}, PosePriorView{}, mu, lp.data());
-  }
-  // MoveTo re-expresses the same quadratic: equal cost differences, equal gradients.
-  LandmarkPrior a = lp[0];
-  LandmarkPrior b = lp[0];
-  b.MoveTo(sp.landmarks[0]);
-  const Vec3 X = sp.landmarks[0] + Vec3(0.3, -0.2, 0.5);
-  CHECK((a.Gradient(X) - b.Gradient(X)).norm() < 1e-9 * (1.0 + a.Gradient(X).norm()));
-  CHECK(std::abs((a.Cost(X) - a.Cost(sp.landmarks[0])) - b.Cost(X)) < 1e-9 * (1.0 + std::abs(b.Cost(X))));
-}
-
 TEST_CASE("Schur step equals the dense solve with camera-frame point priors (carried observations)") {
   synth::Problem sp = SmallProblem(4, 30, 17);
   for (std::size_t a = 0; a < sp.observations.size(); a += 5) sp.observations[a].stereo = false;
@@ -444,7 +403,7 @@ TEST_CASE("Schur step equals the dense solve with camera-frame point priors (car
   CHECK(on_free > 3);
   for (double mu : {1e-6, 1e-2, 1.0}) {
     INFO("mu = " << mu);
-    CheckStepMatchesDense(sp, {}, {}, PosePriorView{}, mu, nullptr, cp.data());
+    CheckStepMatchesDense(sp, {}, {}, PosePriorView{}, mu, cp.data());
   }
 }
 

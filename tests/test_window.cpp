@@ -149,23 +149,16 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
   const char* env_seeds = std::getenv("SWBA_WINDOW_SEEDS");
   const int kSeeds = env_seeds != nullptr ? std::max(1, std::atoi(env_seeds)) : static_cast<int>(test::Frames(30, 1, 1));
   double sum_b = 0.0, sum_m = 0.0, sum_mf = 0.0, sum_fx = 0.0, sum_d = 0.0, sum_b5 = 0.0;
-  double sum_m0 = 0.0, sum_md = 0.0;
-  double sum_mg = 0.0;
-  // The marginalizing window with landmark anchors (window.landmark_anchors, at the default
-  // anchor_weight; SWBA_WINDOW_ANCHOR_WEIGHT=w overrides it), as configured by default
-  // (anchors off, the leaving keyframe's view of a tracked landmark carried to a keyframe
-  // still in the window: window.carry_observations), with that view dropped, and with only
-  // the pose tracker's inliers attached to a new keyframe (window.attach_chi2_scale 1).
-  WindowConfig anchored = Config(WindowMode::kMarginalize);
-  anchored.landmark_anchors = true;
-  WindowConfig plain = Config(WindowMode::kMarginalize);
+  double sum_md = 0.0, sum_mg = 0.0;
+  // The marginalizing window as configured by default (the leaving keyframe's view of a
+  // tracked landmark carried to a keyframe still in the window: window.carry_observations),
+  // with that view dropped, and with only the pose tracker's inliers attached to a new
+  // keyframe (window.attach_chi2_scale 1).
   WindowConfig dropping = Config(WindowMode::kMarginalize);
   dropping.carry_observations = false;
   WindowConfig gated = Config(WindowMode::kMarginalize);
   gated.attach_chi2_scale = 1.0;
-  if (const char* e = std::getenv("SWBA_WINDOW_ANCHOR_WEIGHT")) anchored.anchor_weight = std::atof(e);
-  Rig marg(anchored);
-  Rig marg_default(plain);
+  Rig marg(Config(WindowMode::kMarginalize));
   Rig marg_dropping(dropping);
   Rig marg_gated(gated);
   Rig fixed(Config(WindowMode::kFixed));
@@ -176,7 +169,6 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
     const synth::Sequence seq = synth::MakeSequence(sc);
     const RunResult rm = Run(*marg.est, seq);
     const RunResult rf = Run(*fixed.est, seq);
-    const RunResult r0 = Run(*marg_default.est, seq);
     const RunResult rd = Run(*marg_dropping.est, seq);
     const RunResult rg = Run(*marg_gated.est, seq);
     // Dead-reckoning: the constant-velocity motion model from the first two true poses.
@@ -195,52 +187,45 @@ TEST_CASE("GIVEN corridor runs WHEN estimated THEN marginalizing near batch, fix
     const double m = RmseAt(rm.frame_poses, seq, kfs);
     const double mf = RmseOf(rm.kf_final, seq, kfs);
     const double fx = RmseAt(rf.frame_poses, seq, kfs);
-    const double m0 = RmseAt(r0.frame_poses, seq, kfs);
     const double md = RmseAt(rd.frame_poses, seq, kfs);
     const double mg = RmseAt(rg.frame_poses, seq, kfs);
     const double d = RmseAt(dr, seq, kfs);
-    std::printf("seed %2d: batch (keyframes) %.4f m, batch (every 5th frame) %.4f m, marginalize with anchors "
-                "%.4f m (final %.4f; default %.4f m, views dropped %.4f m, tracker inliers only %.4f m), fixed "
-                "%.4f m, dead-reckoning %.2f m; %zu keyframes\n",
-                seed, b, b5, m, mf, m0, md, mg, fx, d, kfs.size());
+    std::printf("seed %2d: batch (keyframes) %.4f m, batch (every 5th frame) %.4f m, marginalize %.4f m "
+                "(final %.4f; views dropped %.4f m, tracker inliers only %.4f m), fixed %.4f m, "
+                "dead-reckoning %.2f m; %zu keyframes\n",
+                seed, b, b5, m, mf, md, mg, fx, d, kfs.size());
     sum_b += b;
     sum_b5 += b5;
     sum_m += m;
     sum_mf += mf;
     sum_fx += fx;
-    sum_m0 += m0;
     sum_md += md;
     sum_mg += mg;
     sum_d += d;
   }
   const double b = sum_b / kSeeds, m = sum_m / kSeeds, fx = sum_fx / kSeeds, d = sum_d / kSeeds;
-  const double m0 = sum_m0 / kSeeds, md = sum_md / kSeeds, mg = sum_mg / kSeeds;
+  const double md = sum_md / kSeeds, mg = sum_mg / kSeeds;
   std::printf("trajectory RMSE, mean of %d runs of 500 frames: batch %.4f m (every 5th frame %.4f m), "
-              "marginalize with anchors %.4f m (final estimates %.4f m) = %.3f x batch, fixed %.4f m, "
-              "dead-reckoning %.2f m; marginalize as by default (views carried) %.4f m = %.3f x batch, "
-              "fixed = %.3f x it; with the views dropped %.4f m = %.3f x batch; tracker inliers only %.4f m = "
-              "%.3f x batch\n",
-              kSeeds, b, sum_b5 / kSeeds, m, sum_mf / kSeeds, m / b, fx, d, m0, m0 / b, fx / m0, md, md / b, mg,
-              mg / b);
+              "marginalize %.4f m (final estimates %.4f m) = %.3f x batch, fixed %.4f m = %.3f x it, "
+              "dead-reckoning %.2f m; with the views dropped %.4f m = %.3f x batch; tracker inliers only "
+              "%.4f m = %.3f x batch\n",
+              kSeeds, b, sum_b5 / kSeeds, m, sum_mf / kSeeds, m / b, fx, fx / m, d, md, md / b, mg, mg / b);
   // Target: marginalize within 15% of batch, fixed no better than marginalize.
-  // Measured (docs/estimator.md, "Carried observations" and "What the tracker's gate
-  // cost"): by default on these 30 seeds 1.092x batch, fixed 1.215x marginalize; with only
-  // the tracker's inliers attached 1.240x; with the views dropped 1.178x. With anchors (window.landmark_anchors, weight 0.25; off:
-  // they make the prior overconfident) 1.064x.
+  // Measured (docs/estimator.md, "Accuracy on the synthetic corridor"): by default on these
+  // 30 seeds 1.091x batch, fixed 1.215x marginalize; with only the tracker's inliers
+  // attached 1.242x; with the views dropped 1.178x.
   if (!emulated && kSeeds == 30) {
-    CHECK(m0 <= 1.15 * b);
-    CHECK(fx >= m0);
-    CHECK(m0 < md);  // carrying the views helps
-    CHECK(m0 < mg);  // so does attaching what only the tracker's gate rejected
     CHECK(m <= 1.15 * b);
     CHECK(fx >= m);
+    CHECK(m < md);  // carrying the views helps
+    CHECK(m < mg);  // so does attaching what only the tracker's gate rejected
   }
   CHECK(m < 0.01 * d);
   CHECK(fx < 0.01 * d);
   CHECK(marg.est->health().marginalizations > 10u * static_cast<unsigned>(kSeeds));
-  CHECK(marg.est->health().observations_dropped > 0);  // anchors were made
-  CHECK(marg.est->health().observations_carried == 0);  // an anchor takes the view instead
-  CHECK(marg_default.est->health().observations_carried > 10u * static_cast<unsigned>(kSeeds));
+  CHECK(marg.est->health().observations_carried > 10u * static_cast<unsigned>(kSeeds));
+  CHECK(marg_dropping.est->health().observations_dropped > 0);
+  CHECK(marg_dropping.est->health().observations_carried == 0);
   CHECK(fixed.est->health().keyframes_dropped > 10u * static_cast<unsigned>(kSeeds));
 }
 
@@ -250,10 +235,8 @@ TEST_CASE("GIVEN thousands of frames with outliers and a small pool WHEN process
   sc.frames = static_cast<int>(test::Frames(2400, 400, 300));
   sc.outlier_fraction = 0.03;
   const synth::Sequence seq = synth::MakeSequence(sc);
-  for (int variant = 0; variant < 3; ++variant) {
-    const WindowMode mode = variant == 2 ? WindowMode::kFixed : WindowMode::kMarginalize;
+  for (const WindowMode mode : {WindowMode::kMarginalize, WindowMode::kFixed}) {
     WindowConfig cfg = Config(mode);
-    cfg.landmark_anchors = variant == 1;
     cfg.max_landmarks = 300;  // forces the eviction policy
     Rig rig(cfg);
     rig.est->Reset(seq.T_wc[0]);
@@ -262,7 +245,7 @@ TEST_CASE("GIVEN thousands of frames with outliers and a small pool WHEN process
     for (const FrameObservations& f : seq.frames) last = rig.est->ProcessFrame(f);
     REQUIRE_NO_ALLOCATIONS(scope);
     const WindowHealth& h = rig.est->health();
-    INFO("mode " << static_cast<int>(mode) << ", anchors " << cfg.landmark_anchors);
+    INFO("mode " << static_cast<int>(mode));
     const std::uint64_t frames = seq.frames.size();
     CHECK(h.frames == frames);
     CHECK(h.keyframes > frames / 8);
@@ -288,26 +271,21 @@ TEST_CASE("The marginalization prior stays symmetric positive semi-definite") {
   synth::SequenceConfig sc;
   sc.frames = 300;
   const synth::Sequence seq = synth::MakeSequence(sc);
-  for (const bool anchors : {false, true}) {
-    INFO("anchors " << anchors);
-    WindowConfig cfg = Config(WindowMode::kMarginalize);
-    cfg.landmark_anchors = anchors;
-    Rig rig(cfg);
-    rig.est->Reset(seq.T_wc[0]);
-    std::uint64_t checked = 0, last_marg = 0;
-    for (const FrameObservations& f : seq.frames) {
-      (void)rig.est->ProcessFrame(f);
-      if (rig.est->health().marginalizations == last_marg) continue;
-      last_marg = rig.est->health().marginalizations;
-      const int n = 6 * static_cast<int>(rig.est->prior_poses());
-      Eigen::Map<const Eigen::MatrixXd> H(rig.est->prior_H(), n, n);
-      CHECK((H - H.transpose()).cwiseAbs().maxCoeff() <= 1e-9 * H.cwiseAbs().maxCoeff());
-      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H);
-      CHECK(es.eigenvalues().minCoeff() >= -1e-9 * es.eigenvalues().maxCoeff());
-      ++checked;
-    }
-    CHECK(checked > 20);
+  Rig rig(Config(WindowMode::kMarginalize));
+  rig.est->Reset(seq.T_wc[0]);
+  std::uint64_t checked = 0, last_marg = 0;
+  for (const FrameObservations& f : seq.frames) {
+    (void)rig.est->ProcessFrame(f);
+    if (rig.est->health().marginalizations == last_marg) continue;
+    last_marg = rig.est->health().marginalizations;
+    const int n = 6 * static_cast<int>(rig.est->prior_poses());
+    Eigen::Map<const Eigen::MatrixXd> H(rig.est->prior_H(), n, n);
+    CHECK((H - H.transpose()).cwiseAbs().maxCoeff() <= 1e-9 * H.cwiseAbs().maxCoeff());
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H);
+    CHECK(es.eigenvalues().minCoeff() >= -1e-9 * es.eigenvalues().maxCoeff());
+    ++checked;
   }
+  CHECK(checked > 20);
 }
 
 TEST_CASE("Bad input: each case is counted, the state stays finite, the next frame proceeds") {
@@ -742,25 +720,15 @@ PriorConsistency MeasurePriorConsistency(const WindowConfig& cfg, int seeds) {
 }  // namespace
 
 // The prior's information is right: measured over seeds 1..3 (docs/estimator.md,
-// "Consistency of the prior"): NEES / rank 0.93, oldest pose 5.98 (expect 6), position
-// 2.58 (expect 3), with the leaving keyframes' views carried (the default); 0.94, 6.25,
-// 2.85 with them dropped. With landmark anchors the same measurement reads 4882 and 98: an anchor is
-// conditioned on a keyframe held constant, and when its landmark is marginalized it enters
-// the pose prior as if that keyframe's pose were exact. The check on the anchored window
-// is what shows this test can fail.
+// "Consistency of the prior"): NEES / rank 0.92, oldest pose 6.38 (expect 6), position
+// 2.70 (expect 3), with the leaving keyframes' views carried (the default).
 TEST_CASE("GIVEN a marginalizing window on corridor runs WHEN its prior is compared with ground truth THEN its information is consistent") {
   const int seeds = static_cast<int>(test::Frames(3, 1, 1));
   const PriorConsistency c = MeasurePriorConsistency(Config(WindowMode::kMarginalize), seeds);
-  WindowConfig anchored = Config(WindowMode::kMarginalize);
-  anchored.landmark_anchors = true;
-  if (const char* e = std::getenv("SWBA_WINDOW_ANCHOR_WEIGHT")) anchored.anchor_weight = std::atof(e);
-  const PriorConsistency a = MeasurePriorConsistency(anchored, seeds);
-  for (const PriorConsistency* p : {&c, &a}) {
-    std::printf("%s: %d priors, NEES / rank %.3f, oldest pose NEES %.2f (expect 6), position %.2f (expect 3), "
-                "its sigma at the end %.4f m; prior poses from their linearization points %.2e m, %.2e rad\n",
-                p == &c ? "default" : "anchors", p->priors, p->nees_ratio, p->oldest_nees, p->oldest_pos_nees,
-                p->oldest_sigma_last, p->mean_dx_t, p->mean_dx_r);
-  }
+  std::printf("default: %d priors, NEES / rank %.3f, oldest pose NEES %.2f (expect 6), position %.2f (expect 3), "
+              "its sigma at the end %.4f m; prior poses from their linearization points %.2e m, %.2e rad\n",
+              c.priors, c.nees_ratio, c.oldest_nees, c.oldest_pos_nees, c.oldest_sigma_last, c.mean_dx_t,
+              c.mean_dx_r);
   CHECK(c.priors > 40 * seeds);
   CHECK(c.nees_ratio > 0.5);
   CHECK(c.nees_ratio < 2.0);
@@ -768,6 +736,5 @@ TEST_CASE("GIVEN a marginalizing window on corridor runs WHEN its prior is compa
   CHECK(c.oldest_nees < 12.0);
   CHECK(c.oldest_pos_nees < 6.0);
   CHECK(c.oldest_sigma_last > 1e-3);  // the absolute information decays with distance, but stays
-  CHECK(a.oldest_nees > 12.0);        // known: the anchors make the prior overconfident
 }
 

@@ -1,6 +1,6 @@
 // The solver's cost of a state (see solver.hpp): the reprojection terms under the robust
-// loss, the relative-pose factors, the marginalization prior and the landmark and
-// camera-frame point priors. CostOf is the plain version (Cost, tests); CandidateCost is
+// loss, the relative-pose factors, the marginalization prior and the camera-frame point
+// priors. CostOf is the plain version (Cost, tests); CandidateCost is
 // the one the LM loop judges a step by, on the SIMD lanes of the linearization.
 #include <cmath>
 
@@ -57,7 +57,7 @@ bool BaSolver::CostOf(const BaProblem& p, const SE3* poses, const Vec3* landmark
     }
     cost += 0.5 * p.loss.Evaluate(r.squaredNorm());
   }
-  cost += PoseFactorCost(p, poses) + LandmarkPriorCost(p, poses, landmarks);
+  cost += PoseFactorCost(p, poses) + PointPriorCost(p, poses, landmarks);
   *cost_out = cost;
   return std::isfinite(cost);
 }
@@ -95,19 +95,13 @@ bool BaSolver::CandidateCost(const BaProblem& p, const SE3* poses, const Vec3* l
       cost += 0.5 * rho[3];
     }
   }
-  cost += PoseFactorCost(p, poses) + LandmarkPriorCost(p, poses, landmarks);
+  cost += PoseFactorCost(p, poses) + PointPriorCost(p, poses, landmarks);
   *cost_out = cost;
   return std::isfinite(cost);
 }
 
-double BaSolver::LandmarkPriorCost(const BaProblem& p, const SE3* poses, const Vec3* landmarks) const noexcept {
+double BaSolver::PointPriorCost(const BaProblem& p, const SE3* poses, const Vec3* landmarks) const noexcept {
   double cost = 0.0;
-  if (p.landmark_prior != nullptr) {
-    for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
-      const LandmarkPrior& lp = p.landmark_prior[j];
-      if (lp.active) cost += lp.Cost(landmarks[j]);
-    }
-  }
   if (p.point_prior != nullptr) {
     for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
       const CameraPointPrior& cp = p.point_prior[j];

@@ -9,8 +9,7 @@
 //      r = L * Log(E),  L the 6x6 square-root information (upper triangular);
 //      dr/dd_a = L J_l^-1(Log E) Ad_{Z^-1},  dr/dd_b = -L J_l^-1(Log E) Ad_E.
 //  * Pose prior from marginalization (PosePriorView in problem.hpp).
-//  * Landmark prior ("anchor", LandmarkPrior below): the information a keyframe that left
-//    the window had on a landmark the window still tracks.
+//  * Camera-frame point prior (CameraPointPrior below): a carried observation.
 #pragma once
 
 #include <cstdint>
@@ -46,27 +45,6 @@ struct RelativePoseFactor {
     }
     return sqrt_info * e;
   }
-};
-
-// A Gaussian prior on one landmark (world xyz, a vector space: exact, no FEJ needed):
-//   cost = 0.5 dX^T H dX + b^T dX,   dX = X - X0.
-// H is symmetric PSD (rank 2 from a mono observation, 3 from stereo); H = 0 is no prior.
-struct LandmarkPrior {
-  Mat3 H = Mat3::Zero();
-  Vec3 b = Vec3::Zero();
-  Vec3 X0 = Vec3::Zero();
-  bool active = false;
-
-  // Re-expresses the same quadratic around X0_new (exact: the cost is quadratic in X).
-  void MoveTo(const Vec3& X0_new) noexcept {
-    b += H * (X0_new - X0);
-    X0 = X0_new;
-  }
-  double Cost(const Vec3& X) const noexcept {
-    const Vec3 d = X - X0;
-    return 0.5 * d.dot(H * d) + b.dot(d);
-  }
-  Vec3 Gradient(const Vec3& X) const noexcept { return H * (X - X0) + b; }
 };
 
 // A Gaussian on a landmark's position in one pose's camera frame, p = T_cw X:

@@ -167,7 +167,6 @@ bool BaSolver::Linearize(const BaProblem& p, double* cost_out) noexcept {
   for (std::uint32_t i = 0; i < p.num_poses; ++i) cost = LinearizePoseObservations(p, i, cost);
   MirrorLandmarkBlocks(p);
   if (p.point_prior != nullptr) cost += LinearizePointPriors(p);
-  if (p.landmark_prior != nullptr) cost = LinearizeLandmarkPriors(p, cost);
   cost = LinearizeRelativePoses(p, cost);
   cost = LinearizePosePrior(p, cost);
   *cost_out = cost;
@@ -255,18 +254,6 @@ void BaSolver::MirrorLandmarkBlocks(const BaProblem& p) noexcept {
   }
 }
 
-double BaSolver::LinearizeLandmarkPriors(const BaProblem& p, double cost) noexcept {
-  // Landmark priors (anchors) add to the landmark's own 3x3 block only: V += H, g += H dX + b.
-  for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
-    const LandmarkPrior& lp = p.landmark_prior[j];
-    if (!lp.active) continue;
-    V_[j] += lp.H;
-    g_l_[j] += lp.Gradient(p.landmarks[j]);
-    cost += lp.Cost(p.landmarks[j]);
-  }
-  return cost;
-}
-
 double BaSolver::LinearizeRelativePoses(const BaProblem& p, double cost) noexcept {
   for (std::uint32_t k = 0; k < p.num_relative; ++k) {
     const RelativePoseFactor& f = p.relative[k];
@@ -334,7 +321,7 @@ double BaSolver::LinearizePointPriors(const BaProblem& p) noexcept {
       if (p.observations[k].pose == i && p.observations[k].active) a = k;
     }
     const Vec3 p_c = p.poses[i] * p.landmarks[j];
-    cost += cp.Cost(p_c);  // always, as LandmarkPriorCost counts it
+    cost += cp.Cost(p_c);  // always, as PointPriorCost counts it
     // Its blocks live in the observation's W: skipped with it (behind the camera) this step.
     if (a == kNoObservation || obs_used_[a] == 0) continue;
     const Mat3 R = p.poses[i].rotation().Matrix();

@@ -38,8 +38,6 @@ struct BaProblem {
   const RelativePoseFactor* relative = nullptr;
   std::uint32_t num_relative = 0;
   PosePriorView prior;
-  // Optional: one LandmarkPrior per landmark (null: none); inactive entries are skipped.
-  const LandmarkPrior* landmark_prior = nullptr;
   // Optional: one CameraPointPrior per landmark (null: none); an active one acts on
   // landmark j seen from pose point_prior[j].pose, which must be one of j's observations.
   const CameraPointPrior* point_prior = nullptr;

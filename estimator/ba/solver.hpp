@@ -96,16 +96,15 @@ class BaSolver {
   bool CandidateCost(const BaProblem& p, const SE3* poses, const Vec3* landmarks,
                      double* cost) noexcept;
   double PoseFactorCost(const BaProblem& p, const SE3* poses) const noexcept;
-  double LandmarkPriorCost(const BaProblem& p, const SE3* poses, const Vec3* landmarks) const noexcept;
+  double PointPriorCost(const BaProblem& p, const SE3* poses, const Vec3* landmarks) const noexcept;
   // Linearize, in the order it runs: the normal equations cleared, each pose's
   // reprojections on lanes, the lower triangle of the V blocks, the point priors
-  // (LinearizePointPriors), landmark priors, relative-pose factors and the pose prior.
+  // (LinearizePointPriors), relative-pose factors and the pose prior.
   // Each adds its cost to `cost` and returns the sum.
   bool Linearize(const BaProblem& p, double* cost) noexcept;
   void ClearNormalEquations(const BaProblem& p) noexcept;
   double LinearizePoseObservations(const BaProblem& p, std::uint32_t pose, double cost) noexcept;
   void MirrorLandmarkBlocks(const BaProblem& p) noexcept;
-  double LinearizeLandmarkPriors(const BaProblem& p, double cost) noexcept;
   double LinearizeRelativePoses(const BaProblem& p, double cost) noexcept;
   double LinearizePosePrior(const BaProblem& p, double cost) noexcept;
   // Adds the problem's camera-frame point priors to the normal equations (after the

@@ -69,9 +69,6 @@ Status WindowConfig::Validate() const noexcept {
   if (!(carry_weight > 0.0 && carry_weight <= 1.0)) {
     return Status(StatusCode::kOutOfRange, "must be in (0, 1]", "carry_weight");
   }
-  if (!(anchor_weight > 0.0 && anchor_weight <= 1.0)) {
-    return Status(StatusCode::kOutOfRange, "must be in (0, 1]", "anchor_weight");
-  }
   if (!(attach_chi2_scale >= 1.0)) {
     return Status(StatusCode::kOutOfRange, "must be >= 1", "attach_chi2_scale");
   }
@@ -87,7 +84,6 @@ std::size_t SlidingWindowEstimator::ArenaBytes() noexcept {
   (void)s.Init(WindowSolverCapacity(), &a);
   (void)a.Allocate<Vec3>(kMaxLandmarks);
   (void)a.Allocate<Handle>(kMaxLandmarks);
-  (void)a.Allocate<LandmarkPrior>(kMaxLandmarks);
   (void)a.Allocate<CameraPointPrior>(kMaxLandmarks);
   (void)a.Allocate<BaObservation>(kMaxObservations);
   (void)a.Allocate<std::uint32_t>(kMaxLandmarks + 1);
@@ -111,7 +107,6 @@ Status SlidingWindowEstimator::Init(const WindowConfig& config, const StereoPinh
   SWBA_RETURN_IF_ERROR(solver_.Init(WindowSolverCapacity(), arena));
   prob_landmarks_ = arena->Allocate<Vec3>(kMaxLandmarks);
   prob_handles_ = arena->Allocate<Handle>(kMaxLandmarks);
-  prob_anchor_ = arena->Allocate<LandmarkPrior>(kMaxLandmarks);
   prob_point_ = arena->Allocate<CameraPointPrior>(kMaxLandmarks);
   prob_obs_ = arena->Allocate<BaObservation>(kMaxObservations);
   prob_begin_ = arena->Allocate<std::uint32_t>(kMaxLandmarks + 1);
@@ -320,7 +315,7 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
   // Fold keyframe 0, every landmark it observes (all of their observations) and the
   // motion factor 0 -> 1 into a dense Gaussian prior on keyframes 1..K-1 (docs/estimator.md);
   // a landmark the newest keyframe still sees stays, keyframe 0's observation of it being
-  // carried to a keyframe still in the window (or going into its anchor) instead:
+  // carried to a keyframe still in the window (or dropped) instead:
   //   1. linearize those factors with Jacobians at the first estimates x0 (FEJ: a pose
   //      already in the prior keeps its T0; the others enter at their current value) and
   //      residuals at the current state moved to x0 by the same Jacobians;
@@ -342,9 +337,7 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
   const std::uint32_t id0 = kf_[0].id;
   const double inv_sigma = 1.0 / cfg_.sigma_px;
   const bool keep_tracked = cfg_.keep_tracked_landmarks;
-  const bool anchors = cfg_.landmark_anchors;
-  const double anchor_scale = std::sqrt(cfg_.anchor_weight);
-  const bool carry = cfg_.carry_observations && !anchors;  // an anchor takes that view instead
+  const bool carry = cfg_.carry_observations;
 
   pool_.ForEach([&](Handle h, Landmark& lm) {
     bool seen_by_0 = false, seen_by_newest = false;
@@ -356,31 +349,8 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
     if (keep_tracked && seen_by_newest && lm.obs.size() > 1) {
       // Still tracked: keep the landmark (and its refined position). The leaving keyframe's
       // observation of it is carried to the oldest keyframe that still sees it (default,
-      // CarryObservation), or folded into the landmark's anchor (landmark_anchors), a 3x3
-      // prior conditional on keyframe 0 (the window's gauge, held constant in every solve
-      // it took part in), or dropped. Dropping it loses the information that ties a long
+      // CarryObservation), or dropped. Dropping it loses the information that ties a long
       // track to the keyframes that left (docs/estimator.md, "Carried observations").
-      for (const LandmarkObs& o : lm.obs) {
-        if (!anchors || o.kf_id != id0) continue;
-        Vec3 uvu;
-        Mat36 Jp;
-        Mat3 Jx;
-        if (!cam_.ProjectWorld(kf_[0].T_cw, lm.X, &uvu, &Jp, &Jx).ok()) continue;
-        Vec3 r = (uvu - o.z) * inv_sigma;
-        const double s = WhitenRobust(cfg_.loss, o.stereo, &r);
-        if (!o.stereo) Jx.row(2).setZero();
-        // anchor_weight scales the observation's information (its sigma by 1/sqrt(w)).
-        Jx *= anchor_scale * s * inv_sigma;
-        r *= anchor_scale * s;
-        if (lm.anchor.active) {
-          lm.anchor.MoveTo(lm.X);
-        } else {
-          lm.anchor.X0 = lm.X;
-          lm.anchor.active = true;
-        }
-        lm.anchor.H.noalias() += Jx.transpose() * Jx;
-        lm.anchor.b.noalias() += Jx.transpose() * r;
-      }
       if (carry) CarryObservation(&lm);
       lm.obs.erase_if_not([&](const LandmarkObs& o) { return o.kf_id != id0; });
       ++health_.observations_dropped;
@@ -388,10 +358,6 @@ void SlidingWindowEstimator::MarginalizeOldestKeyframe() noexcept {
     }
     Mat3 V = Mat3::Zero();
     Vec3 g = Vec3::Zero();
-    if (lm.anchor.active) {  // the landmark's anchor is eliminated with it
-      V = lm.anchor.H;
-      g = lm.anchor.Gradient(lm.X);
-    }
     Mat63 W[kMaxKeyframes];
     int idx[kMaxKeyframes];
     int m = 0;
@@ -502,7 +468,7 @@ void SlidingWindowEstimator::CarryObservation(Landmark* lm) noexcept {
   //   H_a = R_0a^T H_0 R_0a,  b_a = R_0a^T b_0,  around p_a^ = T_a X.
   // The relative pose T_0a is taken at its current estimate, as exact: the approximation.
   // It is sub-millimetre between neighbouring keyframes, against the centimetres one pixel
-  // is at the landmark's depth; unlike an anchor, nothing is conditioned on an absolute pose.
+  // is at the landmark's depth; nothing is conditioned on an absolute pose.
   const std::uint32_t id0 = kf_[0].id;
   const LandmarkObs* o0 = nullptr;
   int a = -1;
@@ -587,7 +553,6 @@ void SlidingWindowEstimator::BuildProblem() noexcept {
     }
     prob_landmarks_[nl] = lm.X;
     prob_handles_[nl] = h;
-    prob_anchor_[nl] = lm.anchor;
     CameraPointPrior& cp = prob_point_[nl];
     cp = lm.carried;
     if (cp.active) {
@@ -634,7 +599,6 @@ void SlidingWindowEstimator::BuildProblem() noexcept {
   problem_.camera = cam_;
   problem_.sigma_px = cfg_.sigma_px;
   problem_.loss = cfg_.loss;
-  problem_.landmark_prior = prob_anchor_;
   problem_.point_prior = prob_point_;
   if (cfg_.mode == WindowMode::kMarginalize && prior_n_ > 0) {
     problem_.prior.num_poses = prior_n_;

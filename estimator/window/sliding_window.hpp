@@ -10,8 +10,8 @@
 //   3. decide on a keyframe (tracked ratio, parallax, maximum interval, tracking loss);
 //   4. for a keyframe: make room (fixed mode: drop the oldest keyframe; marginalize mode:
 //      fold it and its landmarks into the dense prior, except landmarks still tracked, whose
-//      observation by it is carried to the oldest keyframe that still sees them, or kept in
-//      their anchor), insert it with a motion-model
+//      observation by it is carried to the oldest keyframe that still sees them), insert it
+//      with a motion-model
 //      factor to the previous keyframe, attach observations, create landmarks from new
 //      stereo matches (evicting by score when the pool is full), solve the window with a
 //      deadline, and remove the observations the chi-square gate flags.
@@ -68,24 +68,11 @@ struct WindowConfig {
   // sees is kept (the leaving keyframe's observation of it is dropped) instead of being
   // marginalized with it. Keeps long tracks; costs that one observation's information.
   bool keep_tracked_landmarks = true;
-  // ... and the leaving keyframe's observation of such a landmark is folded into the
-  // landmark's anchor (a 3x3 prior) instead of being dropped. Off by default: an anchor is
-  // conditioned on a keyframe held constant and makes the prior overconfident (its NEES
-  // against ground truth 5700 for 6 expected); on the synthetic corridor (perfect tracks)
-  // it brings the marginalizing window from 1.23x to 1.14x a batch BA (30 seeds, weight
-  // 0.25), but the full pipeline on the simulated rig (LK tracks) gets worse, ATE 0.037 ->
-  // 0.040 m (weight 0.25; 0.055 m at weight 1) over 3000 frames (docs/estimator.md).
-  bool landmark_anchors = false;
-  // With landmark_anchors: the information of each observation folded into an anchor is
-  // multiplied by this, in (0, 1] (its sigma by 1 / sqrt). 0.25 measured best of 1, 0.5,
-  // 0.25, 0.1 in the sim pipeline, and better than 1 on the corridor.
-  double anchor_weight = 0.25;
   // Marginalize mode, with keep_tracked_landmarks: the leaving keyframe's observation of a
   // landmark that stays is not dropped but carried: moved, as a Gaussian on the point in the
   // leaving camera's frame, into the frame of the oldest keyframe that still sees the
   // landmark, through their relative pose (a CameraPointPrior on that keyframe and landmark;
-  // docs/estimator.md, "Carried observations"). Ignored with landmark_anchors (the anchor
-  // takes that observation).
+  // docs/estimator.md, "Carried observations").
   bool carry_observations = true;
   // With carry_observations: what is carried is multiplied by this, in (0, 1], each time it
   // moves on to the next keyframe (1: nothing is forgotten). 0.5 measured best of 1, 0.75,
@@ -141,8 +128,8 @@ struct WindowHealth {
                                             // new one is not created
   std::uint64_t landmarks_marginalized = 0;
   std::uint64_t observations_dropped = 0;   // leaving keyframe's view of a still-tracked landmark
-                                            // taken off the landmark (marginalize mode): dropped,
-                                            // carried or folded into its anchor
+                                            // taken off the landmark (marginalize mode): dropped
+                                            // or carried
   std::uint64_t observations_carried = 0;   // ... carried to a keyframe still in the window
                                             // (carry_observations)
   std::uint64_t carried_lost = 0;           // carried information lost: with the observation
@@ -236,9 +223,6 @@ class SlidingWindowEstimator {
     Vec3 X = Vec3::Zero();
     std::uint64_t last_seen_frame = 0;
     StaticVector<LandmarkObs, kMaxKeyframes> obs;
-    // Marginalize mode: the information of the observations by keyframes that left the
-    // window while the landmark stayed tracked (docs/estimator.md, "anchors").
-    LandmarkPrior anchor;
     // Marginalize mode with carry_observations: the observations of keyframes that left,
     // carried into the frame of keyframe `carried.pose` (a keyframe id), the oldest that
     // still sees the landmark.
@@ -318,7 +302,6 @@ class SlidingWindowEstimator {
   std::uint8_t prob_fixed_[kMaxKeyframes];
   Vec3* prob_landmarks_ = nullptr;
   Handle* prob_handles_ = nullptr;
-  LandmarkPrior* prob_anchor_ = nullptr;
   CameraPointPrior* prob_point_ = nullptr;
   BaObservation* prob_obs_ = nullptr;
   std::uint32_t* prob_begin_ = nullptr;

@@ -139,8 +139,6 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
   r.Number("window.motion_sigma_r", 1e-4, 100.0, &w.motion_sigma_r);
   r.Integer("window.tracking_iterations", 1, 100, &w.tracking_iterations);
   r.Bool("window.keep_tracked_landmarks", &w.keep_tracked_landmarks);
-  r.Bool("window.landmark_anchors", &w.landmark_anchors);
-  r.Number("window.anchor_weight", 1e-3, 1.0, &w.anchor_weight);
   r.Bool("window.carry_observations", &w.carry_observations);
   r.Number("window.carry_weight", 1e-3, 1.0, &w.carry_weight);
   r.Number("window.carry_max_depth_m", 0.1, 10000.0, &w.carry_max_depth_m);
