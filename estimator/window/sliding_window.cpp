@@ -775,7 +775,9 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
     return res;
   }
   // 1. Validate. frame_valid_ holds the index of each accepted observation; its top bit
-  //    marks one demoted to mono.
+  //    marks one demoted to mono. A frame cannot hold more observations than the per-frame
+  //    scratch (kMaxFeatures): FrameObservations refuses the excess at its producer.
+  static_assert(decltype(f.observations)::kCapacity == kMaxFeatures, "per-frame scratch size");
   std::uint32_t n_valid = 0;
   for (std::uint32_t i = 0; i < f.observations.size(); ++i) {
     const StereoObservation& o = f.observations[i];

@@ -120,7 +120,6 @@ struct WindowHealth {
   std::uint64_t rejected_out_of_image = 0;
   std::uint64_t rejected_duplicate = 0;
   std::uint64_t demoted_to_mono = 0;        // non-positive disparity: right match dropped
-  std::uint64_t rejected_over_capacity = 0; // more observations than kMaxFeatures
   std::uint64_t landmarks_created = 0;
   std::uint64_t landmarks_not_triangulated = 0;  // outside [min_depth, max_depth] or mono
   std::uint64_t landmarks_evicted = 0;      // pool full: evicted by score
