@@ -592,6 +592,26 @@ TEST_CASE("Config out of range gives a Status naming the key") {
   c.sigma_px = -1.0;
   st = est->Init(c, synth::Config::DefaultCamera(), &arena);
   CHECK(std::string(st.key()) == "sigma_px");
+  // Every field with a stated range is checked, also those the app's config bounds first.
+  auto refused_key = [&](const WindowConfig& w) {
+    const Status s = est->Init(w, synth::Config::DefaultCamera(), &arena);
+    return std::string(s.ok() || s.key() == nullptr ? "" : s.key());
+  };
+  c = WindowConfig{};
+  c.min_tracked = 2;
+  CHECK(refused_key(c) == "min_tracked");
+  c = WindowConfig{};
+  c.min_inlier_fraction = 1.5;
+  CHECK(refused_key(c) == "min_inlier_fraction");
+  c = WindowConfig{};
+  c.max_motion_chi2 = -1.0;
+  CHECK(refused_key(c) == "max_motion_chi2");
+  c = WindowConfig{};
+  c.tracking_prior_scale = 0.0;
+  CHECK(refused_key(c) == "tracking_prior_scale");
+  c = WindowConfig{};
+  c.tracking_iterations = 0;
+  CHECK(refused_key(c) == "tracking_iterations");
   // A too-small arena is refused at Init, never later.
   Arena tiny(memory.data(), 1024);
   st = est->Init(WindowConfig{}, synth::Config::DefaultCamera(), &tiny);

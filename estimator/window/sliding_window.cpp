@@ -57,11 +57,26 @@ Status WindowConfig::Validate() const noexcept {
   }
   if (!(min_parallax_px > 0.0)) return Status(StatusCode::kOutOfRange, "must be > 0", "min_parallax_px");
   if (max_frame_gap < 1) return Status(StatusCode::kOutOfRange, "must be >= 1", "max_frame_gap");
+  if (min_tracked < 3 || min_tracked > kMaxFeatures) {
+    return Status(StatusCode::kOutOfRange, "must be in [3, kMaxFeatures]", "min_tracked");
+  }
+  if (!(min_inlier_fraction >= 0.0 && min_inlier_fraction <= 1.0)) {
+    return Status(StatusCode::kOutOfRange, "must be in [0, 1]", "min_inlier_fraction");
+  }
+  if (!(max_motion_chi2 >= 0.0) || !std::isfinite(max_motion_chi2)) {
+    return Status(StatusCode::kOutOfRange, "must be >= 0", "max_motion_chi2");
+  }
   if (!(min_depth_m > 0.0 && max_depth_m > min_depth_m)) {
     return Status(StatusCode::kOutOfRange, "need 0 < min_depth_m < max_depth_m", "max_depth_m");
   }
   if (!(motion_sigma_t > 0.0) || !(motion_sigma_r > 0.0)) {
     return Status(StatusCode::kOutOfRange, "must be > 0", "motion_sigma");
+  }
+  if (!(tracking_prior_scale > 0.0) || !std::isfinite(tracking_prior_scale)) {
+    return Status(StatusCode::kOutOfRange, "must be > 0", "tracking_prior_scale");
+  }
+  if (tracking_iterations < 1 || tracking_iterations > 100) {
+    return Status(StatusCode::kOutOfRange, "must be in [1, 100]", "tracking_iterations");
   }
   if (!(carry_max_depth_m > 0.0)) {
     return Status(StatusCode::kOutOfRange, "must be > 0", "carry_max_depth_m");
