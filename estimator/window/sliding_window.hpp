@@ -37,58 +37,36 @@ enum class WindowMode : std::uint8_t {
   kMarginalize,  // Sibley: the leaving keyframe is marginalized into a dense prior (FEJ)
 };
 
+// The window's parameters, PX4 EKF2 `parameters` style: one line each, the default inline,
+// ///< meaning (unit) [the range Validate accepts]. How the defaults were measured is in
+// docs/estimator.md; the app's keys for them (window.*, solver.max_iterations), with the
+// config reader's own bounds, in docs/configuration.md. "KF": keyframe.
 struct WindowConfig {
-  WindowMode mode = WindowMode::kMarginalize;
-  std::uint32_t max_keyframes = kMaxKeyframes;  // 3 .. kMaxKeyframes
-  std::uint32_t max_landmarks = kMaxLandmarks;  // 16 .. kMaxLandmarks
-  double sigma_px = 1.0;                        // reprojection noise [px]
-  RobustLoss loss{LossType::kHuber, 1.0};
-  double chi2_stereo = 7.815;                   // outlier gate, 95% of chi-square(3)
-  double chi2_mono = 5.991;                     // 95% of chi-square(2)
-  // Keyframe selection.
-  double min_tracked_ratio = 0.7;     // new keyframe when tracked / landmarks-at-last-KF drops below
-  double min_parallax_px = 20.0;      // ... or the median feature motion since the last KF exceeds
-  std::uint32_t max_frame_gap = 8;    // ... or this many frames passed
-  std::uint32_t min_tracked = 12;     // below: tracking is degraded, the pose is the prediction
-  double min_inlier_fraction = 0.2;   // ... or inliers below this fraction of the previous frame's
-  // ... or the tracked pose off the motion-model prediction by more than this chi-square
-  // (6 dof, the innovation over the prediction's and the images' covariance): a jump no
-  // motion explains (kidnapping). The pose is kept; tested only when the prediction comes
-  // from two good frames. 0: off.
-  double max_motion_chi2 = 50.0;
-  // Landmark initialisation from stereo.
-  double min_depth_m = 0.2;
-  double max_depth_m = 80.0;
-  // Motion model (constant velocity) between consecutive keyframes, per second of gap.
-  double motion_sigma_t = 0.5;    // [m / s]
-  double motion_sigma_r = 0.5;    // [rad / s]
-  double tracking_prior_scale = 1.0;  // the per-frame tracking prior uses the same sigmas
-  SolverOptions window_solver{};      // deadline fields are set per frame
-  // Marginalize mode: a landmark the leaving keyframe saw that the newest keyframe still
-  // sees is kept (the leaving keyframe's observation of it is dropped) instead of being
-  // marginalized with it. Keeps long tracks; costs that one observation's information.
-  bool keep_tracked_landmarks = true;
-  // Marginalize mode, with keep_tracked_landmarks: the leaving keyframe's observation of a
-  // landmark that stays is not dropped but carried: moved, as a Gaussian on the point in the
-  // leaving camera's frame, into the frame of the oldest keyframe that still sees the
-  // landmark, through their relative pose (a CameraPointPrior on that keyframe and landmark;
-  // docs/estimator.md, "Carried observations").
-  bool carry_observations = true;
-  // With carry_observations: what is carried is multiplied by this, in (0, 1], each time it
-  // moves on to the next keyframe (1: nothing is forgotten). 0.5 measured best of 1, 0.75,
-  // 0.5, 0.25 in the sim pipeline (LK tracks slide): 1 made it worse, ATE 0.037 -> 0.066 m.
-  double carry_weight = 0.5;
-  // ... only for landmarks at most this far from the leaving camera [m]; farther ones are
-  // dropped (and what they carried is lost).
-  double carry_max_depth_m = 30.0;
-  int tracking_iterations = 10;
-  // A tracked observation the pose tracker's gate rejected (chi-square at the tracked pose,
-  // pixel noise only) is still attached to a new keyframe when its chi-square is below this
-  // multiple of the gate: the window solve, where the landmark moves too, and its gate after
-  // the solve decide. 1: only the tracker's inliers are attached. Not on degraded or
-  // jumped frames (there only the inliers at the prediction are attached), nor on frames
-  // with fewer than 3 x min_tracked inliers.
-  double attach_chi2_scale = 4.0;
+  WindowMode mode = WindowMode::kMarginalize;    ///< fixed (Konolige) or marginalize (Sibley)
+  std::uint32_t max_keyframes = kMaxKeyframes;   ///< keyframes in the window [3, kMaxKeyframes]
+  std::uint32_t max_landmarks = kMaxLandmarks;   ///< landmark pool [16, kMaxLandmarks]
+  double sigma_px = 1.0;                         ///< reprojection noise (px) (0, inf)
+  RobustLoss loss{LossType::kHuber, 1.0};        ///< robust kernel, scale (whitened px) (0, inf)
+  double chi2_stereo = 7.815;                    ///< outlier gate, stereo: 95% of chi2(3) (0, inf)
+  double chi2_mono = 5.991;                      ///< outlier gate, mono: 95% of chi2(2) (0, inf)
+  double min_tracked_ratio = 0.7;                ///< new KF below tracked / obs at last KF [0, 1]
+  double min_parallax_px = 20.0;                 ///< ... or above this median motion (px) (0, inf)
+  std::uint32_t max_frame_gap = 8;               ///< ... or after this many frames [1, inf)
+  std::uint32_t min_tracked = 12;                ///< fewer inliers: degraded [3, kMaxFeatures]
+  double min_inlier_fraction = 0.2;              ///< ... or below this x last good frame's [0, 1]
+  double max_motion_chi2 = 50.0;                 ///< motion gate (chi2, 6 dof); 0: off [0, inf)
+  double min_depth_m = 0.2;                      ///< nearest new stereo point (m) (0, max_depth_m)
+  double max_depth_m = 80.0;                     ///< farthest; bounds "near" inliers (m) (min, inf)
+  double motion_sigma_t = 0.5;                   ///< motion model sigma, translation (m/s) (0, inf)
+  double motion_sigma_r = 0.5;                   ///< motion model sigma, rotation (rad/s) (0, inf)
+  double tracking_prior_scale = 1.0;             ///< tracking prior's sigmas x this (0, inf)
+  SolverOptions window_solver{};                 ///< window solve; max_iterations [1, 100]
+  bool keep_tracked_landmarks = true;            ///< marginalize: keep what the newest KF sees
+  bool carry_observations = true;                ///< ... and carry the leaving KF's view of it
+  double carry_weight = 0.5;                     ///< carried information x this per move (0, 1]
+  double carry_max_depth_m = 30.0;               ///< carry up to this depth (m) (0, inf)
+  int tracking_iterations = 10;                  ///< pose-only solve iterations per frame [1, 100]
+  double attach_chi2_scale = 4.0;                ///< attach outliers below this x the gate [1, inf)
 
   Status Validate() const noexcept;
 };
