@@ -225,8 +225,18 @@ class SlidingWindowEstimator {
   Mat6 PriorSqrtInfo(double dt_s) const noexcept;
   void RemoveLandmark(Handle h) noexcept;
   Handle AllocateLandmark(std::uint64_t frame_index) noexcept;
+  // The oldest keyframe leaves (sliding_window_marginalization.cpp): dropped (fixed mode) or
+  // marginalized into the prior, in the steps below.
   void DropOldestKeyframe() noexcept;
   void MarginalizeOldestKeyframe() noexcept;
+  struct MarginalizationFrame;  // the first estimates and offsets of one marginalization
+  void BeginMarginalization(MarginalizationFrame* mf) noexcept;
+  // Keyframe 0's landmark h: kept (its view carried or dropped) or folded into marg_H_/b_.
+  void FoldLandmark(const MarginalizationFrame& mf, Handle h, Landmark* lm) noexcept;
+  void FoldMotionFactors(const MarginalizationFrame& mf) noexcept;
+  void FoldOldPrior(const MarginalizationFrame& mf) noexcept;
+  void ReplacePrior(const MarginalizationFrame& mf) noexcept;
+  void ShiftOutOldestKeyframe() noexcept;
   void InsertKeyframe(const FrameObservations& f, const SE3& T_cw, std::uint32_t n_valid) noexcept;
   Termination SolveWindow(NowFn now, void* ctx, std::int64_t deadline_ns) noexcept;
   void BuildProblem() noexcept;
