@@ -12,6 +12,7 @@ add_library(swba_estimator STATIC
   window/pose_tracker.cpp
   window/sliding_window.cpp
   window/sliding_window_marginalization.cpp
+  window/sliding_window_frame.cpp
 )
 target_include_directories(swba_estimator PUBLIC ${SWBA_ESTIMATOR_ROOT})
 target_link_libraries(swba_estimator

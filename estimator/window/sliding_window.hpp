@@ -4,19 +4,22 @@
 //   1. validate the observations (non-finite, outside the image, duplicate track ids,
 //      non-positive disparity -> rejected or demoted to mono, each with a counter);
 //   2. predict the pose with the constant-velocity model and track it by a pose-only
-//      solve against the window's landmarks (frames with too few inliers fall back to the
-//      prediction, flagged degraded); the first frame after a start or a reset has no
-//      velocity yet and is tracked without the motion prior;
+//      solve against the window's landmarks; a frame that this leaves degraded or gated is
+//      tracked again from the front-end's measured motion; frames with too few inliers fall
+//      back to the prediction, flagged degraded; the first frame after a start or a reset
+//      has no velocity yet and is tracked without the motion prior;
 //   3. decide on a keyframe (tracked ratio, parallax, maximum interval, tracking loss);
 //   4. for a keyframe: make room (fixed mode: drop the oldest keyframe; marginalize mode:
 //      fold it and its landmarks into the dense prior, except landmarks still tracked, whose
 //      observation by it is carried to the oldest keyframe that still sees them), insert it
-//      with a motion-model
-//      factor to the previous keyframe, attach observations, create landmarks from new
-//      stereo matches (evicting by score when the pool is full), solve the window with a
-//      deadline, and remove the observations the chi-square gate flags.
+//      with a motion-model factor to the previous keyframe, attach observations, create
+//      landmarks from new stereo matches (evicting by score when the pool is full), solve
+//      the window with a deadline, and remove the observations the chi-square gate flags.
 // Memory: the landmark pool is a member (fixed capacity); everything else is carved from
 // an Arena at Init. Nothing allocates after Init.
+// Code: sliding_window.cpp (config, memory, track map, keyframe insertion, the window
+// problem and its solve), sliding_window_frame.cpp (ProcessFrame's steps),
+// sliding_window_marginalization.cpp (the oldest keyframe leaving the window).
 #pragma once
 
 #include <cstdint>
@@ -242,6 +245,36 @@ class SlidingWindowEstimator {
   void BuildProblem() noexcept;
   void CarryObservation(Landmark* lm) noexcept;
   void RemoveOutliers() noexcept;
+
+  // ProcessFrame's steps (sliding_window_frame.cpp, in the order they run). One frame's
+  // tracking outcome:
+  struct FrameTrack {
+    SE3 T_cw;                        // the frame's pose: prediction, tracked or re-tracked
+    std::uint32_t n_valid = 0;       // accepted observations (frame_valid_)
+    std::uint32_t n_track = 0;       // ... of landmarks in the pool (track_obs_)
+    std::uint32_t inliers = 0;       // tracking inliers
+    std::uint32_t near_inliers = 0;  // ... nearer than max_depth_m
+    double motion_chi2 = 0.0;        // FrameResult::motion_chi2
+    bool degraded = false;           // too few inliers: the pose is the prediction
+    bool jumped = false;             // the motion gate: the pose is kept, the frame flagged
+    bool from_frontend = false;      // tracked from the front-end's motion: the gate restarts
+  };
+  std::uint32_t ValidateObservations(const FrameObservations& f) noexcept;
+  std::uint32_t GatherTracked(const FrameObservations& f, std::uint32_t n_valid) noexcept;
+  void TrackFrame(const FrameObservations& f, const SE3& T_pred_wc, FrameTrack* tk) noexcept;
+  bool RetrackFromFrontendMotion(const FrameObservations& f, const SE3& T_pred_wc,
+                                 const Mat6& L_pred, const PoseTrackerOptions& po,
+                                 FrameTrack* tk) noexcept;
+  void ReflagAtPrediction(const SE3& T_pred_wc, FrameTrack* tk) noexcept;
+  void MarkAttachments(const FrameTrack& tk) noexcept;
+  bool NeedKeyframe(const FrameTrack& tk) const noexcept;
+  Termination AddKeyframe(const FrameObservations& f, const FrameTrack& tk, NowFn now,
+                          void* now_ctx, std::int64_t deadline_ns) noexcept;
+  void UpdateFrameState(std::int64_t t_ns, const SE3& T_wc, bool first, const FrameTrack& tk) noexcept;
+  PoseTrackerOptions TrackerOptions() const noexcept;
+  std::uint32_t NearInliers(const SE3& T_cw, std::uint32_t n_track) const noexcept;
+  bool TooFewInliers(std::uint32_t all, std::uint32_t near) const noexcept;
+  bool MotionGated(double chi2) const noexcept;
 
   WindowConfig cfg_;
   StereoPinhole cam_;

@@ -134,7 +134,7 @@ inline double MarginalizeDenseFlops(double n, double m) {
          9 * r * r * r + 2 * r * r * r + (r * r + r);
 }
 
-// ---- landmark folding + window bookkeeping (estimator/window/sliding_window.cpp) ------
+// ---- landmark folding + window bookkeeping (estimator/window/) ------------------------
 
 struct KeyframeShape {
   double features = 0;         // observations in the frame
