@@ -8,7 +8,7 @@
 // The same function gives the bound (shape = the capacities) and, where the shape is
 // observable, the count of a measured case, so bound >= case is checked like for like.
 // Time bound = work x the cost per unit measured by the calibration kernel of that loop in
-// the same run (kernels.hpp, timing_run.cpp).
+// the same run (kernels.hpp, timing_stages.cpp; the bounds in timing_run.cpp).
 #pragma once
 
 #include <cmath>
