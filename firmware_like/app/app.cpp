@@ -271,6 +271,35 @@ void App::ProcessPair(const hal::StereoFrame& f, bool draining) noexcept {
   r.estimator_ms = static_cast<float>(Ms(t2 - t1));
   r.age_ms = static_cast<float>(Ms(age_ns));
 
+  TrackRecovery(uninformative, fs, res, r);
+  Publish(r);
+  const std::int64_t t3 = WallNs();
+  r.total_ms = static_cast<float>(Ms(t3 - t0));
+  if (t3 - t0 > budget_ns) ++health_.deadline_misses;
+  if (draining) ++health_.drained;
+  ++health_.frames;
+  health_.frontend_ms_max = std::max(health_.frontend_ms_max, static_cast<double>(r.frontend_ms));
+  health_.estimator_ms_max = std::max(health_.estimator_ms_max, static_cast<double>(r.estimator_ms));
+  health_.total_ms_max = std::max(health_.total_ms_max, static_cast<double>(r.total_ms));
+  if (r.has_truth) {
+    if (have_last_truth_) path_m_ += (truth.translation() - last_truth_position_).norm();
+    last_truth_position_ = truth.translation();
+    have_last_truth_ = true;
+  }
+  WriteCsvRow(r);
+  if (record_count_ < record_capacity_) records_[record_count_++] = r;
+  else ++health_.records_full;
+  // Deterministic runs keep virtual time independent of how fast this machine is.
+  if (board_->virtual_time() && config_.loop.charge_processing_time && !config_.loop.deterministic) {
+    board_->ChargeProcessing(t3 - t0);
+  }
+
+  LogPeriodic(stamp, t3, r, truth);
+  if (hook_ != nullptr) hook_(hook_ctx_, *this, r);
+}
+
+void App::TrackRecovery(bool uninformative, const Status& fs, const FrameResult& res,
+                        const FrameRecord& r) noexcept {
   // Recovery. A loss episode starts at the first degraded frame and ends at the first good
   // one; while it lasts the map is re-initialised after reinit_after_degraded degraded
   // frames, then after twice, four times ... as many (at most 16x): a long blind stretch
@@ -308,28 +337,9 @@ void App::ProcessPair(const hal::StereoFrame& f, bool draining) noexcept {
     }
     degraded_run_ = episode_frames_ = episode_reinits_ = 0;
   }
-  Publish(r);
-  const std::int64_t t3 = WallNs();
-  r.total_ms = static_cast<float>(Ms(t3 - t0));
-  if (t3 - t0 > budget_ns) ++health_.deadline_misses;
-  if (draining) ++health_.drained;
-  ++health_.frames;
-  health_.frontend_ms_max = std::max(health_.frontend_ms_max, static_cast<double>(r.frontend_ms));
-  health_.estimator_ms_max = std::max(health_.estimator_ms_max, static_cast<double>(r.estimator_ms));
-  health_.total_ms_max = std::max(health_.total_ms_max, static_cast<double>(r.total_ms));
-  if (r.has_truth) {
-    if (have_last_truth_) path_m_ += (truth.translation() - last_truth_position_).norm();
-    last_truth_position_ = truth.translation();
-    have_last_truth_ = true;
-  }
-  WriteCsvRow(r);
-  if (record_count_ < record_capacity_) records_[record_count_++] = r;
-  else ++health_.records_full;
-  // Deterministic runs keep virtual time independent of how fast this machine is.
-  if (board_->virtual_time() && config_.loop.charge_processing_time && !config_.loop.deterministic) {
-    board_->ChargeProcessing(t3 - t0);
-  }
+}
 
+void App::LogPeriodic(std::int64_t stamp, std::int64_t t3, const FrameRecord& r, const SE3& truth) noexcept {
   // Health and progress lines, paced by stream time.
   if (first_stamp_ns_ < 0) {
     first_stamp_ns_ = stamp;
@@ -357,7 +367,6 @@ void App::ProcessPair(const hal::StereoFrame& f, bool draining) noexcept {
     FormatHealth(line, sizeof(line));
     Log("%s", line);
   }
-  if (hook_ != nullptr) hook_(hook_ctx_, *this, r);
 }
 
 void App::WriteCsvRow(const FrameRecord& r) noexcept {

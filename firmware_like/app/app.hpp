@@ -138,6 +138,11 @@ class App {
 
  private:
   void ProcessPair(const hal::StereoFrame& f, bool draining) noexcept;
+  // ProcessPair's steps: the loss episodes and re-initialisation after the frame's result,
+  // and the health and progress lines paced by stream time (t3: the frame's end, wall clock).
+  void TrackRecovery(bool uninformative, const Status& fs, const FrameResult& res,
+                     const FrameRecord& r) noexcept;
+  void LogPeriodic(std::int64_t stamp, std::int64_t t3, const FrameRecord& r, const SE3& truth) noexcept;
   void Publish(const FrameRecord& r) noexcept;
   // One frames.csv row: the record's figures, then its step against ground truth.
   void WriteCsvRow(const FrameRecord& r) noexcept;
