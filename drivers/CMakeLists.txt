@@ -12,13 +12,19 @@ add_library(swba_drivers STATIC
   sync/pair_sync.cpp
   sim/sim_world.cpp
   sim/sim_rig.cpp
+  support/spng_arena.cpp
   replay/png_decoder.cpp
   replay/replay_text.cpp
   replay/dataset_replay.cpp
+  record/png_encoder.cpp
+  record/record_queue.cpp
+  record/record_storage.cpp
+  record/euroc_writer.cpp
+  record/pair_recorder.cpp
 )
 target_include_directories(swba_drivers PUBLIC ${SWBA_DRIVERS_ROOT})
 if(NOT SPNG_INCLUDE_DIR OR NOT SPNG_LIBRARY)
-  message(FATAL_ERROR "libspng not found (install libspng-dev): the dataset replay decodes PNG with it")
+  message(FATAL_ERROR "libspng not found (install libspng-dev): the dataset replay decodes PNG with it, the recorder encodes")
 endif()
 target_include_directories(swba_drivers SYSTEM PRIVATE ${SPNG_INCLUDE_DIR})
 target_link_libraries(swba_drivers PUBLIC swba_hal swba_common PkgConfig::GPIOD Eigen3::Eigen ${SPNG_LIBRARY} Threads::Threads

@@ -19,3 +19,8 @@ if(SWBA_SANITIZE)
     target_compile_options(${t} PRIVATE -fno-sanitize=vptr)
   endforeach()
 endif()
+# The recorder's parts: PNG encoder, drop-oldest queue (two threads), EuRoC writer under faults.
+swba_add_test(test_recorder SOURCES test_recorder.cpp LIBS swba_drivers)
+if(SWBA_SANITIZE)
+  target_compile_options(test_recorder PRIVATE -fno-sanitize=vptr)
+endif()

@@ -8,81 +8,9 @@
 
 #include <cstring>
 
+#include "drivers/support/spng_arena.hpp"
+
 namespace swba::drivers {
-namespace {
-
-thread_local PngDecoder::Arena* t_arena = nullptr;
-
-constexpr std::size_t kAlign = 16;
-constexpr std::size_t kHeader = 16;  // holds the block size, keeps payloads aligned
-
-std::size_t RoundUp(std::size_t n) { return (n + kAlign - 1) & ~(kAlign - 1); }
-
-void* ArenaMalloc(std::size_t size) {
-  PngDecoder::Arena* a = t_arena;
-  if (a == nullptr) return nullptr;
-  const std::size_t need = kHeader + RoundUp(size);
-  if (a->used + need > a->capacity) {
-    a->exhausted = true;
-    return nullptr;
-  }
-  std::uint8_t* block = a->base + a->used;
-  std::memcpy(block, &size, sizeof(size));
-  a->last_block = a->used;
-  a->used += need;
-  if (a->used > a->high_water) a->high_water = a->used;
-  return block + kHeader;
-}
-
-std::size_t BlockSize(void* p) {
-  std::size_t size = 0;
-  std::memcpy(&size, static_cast<std::uint8_t*>(p) - kHeader, sizeof(size));
-  return size;
-}
-
-void ArenaFree(void* p) {
-  PngDecoder::Arena* a = t_arena;
-  if (a == nullptr || p == nullptr) return;
-  // Only the newest block can be given back (stack order); the rest goes at the rewind.
-  const std::size_t offset = static_cast<std::size_t>(static_cast<std::uint8_t*>(p) - a->base) - kHeader;
-  if (offset == a->last_block) a->used = offset;
-}
-
-void* ArenaRealloc(void* p, std::size_t size) {
-  if (p == nullptr) return ArenaMalloc(size);
-  PngDecoder::Arena* a = t_arena;
-  const std::size_t old = BlockSize(p);
-  const std::size_t offset = static_cast<std::size_t>(static_cast<std::uint8_t*>(p) - a->base) - kHeader;
-  if (offset == a->last_block && offset + kHeader + RoundUp(size) <= a->capacity) {
-    std::memcpy(static_cast<std::uint8_t*>(p) - kHeader, &size, sizeof(size));
-    a->used = offset + kHeader + RoundUp(size);
-    if (a->used > a->high_water) a->high_water = a->used;
-    return p;
-  }
-  void* q = ArenaMalloc(size);
-  if (q != nullptr) std::memcpy(q, p, old < size ? old : size);
-  return q;
-}
-
-void* ArenaCalloc(std::size_t count, std::size_t size) {
-  if (size != 0 && count > static_cast<std::size_t>(-1) / size) return nullptr;
-  void* p = ArenaMalloc(count * size);
-  if (p != nullptr) std::memset(p, 0, count * size);
-  return p;
-}
-
-struct ArenaScope {
-  explicit ArenaScope(PngDecoder::Arena* a) {
-    a->used = 0;
-    a->last_block = 0;
-    a->exhausted = false;
-    t_arena = a;
-  }
-  ~ArenaScope() { t_arena = nullptr; }
-};
-
-}  // namespace
-
 Status PngDecoder::Init(std::size_t max_file_bytes, std::size_t arena_bytes) noexcept {
   SWBA_RETURN_IF_ERROR(file_.Allocate(max_file_bytes));
   SWBA_RETURN_IF_ERROR(arena_storage_.Allocate(arena_bytes));
@@ -124,8 +52,9 @@ Status PngDecoder::ReadFile(const char* path, std::size_t* size) noexcept {
 Status PngDecoder::ReadSize(const char* path, int* width, int* height) noexcept {
   std::size_t size = 0;
   SWBA_RETURN_IF_ERROR(ReadFile(path, &size));
-  ArenaScope scope(&arena_);
-  spng_alloc alloc{&ArenaMalloc, &ArenaRealloc, &ArenaCalloc, &ArenaFree};
+  SpngArenaScope scope(&arena_);
+  spng_alloc alloc;
+  SpngArenaAllocator(&alloc);
   spng_ctx* ctx = spng_ctx_new2(&alloc, 0);
   if (ctx == nullptr) return Status(StatusCode::kCapacityExceeded, "PNG arena too small for a context");
   Status status = Status::Ok();
@@ -143,8 +72,9 @@ Status PngDecoder::ReadSize(const char* path, int* width, int* height) noexcept 
 Status PngDecoder::Decode(const char* path, MutableImageView out) noexcept {
   std::size_t size = 0;
   SWBA_RETURN_IF_ERROR(ReadFile(path, &size));
-  ArenaScope scope(&arena_);
-  spng_alloc alloc{&ArenaMalloc, &ArenaRealloc, &ArenaCalloc, &ArenaFree};
+  SpngArenaScope scope(&arena_);
+  spng_alloc alloc;
+  SpngArenaAllocator(&alloc);
   spng_ctx* ctx = spng_ctx_new2(&alloc, 0);
   if (ctx == nullptr) return Status(StatusCode::kCapacityExceeded, "PNG arena too small for a context");
   Status status = Status::Ok();

@@ -3,7 +3,8 @@
 // Why libspng (Debian's libspng-dev) rather than libpng: spng_ctx_new2 takes the allocator
 // (malloc/realloc/calloc/free) from the caller, and every allocation spng and its inflate
 // stream make goes through it. Here that allocator is a bump arena allocated once at Init,
-// rewound after each image: decoding per frame makes zero heap calls (the allocation guard
+// rewound for each image (drivers/support/spng_arena.hpp, shared with the recorder's
+// encoder): decoding per frame makes zero heap calls (the allocation guard
 // proves it). libpng can take custom allocators too, but reports errors by longjmp, which
 // sits badly with C++ destructors; spng returns error codes, and it is small and fast.
 // Files are read with open/read into a buffer sized at Init (stdio's fopen allocates).
@@ -15,6 +16,7 @@
 #include "common/image_view.hpp"
 #include "common/status.hpp"
 #include "drivers/support/init_buffer.hpp"
+#include "drivers/support/spng_arena.hpp"
 
 namespace swba::drivers {
 
@@ -31,15 +33,8 @@ class PngDecoder {
   // Largest arena use seen [bytes]: how close Init's budget is.
   std::size_t arena_high_water() const noexcept { return arena_high_water_; }
 
-  // The arena, visible to spng's plain-function allocator through a thread-local pointer.
-  struct Arena {
-    std::uint8_t* base = nullptr;
-    std::size_t capacity = 0;
-    std::size_t used = 0;
-    std::size_t last_block = 0;  // offset of the most recent block's header
-    std::size_t high_water = 0;
-    bool exhausted = false;
-  };
+  // The arena spng allocates from (drivers/support/spng_arena.hpp).
+  using Arena = SpngArena;
 
  private:
   Status ReadFile(const char* path, std::size_t* size) noexcept;
