@@ -57,6 +57,33 @@ TEST_CASE("EuRoC sensor.yaml pair loads into StereoCalibration") {
   REQUIRE_OK(c.Validate());
 }
 
+TEST_CASE("EuRoC sensor.yaml pair of rectified images (a recording of the sim rig) is marked rectified") {
+  auto yaml = [](double tx, double k1, double fx) {
+    char text[1024];
+    std::snprintf(text, sizeof(text),
+                  "%%YAML:1.0\nsensor_type: camera\nT_BS:\n  cols: 4\n  rows: 4\n"
+                  "  data: [1, 0, 0, %.17g, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]\n"
+                  "rate_hz: 20\nresolution: [752, 480]\ncamera_model: pinhole\n"
+                  "intrinsics: [%.17g, 420, 376, 240]\ndistortion_model: radial-tangential\n"
+                  "distortion_coefficients: [%.17g, 0, 0, 0]\n",
+                  tx, fx, k1);
+    return std::string(text);
+  };
+  StereoCalibration c;
+  const std::string left = WriteTemp("rect0.yaml", yaml(0.0, 0.0, 420.0));
+  REQUIRE_OK(swba::LoadEurocStereoCalibration(left.c_str(), WriteTemp("rect1.yaml", yaml(0.12, 0.0, 420.0)).c_str(), &c));
+  CHECK(c.rectified);
+  CHECK(c.Baseline() == 0.12);
+  CHECK(c.Rectified().fx == 420.0);
+  // Any distortion, other intrinsics, or the right camera on the -x side: raw images.
+  REQUIRE_OK(swba::LoadEurocStereoCalibration(left.c_str(), WriteTemp("rect2.yaml", yaml(0.12, -0.01, 420.0)).c_str(), &c));
+  CHECK_FALSE(c.rectified);
+  REQUIRE_OK(swba::LoadEurocStereoCalibration(left.c_str(), WriteTemp("rect3.yaml", yaml(0.12, 0.0, 421.0)).c_str(), &c));
+  CHECK_FALSE(c.rectified);
+  REQUIRE_OK(swba::LoadEurocStereoCalibration(left.c_str(), WriteTemp("rect4.yaml", yaml(-0.12, 0.0, 420.0)).c_str(), &c));
+  CHECK_FALSE(c.rectified);
+}
+
 TEST_CASE("KITTI calib.txt (unlabelled and labelled rows) loads into the same type") {
   SWBA_REQUIRE_DATA(KittiCalib());
   StereoCalibration c;

@@ -340,13 +340,28 @@ Status DatasetReplay::LoadTumGroundTruth(const char* path) noexcept {
   for (char* line = it.Next(); line != nullptr; line = it.Next()) {
     if (line[0] == '#' || line[0] == '\0') continue;
     GroundTruthPose g;
-    const char* rest = nullptr;
     double v[7];
-    if (!ParseSecondsToNs(line, &g.timestamp_ns, &rest) || ParseNumbers(rest, v, 7) != 7) {
-      return Status(StatusCode::kParseError, "expected 't tx ty tz qx qy qz qw'", nullptr, Status::kNone, it.line);
+    if (std::strchr(line, ',') != nullptr) {
+      // EuRoC's state_groundtruth_estimate0/data.csv: t [ns], p x y z, q w x y z (then
+      // velocity and biases, not used).
+      char* end = nullptr;
+      const long long ns = std::strtoll(line, &end, 10);
+      if (end == line || *end != ',' || ns > hal::kMaxTimestampNs || ns < -hal::kMaxTimestampNs ||
+          ParseNumbers(end + 1, v, 7) != 7) {
+        return Status(StatusCode::kParseError, "expected 't_ns,px,py,pz,qw,qx,qy,qz'", nullptr, Status::kNone, it.line);
+      }
+      g.timestamp_ns = ns;
+      for (int k = 0; k < 3; ++k) g.position_m[k] = v[k];
+      g.orientation_xyzw[3] = v[3];
+      for (int k = 0; k < 3; ++k) g.orientation_xyzw[k] = v[4 + k];
+    } else {
+      const char* rest = nullptr;
+      if (!ParseSecondsToNs(line, &g.timestamp_ns, &rest) || ParseNumbers(rest, v, 7) != 7) {
+        return Status(StatusCode::kParseError, "expected 't tx ty tz qx qy qz qw'", nullptr, Status::kNone, it.line);
+      }
+      for (int k = 0; k < 3; ++k) g.position_m[k] = v[k];
+      for (int k = 0; k < 4; ++k) g.orientation_xyzw[k] = v[3 + k];
     }
-    for (int k = 0; k < 3; ++k) g.position_m[k] = v[k];
-    for (int k = 0; k < 4; ++k) g.orientation_xyzw[k] = v[3 + k];
     ground_truth_[ground_truth_count_++] = g;
   }
   return Status::Ok();

@@ -28,7 +28,8 @@ enum class DatasetKind : std::uint8_t { kEuroc, kKitti };
 struct ReplayConfig {
   DatasetKind kind = DatasetKind::kEuroc;
   const char* root = nullptr;               // EuRoC: the folder holding mav0/; KITTI: the sequence
-  const char* ground_truth_path = nullptr;  // EuRoC: TUM text (t tx ty tz qx qy qz qw), optional;
+  const char* ground_truth_path = nullptr;  // EuRoC: TUM text (t tx ty tz qx qy qz qw) or EuRoC csv
+                                            // (t_ns,px,py,pz,qw,qx,qy,qz,...), optional;
                                             // KITTI: default root/poses.txt when present
   bool loop = false;                        // start again at the end (stamps repeat)
   PlaybackConfig playback;                  // stride, start, order, gain (default: as recorded)

@@ -205,6 +205,24 @@ Status CameraFromYaml(const EurocCameraYaml& y, PinholeRadTan* cam, SE3* T_BS) n
   return Status::Ok();
 }
 
+// A pair that is already rectified (a recording of rectified images, e.g. swba_record on
+// the simulated rig): no distortion, the same intrinsics and size on both sides, parallel
+// axes and the right camera on the left camera's +x axis. Re-rectifying such a pair would
+// only resample it (the principal point moves to the image centre).
+bool IsRectifiedPair(const StereoCalibration& c) noexcept {
+  const PinholeRadTan& l = c.left;
+  const PinholeRadTan& r = c.right;
+  const bool undistorted = l.k1 == 0.0 && l.k2 == 0.0 && l.p1 == 0.0 && l.p2 == 0.0 && r.k1 == 0.0 && r.k2 == 0.0 &&
+                           r.p1 == 0.0 && r.p2 == 0.0;
+  const bool same = l.fx == r.fx && l.fy == r.fy && l.cx == r.cx && l.cy == r.cy && l.width == r.width &&
+                    l.height == r.height;
+  const Mat3 R = c.T_right_left.rotation().Matrix();
+  const Vec3& t = c.T_right_left.translation();
+  const double b = t.norm();
+  return undistorted && same && (R - Mat3::Identity()).cwiseAbs().maxCoeff() < 1e-12 && b > 0.0 &&
+         t.x() < 0.0 && std::fabs(t.y()) < 1e-12 * b && std::fabs(t.z()) < 1e-12 * b;
+}
+
 }  // namespace
 
 Status LoadEurocStereoCalibration(const char* cam0_yaml, const char* cam1_yaml,
@@ -219,7 +237,7 @@ Status LoadEurocStereoCalibration(const char* cam0_yaml, const char* cam1_yaml,
   // p_right = T_BS_right^-1 * T_BS_left * p_left
   c.T_right_left = c.T_body_right.Inverse() * c.T_body_left;
   c.rate_hz = y0.rate_hz;
-  c.rectified = false;
+  c.rectified = IsRectifiedPair(c);
   SWBA_RETURN_IF_ERROR(c.Validate());
   *out = c;
   return Status::Ok();

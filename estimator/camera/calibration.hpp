@@ -32,7 +32,9 @@ struct StereoCalibration {
 
 // Reads a pair of EuRoC/ASL `sensor.yaml` files (cam0 = left, cam1 = right) through
 // cv::FileStorage. Errors name the file side ("cam0"/"cam1" is the caller's), the key
-// and the element index; `out` is only written on success.
+// and the element index; `out` is only written on success. A pair whose files describe
+// rectified images (zero distortion, equal intrinsics, parallel axes, the right camera on
+// the left's +x axis) is marked `rectified`: the front-end then passes the images through.
 Status LoadEurocStereoCalibration(const char* cam0_yaml, const char* cam1_yaml,
                                   StereoCalibration* out) noexcept;
 

@@ -89,10 +89,18 @@ class ReplayBoardImpl final : public Board {
     FormatTo(gt_path_, sizeof(gt_path_), "%s", rc.ground_truth);
     if (gt_path_[0] == '\0' && !rc.kitti) {
       // The layout of ../shared/data: the OpenVINS ground truth beside mav0/.
-      FormatTo(gt_path_, sizeof(gt_path_), "%s/groundtruth_openvins/V1_01_easy.txt", rc.root);
-      std::FILE* probe = std::fopen(gt_path_, "r");
-      if (probe == nullptr) gt_path_[0] = '\0';
-      else std::fclose(probe);
+      // Else EuRoC's own ground-truth csv (swba's recordings of the sim rig write one).
+      static const char* const kDefaults[] = {"groundtruth_openvins/V1_01_easy.txt",
+                                              "mav0/state_groundtruth_estimate0/data.csv"};
+      for (const char* name : kDefaults) {
+        FormatTo(gt_path_, sizeof(gt_path_), "%s/%s", rc.root, name);
+        std::FILE* probe = std::fopen(gt_path_, "r");
+        if (probe != nullptr) {
+          std::fclose(probe);
+          break;
+        }
+        gt_path_[0] = '\0';
+      }
     }
     c.ground_truth_path = gt_path_[0] != '\0' ? gt_path_ : nullptr;
     drivers::DatasetReplay& replay = replay_.Emplace(c);
