@@ -5,6 +5,7 @@
 // 1 when a device cannot be initialised.
 //
 //   swba_fw --config config/sim.yaml [--out DIR] [--frames N] [--mode fixed|marginalize] [--quiet]
+//           [--record DIR]   also record the delivered pairs to an EuRoC folder (record.directory)
 //   swba_fw --probe [DEVICE ...] [--config FILE]   what the cameras offer (formats, sizes,
 //            rates, controls); the devices default to the config's linux.left/right_device,
 //            else /dev/video0 and /dev/video1. Exit 0 when every device could be listed.
@@ -25,10 +26,13 @@ swba::app::App g_app;
 int Usage() {
   std::fprintf(stderr,
                "usage: swba_fw --config FILE.yaml [--out DIR] [--frames N] [--mode fixed|marginalize] [--quiet]\n"
+               "               [--record DIR]\n"
                "       swba_fw --probe [DEVICE ...] [--config FILE.yaml]\n"
                "  --config   the application config (config/sim.yaml, config/euroc.yaml, config/kitti.yaml, config/board.yaml)\n"
                "  --out      output folder (overrides output.directory)\n"
                "  --frames   stop after N frames (overrides loop.max_frames; 0 = until stopped)\n"
+               "  --record   record the delivered pairs to DIR as an EuRoC folder while estimating\n"
+               "             (overrides record.directory; swba_replay --euroc DIR plays it back)\n"
                "  --probe    list the formats, sizes, rates and controls of V4L2 devices (default: the\n"
                "             config's linux.left_device and linux.right_device, else /dev/video0 /dev/video1)\n");
   return 2;
@@ -55,6 +59,7 @@ int main(int argc, char** argv) {
   const char* config_path = nullptr;
   const char* out_dir = nullptr;
   const char* mode = nullptr;
+  const char* record_dir = nullptr;
   long long frames = -1;
   bool quiet = false;
   bool probe = false;
@@ -74,6 +79,7 @@ int main(int argc, char** argv) {
     else if (std::strcmp(a, "--out") == 0 && i + 1 < argc) out_dir = argv[++i];
     else if (std::strcmp(a, "--frames") == 0 && i + 1 < argc) frames = std::atoll(argv[++i]);
     else if (std::strcmp(a, "--mode") == 0 && i + 1 < argc) mode = argv[++i];
+    else if (std::strcmp(a, "--record") == 0 && i + 1 < argc) record_dir = argv[++i];
     else if (std::strcmp(a, "--quiet") == 0) quiet = true;
     else return Usage();
   }
@@ -99,6 +105,7 @@ int main(int argc, char** argv) {
     return Probe(from_config, 2);
   }
   if (out_dir != nullptr) std::snprintf(config.output.directory, sizeof(config.output.directory), "%s", out_dir);
+  if (record_dir != nullptr) std::snprintf(config.record.directory, sizeof(config.record.directory), "%s", record_dir);
   if (frames >= 0) config.loop.max_frames = static_cast<std::uint64_t>(frames);
   if (quiet) config.output.quiet = true;
   if (mode != nullptr) {

@@ -13,6 +13,8 @@ if(TARGET swba_app)
   # Degenerate motion and scenes (standing still, pure rotation, a 180-degree spin, the view
   # leaving the scene, textureless, black/saturated frames, pool exhaustion), same loop.
   swba_add_test(test_degenerate SOURCES test_degenerate.cpp LIBS swba_app COST 30)
+  # Recording on sim: round trip through the replay, no heap, SIGINT, a full disk.
+  swba_add_test(test_record_app SOURCES test_record_app.cpp LIBS swba_app COST 20)
   # The observation hook the soak injects NaN/inf through (docs/soak.md).
   swba_add_test(test_app_faults SOURCES test_app_faults.cpp LIBS swba_app)
   # swba_fw itself: a bad config exits 2 naming the key and range; a run exits 0; SIGINT exits 0.

@@ -10,6 +10,7 @@ add_library(swba_app STATIC
   board_linux.cpp
   app.cpp
   run.cpp
+  recorder.cpp
   sd_notify.cpp
 )
 # The one exception boundary of firmware_like: cv::FileStorage throws on malformed YAML.

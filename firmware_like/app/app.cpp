@@ -12,6 +12,7 @@
 
 #include "common/alloc_guard.hpp"
 #include "drivers/linux/monotonic_clock.hpp"
+#include "firmware_like/app/recorder.hpp"
 #include "firmware_like/app/text.hpp"
 #include "firmware_like/report/step_metrics.hpp"
 
@@ -225,6 +226,7 @@ RunEnd App::Run(const volatile std::sig_atomic_t* stop_flag) noexcept {
 void App::ProcessPair(const hal::StereoFrame& f, bool draining) noexcept {
   ++health_.pairs;
   const std::int64_t t0 = WallNs();
+  if (recorder_ != nullptr) recorder_->Offer(f);  // a copy into a slot; late frames too
   const std::int64_t budget_ns = static_cast<std::int64_t>(config_.BudgetMs() * 1e6);
   const std::int64_t stamp = f.left_meta.timestamp_ns;
   const std::int64_t age_ns = board_->clock().NowNs() - stamp;
@@ -441,6 +443,10 @@ void App::FormatHealth(char* out, std::size_t n) const noexcept {
                static_cast<U>(cs.sync.left.unmatched), static_cast<U>(cs.sync.right.unmatched),
                static_cast<U>(d.error_buffers), static_cast<U>(d.non_monotonic_stamps),
                static_cast<U>(d.conversion_errors), static_cast<U>(d.stream_restarts)));
+  if (recorder_ != nullptr && used + 1 < n) {
+    out[used++] = ' ';
+    recorder_->FormatHealth(out + used, n - used);
+  }
 }
 
 Status App::Shutdown() noexcept {

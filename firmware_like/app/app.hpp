@@ -39,6 +39,8 @@
 
 namespace swba::app {
 
+class Recorder;
+
 enum class FrameQuality : std::uint8_t { kGood, kDegraded, kInitial };
 const char* FrameQualityName(FrameQuality q) noexcept;
 
@@ -112,6 +114,9 @@ class App {
   // The systemd watchdog fed from the loop (sd_notify.hpp); null: none. Not owned.
   void SetWatchdog(SdNotifier* notifier) noexcept { watchdog_ = notifier; }
 
+  // Every delivered pair is offered to it (recorder.hpp); null: none. Not owned.
+  void SetRecorder(Recorder* recorder) noexcept { recorder_ = recorder; }
+
   void SetObservationHook(ObservationHook hook, void* ctx) noexcept {
     obs_hook_ = hook;
     obs_hook_ctx_ = ctx;
@@ -168,6 +173,7 @@ class App {
   ObservationHook obs_hook_ = nullptr;
   void* obs_hook_ctx_ = nullptr;
   SdNotifier* watchdog_ = nullptr;
+  Recorder* recorder_ = nullptr;
   std::uint64_t allocs_at_arm_ = 0, violations_at_arm_ = 0, allocs_at_stop_ = 0, violations_at_stop_ = 0;
   std::int64_t wall_start_ns_ = 0;
   std::int64_t next_health_ns_ = 0, next_progress_ns_ = 0, first_stamp_ns_ = -1;

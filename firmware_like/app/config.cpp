@@ -8,6 +8,7 @@
 #include <cstring>
 
 #include "drivers/linux/v4l2_device.hpp"
+#include "drivers/record/record_queue.hpp"
 #include "drivers/support/frame_pool.hpp"
 #include "estimator/core/capacities.hpp"
 #include "estimator/frontend/image_ops.hpp"
@@ -187,6 +188,11 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
   r.Bool("output.write_report", &o.write_report);
   r.Bool("output.quiet", &o.quiet);
   r.Integer("output.record_capacity", 0, 1e7, &o.record_capacity);
+
+  RecordConfig& rec = c.record;
+  r.Text("record.directory", rec.directory, sizeof(Path));
+  r.Integer("record.queue_slots", drivers::kMinRecordSlots, drivers::kMaxRecordSlots, &rec.queue_slots);
+  r.Integer("record.png_level", 0, 9, &rec.png_level);
 
   SimBoardConfig& s = c.sim;
   static const char* const kScenarios[] = {"corridor_loop", "outdoor_drive", "aggressive_rotation",

@@ -66,6 +66,13 @@ struct OutputConfig {
   std::uint32_t record_capacity = 40000;  // frames kept for the report (allocated at Init)
 };
 
+// Recording the delivered pairs to an EuRoC folder (recorder.hpp; swba_fw --record, swba_record).
+struct RecordConfig {
+  Path directory = "";              // the folder that gets mav0/ (empty: no recording)
+  int queue_slots = 16;             // pairs the loop may hand over before the oldest is dropped, 2..1024 [pairs]
+  int png_level = 1;                // zlib level of the PNGs, 0 (stored) .. 9 (smallest, slowest)
+};
+
 struct SimBoardConfig {
   int scenario = 0;                 // drivers::SimScenario as int (0: corridor loop)
   std::uint64_t world_seed = 1;
@@ -129,6 +136,7 @@ struct AppConfig {
   frontend::FrontendConfig frontend;
   LoopConfig loop;
   OutputConfig output;
+  RecordConfig record;
   SimBoardConfig sim;
   ReplayBoardConfig replay;
   LinuxBoardConfig linux_board;

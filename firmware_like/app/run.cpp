@@ -10,6 +10,7 @@
 
 #include "common/alloc_guard.hpp"
 #include "drivers/replay/playback.hpp"
+#include "firmware_like/app/recorder.hpp"
 #include "firmware_like/app/text.hpp"
 #include "firmware_like/report/report_plots.hpp"
 #include "firmware_like/report/run_report.hpp"
@@ -108,6 +109,17 @@ int RunApplication(App* app, const AppConfig& config, const char* program, RunFi
     std::fprintf(stderr, "%s: init failed: %s\n", program, error.text[0] != '\0' ? error.text : st.message());
     return 1;
   }
+  // record.directory: the delivered pairs go to an EuRoC folder as well (recorder.hpp).
+  Recorder recorder;
+  if (config.record.directory[0] != '\0') {
+    st = recorder.Start(config, &app->board());
+    if (!st.ok()) {
+      std::fprintf(stderr, "%s: cannot record to %s: %s%s%s\n", program, config.record.directory, st.key() ? st.key() : "",
+                   st.key() ? ": " : "", st.message());
+      return 1;
+    }
+    app->SetRecorder(&recorder);
+  }
   // systemd (Type=notify, WatchdogSec=): READY=1 once the devices stream, WATCHDOG=1 from
   // the loop. A broken $NOTIFY_SOCKET is reported and the run goes on without it.
   static SdNotifier notifier;
@@ -115,6 +127,7 @@ int RunApplication(App* app, const AppConfig& config, const char* program, RunFi
   if (!ns.ok()) std::fprintf(stderr, "%s: systemd notification off: %s\n", program, ns.message());
   st = app->Arm();
   if (!st.ok()) {
+    app->SetRecorder(nullptr);
     std::fprintf(stderr, "%s: cannot start the devices: %s%s%s\n", program, st.key() ? st.key() : "",
                  st.key() ? ": " : "", st.message());
     return 1;
@@ -126,6 +139,12 @@ int RunApplication(App* app, const AppConfig& config, const char* program, RunFi
   const RunEnd end = app->Run(&g_stop);
   const Status stop = app->Shutdown();
   if (!stop.ok()) std::fprintf(stderr, "%s: stopping the devices: %s\n", program, stop.message());
+  char record_end[1400] = "";
+  if (recorder.started()) {
+    (void)recorder.Stop();  // its failure, if any, is in the end line
+    app->SetRecorder(nullptr);
+    recorder.FormatEnd(record_end, sizeof(record_end));
+  }
 
   // ---- The report: after Shutdown, the heap is allowed again.
   const LoopHealth& h = app->health();
@@ -279,6 +298,7 @@ int RunApplication(App* app, const AppConfig& config, const char* program, RunFi
               static_cast<unsigned long long>(w.marginalizations),
               static_cast<unsigned long long>(w.solver_deadline), static_cast<unsigned long long>(w.solver_failures),
               static_cast<unsigned long long>(w.motion_gate_frames));
+  if (record_end[0] != '\0') std::printf("%s\n", record_end);
   std::printf("heap allocations after init: %llu (guard violations %llu)\n",
               static_cast<unsigned long long>(f.allocs_after_init),
               static_cast<unsigned long long>(app->violations_after_init()));
@@ -345,6 +365,15 @@ int RunApplication(App* app, const AppConfig& config, const char* program, RunFi
         .EndObject();
   }
   AddMotionFields(motion, config, &extra);
+  if (recorder.started()) {
+    const drivers::PairRecorderStats rs = recorder.stats();
+    extra.BeginObject("recording")
+        .String("ended", drivers::RecordEndName(recorder.end()))
+        .Unsigned("written", rs.written)
+        .Unsigned("dropped_oldest", rs.dropped_oldest)
+        .Unsigned("not_recorded", rs.not_recorded)
+        .EndObject();
+  }
   char json[4096];
   (void)report::FormatRunReportJson(rr, extra.c_str(), json, sizeof(json));
   if (config.output.write_report) {
