@@ -34,3 +34,11 @@ if(TARGET swba_eval)
             -P ${CMAKE_CURRENT_SOURCE_DIR}/check_eval_cli.cmake)
   set_tests_properties(swba_eval_cli PROPERTIES SKIP_REGULAR_EXPRESSION "SWBA-SKIP" TIMEOUT 300)
 endif()
+# swba_record and swba_fw --record on sim, read back by swba_replay --euroc; SIGINT (host only).
+if(TARGET swba_record AND TARGET swba_replay AND TARGET swba_fw AND NOT CMAKE_CROSSCOMPILING)
+  add_test(NAME swba_record_cli
+    COMMAND ${CMAKE_COMMAND} -DRECORD=$<TARGET_FILE:swba_record> -DREPLAY=$<TARGET_FILE:swba_replay>
+            -DFW=$<TARGET_FILE:swba_fw> -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${CMAKE_BINARY_DIR}/record_cli_test
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/check_record_cli.cmake)
+  set_tests_properties(swba_record_cli PROPERTIES TIMEOUT 300 COST 20)
+endif()

@@ -1,0 +1,2 @@
+add_executable(swba_record swba_record.cpp)
+target_link_libraries(swba_record PRIVATE swba_app swba_alloc_guard swba_warnings)
