@@ -91,7 +91,7 @@ std::vector<test::PairDigest> OfferAll(PairRecorder* rec, std::uint64_t n, int w
 
 }  // namespace
 
-TEST_CASE("PNG encoder: every level decodes to the same pixels through the replay's decoder, no heap") {
+TEST_CASE("PNG encoder: every compression decodes to the same pixels through the replay's decoder, no heap") {
   const int w = 97, h = 61, stride = 128;  // odd size, padded rows
   std::vector<std::uint8_t> px;
   FillImage(7, 0, &px, w, h, stride);
@@ -102,16 +102,18 @@ TEST_CASE("PNG encoder: every level decodes to the same pixels through the repla
   fs::create_directories(dir);
   const std::string path = dir + "/x.png";
   std::vector<std::uint8_t> back(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
-  for (int level : {0, 1, 6, 9}) {
+  std::size_t sizes[3] = {};
+  for (PngCompression mode : {PngCompression::kNone, PngCompression::kFast, PngCompression::kSmall}) {
     PngEncoder enc;
-    REQUIRE_OK(enc.Init(w, h, level));
+    REQUIRE_OK(enc.Init(w, h, mode));
     {
       alloc_guard::NoAllocScope scope;
       for (int k = 0; k < 20; ++k) REQUIRE(enc.Encode(image).ok());
       scope.Close();
       CHECK(scope.Allocations() == 0);
     }
-    INFO("level " << level << ": " << enc.size() << " bytes, arena high water " << enc.arena_high_water());
+    INFO(PngCompressionName(mode) << ": " << enc.size() << " bytes, arena high water " << enc.arena_high_water());
+    sizes[static_cast<int>(mode)] = enc.size();
     CHECK(enc.size() <= PngEncoder::WorstCaseBytes(w, h));
     CHECK(enc.arena_high_water() < PngEncoder::kDefaultArenaBytes);
     {
@@ -121,9 +123,13 @@ TEST_CASE("PNG encoder: every level decodes to the same pixels through the repla
     REQUIRE_OK(decoder.Decode(path.c_str(), MutableImageView{back.data(), w, h, w}));
     for (int y = 0; y < h; ++y) REQUIRE(std::memcmp(back.data() + y * w, px.data() + y * stride, static_cast<std::size_t>(w)) == 0);
   }
+  // Stored is the raw size plus headers; both compressions are smaller.
+  CHECK(sizes[0] > static_cast<std::size_t>(w * h));
+  CHECK(sizes[1] < sizes[0]);
+  CHECK(sizes[2] < sizes[0]);
   // Too large for what the encoder was sized for: refused, not overrun.
   PngEncoder small;
-  REQUIRE_OK(small.Init(32, 32, 1));
+  REQUIRE_OK(small.Init(32, 32, PngCompression::kFast));
   CHECK(small.Encode(image).code() == StatusCode::kInvalidArgument);
   fs::remove_all(dir);
 }
@@ -313,7 +319,7 @@ TEST_CASE("pair recorder: a real full filesystem (a 1 MiB tmpfs) ends the record
   const int w = 160, h = 120;  // noise compresses badly: ~20 KB per image
   PairRecorder rec;
   PairRecorderConfig c = SmallConfig(dir, w, h, 4);
-  c.png_level = 0;  // stored: every pair takes 2 x 19 KB
+  c.png = PngCompression::kNone;  // stored: every pair takes 2 x 19 KB
   REQUIRE_OK(rec.Start(c));
   const std::vector<test::PairDigest> offered = OfferAll(&rec, 200, w, h);
   (void)rec.Stop();

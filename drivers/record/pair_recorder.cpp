@@ -25,7 +25,7 @@ Status PairRecorder::Start(const PairRecorderConfig& config, RecordStorage* stor
   config_ = config;
   storage_ = storage != nullptr ? storage : &posix_;
   SWBA_RETURN_IF_ERROR(queue_.Allocate(config.queue_slots, config.width, config.height));
-  SWBA_RETURN_IF_ERROR(encoder_.Init(config.width, config.height, config.png_level));
+  SWBA_RETURN_IF_ERROR(encoder_.Init(config.width, config.height, config.png));
   const Status s = writer_.Open(storage_, config.directory, config.cameras, config.with_ground_truth);
   if (!s.ok()) {
     std::snprintf(failure_path_, sizeof(failure_path_), "%s", writer_.failed_path());

@@ -33,7 +33,7 @@ namespace swba::drivers {
 struct PairRecorderConfig {
   const char* directory = nullptr;  // the folder holding mav0/ (created)
   int queue_slots = 16;             // [pairs] in [kMinRecordSlots, kMaxRecordSlots]
-  int png_level = 1;                // zlib level 0..9
+  PngCompression png = PngCompression::kFast;
   int width = 0, height = 0;        // [px] of both images
   EurocCameraInfo cameras[2];       // cam0 = left, cam1 = right
   bool with_ground_truth = false;   // write mav0/state_groundtruth_estimate0 (pairs with a pose)

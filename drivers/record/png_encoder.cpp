@@ -6,6 +6,15 @@
 
 namespace swba::drivers {
 
+const char* PngCompressionName(PngCompression c) noexcept {
+  switch (c) {
+    case PngCompression::kNone: return "none";
+    case PngCompression::kFast: return "fast";
+    case PngCompression::kSmall: return "small";
+  }
+  return "?";
+}
+
 std::size_t PngEncoder::WorstCaseBytes(int width, int height) noexcept {
   // Deflate's stored blocks: 5 bytes per block of at most 65535; zlib adds 2 + 4 bytes; the
   // PNG signature, IHDR, IEND and one IDAT header per write of spng (at most one per row).
@@ -13,11 +22,10 @@ std::size_t PngEncoder::WorstCaseBytes(int width, int height) noexcept {
   return raw + 5 * (raw / 16383 + 1) + 64 + 12 * static_cast<std::size_t>(height) + 4096;
 }
 
-Status PngEncoder::Init(int max_width, int max_height, int level, std::size_t arena_bytes) noexcept {
+Status PngEncoder::Init(int max_width, int max_height, PngCompression compression, std::size_t arena_bytes) noexcept {
   if (max_width <= 0 || max_height <= 0 || max_width > 8192 || max_height > 8192) {
     return Status(StatusCode::kInvalidArgument, "image size must be in [1, 8192] px", "width");
   }
-  if (level < 0 || level > kMaxLevel) return Status(StatusCode::kInvalidArgument, "must be in [0, 9]", "png_level");
   SWBA_RETURN_IF_ERROR(out_.Allocate(WorstCaseBytes(max_width, max_height)));
   SWBA_RETURN_IF_ERROR(arena_storage_.Allocate(arena_bytes));
   arena_ = SpngArena{};
@@ -25,7 +33,7 @@ Status PngEncoder::Init(int max_width, int max_height, int level, std::size_t ar
   arena_.capacity = arena_bytes;
   max_width_ = max_width;
   max_height_ = max_height;
-  level_ = level;
+  compression_ = compression;
   return Status::Ok();
 }
 
@@ -60,7 +68,11 @@ Status PngEncoder::Encode(const ImageView& image) noexcept {
   ihdr.color_type = SPNG_COLOR_TYPE_GRAYSCALE;
   int r = spng_set_png_stream(ctx, &PngEncoder::Write, this);
   if (r == 0) r = spng_set_ihdr(ctx, &ihdr);
-  if (r == 0) r = spng_set_option(ctx, SPNG_IMG_COMPRESSION_LEVEL, level_);
+  // Z_RLE = 3 and Z_DEFAULT_STRATEGY = 0 of zlib.h (spng passes them through).
+  if (r == 0) r = spng_set_option(ctx, SPNG_IMG_COMPRESSION_LEVEL, compression_ == PngCompression::kNone ? 0 : 1);
+  if (r == 0 && compression_ != PngCompression::kNone) r = spng_set_option(ctx, SPNG_IMG_COMPRESSION_STRATEGY, 3);
+  if (r == 0 && compression_ == PngCompression::kFast) r = spng_set_option(ctx, SPNG_FILTER_CHOICE, SPNG_FILTER_CHOICE_UP);
+  if (r == 0 && compression_ == PngCompression::kNone) r = spng_set_option(ctx, SPNG_FILTER_CHOICE, SPNG_DISABLE_FILTERING);
   // Rows one at a time: the caller's stride need not equal the width.
   if (r == 0) r = spng_encode_image(ctx, nullptr, 0, SPNG_FMT_PNG, SPNG_ENCODE_PROGRESSIVE | SPNG_ENCODE_FINALIZE);
   for (int y = 0; r == 0 && y < image.height; ++y) {

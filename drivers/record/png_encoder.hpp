@@ -5,6 +5,15 @@
 // and rewound per image. The PNG bytes are streamed into an output buffer sized at Init for
 // the worst case (stored deflate blocks: the raw rows, their filter bytes and the block and
 // chunk headers), so no image can overflow it. The caller writes the buffer out.
+//
+// Compression (lossless in every mode), measured on a EuRoC V1_01 752x480 image, x86-64
+// host, thread CPU time per image (PngCompression):
+//   kNone   stored deflate blocks                      0.5 ms  362 KB
+//   kFast   "up" filter, zlib level 1, Z_RLE           3.3 ms  199 KB
+//   kSmall  adaptive filters (spng's default), Z_RLE   8.0 ms  177 KB
+// spng's defaults (adaptive filters, zlib's default strategy) take 9.3 ms for 205 KB at
+// level 1 and 13.8 ms for 212 KB at level 6 with the "up" filter: run-length matching
+// suits camera rows better than zlib's general search, at any level.
 #pragma once
 
 #include <cstddef>
@@ -19,17 +28,19 @@ struct spng_ctx;  // <spng.h>
 
 namespace swba::drivers {
 
+enum class PngCompression : std::uint8_t { kNone, kFast, kSmall };
+const char* PngCompressionName(PngCompression c) noexcept;
+
 class PngEncoder {
  public:
   static constexpr std::size_t kDefaultArenaBytes = 1u << 20;
-  static constexpr int kMaxLevel = 9;
 
   // Largest PNG an image of this size can encode to [bytes].
   static std::size_t WorstCaseBytes(int width, int height) noexcept;
 
   // Allocates the arena and the output buffer for images up to max_width x max_height.
-  // `level`: zlib compression level 0 (stored) .. 9 (smallest, slowest).
-  Status Init(int max_width, int max_height, int level, std::size_t arena_bytes = kDefaultArenaBytes) noexcept;
+  Status Init(int max_width, int max_height, PngCompression compression,
+              std::size_t arena_bytes = kDefaultArenaBytes) noexcept;
   // Encodes `image` (8-bit grey, any stride); on success data()/size() hold the PNG file.
   Status Encode(const ImageView& image) noexcept;
   const std::uint8_t* data() const noexcept { return out_.data(); }
@@ -44,7 +55,8 @@ class PngEncoder {
   InitBuffer<std::uint8_t> arena_storage_;
   SpngArena arena_;
   std::size_t used_ = 0;
-  int max_width_ = 0, max_height_ = 0, level_ = 1;
+  int max_width_ = 0, max_height_ = 0;
+  PngCompression compression_ = PngCompression::kFast;
   bool overflow_ = false;
 };
 

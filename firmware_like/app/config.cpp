@@ -192,7 +192,8 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
   RecordConfig& rec = c.record;
   r.Text("record.directory", rec.directory, sizeof(Path));
   r.Integer("record.queue_slots", drivers::kMinRecordSlots, drivers::kMaxRecordSlots, &rec.queue_slots);
-  r.Integer("record.png_level", 0, 9, &rec.png_level);
+  static const char* const kPng[] = {"none", "fast", "small", nullptr};
+  r.Choice("record.png_compression", kPng, &rec.png_compression);
 
   SimBoardConfig& s = c.sim;
   static const char* const kScenarios[] = {"corridor_loop", "outdoor_drive", "aggressive_rotation",

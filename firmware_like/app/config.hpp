@@ -70,7 +70,7 @@ struct OutputConfig {
 struct RecordConfig {
   Path directory = "";              // the folder that gets mav0/ (empty: no recording)
   int queue_slots = 16;             // pairs the loop may hand over before the oldest is dropped, 2..1024 [pairs]
-  int png_level = 1;                // zlib level of the PNGs, 0 (stored) .. 9 (smallest, slowest)
+  int png_compression = 1;          // drivers::PngCompression as int: 0 none, 1 fast, 2 small (lossless)
 };
 
 struct SimBoardConfig {

@@ -41,7 +41,7 @@ Status Recorder::Start(const AppConfig& config, Board* board, drivers::RecordSto
   drivers::PairRecorderConfig rc;
   rc.directory = config.record.directory;
   rc.queue_slots = config.record.queue_slots;
-  rc.png_level = config.record.png_level;
+  rc.png = static_cast<drivers::PngCompression>(config.record.png_compression);
   rc.width = cc.width;
   rc.height = cc.height;
   EurocCamerasOf(cal, cal.rate_hz > 0.0 ? cal.rate_hz : config.fps, rc.cameras);

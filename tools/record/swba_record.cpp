@@ -1,7 +1,7 @@
 // swba_record: the configured board's stereo pairs to an EuRoC ASL folder, without
 // estimating (firmware_like/app/recorder.hpp; swba_fw --record records while estimating).
 //
-//   swba_record --config config/sim.yaml --out DIR [--frames N] [--queue-slots K] [--png-level L] [--quiet]
+//   swba_record --config config/sim.yaml --out DIR [--frames N] [--queue-slots K] [--png none|fast|small] [--quiet]
 //
 // Board sim or linux (replay works too: it re-records a dataset). Until N pairs (0: until
 // SIGINT/SIGTERM or the data's end). On a virtual-clock board (sim) every pair is recorded
@@ -33,12 +33,12 @@ swba::app::ConfigTree g_tree;
 
 int Usage() {
   std::fprintf(stderr,
-               "usage: swba_record --config FILE.yaml --out DIR [--frames N] [--queue-slots K] [--png-level L] [--quiet]\n"
+               "usage: swba_record --config FILE.yaml --out DIR [--frames N] [--queue-slots K] [--png none|fast|small] [--quiet]\n"
                "  --config       the application config (board sim or linux; config/sim.yaml, config/board.yaml)\n"
                "  --out          the folder that gets mav0/ (overrides record.directory)\n"
                "  --frames       stop after N pairs (0 = until SIGINT/SIGTERM or the end of the data)\n"
                "  --queue-slots  pairs queued for the writer, K in [2, 1024] (record.queue_slots)\n"
-               "  --png-level    zlib level of the PNGs, L in [0, 9] (record.png_level)\n");
+               "  --png          PNG compression: none (stored), fast (default), small (record.png_compression)\n");
   return 2;
 }
 
@@ -56,7 +56,8 @@ int main(int argc, char** argv) {
   using namespace swba;
   const char* config_path = nullptr;
   const char* out_dir = nullptr;
-  long long frames = -1, slots = -1, level = -1;
+  long long frames = -1, slots = -1;
+  int png = -1;
   bool quiet = false;
   for (int i = 1; i < argc; ++i) {
     const char* a = argv[i];
@@ -66,7 +67,9 @@ int main(int argc, char** argv) {
     else if (std::strcmp(a, "--frames") == 0 && v != nullptr && ParseInt(v, 0, 1000000000LL, &frames)) ++i;
     else if (std::strcmp(a, "--queue-slots") == 0 && v != nullptr &&
              ParseInt(v, drivers::kMinRecordSlots, drivers::kMaxRecordSlots, &slots)) ++i;
-    else if (std::strcmp(a, "--png-level") == 0 && v != nullptr && ParseInt(v, 0, 9, &level)) ++i;
+    else if (std::strcmp(a, "--png") == 0 && v != nullptr && std::strcmp(v, "none") == 0) png = 0, ++i;
+    else if (std::strcmp(a, "--png") == 0 && v != nullptr && std::strcmp(v, "fast") == 0) png = 1, ++i;
+    else if (std::strcmp(a, "--png") == 0 && v != nullptr && std::strcmp(v, "small") == 0) png = 2, ++i;
     else if (std::strcmp(a, "--quiet") == 0) quiet = true;
     else return Usage();
   }
@@ -83,7 +86,7 @@ int main(int argc, char** argv) {
     return Usage();
   }
   if (slots > 0) config.record.queue_slots = static_cast<int>(slots);
-  if (level >= 0) config.record.png_level = static_cast<int>(level);
+  if (png >= 0) config.record.png_compression = png;
 
   struct sigaction sa {};
   sa.sa_handler = OnSignal;
@@ -113,8 +116,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (!quiet) {
-    std::printf("swba_record: %s -> %s (queue %d pairs, PNG level %d)%s\n", board->description(),
-                config.record.directory, config.record.queue_slots, config.record.png_level,
+    std::printf("swba_record: %s -> %s (queue %d pairs, PNG %s)%s\n", board->description(),
+                config.record.directory, config.record.queue_slots,
+                drivers::PngCompressionName(static_cast<drivers::PngCompression>(config.record.png_compression)),
                 frames > 0 ? "" : "; Ctrl-C stops");
   }
   std::fflush(stdout);
