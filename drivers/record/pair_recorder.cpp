@@ -1,6 +1,9 @@
 #include "drivers/record/pair_recorder.hpp"
 
 #include <sched.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <cstring>
@@ -66,6 +69,9 @@ void* PairRecorder::ThreadMain(void* self) noexcept {
 }
 
 void PairRecorder::Run() noexcept {
+  // Nice 10 on this thread only: where the loop itself is SCHED_OTHER (no real-time rights)
+  // the disk writes still yield to it. Refusal changes nothing else.
+  (void)setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
   for (;;) {
     RecordedPair* p = queue_.Take(100000000);  // 100 ms: the stop flag is looked at in between
     if (p == nullptr) {

@@ -7,8 +7,9 @@
 // Everything is allocated at Start: the queue's image slots, the encoder's arena and
 // output buffer, the writer's paths; the thread is created there too. Afterwards neither
 // thread touches the heap. Offer never blocks, allocates or does I/O (RecordQueue). The
-// writer thread is created with an explicit SCHED_OTHER policy: a loop running SCHED_FIFO
-// does not hand its priority to the disk writes.
+// writer thread is created with an explicit SCHED_OTHER policy (a loop running SCHED_FIFO
+// does not hand its priority to the disk writes, and preempts them) at nice 10 (a loop
+// without real-time rights still comes first).
 //
 // The recording ends at Stop (the queue is drained first: every pair offered before Stop
 // is written or counted), or at the first write failure (disk full, an I/O error): then
