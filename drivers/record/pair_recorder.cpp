@@ -99,7 +99,7 @@ void PairRecorder::Run() noexcept {
                                                                                              : RecordEnd::kWriteError;
       end_.store(why, std::memory_order_release);
       // stderr is unbuffered: this line does not allocate.
-      std::fprintf(stderr, "recorder: %s writing %s (%s): recording ended after %llu pairs; estimation goes on\n",
+      std::fprintf(stderr, "recorder: %s writing %s (%s): recording ended after %llu pairs; the loop goes on\n",
                    RecordEndName(why), failure_path_, failure_errno_ != 0 ? std::strerror(failure_errno_) : s.message(),
                    static_cast<unsigned long long>(ws.written));
     }
