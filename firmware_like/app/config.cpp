@@ -1,3 +1,11 @@
+// ParseConfig and the calibration sources: from a ConfigTree to an AppConfig.
+//
+// ParseConfig reads one section after the other (Read*Keys, the linux.* keys in
+// config_linux.cpp), each key with its range; the Reader keeps the first error, so a file
+// with several mistakes reports the first key in this order. Then every key of the tree
+// must have been read (an unknown key is a typo), and the checks that span fields run.
+// ResolveCalibration turns calibration.source into a StereoCalibration: the board's own,
+// the inline one, or a Kalibr, EuRoC or KITTI file.
 #include "firmware_like/app/config.hpp"
 
 #include <algorithm>
@@ -78,162 +86,167 @@ void ReadInlineCamera(Reader& r, const char* intr_key, const char* dist_key, int
   cam->height = height;
 }
 
-}  // namespace
+// camera.*: the image size and the frame rate.
+void ReadCameraKeys(Reader& r, AppConfig* c) {
+  r.Integer("camera.width", 64, 4096, &c->width);
+  r.Integer("camera.height", 64, 4096, &c->height);
+  r.Number("camera.fps", 1.0, 200.0, &c->fps);
+}
 
-Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) noexcept {
-  AppConfig c = *out;
-  Reader r(tree, error);
-  static const char* const kBoards[] = {"sim", "replay", "linux", nullptr};
-  r.Choice("board", kBoards, &c.board);
-
-  r.Integer("camera.width", 64, 4096, &c.width);
-  r.Integer("camera.height", 64, 4096, &c.height);
-  r.Number("camera.fps", 1.0, 200.0, &c.fps);
-
+// calibration.*: the source, its files, and (source 'inline') the rig itself. Reads the
+// image size and rate of camera.*, so it runs after ReadCameraKeys.
+void ReadCalibrationKeys(Reader& r, AppConfig* c) {
   static const char* const kSources[] = {"board", "inline", "kalibr", "euroc", "kitti", nullptr};
-  r.Choice("calibration.source", kSources, &c.calibration.source);
-  r.Text("calibration.file", c.calibration.file, sizeof(Path));
-  r.Text("calibration.file_right", c.calibration.file_right, sizeof(Path));
-  if (c.calibration.source == CalibrationSource::kInline) {
-    StereoCalibration& s = c.calibration.inline_calibration;
-    ReadInlineCamera(r, "calibration.left.intrinsics", "calibration.left.distortion", c.width, c.height, &s.left);
-    ReadInlineCamera(r, "calibration.right.intrinsics", "calibration.right.distortion", c.width, c.height, &s.right);
-    double m[16];
-    if (r.Numbers("calibration.T_right_left", 16, m) && !ToSE3(m, &s.T_right_left)) {
-      r.Fail(Status(StatusCode::kInvalidArgument, "not a rigid transform", "calibration.T_right_left"), nullptr,
-             "a row-major 4x4 [R t; 0 0 0 1] with R a rotation");
-    }
-    if (r.Has("calibration.T_body_left") && r.Numbers("calibration.T_body_left", 16, m) && !ToSE3(m, &s.T_body_left)) {
-      r.Fail(Status(StatusCode::kInvalidArgument, "not a rigid transform", "calibration.T_body_left"), nullptr,
-             "a row-major 4x4 [R t; 0 0 0 1] with R a rotation");
-    }
-    r.Bool("calibration.rectified", &s.rectified);
-    s.rate_hz = c.fps;
-    if (r.status().ok() && !(r.Has("calibration.left.intrinsics") && r.Has("calibration.right.intrinsics") &&
-                             r.Has("calibration.T_right_left"))) {
-      r.FailPlain(Status(StatusCode::kNotFound, "missing key", "calibration"),
-                  "source 'inline' needs left.intrinsics, right.intrinsics and T_right_left");
-    }
+  r.Choice("calibration.source", kSources, &c->calibration.source);
+  r.Text("calibration.file", c->calibration.file, sizeof(Path));
+  r.Text("calibration.file_right", c->calibration.file_right, sizeof(Path));
+  if (c->calibration.source != CalibrationSource::kInline) return;
+  StereoCalibration& s = c->calibration.inline_calibration;
+  ReadInlineCamera(r, "calibration.left.intrinsics", "calibration.left.distortion", c->width, c->height, &s.left);
+  ReadInlineCamera(r, "calibration.right.intrinsics", "calibration.right.distortion", c->width, c->height, &s.right);
+  double m[16];
+  if (r.Numbers("calibration.T_right_left", 16, m) && !ToSE3(m, &s.T_right_left)) {
+    r.Fail(Status(StatusCode::kInvalidArgument, "not a rigid transform", "calibration.T_right_left"), nullptr,
+           "a row-major 4x4 [R t; 0 0 0 1] with R a rotation");
   }
+  if (r.Has("calibration.T_body_left") && r.Numbers("calibration.T_body_left", 16, m) && !ToSE3(m, &s.T_body_left)) {
+    r.Fail(Status(StatusCode::kInvalidArgument, "not a rigid transform", "calibration.T_body_left"), nullptr,
+           "a row-major 4x4 [R t; 0 0 0 1] with R a rotation");
+  }
+  r.Bool("calibration.rectified", &s.rectified);
+  s.rate_hz = c->fps;
+  if (r.status().ok() && !(r.Has("calibration.left.intrinsics") && r.Has("calibration.right.intrinsics") &&
+                           r.Has("calibration.T_right_left"))) {
+    r.FailPlain(Status(StatusCode::kNotFound, "missing key", "calibration"),
+                "source 'inline' needs left.intrinsics, right.intrinsics and T_right_left");
+  }
+}
 
-  WindowConfig& w = c.window;
+// window.* and solver.*: the estimator.
+void ReadWindowKeys(Reader& r, WindowConfig* w) {
   static const char* const kModes[] = {"fixed", "marginalize", nullptr};
-  r.Choice("window.mode", kModes, &w.mode);
-  r.Integer("window.max_keyframes", 3, static_cast<double>(kMaxKeyframes), &w.max_keyframes);
-  r.Integer("window.max_landmarks", 16, static_cast<double>(kMaxLandmarks), &w.max_landmarks);
-  r.Number("window.sigma_px", 0.01, 100.0, &w.sigma_px);
+  r.Choice("window.mode", kModes, &w->mode);
+  r.Integer("window.max_keyframes", 3, static_cast<double>(kMaxKeyframes), &w->max_keyframes);
+  r.Integer("window.max_landmarks", 16, static_cast<double>(kMaxLandmarks), &w->max_landmarks);
+  r.Number("window.sigma_px", 0.01, 100.0, &w->sigma_px);
   static const char* const kLosses[] = {"none", "huber", "cauchy", nullptr};
-  r.Choice("window.loss", kLosses, &w.loss.type);
-  r.Number("window.loss_scale", 0.01, 100.0, &w.loss.scale);
-  r.Number("window.chi2_stereo", 0.1, 1000.0, &w.chi2_stereo);
-  r.Number("window.chi2_mono", 0.1, 1000.0, &w.chi2_mono);
-  r.Number("window.min_tracked_ratio", 0.0, 1.0, &w.min_tracked_ratio);
-  r.Number("window.min_parallax_px", 0.0, 1000.0, &w.min_parallax_px);
-  r.Integer("window.max_frame_gap", 1, 10000, &w.max_frame_gap);
-  r.Integer("window.min_tracked", 3, static_cast<double>(kMaxFeatures), &w.min_tracked);
-  r.Number("window.min_inlier_fraction", 0.0, 1.0, &w.min_inlier_fraction);
-  r.Number("window.max_motion_chi2", 0.0, 1e6, &w.max_motion_chi2);
-  r.Number("window.min_depth_m", 0.01, 1000.0, &w.min_depth_m);
-  r.Number("window.max_depth_m", 0.1, 10000.0, &w.max_depth_m);
-  r.Number("window.motion_sigma_t", 1e-4, 100.0, &w.motion_sigma_t);
-  r.Number("window.motion_sigma_r", 1e-4, 100.0, &w.motion_sigma_r);
-  r.Integer("window.tracking_iterations", 1, 100, &w.tracking_iterations);
-  r.Bool("window.keep_tracked_landmarks", &w.keep_tracked_landmarks);
-  r.Bool("window.carry_observations", &w.carry_observations);
-  r.Number("window.carry_weight", 1e-3, 1.0, &w.carry_weight);
-  r.Number("window.carry_max_depth_m", 0.1, 10000.0, &w.carry_max_depth_m);
-  r.Number("window.attach_chi2_scale", 1.0, 1000.0, &w.attach_chi2_scale);
-  r.Integer("solver.max_iterations", 1, 100, &w.window_solver.max_iterations);
+  r.Choice("window.loss", kLosses, &w->loss.type);
+  r.Number("window.loss_scale", 0.01, 100.0, &w->loss.scale);
+  r.Number("window.chi2_stereo", 0.1, 1000.0, &w->chi2_stereo);
+  r.Number("window.chi2_mono", 0.1, 1000.0, &w->chi2_mono);
+  r.Number("window.min_tracked_ratio", 0.0, 1.0, &w->min_tracked_ratio);
+  r.Number("window.min_parallax_px", 0.0, 1000.0, &w->min_parallax_px);
+  r.Integer("window.max_frame_gap", 1, 10000, &w->max_frame_gap);
+  r.Integer("window.min_tracked", 3, static_cast<double>(kMaxFeatures), &w->min_tracked);
+  r.Number("window.min_inlier_fraction", 0.0, 1.0, &w->min_inlier_fraction);
+  r.Number("window.max_motion_chi2", 0.0, 1e6, &w->max_motion_chi2);
+  r.Number("window.min_depth_m", 0.01, 1000.0, &w->min_depth_m);
+  r.Number("window.max_depth_m", 0.1, 10000.0, &w->max_depth_m);
+  r.Number("window.motion_sigma_t", 1e-4, 100.0, &w->motion_sigma_t);
+  r.Number("window.motion_sigma_r", 1e-4, 100.0, &w->motion_sigma_r);
+  r.Integer("window.tracking_iterations", 1, 100, &w->tracking_iterations);
+  r.Bool("window.keep_tracked_landmarks", &w->keep_tracked_landmarks);
+  r.Bool("window.carry_observations", &w->carry_observations);
+  r.Number("window.carry_weight", 1e-3, 1.0, &w->carry_weight);
+  r.Number("window.carry_max_depth_m", 0.1, 10000.0, &w->carry_max_depth_m);
+  r.Number("window.attach_chi2_scale", 1.0, 1000.0, &w->attach_chi2_scale);
+  r.Integer("solver.max_iterations", 1, 100, &w->window_solver.max_iterations);
+}
 
-  frontend::FrontendConfig& f = c.frontend;
+// frontend.*: detection, tracking, stereo matching and the image checks.
+void ReadFrontendKeys(Reader& r, frontend::FrontendConfig* f) {
   static const char* const kDetectors[] = {"fast", "shi_tomasi", nullptr};
-  r.Choice("frontend.detector", kDetectors, &f.detector);
-  r.Integer("frontend.grid_cell_px", 8, 256, &f.grid_cell_px);
-  r.Integer("frontend.fast_threshold", 1, 255, &f.fast_threshold);
-  r.Integer("frontend.pyramid_levels", 1, frontend::kMaxPyramidLevels, &f.pyramid_levels);
-  r.Integer("frontend.max_disparity_px", 8, 512, &f.stereo.max_disparity_px);
-  r.Number("frontend.ransac_threshold_px", 0.1, 50.0, &f.ransac_threshold_px);
-  r.Bool("frontend.reprediction", &f.reprediction);
-  r.Bool("frontend.predicted_scale", &f.predicted_scale);
-  r.Bool("frontend.predicted_disparity", &f.predicted_disparity);
-  r.Integer("frontend.mono_depth_radius_px", 0, 4096, &f.mono_depth_radius_px);
-  r.Bool("frontend.relocalisation", &f.relocalisation);
-  r.Integer("frontend.relocalisation_min_inliers", 6, 300, &f.relocalisation_min_inliers);
-  double contrast = static_cast<double>(f.min_contrast), clipped = static_cast<double>(f.max_clipped_fraction);
+  r.Choice("frontend.detector", kDetectors, &f->detector);
+  r.Integer("frontend.grid_cell_px", 8, 256, &f->grid_cell_px);
+  r.Integer("frontend.fast_threshold", 1, 255, &f->fast_threshold);
+  r.Integer("frontend.pyramid_levels", 1, frontend::kMaxPyramidLevels, &f->pyramid_levels);
+  r.Integer("frontend.max_disparity_px", 8, 512, &f->stereo.max_disparity_px);
+  r.Number("frontend.ransac_threshold_px", 0.1, 50.0, &f->ransac_threshold_px);
+  r.Bool("frontend.reprediction", &f->reprediction);
+  r.Bool("frontend.predicted_scale", &f->predicted_scale);
+  r.Bool("frontend.predicted_disparity", &f->predicted_disparity);
+  r.Integer("frontend.mono_depth_radius_px", 0, 4096, &f->mono_depth_radius_px);
+  r.Bool("frontend.relocalisation", &f->relocalisation);
+  r.Integer("frontend.relocalisation_min_inliers", 6, 300, &f->relocalisation_min_inliers);
+  double contrast = static_cast<double>(f->min_contrast), clipped = static_cast<double>(f->max_clipped_fraction);
   r.Number("frontend.min_contrast", 0.0, 128.0, &contrast);
   r.Number("frontend.max_clipped_fraction", 0.0, 1.0, &clipped);
-  f.min_contrast = static_cast<float>(contrast);
-  f.max_clipped_fraction = static_cast<float>(clipped);
+  f->min_contrast = static_cast<float>(contrast);
+  f->max_clipped_fraction = static_cast<float>(clipped);
+}
 
-  LoopConfig& l = c.loop;
-  r.Integer("loop.max_frames", 0, 1e12, &l.max_frames);
-  r.Number("loop.budget_ms", 0.0, 10000.0, &l.budget_ms);
-  r.Number("loop.solver_reserve_ms", 0.0, 1000.0, &l.solver_reserve_ms);
-  r.Number("loop.wait_timeout_ms", 1.0, 10000.0, &l.wait_timeout_ms);
-  r.Number("loop.health_period_s", 0.0, 3600.0, &l.health_period_s);
-  r.Number("loop.progress_period_s", 0.0, 3600.0, &l.progress_period_s);
-  r.Integer("loop.reinit_after_degraded", 1, 1e6, &l.reinit_after_degraded);
-  r.Bool("loop.drop_late_frames", &l.drop_late_frames);
-  r.Bool("loop.charge_processing_time", &l.charge_processing_time);
-  r.Bool("loop.realtime", &l.realtime);
-  r.Bool("loop.deterministic", &l.deterministic);
-  r.Bool("loop.mlockall", &l.mlockall);
-  r.Integer("loop.realtime_priority", 0, 99, &l.realtime_priority);
-  r.Integer("loop.max_consecutive_errors", 1, 1e6, &l.max_consecutive_errors);
+// loop.*: the real-time loop.
+void ReadLoopKeys(Reader& r, LoopConfig* l) {
+  r.Integer("loop.max_frames", 0, 1e12, &l->max_frames);
+  r.Number("loop.budget_ms", 0.0, 10000.0, &l->budget_ms);
+  r.Number("loop.solver_reserve_ms", 0.0, 1000.0, &l->solver_reserve_ms);
+  r.Number("loop.wait_timeout_ms", 1.0, 10000.0, &l->wait_timeout_ms);
+  r.Number("loop.health_period_s", 0.0, 3600.0, &l->health_period_s);
+  r.Number("loop.progress_period_s", 0.0, 3600.0, &l->progress_period_s);
+  r.Integer("loop.reinit_after_degraded", 1, 1e6, &l->reinit_after_degraded);
+  r.Bool("loop.drop_late_frames", &l->drop_late_frames);
+  r.Bool("loop.charge_processing_time", &l->charge_processing_time);
+  r.Bool("loop.realtime", &l->realtime);
+  r.Bool("loop.deterministic", &l->deterministic);
+  r.Bool("loop.mlockall", &l->mlockall);
+  r.Integer("loop.realtime_priority", 0, 99, &l->realtime_priority);
+  r.Integer("loop.max_consecutive_errors", 1, 1e6, &l->max_consecutive_errors);
+}
 
-  OutputConfig& o = c.output;
-  r.Text("output.directory", o.directory, sizeof(Path));
-  r.Bool("output.trajectory_to_stdout", &o.trajectory_to_stdout);
-  r.Bool("output.write_report", &o.write_report);
-  r.Bool("output.quiet", &o.quiet);
-  r.Integer("output.record_capacity", 0, 1e7, &o.record_capacity);
+// output.*: where the trajectory and the report go.
+void ReadOutputKeys(Reader& r, OutputConfig* o) {
+  r.Text("output.directory", o->directory, sizeof(Path));
+  r.Bool("output.trajectory_to_stdout", &o->trajectory_to_stdout);
+  r.Bool("output.write_report", &o->write_report);
+  r.Bool("output.quiet", &o->quiet);
+  r.Integer("output.record_capacity", 0, 1e7, &o->record_capacity);
+}
 
-  SimBoardConfig& s = c.sim;
+// sim.*: the simulated rig's scenario and its injected faults.
+void ReadSimKeys(Reader& r, SimBoardConfig* s) {
   static const char* const kScenarios[] = {"corridor_loop", "outdoor_drive", "aggressive_rotation",
                                            "pure_rotation", "textureless", "standing_still", "leave_view",
                                            "spin_180", "texture_rich", nullptr};
-  r.Choice("sim.scenario", kScenarios, &s.scenario);
-  r.Integer("sim.world_seed", 0, kMaxU32, &s.world_seed);
-  r.Integer("sim.noise_amplitude", 0, 64, &s.noise_amplitude);
-  r.Bool("sim.external_trigger", &s.external_trigger);
-  r.Integer("sim.faults.seed", 0, kMaxU32, &s.fault_seed);
-  r.Number("sim.faults.drop_left", 0.0, 1.0, &s.drop_left);
-  r.Number("sim.faults.drop_right", 0.0, 1.0, &s.drop_right);
-  r.Number("sim.faults.drop_both", 0.0, 1.0, &s.drop_both);
-  r.Number("sim.faults.missed_pulse", 0.0, 1.0, &s.missed_pulse);
-  r.Number("sim.faults.duplicate_buffer", 0.0, 1.0, &s.duplicate_buffer);
-  r.Number("sim.faults.black_frame", 0.0, 1.0, &s.black_frame);
-  r.Number("sim.faults.saturated_frame", 0.0, 1.0, &s.saturated_frame);
-  r.Number("sim.faults.timestamp_jump", 0.0, 1.0, &s.timestamp_jump);
-  r.Integer("sim.faults.timestamp_jitter_ns", 0, 10000000, &s.timestamp_jitter_ns);
-  r.Integer("sim.faults.vanish_at_pulse", -1, 1e9, &s.vanish_at_pulse);
-  r.Integer("sim.faults.vanish_pulses", 0, 1e6, &s.vanish_pulses);
-  r.Integer("sim.faults.kidnap_at_frame", -1, 1e9, &s.kidnap_at_frame);
-  r.Number("sim.faults.kidnap_jump_s", -1e6, 1e6, &s.kidnap_jump_s);
+  r.Choice("sim.scenario", kScenarios, &s->scenario);
+  r.Integer("sim.world_seed", 0, kMaxU32, &s->world_seed);
+  r.Integer("sim.noise_amplitude", 0, 64, &s->noise_amplitude);
+  r.Bool("sim.external_trigger", &s->external_trigger);
+  r.Integer("sim.faults.seed", 0, kMaxU32, &s->fault_seed);
+  r.Number("sim.faults.drop_left", 0.0, 1.0, &s->drop_left);
+  r.Number("sim.faults.drop_right", 0.0, 1.0, &s->drop_right);
+  r.Number("sim.faults.drop_both", 0.0, 1.0, &s->drop_both);
+  r.Number("sim.faults.missed_pulse", 0.0, 1.0, &s->missed_pulse);
+  r.Number("sim.faults.duplicate_buffer", 0.0, 1.0, &s->duplicate_buffer);
+  r.Number("sim.faults.black_frame", 0.0, 1.0, &s->black_frame);
+  r.Number("sim.faults.saturated_frame", 0.0, 1.0, &s->saturated_frame);
+  r.Number("sim.faults.timestamp_jump", 0.0, 1.0, &s->timestamp_jump);
+  r.Integer("sim.faults.timestamp_jitter_ns", 0, 10000000, &s->timestamp_jitter_ns);
+  r.Integer("sim.faults.vanish_at_pulse", -1, 1e9, &s->vanish_at_pulse);
+  r.Integer("sim.faults.vanish_pulses", 0, 1e6, &s->vanish_pulses);
+  r.Integer("sim.faults.kidnap_at_frame", -1, 1e9, &s->kidnap_at_frame);
+  r.Number("sim.faults.kidnap_jump_s", -1e6, 1e6, &s->kidnap_jump_s);
+}
 
-  ReplayBoardConfig& p = c.replay;
+// replay.*: the dataset the replay board reads.
+void ReadReplayKeys(Reader& r, ReplayBoardConfig* p) {
   static const char* const kDatasets[] = {"euroc", "kitti", nullptr};
-  int dataset = p.kitti ? 1 : 0;
+  int dataset = p->kitti ? 1 : 0;
   r.Choice("replay.dataset", kDatasets, &dataset);
-  p.kitti = dataset == 1;
-  r.Text("replay.root", p.root, sizeof(Path));
-  r.Text("replay.ground_truth", p.ground_truth, sizeof(Path));
-  r.Number("replay.kitti_rate_hz", 0.1, 1000.0, &p.kitti_rate_hz);
+  p->kitti = dataset == 1;
+  r.Text("replay.root", p->root, sizeof(Path));
+  r.Text("replay.ground_truth", p->ground_truth, sizeof(Path));
+  r.Number("replay.kitti_rate_hz", 0.1, 1000.0, &p->kitti_rate_hz);
+}
 
-  config_detail::ReadLinuxKeys(r, &c.linux_board);
-  if (!r.status().ok()) return r.status();
-  if (const ConfigEntry* e = tree.FirstUnused()) {
-    r.FailPlain(Status(StatusCode::kInvalidArgument, "unknown key", e->key),
-                "unknown key (a typo? every key is listed in docs/configuration.md)");
-    return r.status();
-  }
-  // Cross-field checks.
+// What no single key can check: the depth range, the replay's folder, WindowConfig::Validate.
+Status CheckCrossFields(Reader& r, const AppConfig& c) {
+  const WindowConfig& w = c.window;
   if (!(w.min_depth_m < w.max_depth_m)) {
     r.FailPlain(Status(StatusCode::kOutOfRange, "must be below window.max_depth_m", "window.min_depth_m"),
                 "must be below window.max_depth_m");
     return r.status();
   }
-  if (c.board == BoardKind::kReplay && p.root[0] == '\0') {
+  if (c.board == BoardKind::kReplay && c.replay.root[0] == '\0') {
     r.FailPlain(Status(StatusCode::kNotFound, "missing key", "replay.root"),
                 "board 'replay' needs replay.root (the dataset folder)");
     return r.status();
@@ -243,6 +256,33 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
     r.FailPlain(wv, wv.message());
     return wv;
   }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) noexcept {
+  AppConfig c = *out;
+  Reader r(tree, error);
+  static const char* const kBoards[] = {"sim", "replay", "linux", nullptr};
+  r.Choice("board", kBoards, &c.board);
+  ReadCameraKeys(r, &c);
+  ReadCalibrationKeys(r, &c);
+  ReadWindowKeys(r, &c.window);
+  ReadFrontendKeys(r, &c.frontend);
+  ReadLoopKeys(r, &c.loop);
+  ReadOutputKeys(r, &c.output);
+  ReadSimKeys(r, &c.sim);
+  ReadReplayKeys(r, &c.replay);
+  config_detail::ReadLinuxKeys(r, &c.linux_board);
+  if (!r.status().ok()) return r.status();
+  if (const ConfigEntry* e = tree.FirstUnused()) {
+    r.FailPlain(Status(StatusCode::kInvalidArgument, "unknown key", e->key),
+                "unknown key (a typo? every key is listed in docs/configuration.md)");
+    return r.status();
+  }
+  const Status cross = CheckCrossFields(r, c);
+  if (!cross.ok()) return cross;
   *out = c;
   return Status::Ok();
 }
