@@ -11,6 +11,8 @@ add_library(swba_drivers STATIC
   linux/gpiod_input.cpp
   sync/pair_sync.cpp
   sim/sim_world.cpp
+  sim/sim_trajectory.cpp
+  sim/sim_render.cpp
   sim/sim_rig.cpp
   replay/png_decoder.cpp
   replay/replay_text.cpp

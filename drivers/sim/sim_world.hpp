@@ -85,14 +85,37 @@ class SimWorld {
   struct RowSpan {
     std::int16_t v_min, v_max, u_min, u_max;
   };
+  struct PlaneFrame;  // a plane in the camera frame of one Render (sim_render.cpp)
+
+  // The scenes (sim_world.cpp).
   void AddPlane(const SimPlane& plane) noexcept;
   void AddBox(const Eigen::Vector3d& min_corner, const Eigen::Vector3d& size, float albedo,
               bool top, float texels_per_m) noexcept;
+  // A rectangle from `origin` along s (length ls [m]) and t (length lt [m]).
+  void AddWall(const Eigen::Vector3d& origin, const Eigen::Vector3d& s, double ls, const Eigen::Vector3d& t,
+               double lt, float albedo, bool textured, float texels_per_m) noexcept;
+  void AddScenePlanes(SimScenario scenario, std::uint64_t seed) noexcept;
+  void AddCorridorLoop() noexcept;
+  void AddOutdoorDrive(std::uint64_t seed) noexcept;
+  void AddRoom(std::uint64_t seed) noexcept;
+  void AddTexturelessCorridor() noexcept;
+  void AddCourtyard() noexcept;
+  void AddSlats(std::uint64_t seed) noexcept;
+  Status AllocateRenderScratch() noexcept;
   void BuildTexture(std::uint64_t seed) noexcept;
   void BuildLandmarks(std::uint64_t seed) noexcept;
   // Nearest hit depth along the left-camera ray through a world point, over every plane.
   bool Occluded(const Eigen::Vector3d& camera_w, const Eigen::Vector3d& point_w) const noexcept;
+
+  // The renderer (sim_render.cpp).
   float Sample(int level, float s, float t) const noexcept;
+  // Fills spans_ and, for every plane in view, its PlaneFrame.
+  void ProjectPlanes(const RigPose& pose, int width, int height, PlaneFrame* frames) noexcept;
+  // The nearest plane hit of every pixel of row v (y = (v - cy) / fy) into the row scratch.
+  void CastRow(int v, float y, const PlaneFrame* frames) noexcept;
+  // Row v of `out` from the row scratch; advances the noise generator's state.
+  void ShadeRow(int v, float y, int width, float inv_fx2, int noise_amplitude, std::uint64_t* noise_state,
+                MutableImageView out) const noexcept;
 
   SimScenario scenario_ = SimScenario::kCorridorLoop;
   StereoRigCalibration calibration_;
