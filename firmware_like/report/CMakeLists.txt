@@ -6,6 +6,7 @@
 swba_layer_root(firmware_like SWBA_FIRMWARE_LIKE_ROOT)
 add_library(swba_report STATIC
   svg_writer.cpp
+  svg_axes.cpp
   pose_matrix.cpp
   trajectory_metrics.cpp
   odometry_eval.cpp
