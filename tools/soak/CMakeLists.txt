@@ -1,3 +1,3 @@
-add_executable(swba_soak swba_soak.cpp)
+add_executable(swba_soak swba_soak.cpp soak_hooks.cpp soak_summary.cpp)
 target_link_libraries(swba_soak PRIVATE swba_app swba_alloc_guard swba_warnings)
 target_compile_definitions(swba_soak PRIVATE SWBA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
