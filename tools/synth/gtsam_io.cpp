@@ -1,3 +1,7 @@
+// Reader and writer of stereo BA problems in the GTSAM VO text format (the three files are
+// described in gtsam_io.hpp). ReadGtsam reads the calibration, then the poses, then the
+// factors, each file by a function of its own; the first malformed line stops the read with
+// a Status that names the file and the line. Host code: std::map, std::vector and streams.
 #include "gtsam_io.hpp"
 
 #include <algorithm>
@@ -39,173 +43,191 @@ bool Blank(const std::string& line) {
   return line.find_first_not_of(" \t\r") == std::string::npos;
 }
 
+// The calibration file: its first non-blank line, fx fy skew u0 v0 baseline. False (with
+// rep->status) on a malformed line, an unsupported skew or an empty file.
+bool ReadCalibrationFile(const std::string& path, Problem* p, GtsamReadReport* rep) {
+  rep->file = "calibration";
+  std::ifstream f(path);
+  if (!f) {
+    rep->status = Status(StatusCode::kNotFound, "cannot open the file", "calibration");
+    return false;
+  }
+  std::vector<double> v;
+  std::string line;
+  int line_no = 0;
+  while (std::getline(f, line)) {
+    ++line_no;
+    if (Blank(line)) continue;
+    if (!ParseLine(line, &v) || v.size() != 6) {
+      rep->status = Status(StatusCode::kParseError, "expected 6 numbers: fx fy skew u0 v0 baseline",
+                           "calibration", Status::kNone, line_no);
+      return false;
+    }
+    p->camera.fx = v[0];
+    p->camera.fy = v[1];
+    p->camera.cx = v[3];
+    p->camera.cy = v[4];
+    p->camera.baseline = v[5];
+    // The image size is taken as twice the principal point: refuse what no int holds.
+    if (!(v[3] >= 0.0 && v[3] <= 16384.0 && v[4] >= 0.0 && v[4] <= 16384.0)) {
+      rep->status = Status(StatusCode::kOutOfRange, "principal point must be in [0, 16384] px", "calibration",
+                           Status::kNone, line_no);
+      return false;
+    }
+    p->camera.width = static_cast<int>(std::ceil(2.0 * v[3]));
+    p->camera.height = static_cast<int>(std::ceil(2.0 * v[4]));
+    if (v[2] != 0.0) {
+      rep->status = Status(StatusCode::kNotSupported, "non-zero skew is not modelled", "calibration",
+                           2, line_no);
+      return false;
+    }
+    const Status st = p->camera.Validate();
+    if (!st.ok()) {
+      rep->status = st.WithLine(line_no);
+      return false;
+    }
+    return true;
+  }
+  rep->status = Status(StatusCode::kDataLoss, "empty calibration file", "calibration");
+  return false;
+}
+
+// The poses file: one camera-to-world pose per line, stored world-to-camera. Fills
+// pose_index (file id -> pose index) and rep->pose_ids. False (with rep->status) on a
+// malformed, non-finite or duplicate pose, or no pose at all.
+bool ReadPosesFile(const std::string& path, Problem* p, std::map<long, std::uint32_t>* pose_index,
+                   GtsamReadReport* rep) {
+  rep->file = "poses";
+  std::ifstream f(path);
+  if (!f) {
+    rep->status = Status(StatusCode::kNotFound, "cannot open the file", "poses");
+    return false;
+  }
+  std::vector<double> v;
+  std::string line;
+  int line_no = 0;
+  while (std::getline(f, line)) {
+    ++line_no;
+    if (Blank(line)) continue;
+    if (!ParseLine(line, &v) || v.size() != 17) {
+      rep->status = Status(StatusCode::kParseError, "expected an id and 16 numbers (4x4 row-major)",
+                           "poses", Status::kNone, line_no);
+      return false;
+    }
+    Mat4 m;
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) m(r, c) = v[static_cast<std::size_t>(1 + 4 * r + c)];
+    if (!m.allFinite()) {
+      rep->status = Status(StatusCode::kInvalidArgument, "pose is not finite", "poses", Status::kNone, line_no);
+      return false;
+    }
+    long id = 0;
+    if (!ToId(v[0], &id)) {
+      rep->status = Status(StatusCode::kInvalidArgument, "pose id must be an integer", "poses", Status::kNone, line_no);
+      return false;
+    }
+    if (pose_index->count(id) != 0) {
+      rep->status = Status(StatusCode::kInvalidArgument, "duplicate pose id", "poses", Status::kNone, line_no);
+      return false;
+    }
+    // The file's rotations are rounded to 6 digits: project onto SO(3).
+    const SE3 T_wc = SE3::FromMatrix(m);
+    const double fix = (T_wc.rotation().Matrix() - m.block<3, 3>(0, 0)).norm();
+    if (fix > 1e-12) ++rep->rotations_projected;
+    rep->max_rotation_fix = std::max(rep->max_rotation_fix, fix);
+    (*pose_index)[id] = static_cast<std::uint32_t>(p->poses.size());
+    rep->pose_ids.push_back(id);
+    p->poses.push_back(T_wc.Inverse());
+  }
+  if (p->poses.empty()) {
+    rep->status = Status(StatusCode::kDataLoss, "no poses", "poses");
+    return false;
+  }
+  return true;
+}
+
+// The factors file: one stereo observation per line; a landmark is initialised from its
+// first line with finite numbers. Observations are grouped by landmark, sorted by pose.
+// False (with rep->status) on a malformed line or an unknown pose id.
+bool ReadFactorsFile(const std::string& path, const std::map<long, std::uint32_t>& pose_index, Problem* p,
+                     GtsamReadReport* rep) {
+  rep->file = "factors";
+  std::ifstream f(path);
+  if (!f) {
+    rep->status = Status(StatusCode::kNotFound, "cannot open the file", "factors");
+    return false;
+  }
+  std::map<long, std::uint32_t> landmark_index;
+  std::vector<std::vector<BaObservation>> per_landmark;
+  std::vector<double> v;
+  std::string line;
+  int line_no = 0;
+  while (std::getline(f, line)) {
+    ++line_no;
+    if (Blank(line)) continue;
+    if (!ParseLine(line, &v) || v.size() != 8) {
+      rep->status = Status(StatusCode::kParseError, "expected 8 numbers: pose landmark uL uR v X Y Z",
+                           "factors", Status::kNone, line_no);
+      return false;
+    }
+    long pid = 0, lid = 0;
+    if (!ToId(v[0], &pid) || !ToId(v[1], &lid)) {
+      rep->status = Status(StatusCode::kInvalidArgument, "pose and landmark ids must be integers", "factors",
+                           Status::kNone, line_no);
+      return false;
+    }
+    const auto pit = pose_index.find(pid);
+    if (pit == pose_index.end()) {
+      rep->status = Status(StatusCode::kNotFound, "unknown pose id", "factors", Status::kNone, line_no);
+      return false;
+    }
+    bool finite = true;
+    for (double x : v) finite = finite && std::isfinite(x);
+    const bool obs_finite = std::isfinite(v[2]) && std::isfinite(v[3]) && std::isfinite(v[4]);
+    if (!obs_finite) {
+      ++rep->skipped;
+      continue;
+    }
+    auto lit = landmark_index.find(lid);
+    if (lit == landmark_index.end()) {
+      if (!finite) {
+        ++rep->skipped;  // cannot initialise from this line; a later one may
+        continue;
+      }
+      lit = landmark_index.emplace(lid, static_cast<std::uint32_t>(p->landmarks.size())).first;
+      p->landmarks.push_back(p->poses[pit->second].Inverse() * Vec3(v[5], v[6], v[7]));
+      per_landmark.emplace_back();
+    }
+    BaObservation o;
+    o.pose = pit->second;
+    o.landmark = lit->second;
+    o.z = Vec3(v[2], v[4], v[3]);  // file order uL uR v -> (uL, vL, uR)
+    o.stereo = true;
+    per_landmark[lit->second].push_back(o);
+  }
+  for (auto& obs : per_landmark) {
+    std::stable_sort(obs.begin(), obs.end(),
+                     [](const BaObservation& a, const BaObservation& b) { return a.pose < b.pose; });
+    p->landmark_begin.push_back(static_cast<std::uint32_t>(p->observations.size()));
+    p->observations.insert(p->observations.end(), obs.begin(), obs.end());
+  }
+  p->landmark_begin.push_back(static_cast<std::uint32_t>(p->observations.size()));
+  return true;
+}
+
 }  // namespace
 
 GtsamReadReport ReadGtsam(const std::string& calibration, const std::string& poses,
                           const std::string& factors, Problem* out) {
   GtsamReadReport rep;
   Problem p;
-  std::vector<double> v;
-  std::string line;
-  {
-    rep.file = "calibration";
-    std::ifstream f(calibration);
-    if (!f) {
-      rep.status = Status(StatusCode::kNotFound, "cannot open the file", "calibration");
-      return rep;
-    }
-    int line_no = 0;
-    bool have = false;
-    while (std::getline(f, line)) {
-      ++line_no;
-      if (Blank(line)) continue;
-      if (!ParseLine(line, &v) || v.size() != 6) {
-        rep.status = Status(StatusCode::kParseError, "expected 6 numbers: fx fy skew u0 v0 baseline",
-                            "calibration", Status::kNone, line_no);
-        return rep;
-      }
-      p.camera.fx = v[0];
-      p.camera.fy = v[1];
-      p.camera.cx = v[3];
-      p.camera.cy = v[4];
-      p.camera.baseline = v[5];
-      // The image size is taken as twice the principal point: refuse what no int holds.
-      if (!(v[3] >= 0.0 && v[3] <= 16384.0 && v[4] >= 0.0 && v[4] <= 16384.0)) {
-        rep.status = Status(StatusCode::kOutOfRange, "principal point must be in [0, 16384] px", "calibration",
-                            Status::kNone, line_no);
-        return rep;
-      }
-      p.camera.width = static_cast<int>(std::ceil(2.0 * v[3]));
-      p.camera.height = static_cast<int>(std::ceil(2.0 * v[4]));
-      if (v[2] != 0.0) {
-        rep.status = Status(StatusCode::kNotSupported, "non-zero skew is not modelled", "calibration",
-                            2, line_no);
-        return rep;
-      }
-      const Status st = p.camera.Validate();
-      if (!st.ok()) {
-        rep.status = st.WithLine(line_no);
-        return rep;
-      }
-      have = true;
-      break;
-    }
-    if (!have) {
-      rep.status = Status(StatusCode::kDataLoss, "empty calibration file", "calibration");
-      return rep;
-    }
-  }
+  if (!ReadCalibrationFile(calibration, &p, &rep)) return rep;
   std::map<long, std::uint32_t> pose_index;
-  {
-    rep.file = "poses";
-    std::ifstream f(poses);
-    if (!f) {
-      rep.status = Status(StatusCode::kNotFound, "cannot open the file", "poses");
-      return rep;
-    }
-    int line_no = 0;
-    while (std::getline(f, line)) {
-      ++line_no;
-      if (Blank(line)) continue;
-      if (!ParseLine(line, &v) || v.size() != 17) {
-        rep.status = Status(StatusCode::kParseError, "expected an id and 16 numbers (4x4 row-major)",
-                            "poses", Status::kNone, line_no);
-        return rep;
-      }
-      Mat4 m;
-      for (int r = 0; r < 4; ++r)
-        for (int c = 0; c < 4; ++c) m(r, c) = v[static_cast<std::size_t>(1 + 4 * r + c)];
-      if (!m.allFinite()) {
-        rep.status = Status(StatusCode::kInvalidArgument, "pose is not finite", "poses", Status::kNone, line_no);
-        return rep;
-      }
-      long id = 0;
-      if (!ToId(v[0], &id)) {
-        rep.status = Status(StatusCode::kInvalidArgument, "pose id must be an integer", "poses", Status::kNone, line_no);
-        return rep;
-      }
-      if (pose_index.count(id) != 0) {
-        rep.status = Status(StatusCode::kInvalidArgument, "duplicate pose id", "poses", Status::kNone, line_no);
-        return rep;
-      }
-      // The file's rotations are rounded to 6 digits: project onto SO(3).
-      const SE3 T_wc = SE3::FromMatrix(m);
-      const double fix = (T_wc.rotation().Matrix() - m.block<3, 3>(0, 0)).norm();
-      if (fix > 1e-12) ++rep.rotations_projected;
-      rep.max_rotation_fix = std::max(rep.max_rotation_fix, fix);
-      pose_index[id] = static_cast<std::uint32_t>(p.poses.size());
-      rep.pose_ids.push_back(id);
-      p.poses.push_back(T_wc.Inverse());
-    }
-    if (p.poses.empty()) {
-      rep.status = Status(StatusCode::kDataLoss, "no poses", "poses");
-      return rep;
-    }
-  }
+  if (!ReadPosesFile(poses, &p, &pose_index, &rep)) return rep;
   p.poses_gt = p.poses;
   p.fixed.assign(p.poses.size(), 0);
   p.fixed[0] = 1;
-  {
-    rep.file = "factors";
-    std::ifstream f(factors);
-    if (!f) {
-      rep.status = Status(StatusCode::kNotFound, "cannot open the file", "factors");
-      return rep;
-    }
-    std::map<long, std::uint32_t> landmark_index;
-    std::vector<std::vector<BaObservation>> per_landmark;
-    int line_no = 0;
-    while (std::getline(f, line)) {
-      ++line_no;
-      if (Blank(line)) continue;
-      if (!ParseLine(line, &v) || v.size() != 8) {
-        rep.status = Status(StatusCode::kParseError, "expected 8 numbers: pose landmark uL uR v X Y Z",
-                            "factors", Status::kNone, line_no);
-        return rep;
-      }
-      long pid = 0, lid = 0;
-      if (!ToId(v[0], &pid) || !ToId(v[1], &lid)) {
-        rep.status = Status(StatusCode::kInvalidArgument, "pose and landmark ids must be integers", "factors",
-                            Status::kNone, line_no);
-        return rep;
-      }
-      const auto pit = pose_index.find(pid);
-      if (pit == pose_index.end()) {
-        rep.status = Status(StatusCode::kNotFound, "unknown pose id", "factors", Status::kNone, line_no);
-        return rep;
-      }
-      bool finite = true;
-      for (double x : v) finite = finite && std::isfinite(x);
-      const bool obs_finite = std::isfinite(v[2]) && std::isfinite(v[3]) && std::isfinite(v[4]);
-      if (!obs_finite) {
-        ++rep.skipped;
-        continue;
-      }
-      auto lit = landmark_index.find(lid);
-      if (lit == landmark_index.end()) {
-        if (!finite) {
-          ++rep.skipped;  // cannot initialise from this line; a later one may
-          continue;
-        }
-        lit = landmark_index.emplace(lid, static_cast<std::uint32_t>(p.landmarks.size())).first;
-        p.landmarks.push_back(p.poses[pit->second].Inverse() * Vec3(v[5], v[6], v[7]));
-        per_landmark.emplace_back();
-      }
-      BaObservation o;
-      o.pose = pit->second;
-      o.landmark = lit->second;
-      o.z = Vec3(v[2], v[4], v[3]);  // file order uL uR v -> (uL, vL, uR)
-      o.stereo = true;
-      per_landmark[lit->second].push_back(o);
-    }
-    for (auto& obs : per_landmark) {
-      std::stable_sort(obs.begin(), obs.end(),
-                       [](const BaObservation& a, const BaObservation& b) { return a.pose < b.pose; });
-      p.landmark_begin.push_back(static_cast<std::uint32_t>(p.observations.size()));
-      p.observations.insert(p.observations.end(), obs.begin(), obs.end());
-    }
-    p.landmark_begin.push_back(static_cast<std::uint32_t>(p.observations.size()));
-  }
+  if (!ReadFactorsFile(factors, pose_index, &p, &rep)) return rep;
   p.landmarks_gt = p.landmarks;
   rep.file = "";
   *out = std::move(p);
