@@ -126,25 +126,30 @@ TEST_CASE(
 }
 
 TEST_CASE(
-    "KITTI reversing at 7.2 m per frame (stride 6 palindrome): the reversal is tracked from the "
-    "front-end's motion, closure <= 0.5 %, no degraded frame") {
-  // The prediction at the turning pair is 14 m off: tracked from it, the pose found 47
-  // inliers and the motion gate flagged it (closure 0.80 %, one degraded frame); the
-  // front-end's own RANSAC motion of that pair tracks it.
+    "KITTI reversing at 6 and 7.2 m per frame (stride 5 and 6 palindromes): the reversal is "
+    "tracked from the front-end's motion, closure <= 0.5 %, no degraded frame") {
+  // The prediction at the turning pair is 12-14 m off. Tracked from it, the stride-6 pose
+  // found 47 inliers and the motion gate flagged it (closure 0.80 %, one degraded frame); the
+  // front-end's own RANSAC motion of that pair tracks it. At stride 5 that retry tracks the
+  // pair, and the keyframe's motion factor, centred on the refuted prediction, held the step
+  // to 0.57 of its length in the window solve (closure 11 %): such a keyframe has none.
   const std::string root = test::DataDir() + "/kitti_seq1";
   if (!CanRun(root)) return;
-  for (WindowMode mode : {WindowMode::kMarginalize, WindowMode::kFixed}) {
-    std::uint64_t from_frontend = 0;
-    const Figures f = Replay(
-        root, 6, 2, mode,
-        (std::string("test_kitti_speed_out/stride6_palindrome_") + ModeName(mode)).c_str(),
-        &from_frontend);
-    INFO(ModeName(mode) << ": closure " << f.run.closure_pct << " %, drift " << f.run.drift_pct
-                        << " %, degraded " << f.degraded << ", from the front-end's motion "
-                        << from_frontend);
-    CHECK(f.run.frames == 17u);
-    CHECK(f.run.closure_pct <= 0.5);
-    CHECK(f.degraded == 0u);
-    CHECK(from_frontend >= 1u);
+  for (std::uint32_t stride : {5u, 6u}) {
+    for (WindowMode mode : {WindowMode::kMarginalize, WindowMode::kFixed}) {
+      std::uint64_t from_frontend = 0;
+      const Figures f = Replay(root, stride, 2, mode,
+                               (std::string("test_kitti_speed_out/stride") +
+                                std::to_string(stride) + "_palindrome_" + ModeName(mode))
+                                   .c_str(),
+                               &from_frontend);
+      INFO("stride " << stride << ", " << ModeName(mode) << ": closure " << f.run.closure_pct
+                     << " %, drift " << f.run.drift_pct << " %, degraded " << f.degraded
+                     << ", from the front-end's motion " << from_frontend);
+      CHECK(f.run.frames == (stride == 5u ? 21u : 17u));
+      CHECK(f.run.closure_pct <= 0.5);
+      CHECK(f.degraded == 0u);
+      CHECK(from_frontend >= 1u);
+    }
   }
 }

@@ -408,7 +408,7 @@ void SlidingWindowEstimator::RemoveOutliers() noexcept {
 }
 
 void SlidingWindowEstimator::InsertKeyframe(const FrameObservations& f, const SE3& T_cw,
-                                            std::uint32_t n_valid) noexcept {
+                                            std::uint32_t n_valid, bool prediction_refuted) noexcept {
   Keyframe& kf = kf_[num_kf_];
   kf.T_cw = T_cw;
   kf.t_ns = f.timestamp_ns;
@@ -425,8 +425,11 @@ void SlidingWindowEstimator::InsertKeyframe(const FrameObservations& f, const SE
     r.active = true;
     // Only a prediction from a velocity is a motion model: the one frame after a start
     // (or a reset) is predicted at the last pose, and a zero-motion factor would pull a
-    // vehicle that started at speed back towards it.
-    rel_valid_[num_kf_] = HaveVelocity();
+    // vehicle that started at speed back towards it. Nor is a prediction the images refuted
+    // (the frame was tracked from the front-end's motion: a reversal or a stop at speed):
+    // a factor centred on it would pull the keyframe metres back towards a motion that did
+    // not happen (a KITTI reversal at 6 m per frame: the step held to 0.57 of its length).
+    rel_valid_[num_kf_] = HaveVelocity() && !prediction_refuted;
     if (have_odometry_) {
       odo_[num_kf_] = pending_odometry_;
       odo_valid_[num_kf_] = true;

@@ -240,7 +240,9 @@ class SlidingWindowEstimator {
   void FoldOldPrior(const MarginalizationFrame& mf) noexcept;
   void ReplacePrior(const MarginalizationFrame& mf) noexcept;
   void ShiftOutOldestKeyframe() noexcept;
-  void InsertKeyframe(const FrameObservations& f, const SE3& T_cw, std::uint32_t n_valid) noexcept;
+  // prediction_refuted: the frame was tracked from the front-end's motion, not the prediction.
+  void InsertKeyframe(const FrameObservations& f, const SE3& T_cw, std::uint32_t n_valid,
+                      bool prediction_refuted) noexcept;
   Termination SolveWindow(NowFn now, void* ctx, std::int64_t deadline_ns) noexcept;
   void BuildProblem() noexcept;
   void CarryObservation(Landmark* lm) noexcept;

@@ -322,7 +322,7 @@ Termination SlidingWindowEstimator::AddKeyframe(const FrameObservations& f, cons
       MarginalizeOldestKeyframe();
     }
   }
-  InsertKeyframe(f, tk.T_cw, tk.n_valid);
+  InsertKeyframe(f, tk.T_cw, tk.n_valid, tk.from_frontend);
   if (num_kf_ < 2) return Termination::kNotRun;
   const Termination t = SolveWindow(now, now_ctx, deadline_ns);
   RemoveOutliers();
