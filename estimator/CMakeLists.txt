@@ -8,6 +8,7 @@ add_library(swba_estimator STATIC
   ba/cost.cpp
   ba/linearize.cpp
   ba/reduced_system.cpp
+  ba/covariance.cpp
   ba/marginalization.cpp
   window/pose_tracker.cpp
   window/sliding_window.cpp

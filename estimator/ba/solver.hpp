@@ -83,6 +83,14 @@ class BaSolver {
   // step for damping mu, without applying it. False if refused or not factorable.
   bool ComputeStep(BaProblem* problem, double mu) noexcept;
   const Vec6& pose_step(std::uint32_t i) const noexcept { return dp_[i]; }
+
+  // The marginal covariance of free pose `pose` at the problem's current state: the
+  // (pose, pose) block of the inverse of the reduced camera system (the landmarks and the
+  // other free poses marginalized out, the prior and the relative factors in it), in the
+  // tangent of the left update T <- Exp(d) T (covariance.cpp). False if the pose is fixed,
+  // the problem refused or the system not positive definite. Costs one linearization and
+  // one factorization; no allocation.
+  bool PoseCovariance(BaProblem* problem, std::uint32_t pose, Mat6* cov) noexcept;
   const Vec3& landmark_step(std::uint32_t j) const noexcept { return dl_[j]; }
 
   const SolverCapacity& capacity() const noexcept { return cap_; }

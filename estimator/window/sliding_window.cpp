@@ -137,6 +137,7 @@ void SlidingWindowEstimator::Reset(const SE3& T_wc_first) noexcept {
   prev_motion_chi2_ = 0.0;
   good_run_ = 0;
   first_T_wc_ = T_wc_first;
+  newest_kf_cov_valid_ = false;
 }
 
 std::uint32_t SlidingWindowEstimator::NonFiniteStateValues() const noexcept {

@@ -70,6 +70,7 @@ struct WindowConfig {
   double carry_max_depth_m = 30.0;               ///< carry up to this depth (m) (0, inf)
   int tracking_iterations = 10;                  ///< pose-only solve iterations per frame [1, 100]
   double attach_chi2_scale = 4.0;                ///< attach outliers below this x the gate [1, inf)
+  bool pose_covariance = false;                  ///< FrameResult::covariance (one more linearization per KF)
 
   Status Validate() const noexcept;
 };
@@ -91,6 +92,13 @@ struct FrameResult {
   // tracker's information without the prior); 0 when not tracked. The motion gate.
   double motion_chi2 = 0.0;
   Termination termination = Termination::kNotRun;  // of the window solve, on keyframes
+  // WindowConfig::pose_covariance: the pose's covariance, over the left perturbation
+  // T_cw = Exp(d) T_cw_bar, d = [rho (m); phi (rad)] in camera coordinates, relative to the
+  // oldest keyframe (the window's gauge): a keyframe's is its marginal in the window solve,
+  // a tracked frame's adds the tracker's to its keyframe's (docs/estimator.md, "The newest
+  // pose's covariance"). Not set (has_covariance false) for degraded and initial poses.
+  Mat6 covariance = Mat6::Zero();
+  bool has_covariance = false;
 };
 
 // Health counters, PX4 style: monotonically increasing, read any time.
@@ -258,6 +266,7 @@ class SlidingWindowEstimator {
     bool degraded = false;           // too few inliers: the pose is the prediction
     bool jumped = false;             // the motion gate: the pose is kept, the frame flagged
     bool from_frontend = false;      // tracked from the front-end's motion: the gate restarts
+    Mat6 info = Mat6::Zero();        // the tracker's Hessian at the pose (images + its prior)
   };
   std::uint32_t ValidateObservations(const FrameObservations& f) noexcept;
   std::uint32_t GatherTracked(const FrameObservations& f, std::uint32_t n_valid) noexcept;
@@ -275,9 +284,15 @@ class SlidingWindowEstimator {
   std::uint32_t NearInliers(const SE3& T_cw, std::uint32_t n_track) const noexcept;
   bool TooFewInliers(std::uint32_t all, std::uint32_t near) const noexcept;
   bool MotionGated(double chi2) const noexcept;
+  // The covariance of the newest keyframe after its window solve (newest_kf_cov_), and a
+  // frame's from it and its tracking (FrameResult::covariance).
+  void UpdateKeyframeCovariance() noexcept;
+  void FrameCovariance(const FrameTrack& tk, FrameResult* res) const noexcept;
 
   WindowConfig cfg_;
   StereoPinhole cam_;
+  Mat6 newest_kf_cov_ = Mat6::Zero();  // FrameResult::covariance of the newest keyframe
+  bool newest_kf_cov_valid_ = false;
   bool initialized_ = false;
   WindowHealth health_;
 

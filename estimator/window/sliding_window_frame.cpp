@@ -76,6 +76,7 @@ FrameResult SlidingWindowEstimator::ProcessFrame(const FrameObservations& f, Now
   res.tracked = tk.inliers;
   const bool flagged = tk.degraded || tk.jumped;
   res.quality = first ? PoseQuality::kInitial : (flagged ? PoseQuality::kDegraded : PoseQuality::kGood);
+  if (cfg_.pose_covariance) FrameCovariance(tk, &res);
   UpdateFrameState(f.timestamp_ns, res.T_wc, first, tk);
   return res;
 }
@@ -197,6 +198,7 @@ void SlidingWindowEstimator::TrackFrame(const FrameObservations& f, const SE3& T
   const std::uint32_t n_track = tk->n_track;
   const PoseTrackerResult tr = TrackPose(cam_, track_obs_, n_track, tk->T_cw, L_pred, po, &tk->T_cw);
   tk->inliers = tr.inliers;
+  tk->info = tr.info_obs + L_pred.transpose() * L_pred;
   tk->motion_chi2 = InnovationChi2((tk->T_cw * T_pred_wc).Log(), L_pred, tr.info_obs);
   health_.tracking_outliers += n_track - tk->inliers;
   tk->near_inliers = NearInliers(tk->T_cw, n_track);
@@ -238,6 +240,7 @@ bool SlidingWindowEstimator::RetrackFromFrontendMotion(const FrameObservations& 
   tk->T_cw = T_alt;
   tk->inliers = ta.inliers;
   tk->near_inliers = near_alt;
+  tk->info = ta.info_obs;
   tk->motion_chi2 = InnovationChi2((tk->T_cw * T_pred_wc).Log(), L_pred, ta.info_obs);
   tk->degraded = false;
   tk->from_frontend = true;
@@ -323,10 +326,44 @@ Termination SlidingWindowEstimator::AddKeyframe(const FrameObservations& f, cons
     }
   }
   InsertKeyframe(f, tk.T_cw, tk.n_valid);
-  if (num_kf_ < 2) return Termination::kNotRun;
+  if (num_kf_ < 2) {
+    // The first keyframe is the gauge: relative to it, it is known exactly.
+    newest_kf_cov_.setZero();
+    newest_kf_cov_valid_ = true;
+    return Termination::kNotRun;
+  }
   const Termination t = SolveWindow(now, now_ctx, deadline_ns);
   RemoveOutliers();
+  if (cfg_.pose_covariance) UpdateKeyframeCovariance();
   return t;
+}
+
+void SlidingWindowEstimator::UpdateKeyframeCovariance() noexcept {
+  // The window as it stands after the outlier gate, at the solved state: the newest
+  // keyframe's marginal (BaSolver::PoseCovariance, docs/estimator.md).
+  BuildProblem();
+  newest_kf_cov_valid_ = solver_.PoseCovariance(&problem_, num_kf_ - 1, &newest_kf_cov_);
+}
+
+void SlidingWindowEstimator::FrameCovariance(const FrameTrack& tk, FrameResult* res) const noexcept {
+  // A keyframe: its marginal. A tracked frame f: T_fw = T_fk T_kw, so a left perturbation
+  // d_k of the keyframe moves it by Ad(T_fk) d_k, and its tracking against the map adds
+  // its own error d_t, whose covariance is the inverse of the tracker's Hessian (images and
+  // motion prior). The two are taken as independent:
+  //   Sigma_f = Ad(T_fk) Sigma_k Ad(T_fk)^T + H_track^-1.
+  if (res->quality != PoseQuality::kGood || !newest_kf_cov_valid_ || num_kf_ == 0) return;
+  if (res->keyframe) {
+    res->covariance = newest_kf_cov_;
+    res->has_covariance = true;
+    return;
+  }
+  const Eigen::LLT<Mat6> llt(tk.info);
+  if (llt.info() != Eigen::Success) return;  // the images leave a direction free
+  const Mat6 Ad = (tk.T_cw * kf_[num_kf_ - 1].T_cw.Inverse()).Adjoint();
+  const Mat6 c = Ad * newest_kf_cov_ * Ad.transpose() + llt.solve(Mat6::Identity());
+  if (!c.allFinite()) return;
+  res->covariance = 0.5 * (c + c.transpose());
+  res->has_covariance = true;
 }
 
 void SlidingWindowEstimator::UpdateFrameState(std::int64_t t_ns, const SE3& T_wc, bool first,
