@@ -26,3 +26,7 @@ if(TARGET swba_app)
   # Same input, same config -> byte-identical trajectory (sim with faults, EuRoC, KITTI replay).
   swba_add_test(test_determinism SOURCES test_determinism.cpp LIBS swba_app COST 40)
 endif()
+if(TARGET swba_app)
+  # The flight-controller output: framing, CRC, frames, keys, the loop over UDP.
+  swba_add_test(test_mavlink SOURCES test_mavlink.cpp LIBS swba_app COST 20)
+endif()

@@ -11,6 +11,10 @@ add_library(swba_app STATIC
   app.cpp
   run.cpp
   sd_notify.cpp
+  config_mavlink.cpp
+  mavlink_encode.cpp
+  mavlink_frames.cpp
+  mavlink_output.cpp
 )
 # The one exception boundary of firmware_like: cv::FileStorage throws on malformed YAML.
 set_source_files_properties(config_tree_yaml.cpp PROPERTIES COMPILE_OPTIONS "-fexceptions")

@@ -130,8 +130,11 @@ Status App::Init(const AppConfig& config, ConfigError* error) noexcept {
   arena_memory_ = new (std::nothrow) unsigned char[arena_bytes_];
   if (arena_memory_ == nullptr) return fail(Status(StatusCode::kCapacityExceeded, "cannot allocate the estimator arena"), "estimator");
   arena_.Emplace(arena_memory_, arena_bytes_);
+  if (config_.mavlink.enabled) config_.window.pose_covariance = true;  // the message carries it
   s = est_.Emplace().Init(config_.window, fe_->model(), arena_.get());
   if (!s.ok()) return fail(s, "estimator");
+  s = mavlink_.Open(config_.mavlink, T_rect_raw_.Inverse());
+  if (!s.ok()) return fail(s, "mavlink");
   obs_.Emplace();
 
   record_capacity_ = config_.output.record_capacity;
@@ -273,6 +276,7 @@ void App::ProcessPair(const hal::StereoFrame& f, bool draining) noexcept {
 
   TrackRecovery(uninformative, fs, res, r);
   Publish(r);
+  mavlink_.Publish(stamp, r.T_wc, res, health_.reinitialisations);
   const std::int64_t t3 = WallNs();
   r.total_ms = static_cast<float>(Ms(t3 - t0));
   if (t3 - t0 > budget_ns) ++health_.deadline_misses;
@@ -441,6 +445,12 @@ void App::FormatHealth(char* out, std::size_t n) const noexcept {
                static_cast<U>(cs.sync.left.unmatched), static_cast<U>(cs.sync.right.unmatched),
                static_cast<U>(d.error_buffers), static_cast<U>(d.non_monotonic_stamps),
                static_cast<U>(d.conversion_errors), static_cast<U>(d.stream_restarts)));
+  if (config_.mavlink.enabled) {
+    const MavlinkHealth& m = mavlink_.health();
+    put(FormatTo(out + used, n - used, " mav_sent=%llu mav_dropped=%llu mav_errors=%llu mav_no_cov=%llu",
+                 static_cast<U>(m.sent), static_cast<U>(m.dropped), static_cast<U>(m.errors),
+                 static_cast<U>(m.no_covariance)));
+  }
 }
 
 Status App::Shutdown() noexcept {
@@ -469,6 +479,7 @@ Status App::Shutdown() noexcept {
   if (tum_ != nullptr) std::fclose(tum_);
   if (frames_csv_ != nullptr) std::fclose(frames_csv_);
   tum_ = frames_csv_ = nullptr;
+  mavlink_.Close();
   return result;
 }
 

@@ -7,7 +7,8 @@
 //         an allocation is counted as a violation by the allocation guard.
 //   Run   the real-time loop, one frame per iteration:
 //           WaitPair -> late? drop : front-end -> estimator (deadline = budget left) ->
-//           pose out (TUM line + frames.csv) -> health line at its rate
+//           pose out (TUM line + frames.csv; MAVLink ODOMETRY when mavlink.enabled) ->
+//           health line at its rate
 //         until max_frames, the end of a recording, or the stop flag (SIGINT/SIGTERM).
 //   Shutdown  stops the trigger, drains the frames already exposed, stops the cameras,
 //         flushes the files, allows the heap again.
@@ -34,6 +35,7 @@
 #include "estimator/window/sliding_window.hpp"
 #include "firmware_like/app/board.hpp"
 #include "firmware_like/app/config.hpp"
+#include "firmware_like/app/mavlink_output.hpp"
 #include "firmware_like/app/sd_notify.hpp"
 #include "firmware_like/app/static_slot.hpp"
 
@@ -123,6 +125,8 @@ class App {
   const WindowHealth& estimator_health() const noexcept { return est_->health(); }
   const SlidingWindowEstimator& estimator() const noexcept { return *est_.get(); }
   const frontend::FrontendHealth& frontend_health() const noexcept { return fe_->health(); }
+  // The flight-controller output (mavlink.*; mavlink_output.hpp).
+  const MavlinkOutput& mavlink() const noexcept { return mavlink_; }
   const FrameRecord* records() const noexcept { return records_; }
   std::size_t record_count() const noexcept { return record_count_; }
   // Heap allocations and guard violations since Arm.
@@ -168,6 +172,7 @@ class App {
   ObservationHook obs_hook_ = nullptr;
   void* obs_hook_ctx_ = nullptr;
   SdNotifier* watchdog_ = nullptr;
+  MavlinkOutput mavlink_;
   std::uint64_t allocs_at_arm_ = 0, violations_at_arm_ = 0, allocs_at_stop_ = 0, violations_at_stop_ = 0;
   std::int64_t wall_start_ns_ = 0;
   std::int64_t next_health_ns_ = 0, next_progress_ns_ = 0, first_stamp_ns_ = -1;

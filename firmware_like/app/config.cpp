@@ -221,6 +221,7 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
   r.Number("replay.kitti_rate_hz", 0.1, 1000.0, &p.kitti_rate_hz);
 
   config_detail::ReadLinuxKeys(r, &c.linux_board);
+  config_detail::ReadMavlinkKeys(r, &c.mavlink);
   if (!r.status().ok()) return r.status();
   if (const ConfigEntry* e = tree.FirstUnused()) {
     r.FailPlain(Status(StatusCode::kInvalidArgument, "unknown key", e->key),

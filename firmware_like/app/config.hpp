@@ -15,6 +15,7 @@
 #include "estimator/frontend/frontend.hpp"
 #include "estimator/window/sliding_window.hpp"
 #include "firmware_like/app/config_tree.hpp"
+#include "firmware_like/app/mavlink_config.hpp"
 #include "hal/stereo_camera.hpp"
 
 namespace swba::app {
@@ -132,6 +133,7 @@ struct AppConfig {
   SimBoardConfig sim;
   ReplayBoardConfig replay;
   LinuxBoardConfig linux_board;
+  MavlinkConfig mavlink;
 
   double BudgetMs() const noexcept { return loop.budget_ms > 0.0 ? loop.budget_ms : 1000.0 / fps; }
 };

@@ -193,5 +193,7 @@ class Reader {
 
 // The linux.* keys (config_linux.cpp).
 void ReadLinuxKeys(Reader& r, LinuxBoardConfig* b);
+// The mavlink.* keys (config_mavlink.cpp).
+void ReadMavlinkKeys(Reader& r, MavlinkConfig* m);
 
 }  // namespace swba::app::config_detail
