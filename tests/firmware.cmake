@@ -27,6 +27,7 @@ if(TARGET swba_app)
   swba_add_test(test_determinism SOURCES test_determinism.cpp LIBS swba_app COST 40)
 endif()
 if(TARGET swba_app)
-  # The flight-controller output: framing, CRC, frames, keys, the loop over UDP.
+  # The flight-controller output: framing, CRC, frames, keys, the loop over UDP; the
+  # trajectory file flushed at keyframes.
   swba_add_test(test_mavlink SOURCES test_mavlink.cpp LIBS swba_app COST 20)
 endif()

@@ -5,6 +5,7 @@
 // for thousands of sim frames with no heap after init. node-mavlink decodes the packets in
 // the mavlink_node_decode test (tests/mavlink_decode.cjs).
 #include <arpa/inet.h>
+#include <fcntl.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -418,4 +419,56 @@ TEST_CASE("GIVEN a destination the socket refuses THEN every send is counted as 
   CHECK(app->mavlink().health().sent == 0);
   CHECK(app->mavlink().health().errors > 0);
   CHECK(app->allocations_after_init() == 0);
+}
+
+namespace {
+// After each keyframe: the trajectory file on disk (read with open/read into static
+// memory: the heap is forbidden here) ends with that frame's line.
+struct TumCheck {
+  const char* path = nullptr;
+  int keyframes = 0, on_disk = 0;
+  char buf[1 << 20];
+};
+void TumHook(void* ctx, App&, const FrameRecord& r) {
+  auto* t = static_cast<TumCheck*>(ctx);
+  if (!r.keyframe) return;
+  ++t->keyframes;
+  const int fd = ::open(t->path, O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return;
+  std::size_t n = 0;
+  for (ssize_t k; n < sizeof(t->buf) - 1 && (k = ::read(fd, t->buf + n, sizeof(t->buf) - 1 - n)) > 0;) {
+    n += static_cast<std::size_t>(k);
+  }
+  ::close(fd);
+  t->buf[n] = '\0';
+  const Vec3& p = r.T_wc.translation();
+  const Quat& q = r.T_wc.rotation().quaternion();
+  char line[192];
+  std::snprintf(line, sizeof(line), "%lld.%09lld %.6f %.6f %.6f %.9f %.9f %.9f %.9f\n",
+                static_cast<long long>(r.t_ns / 1000000000LL), static_cast<long long>(r.t_ns % 1000000000LL), p.x(),
+                p.y(), p.z(), q.x(), q.y(), q.z(), q.w());
+  const std::size_t m = std::strlen(line);
+  if (n >= m && std::memcmp(t->buf + n - m, line, m) == 0) ++t->on_disk;
+}
+}  // namespace
+
+TEST_CASE("GIVEN a keyframe THEN the trajectory file on disk already holds its pose") {
+  AppConfig c = SimConfig("test_mavlink_out/tum", swba::test::Frames(120, 120, 20));
+  auto app = std::make_unique<App>();
+  static TumCheck t;
+  t.keyframes = t.on_disk = 0;
+  t.path = "test_mavlink_out/tum/trajectory.tum";
+  app->SetFrameHook(TumHook, &t);
+  REQUIRE_OK(app->Init(c));
+  REQUIRE_OK(app->Arm());
+  CHECK(app->Run() == RunEnd::kMaxFrames);
+  REQUIRE_OK(app->Shutdown());  // before INFO: the heap is forbidden until then
+  INFO("keyframes " << t.keyframes << ", on disk at the keyframe " << t.on_disk);
+  CHECK(t.keyframes >= 3);
+  CHECK(t.on_disk == t.keyframes);
+  CHECK(app->allocations_after_init() == 0);
+  // And after Shutdown every line is there.
+  std::size_t lines = 0;
+  for (char ch : swba::test::ReadFile(t.path)) lines += ch == '\n';
+  CHECK(lines == c.loop.max_frames + 1);  // with its header
 }

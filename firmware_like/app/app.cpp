@@ -402,6 +402,9 @@ void App::Publish(const FrameRecord& r) noexcept {
     return;
   }
   std::fputs(line, tum_);
+  // On disk at every keyframe (a crash or a power cut loses at most the frames since the
+  // last one), and at Shutdown. The buffer is ours: fflush does not allocate.
+  if (r.keyframe) std::fflush(tum_);
   if (config_.output.trajectory_to_stdout) std::fputs(line, stdout);
 }
 

@@ -7,8 +7,8 @@
 //         an allocation is counted as a violation by the allocation guard.
 //   Run   the real-time loop, one frame per iteration:
 //           WaitPair -> late? drop : front-end -> estimator (deadline = budget left) ->
-//           pose out (TUM line + frames.csv; MAVLink ODOMETRY when mavlink.enabled) ->
-//           health line at its rate
+//           pose out (TUM line, flushed on keyframes; frames.csv; MAVLink ODOMETRY when
+//           mavlink.enabled) -> health line at its rate
 //         until max_frames, the end of a recording, or the stop flag (SIGINT/SIGTERM).
 //   Shutdown  stops the trigger, drains the frames already exposed, stops the cameras,
 //         flushes the files, allows the heap again.
