@@ -1,6 +1,7 @@
 # swba's front door: a thin wrapper over CMake. See README.md.
 #   make run        build and run the main job (installs missing Debian packages as root)
-#   make test       build and run the unit tests on the host (installs missing packages as root)
+#   make test       build and run the unit tests on the host (installs missing packages as root;
+#                   node-mavlink from npm into $(BUILD)/node for the MAVLink decoding test)
 #   make bench      build and run the benchmarks (Ceres comparison when libceres-dev is present)
 #   make test-arm   cross-build for aarch64 and run the same tests under qemu-aarch64
 #   make build-armhf cross-build the product for 32-bit ARM (Cortex-A7, NEON)
@@ -34,6 +35,7 @@ run: all
 	tools/run_main_job.sh $(BUILD)
 
 test: all
+	@tools/install_deps.sh node $(BUILD)
 	cd $(BUILD) && ctest $(CTEST_FLAGS) -j $(JOBS)
 
 bench: configure

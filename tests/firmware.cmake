@@ -31,3 +31,13 @@ if(TARGET swba_app)
   # trajectory file flushed at keyframes.
   swba_add_test(test_mavlink SOURCES test_mavlink.cpp LIBS swba_app COST 20)
 endif()
+if(TARGET swba_app AND NOT CMAKE_CROSSCOMPILING)
+  # node-mavlink decodes the loop's ODOMETRY packets (host only: node runs on the host).
+  add_executable(swba_mavlink_capture mavlink_capture.cpp)
+  target_link_libraries(swba_mavlink_capture PRIVATE swba_app swba_alloc_guard swba_warnings)
+  set_target_properties(swba_mavlink_capture PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_test(NAME mavlink_node_decode
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_mavlink_node.sh $<TARGET_FILE:swba_mavlink_capture>
+            ${CMAKE_BINARY_DIR}/node ${CMAKE_BINARY_DIR}/mavlink_node_test)
+  set_tests_properties(mavlink_node_decode PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 COST 10)
+endif()

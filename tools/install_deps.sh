@@ -10,8 +10,35 @@
 #   kernel   make test-kernel: qemu-system-x86_64, Debian's kernel + headers + source (gpio-sim
 #            is built out of tree), static busybox for the initramfs
 #   all      everything above
+#   node BUILD_DIR   node-mavlink (npm) into BUILD_DIR/node for the mavlink_node_decode
+#            test, never globally; Node.js itself from Debian (nodejs, npm) when missing.
+#            Without Node.js or the registry it says so and exits 0: that test then skips.
 # As root it installs; otherwise it prints the exact commands and exits 1.
 set -euo pipefail
+
+# The decoder the MAVLink output is checked against (tests/mavlink_decode.cjs), pinned.
+node_pkgs="node-mavlink@2.3.0 mavlink-mappings@1.0.21-20250824-1"
+if [ "${1-}" = node ]; then
+  prefix="${2:?usage: install_deps.sh node BUILD_DIR}/node"
+  if [ -f "$prefix/node_modules/node-mavlink/package.json" ] &&
+     grep -q '"version": "2.3.0"' "$prefix/node_modules/node-mavlink/package.json"; then
+    exit 0
+  fi
+  if ! command -v node > /dev/null || ! command -v npm > /dev/null; then
+    if [ "$(id -u)" -eq 0 ]; then
+      DEBIAN_FRONTEND=noninteractive apt-get -o DPkg::Lock::Timeout=600 -y -q install --no-install-recommends nodejs npm \
+        || echo "swba: could not install nodejs/npm: the mavlink_node_decode test will skip" >&2
+    else
+      echo "swba: Node.js not found (sudo apt-get install nodejs npm): the mavlink_node_decode test will skip" >&2
+    fi
+  fi
+  if command -v npm > /dev/null; then
+    mkdir -p "$prefix"
+    npm install --prefix "$prefix" --no-audit --no-fund --no-save --loglevel=error $node_pkgs > /dev/null \
+      || echo "swba: npm install $node_pkgs failed: the mavlink_node_decode test will skip" >&2
+  fi
+  exit 0
+fi
 
 declare -A pkgs
 pkgs[host]="build-essential cmake pkg-config libeigen3-dev libopencv-core-dev libgpiod-dev catch2 libspng-dev"
