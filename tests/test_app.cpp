@@ -92,6 +92,10 @@ TEST_CASE("GIVEN the sim board WHEN 2000 frames run THEN every frame has a pose 
   AppConfig c = SimConfig("test_app_out/long", Frames(2000, 150, 30));
   c.sim.drop_left = c.sim.drop_right = 0.005;
   c.sim.timestamp_jitter_ns = 20000;
+  // The flight-controller output on too (every frame, to a loopback port nobody reads):
+  // its covariance, encoding and sends are inside the no-heap proof.
+  c.mavlink.enabled = true;
+  c.mavlink.rate_hz = 1000.0;
   ConfigError err;
   const Status s = app->Init(c, &err);
   INFO(err.text);
@@ -103,6 +107,8 @@ TEST_CASE("GIVEN the sim board WHEN 2000 frames run THEN every frame has a pose 
   CHECK(app->violations_after_init() == 0);
   const std::uint64_t n = c.loop.max_frames;
   CHECK(app->health().frames == n);
+  CHECK(app->mavlink().health().sent == n);
+  CHECK(app->mavlink().health().errors == 0);
   CHECK(app->record_count() == n);
   CHECK(CountLines("test_app_out/long/trajectory.tum") == n);
   CHECK(CountLines("test_app_out/long/frames.csv") == n + 1);  // with its header

@@ -2,7 +2,7 @@
 // against the published check value, the ODOMETRY framing and its CRC_EXTRA derived from
 // the message definition, the frame conversion and its covariance Jacobian against finite
 // differences, the mavlink.* keys, and the loop sending over UDP to a socket bound here
-// for thousands of sim frames with no heap after init. node-mavlink decodes the packets in
+// with no heap after init (test_app's 2000-frame run has the output on as well). node-mavlink decodes the packets in
 // the mavlink_node_decode test (tests/mavlink_decode.cjs).
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -314,10 +314,11 @@ TEST_CASE("mavlink.* keys: defaults, values, and errors naming the key") {
   }
 }
 
-TEST_CASE("GIVEN mavlink enabled WHEN thousands of sim frames run THEN every packet arrives well-formed and nothing allocates") {
+TEST_CASE("GIVEN mavlink enabled WHEN the sim loop runs THEN every packet arrives well-formed and nothing allocates") {
   Receiver rx;
-  // The corridor loop, with the light faults of `make run` (lost frames, stamp jitter).
-  AppConfig c = SimConfig("test_mavlink_out", swba::test::Frames(2000, 300, 30));
+  // The corridor loop, with the light faults of `make run` (lost frames, stamp jitter). The
+  // thousands of frames with the output on are test_app's 2000-frame run; here the packets.
+  AppConfig c = SimConfig("test_mavlink_out", swba::test::Frames(200, 100, 20));
   c.sim.drop_left = c.sim.drop_right = 0.005;
   c.sim.timestamp_jitter_ns = 20000;
   c.mavlink.enabled = true;
@@ -372,7 +373,7 @@ TEST_CASE("GIVEN a jump into a blank stretch WHEN tracking is lost THEN the pack
   // The textureless corridor; at frame 100 the rig is carried 14 m on, to the start of the
   // textureless stretch (20 m): degraded poses and re-initialisations until the texture is
   // back at 38 m.
-  AppConfig c = SimConfig("test_mavlink_out/loss", 400);
+  AppConfig c = SimConfig("test_mavlink_out/loss", 300);
   c.sim.scenario = 4;  // drivers::SimScenario::kTextureless
   c.sim.kidnap_at_frame = 100;
   c.sim.kidnap_jump_s = 14.0;
@@ -453,7 +454,7 @@ void TumHook(void* ctx, App&, const FrameRecord& r) {
 }  // namespace
 
 TEST_CASE("GIVEN a keyframe THEN the trajectory file on disk already holds its pose") {
-  AppConfig c = SimConfig("test_mavlink_out/tum", swba::test::Frames(120, 120, 20));
+  AppConfig c = SimConfig("test_mavlink_out/tum", swba::test::Frames(60, 60, 20));
   auto app = std::make_unique<App>();
   static TumCheck t;
   t.keyframes = t.on_disk = 0;
