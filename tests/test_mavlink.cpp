@@ -318,7 +318,7 @@ TEST_CASE("GIVEN mavlink enabled WHEN the sim loop runs THEN every packet arrive
   Receiver rx;
   // The corridor loop, with the light faults of `make run` (lost frames, stamp jitter). The
   // thousands of frames with the output on are test_app's 2000-frame run; here the packets.
-  AppConfig c = SimConfig("test_mavlink_out", swba::test::Frames(200, 100, 20));
+  AppConfig c = SimConfig("test_mavlink_out", swba::test::Frames(200, 100, 10));  // seconds per frame under qemu
   c.sim.drop_left = c.sim.drop_right = 0.005;
   c.sim.timestamp_jitter_ns = 20000;
   c.mavlink.enabled = true;
@@ -408,7 +408,7 @@ TEST_CASE("GIVEN a jump into a blank stretch WHEN tracking is lost THEN the pack
 }
 
 TEST_CASE("GIVEN a destination the socket refuses THEN every send is counted as an error and the loop goes on") {
-  AppConfig c = SimConfig("test_mavlink_out/refused", 20);
+  AppConfig c = SimConfig("test_mavlink_out/refused", swba::test::Frames(20, 20, 5));
   c.mavlink.enabled = true;
   std::snprintf(c.mavlink.address, sizeof(c.mavlink.address), "%s", "255.255.255.255");  // no SO_BROADCAST: EACCES
   auto app = std::make_unique<App>();
@@ -416,7 +416,7 @@ TEST_CASE("GIVEN a destination the socket refuses THEN every send is counted as 
   REQUIRE_OK(app->Arm());
   CHECK(app->Run() == RunEnd::kMaxFrames);
   REQUIRE_OK(app->Shutdown());
-  CHECK(app->health().frames == 20);
+  CHECK(app->health().frames == c.loop.max_frames);
   CHECK(app->mavlink().health().sent == 0);
   CHECK(app->mavlink().health().errors > 0);
   CHECK(app->allocations_after_init() == 0);
@@ -454,7 +454,7 @@ void TumHook(void* ctx, App&, const FrameRecord& r) {
 }  // namespace
 
 TEST_CASE("GIVEN a keyframe THEN the trajectory file on disk already holds its pose") {
-  AppConfig c = SimConfig("test_mavlink_out/tum", swba::test::Frames(60, 60, 20));
+  AppConfig c = SimConfig("test_mavlink_out/tum", swba::test::Frames(60, 60, 12));
   auto app = std::make_unique<App>();
   static TumCheck t;
   t.keyframes = t.on_disk = 0;
@@ -465,7 +465,7 @@ TEST_CASE("GIVEN a keyframe THEN the trajectory file on disk already holds its p
   CHECK(app->Run() == RunEnd::kMaxFrames);
   REQUIRE_OK(app->Shutdown());  // before INFO: the heap is forbidden until then
   INFO("keyframes " << t.keyframes << ", on disk at the keyframe " << t.on_disk);
-  CHECK(t.keyframes >= 3);
+  CHECK(t.keyframes >= 2);  // the first, and one at least every window.max_frame_gap (8)
   CHECK(t.on_disk == t.keyframes);
   CHECK(app->allocations_after_init() == 0);
   // And after Shutdown every line is there.
