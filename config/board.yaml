@@ -37,3 +37,15 @@ linux:
   trigger_priority: 80
   # the sensor's V4L2 control that selects external trigger (0: wiring only)
   trigger_control_id: 0
+# Pose out to a flight controller (docs/deployment.md, "Flight controller"; keys in
+# docs/configuration.md). The address must be quoted.
+# mavlink:
+#   enabled: true
+#   address: "127.0.0.1"
+#   port: 14540
+#   rate_hz: 20
+#   system_id: 1
+#   # ArduPilot takes local_frd only
+#   frame: local_ned
+#   # left camera -> body FRD: looking forward, 10 cm ahead of the body origin
+#   T_body_camera: [0, 0, 1, 0.10, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 1]
