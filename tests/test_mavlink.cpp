@@ -66,7 +66,8 @@ struct Packets {
       if (n < 0) break;
       ++received;
       const std::size_t len = static_cast<std::size_t>(n);
-      if (len < mav::kHeaderBytes + 3 || b[0] != mav::kMagicV2 || len != mav::kHeaderBytes + b[1] + 2 ||
+      if (len < mav::kHeaderBytes + 3 || b[0] != mav::kMagicV2 || b[1] > mav::kOdometryPayloadBytes ||
+          len != mav::kHeaderBytes + b[1] + 2 ||
           (b[7] | (b[8] << 8) | (b[9] << 16)) != 331) {
         ++bad;
         continue;
