@@ -3,14 +3,14 @@
 #include <limits>
 #include <cmath>
 
-#include "estimator/camera/pinhole_radtan.hpp"
+#include "estimator/camera/pinhole_camera.hpp"
 #include "estimator/camera/stereo_pinhole.hpp"
 #include "numeric_diff.hpp"
 #include "test_support.hpp"
 
 using swba::Mat3;
 using swba::Mat36;
-using swba::PinholeRadTan;
+using swba::PinholeCamera;
 using swba::SE3;
 using swba::StatusCode;
 using swba::StereoPinhole;
@@ -33,8 +33,8 @@ StereoPinhole EurocLike() {
   c.height = 480;
   return c;
 }
-PinholeRadTan EurocCam0() {
-  PinholeRadTan c;
+PinholeCamera EurocCam0() {
+  PinholeCamera c;
   c.fx = 458.654;
   c.fy = 457.296;
   c.cx = 367.215;
@@ -147,8 +147,8 @@ TEST_CASE("StereoPinhole: behind the camera, at infinity and NaN give a clear St
   CHECK(bad.Validate().code() == StatusCode::kOutOfRange);
 }
 
-TEST_CASE("PinholeRadTan: distortion Jacobian and projection Jacobian match finite differences") {
-  const PinholeRadTan cam = EurocCam0();
+TEST_CASE("PinholeCamera: distortion Jacobian and projection Jacobian match finite differences") {
+  const PinholeCamera cam = EurocCam0();
   REQUIRE_OK(cam.Validate());
   for (int i = 0; i < 1000; ++i) {
     const Vec2 m(Uniform(-0.8, 0.8), Uniform(-0.55, 0.55));
@@ -169,8 +169,8 @@ TEST_CASE("PinholeRadTan: distortion Jacobian and projection Jacobian match fini
   }
 }
 
-TEST_CASE("PinholeRadTan: undistortion inverts distortion over the whole EuRoC image") {
-  const PinholeRadTan cam = EurocCam0();
+TEST_CASE("PinholeCamera: undistortion inverts distortion over the whole EuRoC image") {
+  const PinholeCamera cam = EurocCam0();
   double worst = 0.0;
   for (int v = 0; v < cam.height; v += 16) {
     for (int u = 0; u < cam.width; u += 16) {
@@ -185,4 +185,77 @@ TEST_CASE("PinholeRadTan: undistortion inverts distortion over the whole EuRoC i
   Vec2 m;
   CHECK(cam.Unproject(Vec2(std::numeric_limits<double>::quiet_NaN(), 1.0), &m).code() == StatusCode::kInvalidArgument);
   CHECK_FALSE(cam.Project(Vec3(0, 0, -1), &m).ok());
+}
+
+namespace {
+// A wide fisheye (equidistant, Kannala-Brandt k1..k4) and an OpenCV rational-model camera.
+PinholeCamera Fisheye() {
+  PinholeCamera c{285.72, 285.93, 421.31, 398.14, -0.0048, 0.0408, 0.0, 0.0, 848, 800};
+  c.model = swba::DistortionModel::kEquidistant;
+  c.k3 = -0.0385;
+  c.k4 = 0.0065;
+  return c;
+}
+PinholeCamera Rational() {
+  PinholeCamera c{910.2, 909.8, 641.5, 362.4, -0.29, 0.11, 0.0004, -0.0002, 1280, 720};
+  c.k3 = -0.02;
+  c.k4 = 0.012;
+  c.k5 = 0.003;
+  c.k6 = 0.0005;
+  return c;
+}
+}  // namespace
+
+TEST_CASE("PinholeCamera equidistant and rational: Jacobians match finite differences") {
+  for (const PinholeCamera& cam : {Fisheye(), Rational()}) {
+    REQUIRE_OK(cam.Validate());
+    // Equidistant up to 70 degrees off-axis (tan = 2.75), rational over its image.
+    const double reach = cam.model == swba::DistortionModel::kEquidistant ? 1.9 : 0.7;
+    for (int i = 0; i < 500; ++i) {
+      const Vec2 m(Uniform(-reach, reach), Uniform(-reach, reach));
+      swba::Mat2 J;
+      (void)cam.Distort(m, &J);
+      const auto J_num = NumericJacobian<2, 2>([&](const Vec2& d) { return cam.Distort(m + d); });
+      CHECK(RelErr(J, J_num) < 1e-7);
+    }
+    // At the optical axis the equidistant Jacobian is the identity, not 0/0.
+    swba::Mat2 J0;
+    const Vec2 d0 = cam.Distort(Vec2::Zero(), &J0);
+    CHECK(d0.norm() == 0.0);
+    CHECK(J0.allFinite());
+  }
+}
+
+TEST_CASE("PinholeCamera equidistant and rational: undistortion inverts distortion over the image") {
+  for (const PinholeCamera& cam : {Fisheye(), Rational()}) {
+    double worst = 0.0;
+    int failed = 0;
+    for (int v = 0; v < cam.height; v += 16) {
+      for (int u = 0; u < cam.width; u += 16) {
+        Vec2 m;
+        if (!cam.Unproject(Vec2(u, v), &m).ok()) {
+          ++failed;
+          continue;
+        }
+        Vec2 uv;
+        REQUIRE_OK(cam.Project(Vec3(m.x(), m.y(), 1.0), &uv));
+        worst = std::max(worst, (uv - Vec2(u, v)).norm());
+      }
+    }
+    CHECK(worst < 1e-8);
+    // The fisheye's corners are past 90 degrees: no pinhole ray, refused rather than folded.
+    if (cam.model == swba::DistortionModel::kEquidistant) {
+      CHECK(failed > 0);
+      Vec2 m;
+      CHECK(cam.Unproject(Vec2(0.0, 0.0), &m).code() == StatusCode::kNumericalFailure);
+    } else {
+      CHECK(failed == 0);
+    }
+  }
+  PinholeCamera bad = Fisheye();
+  bad.p1 = 0.01;
+  CHECK(bad.Validate().code() == StatusCode::kInvalidArgument);
+  bad = Fisheye();
+  bad.k4 = std::numeric_limits<double>::infinity();
+  CHECK(bad.Validate().index() == 3);
 }

@@ -75,7 +75,7 @@ inline StereoCalibration RectifiedCalibration(int width, int height, double f, d
   StereoCalibration c;
   c.source = StereoCalibration::Source::kKitti;
   c.rectified = true;
-  for (PinholeRadTan* cam : {&c.left, &c.right}) {
+  for (PinholeCamera* cam : {&c.left, &c.right}) {
     cam->fx = f;
     cam->fy = f;
     cam->cx = 0.5 * (width - 1);
@@ -92,9 +92,9 @@ inline StereoCalibration RawCalibration() {
   StereoCalibration c;
   c.source = StereoCalibration::Source::kEuroc;
   c.rectified = false;
-  c.left = PinholeRadTan{458.654, 457.296, 367.215, 248.375, -0.28340811, 0.07395907,
+  c.left = PinholeCamera{458.654, 457.296, 367.215, 248.375, -0.28340811, 0.07395907,
                          0.00019359, 1.76187114e-05, 752, 480};
-  c.right = PinholeRadTan{457.587, 456.134, 379.999, 255.238, -0.28368365, 0.07451284,
+  c.right = PinholeCamera{457.587, 456.134, 379.999, 255.238, -0.28368365, 0.07451284,
                           -0.00010473, -3.55590700e-05, 752, 480};
   c.T_right_left = SE3(SO3::Exp(Vec3(0.004, -0.012, 0.0025)), Vec3(-0.1100, 0.0004, -0.0009));
   return c;

@@ -148,7 +148,7 @@ Status LoadKittiCalibration(const char* path, int width, int height,
   StereoCalibration c;
   c.source = StereoCalibration::Source::kKitti;
   c.rectified = true;
-  PinholeRadTan cam;
+  PinholeCamera cam;
   cam.fx = p0[0];
   cam.fy = p0[5];
   cam.cx = p0[2];
@@ -177,7 +177,7 @@ Status LoadKittiCalibration(const char* path, int width, int height,
 
 namespace {
 
-Status CameraFromYaml(const EurocCameraYaml& y, PinholeRadTan* cam, SE3* T_BS) noexcept {
+Status CameraFromYaml(const EurocCameraYaml& y, PinholeCamera* cam, SE3* T_BS) noexcept {
   cam->fx = y.intrinsics[0];
   cam->fy = y.intrinsics[1];
   cam->cx = y.intrinsics[2];

@@ -3,7 +3,7 @@
 #pragma once
 
 #include "common/status.hpp"
-#include "estimator/camera/pinhole_radtan.hpp"
+#include "estimator/camera/pinhole_camera.hpp"
 #include "estimator/camera/stereo_pinhole.hpp"
 #include "estimator/geometry/se3.hpp"
 
@@ -13,8 +13,8 @@ struct StereoCalibration {
   enum class Source { kNone, kEuroc, kKitti };
 
   Source source = Source::kNone;
-  PinholeRadTan left;   // raw left (cam0) intrinsics and distortion
-  PinholeRadTan right;  // raw right (cam1) intrinsics and distortion
+  PinholeCamera left;   // raw left (cam0) intrinsics and distortion
+  PinholeCamera right;  // raw right (cam1) intrinsics and distortion
   SE3 T_body_left;      // left camera -> body (EuRoC T_BS of cam0); identity if unknown
   SE3 T_body_right;     // right camera -> body (EuRoC T_BS of cam1); identity if unknown
   SE3 T_right_left;     // left camera coordinates -> right camera coordinates

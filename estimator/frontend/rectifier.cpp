@@ -5,6 +5,10 @@
 
 namespace swba::frontend {
 
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+}  // namespace
+
 Status ComputeStereoRectification(const StereoCalibration& calib,
                                   StereoRectification* out) noexcept {
   SWBA_RETURN_IF_ERROR(calib.Validate());
@@ -45,9 +49,15 @@ Status ComputeStereoRectification(const StereoCalibration& calib,
   // Common pinhole: the mean focal length keeps the resolution of the raw images at the
   // centre; the principal point puts the mean of the two raw image centres (seen through
   // the rectifying rotations) at the rectified image centre, so the field is cropped
-  // symmetrically (Bouguet's alpha = 0 idea without the search).
-  const double f = 0.25 * (calib.left.fx + calib.left.fy + calib.right.fx + calib.right.fy);
-  const PinholeRadTan* raw[2] = {&calib.left, &calib.right};
+  // symmetrically (Bouguet's alpha = 0 idea without the search). A wide lens (a fisheye's
+  // f is pixels per radian) would give a pinhole field near 180 degrees whose border is
+  // stretched by 1 / cos^2 of the angle: the focal length grows instead until the wider
+  // image side spans kMaxRectifiedFovDeg (docs/frontend.md, "Camera models").
+  const double f_mean = 0.25 * (calib.left.fx + calib.left.fy + calib.right.fx + calib.right.fy);
+  const double half_side = 0.5 * std::max(calib.left.width, calib.left.height);
+  const double f_min = half_side / std::tan(0.5 * kMaxRectifiedFovDeg * (kPi / 180.0));
+  const double f = std::max(f_mean, f_min);
+  const PinholeCamera* raw[2] = {&calib.left, &calib.right};
   const Mat3* rot[2] = {&r.R_rect_left, &r.R_rect_right};
   Vec2 mean_centre = Vec2::Zero();
   for (int i = 0; i < 2; ++i) {
@@ -69,7 +79,7 @@ Status ComputeStereoRectification(const StereoCalibration& calib,
   return Status::Ok();
 }
 
-bool RectifiedToRaw(const StereoPinhole& rect, const Mat3& R_rect_raw, const PinholeRadTan& raw,
+bool RectifiedToRaw(const StereoPinhole& rect, const Mat3& R_rect_raw, const PinholeCamera& raw,
                     double u, double v, double* u_raw, double* v_raw) noexcept {
   const Vec3 ray_rect((u - rect.cx) / rect.fx, (v - rect.cy) / rect.fy, 1.0);
   const Vec3 ray_raw = R_rect_raw.transpose() * ray_rect;
@@ -80,7 +90,7 @@ bool RectifiedToRaw(const StereoPinhole& rect, const Mat3& R_rect_raw, const Pin
   return std::isfinite(uv.x()) && std::isfinite(uv.y());
 }
 
-Status RawToRectified(const StereoPinhole& rect, const Mat3& R_rect_raw, const PinholeRadTan& raw,
+Status RawToRectified(const StereoPinhole& rect, const Mat3& R_rect_raw, const PinholeCamera& raw,
                       double u_raw, double v_raw, double* u, double* v) noexcept {
   Vec2 m;
   SWBA_RETURN_IF_ERROR(raw.Unproject(Vec2(u_raw, v_raw), &m));
@@ -92,7 +102,7 @@ Status RawToRectified(const StereoPinhole& rect, const Mat3& R_rect_raw, const P
 }
 
 Status RemapTable::Init(const StereoPinhole& rect, const Mat3& R_rect_raw,
-                        const PinholeRadTan& raw) noexcept {
+                        const PinholeCamera& raw) noexcept {
   if (rect.width <= 0 || rect.height <= 0 || raw.width <= 1 || raw.height <= 1 ||
       raw.width > 16384 || raw.height > 16384) {
     return Status(StatusCode::kInvalidArgument, "image size out of range", "resolution");

@@ -1,4 +1,5 @@
-// Stereo rectification of a raw calibrated pair (pinhole + radial-tangential) and the
+// Stereo rectification of a raw calibrated pair (pinhole + radial-tangential or
+// equidistant fisheye, estimator/camera/pinhole_camera.hpp) and the
 // per-pixel remap tables that apply it.
 //
 // Construction (Fusiello, Trucco, Verri, "A compact algorithm for rectification of stereo
@@ -19,6 +20,12 @@
 
 namespace swba::frontend {
 
+// The widest field the rectified pinhole spans across the longer image side [deg]. A
+// pinhole stretches the border of a 100-degree field by 1 / cos^2(50 deg) = 2.4 against its
+// centre; past that the stretched border holds little but interpolated raw pixels.
+// Narrow lenses (EuRoC's 458 px over 752 px: 79 degrees) keep their own focal length.
+inline constexpr double kMaxRectifiedFovDeg = 100.0;
+
 struct StereoRectification {
   StereoPinhole model;                   // the rectified pair the estimator uses
   Mat3 R_rect_left = Mat3::Identity();   // raw left camera coords -> rectified left coords
@@ -33,11 +40,11 @@ Status ComputeStereoRectification(const StereoCalibration& calib,
 
 // Maps a rectified pixel of one camera to its raw (distorted) pixel; false outside the
 // model's domain. `R_rect_raw` is R_rect_left or R_rect_right.
-bool RectifiedToRaw(const StereoPinhole& rect, const Mat3& R_rect_raw, const PinholeRadTan& raw,
+bool RectifiedToRaw(const StereoPinhole& rect, const Mat3& R_rect_raw, const PinholeCamera& raw,
                     double u, double v, double* u_raw, double* v_raw) noexcept;
 
 // Maps a raw pixel to its rectified pixel (undistort, rotate, project).
-Status RawToRectified(const StereoPinhole& rect, const Mat3& R_rect_raw, const PinholeRadTan& raw,
+Status RawToRectified(const StereoPinhole& rect, const Mat3& R_rect_raw, const PinholeCamera& raw,
                       double u_raw, double v_raw, double* u, double* v) noexcept;
 
 // A precomputed bilinear remap, fixed point: per output pixel the index of the top-left
@@ -51,7 +58,7 @@ class RemapTable {
   static constexpr int kFractionBits = 8;
 
   // Allocates and fills the table for one camera (the only allocation).
-  Status Init(const StereoPinhole& rect, const Mat3& R_rect_raw, const PinholeRadTan& raw) noexcept;
+  Status Init(const StereoPinhole& rect, const Mat3& R_rect_raw, const PinholeCamera& raw) noexcept;
   // Remaps `src` (raw, size raw.width x raw.height) into `dst` (rect size).
   void Apply(const ImageView& src, const MutableImageView& dst) const noexcept;
   // 1 where the output pixel has a source (inside the raw image), else 0.

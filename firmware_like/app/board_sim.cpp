@@ -94,7 +94,7 @@ StereoCalibration CalibrationOfSimRig(double fx, double fy, double cx, double cy
                                       int height, double rate_hz) noexcept {
   StereoCalibration c;
   c.rectified = true;
-  PinholeRadTan pin;
+  PinholeCamera pin;
   pin.fx = fx;
   pin.fy = fy;
   pin.cx = cx;

@@ -59,7 +59,7 @@ bool ToSE3(const double m[16], SE3* out) {
   return true;
 }
 
-void ReadInlineCamera(Reader& r, const char* intr_key, const char* dist_key, int width, int height, PinholeRadTan* cam) {
+void ReadInlineCamera(Reader& r, const char* intr_key, const char* dist_key, int width, int height, PinholeCamera* cam) {
   double k[4];
   if (r.Numbers(intr_key, 4, k)) {
     cam->fx = k[0];
@@ -265,7 +265,7 @@ Status LoadKalibrCamchain(const char* path, ConfigTree* scratch, StereoCalibrati
   Reader r(*scratch, error);
   StereoCalibration c;
   const char* const cams[2] = {"cam0", "cam1"};
-  PinholeRadTan* pins[2] = {&c.left, &c.right};
+  PinholeCamera* pins[2] = {&c.left, &c.right};
   for (int i = 0; i < 2; ++i) {
     char key[64];
     char text[64] = "";
@@ -302,7 +302,7 @@ Status LoadKalibrCamchain(const char* path, ConfigTree* scratch, StereoCalibrati
       if (r.status().ok()) r.FailPlain(Status(StatusCode::kNotFound, "missing key", i == 0 ? "cam0.resolution" : "cam1.resolution"), "missing");
       return r.status();
     }
-    PinholeRadTan& p = *pins[i];
+    PinholeCamera& p = *pins[i];
     p.fx = k[0];
     p.fy = k[1];
     p.cx = k[2];
