@@ -1,6 +1,9 @@
 # firmware_like: the application's config, and the loop against the simulated board.
 if(TARGET swba_app)
   swba_add_test(test_config SOURCES test_config.cpp LIBS swba_app)
+  # Kalibr pinhole-equi, EuRoC equidistant and OpenCV stereo files, written by the test,
+  # rectified and checked on a synthetic checkerboard (< 0.1 px); their error paths.
+  swba_add_test(test_calibration_import SOURCES test_calibration_import.cpp LIBS swba_app)
   target_compile_definitions(test_config PRIVATE SWBA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   # The Linux board's keys, their way to the rig, and what its Init refuses (no devices).
   swba_add_test(test_linux_board SOURCES test_linux_board.cpp LIBS swba_app)

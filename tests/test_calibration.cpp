@@ -160,9 +160,10 @@ TEST_CASE("Broken EuRoC files: truncated, missing key, NaN, negative focal lengt
   st = load("rot.yaml", Replace(good, "0.0148655429818", "0.5"));
   CHECK(st.code() == StatusCode::kInvalidArgument);
   CHECK(key_of(st) == "T_BS");
-  // Unsupported model.
-  st = load("model.yaml", Replace(good, "radial-tangential", "equidistant"));
+  // Unsupported model (radial-tangential and equidistant are read).
+  st = load("model.yaml", Replace(good, "radial-tangential", "fov"));
   CHECK(st.code() == StatusCode::kNotSupported);
+  CHECK(key_of(st) == "distortion_model");
   // Not YAML at all, and an empty file.
   st = load("garbage.yaml", "%YAML:1.0\n: : [[[ {{\n");
   CHECK_FALSE(st.ok());

@@ -184,8 +184,14 @@ Status CameraFromYaml(const EurocCameraYaml& y, PinholeCamera* cam, SE3* T_BS) n
   cam->cy = y.intrinsics[3];
   cam->k1 = y.distortion[0];
   cam->k2 = y.distortion[1];
-  cam->p1 = y.distortion[2];
-  cam->p2 = y.distortion[3];
+  if (y.equidistant) {
+    cam->model = DistortionModel::kEquidistant;
+    cam->k3 = y.distortion[2];
+    cam->k4 = y.distortion[3];
+  } else {
+    cam->p1 = y.distortion[2];
+    cam->p2 = y.distortion[3];
+  }
   cam->width = y.resolution[0];
   cam->height = y.resolution[1];
   SWBA_RETURN_IF_ERROR(cam->Validate());
@@ -220,6 +226,116 @@ Status LoadEurocStereoCalibration(const char* cam0_yaml, const char* cam1_yaml,
   c.T_right_left = c.T_body_right.Inverse() * c.T_body_left;
   c.rate_hz = y0.rate_hz;
   c.rectified = false;
+  SWBA_RETURN_IF_ERROR(c.Validate());
+  *out = c;
+  return Status::Ok();
+}
+
+// ---- OpenCV stereoCalibrate YAML ---------------------------------------------------
+
+namespace {
+
+// One camera of an OpenCV file: K must be [fx 0 cx; 0 fy cy; 0 0 1], D the model's
+// coefficients in OpenCV's order (which is PinholeCamera's). Errors name K1/D1 or K2/D2.
+Status CameraFromOpenCv(const OpenCvStereoYaml& y, int i, OpenCvModel model, int width, int height,
+                        PinholeCamera* cam) noexcept {
+  const char* k_key = i == 0 ? "K1" : "K2";
+  const char* d_key = i == 0 ? "D1" : "D2";
+  const double* K = y.K[i];
+  if (std::fabs(K[1]) > 1e-9 * (1.0 + std::fabs(K[0]))) {
+    return Status(StatusCode::kNotSupported, "a skewed camera matrix (K[0][1] != 0) is not supported", k_key, 1);
+  }
+  const int zero[3] = {3, 6, 7};
+  for (int z : zero) {
+    if (K[z] != 0.0) return Status(StatusCode::kInvalidArgument, "must be [fx 0 cx; 0 fy cy; 0 0 1]", k_key, z);
+  }
+  if (K[8] != 1.0) return Status(StatusCode::kInvalidArgument, "must be [fx 0 cx; 0 fy cy; 0 0 1]", k_key, 8);
+  const int n = y.n_dist[i];
+  if (model == OpenCvModel::kFisheye) {
+    if (n != 4) {
+      return Status(StatusCode::kInvalidArgument, "cv::fisheye has exactly 4 coefficients k1..k4", d_key, n);
+    }
+  } else if (n == 12 || n == 14) {
+    return Status(StatusCode::kNotSupported,
+                  "the thin-prism (12) and tilted (14) models are not supported: calibrate with 4, 5 or 8 "
+                  "coefficients",
+                  d_key, n);
+  }
+  PinholeCamera c;
+  c.fx = K[0];
+  c.fy = K[4];
+  c.cx = K[2];
+  c.cy = K[5];
+  const double* D = y.D[i];
+  c.k1 = D[0];
+  c.k2 = D[1];
+  if (model == OpenCvModel::kFisheye) {
+    c.model = DistortionModel::kEquidistant;
+    c.k3 = D[2];
+    c.k4 = D[3];
+  } else {
+    c.p1 = D[2];
+    c.p2 = D[3];
+    c.k3 = D[4];
+    c.k4 = D[5];
+    c.k5 = D[6];
+    c.k6 = D[7];
+  }
+  c.width = width;
+  c.height = height;
+  const Status v = c.Validate();
+  if (!v.ok()) {
+    if (v.key() != nullptr && std::strcmp(v.key(), "intrinsics") == 0) {
+      static const int kIndex[4] = {0, 4, 2, 5};  // fx fy cx cy in K, row-major
+      return v.WithKey(k_key, v.index() >= 0 && v.index() < 4 ? kIndex[v.index()] : Status::kNone);
+    }
+    if (v.key() != nullptr && std::strcmp(v.key(), "distortion_coefficients") == 0) {
+      return v.WithKey(d_key, v.index());
+    }
+    return v;
+  }
+  *cam = c;
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status LoadOpenCvStereoCalibration(const char* path, OpenCvModel model, int width, int height,
+                                   StereoCalibration* out) noexcept {
+  OpenCvStereoYaml y;
+  SWBA_RETURN_IF_ERROR(ReadOpenCvStereoYaml(path, &y));
+  if (y.size[0] > 0) {
+    if (width > 0 && height > 0 && (y.size[0] != width || y.size[1] != height)) {
+      return Status(StatusCode::kInvalidArgument, "the file's image size differs from the cameras' size",
+                    "image_size");
+    }
+    width = y.size[0];
+    height = y.size[1];
+  }
+  if (width <= 0 || height <= 0) {
+    return Status(StatusCode::kNotFound, "the file has no image size (image_size or image_width/image_height)",
+                  "image_size");
+  }
+  StereoCalibration c;
+  c.source = StereoCalibration::Source::kOpenCv;
+  c.rectified = false;
+  SWBA_RETURN_IF_ERROR(CameraFromOpenCv(y, 0, model, width, height, &c.left));
+  SWBA_RETURN_IF_ERROR(CameraFromOpenCv(y, 1, model, width, height, &c.right));
+  Mat3 R;
+  for (int r = 0; r < 3; ++r) {
+    for (int k = 0; k < 3; ++k) R(r, k) = y.R[3 * r + k];
+  }
+  if ((R * R.transpose() - Mat3::Identity()).norm() > 1e-3 || R.determinant() < 0.0) {
+    return Status(StatusCode::kInvalidArgument, "not a rotation matrix", "R");
+  }
+  const Vec3 t(y.T[0], y.T[1], y.T[2]);
+  // stereoCalibrate's T is in the units the target's square size was given in.
+  if (t.norm() > 10.0) {
+    return Status(StatusCode::kOutOfRange,
+                  "|T| > 10: T must be in metres (was the target's square size given in mm?)", "T");
+  }
+  // OpenCV's R, T map camera-1 (left) coordinates into camera 2 (right): p2 = R p1 + T.
+  c.T_right_left = SE3(SO3::FromMatrix(R), t);
   SWBA_RETURN_IF_ERROR(c.Validate());
   *out = c;
   return Status::Ok();

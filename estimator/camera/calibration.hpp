@@ -1,5 +1,7 @@
 // StereoCalibration: one type for every calibration source (EuRoC sensor.yaml pairs,
-// KITTI calib.txt, later Kalibr camchain.yaml and swba's own config).
+// KITTI calib.txt, OpenCV stereoCalibrate YAML here; Kalibr camchain.yaml and swba's own
+// config in firmware_like/app/config.cpp). Raw cameras are radial-tangential or
+// equidistant (estimator/camera/pinhole_camera.hpp); the front-end rectifies them.
 #pragma once
 
 #include "common/status.hpp"
@@ -10,7 +12,7 @@
 namespace swba {
 
 struct StereoCalibration {
-  enum class Source { kNone, kEuroc, kKitti };
+  enum class Source { kNone, kEuroc, kKitti, kOpenCv };
 
   Source source = Source::kNone;
   PinholeCamera left;   // raw left (cam0) intrinsics and distortion
@@ -42,5 +44,19 @@ Status LoadEurocStereoCalibration(const char* cam0_yaml, const char* cam1_yaml,
 // that need it. Errors carry the line number.
 Status LoadKittiCalibration(const char* calib_txt, int width, int height,
                             StereoCalibration* out) noexcept;
+
+// OpenCV's two distortion families: cv::stereoCalibrate (radial-tangential with 4, 5 or 8
+// coefficients) and cv::fisheye::stereoCalibrate (equidistant, 4). The file does not say
+// which wrote it, so the caller does.
+enum class OpenCvModel : unsigned char { kRadTan, kFisheye };
+
+// Reads the YAML cv::FileStorage writes for a stereoCalibrate result: K1 D1 K2 D2 (or
+// M1 D1 M2 D2) R T as !!opencv-matrix, camera 1 = left. R, T map left-camera coordinates
+// into the right camera (p2 = R p1 + T), so T_right_left = [R | T]; T must be in metres.
+// The image size comes from image_size / imageSize / image_width + image_height when the
+// file has it (it must then equal width x height when those are > 0), else from width x
+// height. Refuses 12/14-coefficient models, skew and |T| > 10 with the key named.
+Status LoadOpenCvStereoCalibration(const char* path, OpenCvModel model, int width, int height,
+                                   StereoCalibration* out) noexcept;
 
 }  // namespace swba

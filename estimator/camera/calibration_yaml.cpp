@@ -35,20 +35,25 @@ Status ReadRealSeq(const cv::FileNode& node, const char* key, int n, double* out
   return Status::Ok();
 }
 
-Status ReadAll(const char* path, EurocCameraYaml* out) {
+// Opens `path` for cv::FileStorage after the text passed the guard (common/yaml_guard.hpp).
+// `file_key` names the file in the errors.
+Status OpenGuarded(const char* path, const char* file_key, cv::FileStorage* fs) {
   std::FILE* probe = std::fopen(path, "r");
-  if (probe == nullptr) return Status(StatusCode::kNotFound, "cannot open the file", "sensor.yaml");
-  // The text goes through the guard before cv::FileStorage parses it (common/yaml_guard.hpp).
+  if (probe == nullptr) return Status(StatusCode::kNotFound, "cannot open the file", file_key);
   std::string text(kMaxYamlBytes + 1, '\0');
   const std::size_t n = std::fread(&text[0], 1, text.size(), probe);
   std::fclose(probe);
   const Status guard = CheckYamlForOpenCv(text.data(), n);
-  if (!guard.ok()) return guard.WithKey("sensor.yaml");
-
-  cv::FileStorage fs(path, cv::FileStorage::READ);
-  if (!fs.isOpened()) {
-    return Status(StatusCode::kParseError, "not a readable YAML file", "sensor.yaml");
+  if (!guard.ok()) return guard.WithKey(file_key);
+  if (!fs->open(path, cv::FileStorage::READ) || !fs->isOpened()) {
+    return Status(StatusCode::kParseError, "not a readable YAML file", file_key);
   }
+  return Status::Ok();
+}
+
+Status ReadAll(const char* path, EurocCameraYaml* out) {
+  cv::FileStorage fs;
+  SWBA_RETURN_IF_ERROR(OpenGuarded(path, "sensor.yaml", &fs));
   // Keys are read in the order EuRoC files list them, so the first problem in the
   // file is the one reported.
   const cv::FileNode root = fs.root();
@@ -76,11 +81,13 @@ Status ReadAll(const char* path, EurocCameraYaml* out) {
   SWBA_RETURN_IF_ERROR(ReadRealSeq(root["intrinsics"], "intrinsics", 4, out->intrinsics));
   const cv::FileNode dist_model = root["distortion_model"];
   if (dist_model.empty() || !dist_model.isString()) {
-    return Status(StatusCode::kNotFound, "missing key (expected 'radial-tangential')",
+    return Status(StatusCode::kNotFound, "missing key (expected 'radial-tangential' or 'equidistant')",
                   "distortion_model");
   }
-  if (dist_model.string() != "radial-tangential" && dist_model.string() != "radtan") {
-    return Status(StatusCode::kNotSupported, "only 'radial-tangential' is supported",
+  const std::string dm = dist_model.string();
+  out->equidistant = dm == "equidistant" || dm == "equi";
+  if (!out->equidistant && dm != "radial-tangential" && dm != "radtan") {
+    return Status(StatusCode::kNotSupported, "only 'radial-tangential' and 'equidistant' are supported",
                   "distortion_model");
   }
   SWBA_RETURN_IF_ERROR(
@@ -99,7 +106,112 @@ Status ReadAll(const char* path, EurocCameraYaml* out) {
   return Status::Ok();
 }
 
+// One `!!opencv-matrix` (rows, cols, dt, data) under the first of `names` present.
+// `allowed` lists the accepted element counts (9: a 3 x 3 matrix; else a row or column
+// vector of that length); *n gets the count. Errors name the key found.
+Status ReadOpenCvMatrix(const cv::FileNode& root, const char* const* names, int n_names,
+                        const int* allowed, int n_allowed, double* out, int* n) {
+  cv::FileNode node;
+  const char* key = names[0];
+  for (int i = 0; i < n_names && node.empty(); ++i) {
+    node = root[names[i]];
+    key = names[i];
+  }
+  if (node.empty() || node.isNone()) {
+    if (n_names > 1) {
+      return Status(StatusCode::kNotFound, "missing key (also looked for the M1/M2 naming)", names[0]);
+    }
+    return Status(StatusCode::kNotFound, "missing key", names[0]);
+  }
+  if (!node.isMap()) {
+    return Status(StatusCode::kParseError, "must be an !!opencv-matrix (rows, cols, dt, data)", key);
+  }
+  const cv::FileNode rows_node = node["rows"], cols_node = node["cols"], dt = node["dt"];
+  if (!rows_node.isInt() || !cols_node.isInt()) {
+    return Status(StatusCode::kParseError, "rows and cols must be integers", key);
+  }
+  if (!dt.isString() || (dt.string() != "d" && dt.string() != "f")) {
+    return Status(StatusCode::kNotSupported, "dt must be 'd' (double) or 'f' (float)", key);
+  }
+  const int rows = static_cast<int>(rows_node), cols = static_cast<int>(cols_node);
+  bool ok = false;
+  if (rows >= 1 && cols >= 1 && rows <= 16 && cols <= 16) {
+    for (int i = 0; i < n_allowed; ++i) {
+      const bool shape = allowed[i] == 9 ? rows == 3 && cols == 3 : rows == 1 || cols == 1;
+      ok = ok || (rows * cols == allowed[i] && shape);
+    }
+  }
+  if (!ok) return Status(StatusCode::kInvalidArgument, "wrong matrix size (rows x cols)", key);
+  *n = rows * cols;
+  // Element errors name the matrix and the element's index (row-major).
+  return ReadRealSeq(node["data"], key, *n, out);
+}
+
+Status ReadOpenCvAll(const char* path, OpenCvStereoYaml* out) {
+  cv::FileStorage fs;
+  SWBA_RETURN_IF_ERROR(OpenGuarded(path, "opencv calibration", &fs));
+  const cv::FileNode root = fs.root();
+  static const char* const kK[2][2] = {{"K1", "M1"}, {"K2", "M2"}};
+  static const char* const kD[2][1] = {{"D1"}, {"D2"}};
+  static const char* const kR[1] = {"R"};
+  static const char* const kT[1] = {"T"};
+  const int k_size[1] = {9};
+  const int d_sizes[5] = {4, 5, 8, 12, 14};
+  const int r_size[1] = {9};
+  const int t_size[1] = {3};
+  int n = 0;
+  for (int i = 0; i < 2; ++i) {
+    SWBA_RETURN_IF_ERROR(ReadOpenCvMatrix(root, kK[i], 2, k_size, 1, out->K[i], &n));
+    double d[14];
+    SWBA_RETURN_IF_ERROR(ReadOpenCvMatrix(root, kD[i], 1, d_sizes, 5, d, &out->n_dist[i]));
+    for (int k = 0; k < 8; ++k) out->D[i][k] = k < out->n_dist[i] ? d[k] : 0.0;
+  }
+  SWBA_RETURN_IF_ERROR(ReadOpenCvMatrix(root, kR, 1, r_size, 1, out->R, &n));
+  SWBA_RETURN_IF_ERROR(ReadOpenCvMatrix(root, kT, 1, t_size, 1, out->T, &n));
+  // The image size: stereoCalibrate's callers write it under one of these names, or not at all.
+  out->size[0] = out->size[1] = 0;
+  double wh[2] = {0.0, 0.0};
+  const char* size_key = nullptr;
+  for (const char* k : {"image_size", "imageSize", "image_resolution", "resolution"}) {
+    if (!root[k].empty()) {
+      size_key = k;
+      SWBA_RETURN_IF_ERROR(ReadRealSeq(root[k], k, 2, wh));
+      break;
+    }
+  }
+  if (size_key == nullptr && (!root["image_width"].empty() || !root["image_height"].empty())) {
+    size_key = "image_width";
+    const cv::FileNode w = root["image_width"], h = root["image_height"];
+    if (!w.isInt() && !w.isReal()) return Status(StatusCode::kParseError, "not a number", "image_width");
+    if (!h.isInt() && !h.isReal()) return Status(StatusCode::kParseError, "not a number", "image_height");
+    wh[0] = w.real();
+    wh[1] = h.real();
+  }
+  if (size_key != nullptr) {
+    for (int i = 0; i < 2; ++i) {
+      if (!(wh[i] >= 1.0 && wh[i] <= 16384.0) || wh[i] != std::floor(wh[i])) {
+        return Status(StatusCode::kOutOfRange, "must be an integer in [1, 16384]", size_key, i);
+      }
+      out->size[i] = static_cast<int>(wh[i]);
+    }
+  }
+  return Status::Ok();
+}
+
 }  // namespace
+
+Status ReadOpenCvStereoYaml(const char* path, OpenCvStereoYaml* out) noexcept {
+  try {
+    OpenCvStereoYaml y;
+    const Status st = ReadOpenCvAll(path, &y);
+    if (st.ok()) *out = y;
+    return st;
+  } catch (...) {
+    return Status(StatusCode::kParseError,
+                  "malformed YAML (cv::FileStorage refused it: truncated or bad syntax)",
+                  "opencv calibration");
+  }
+}
 
 Status ReadEurocCameraYaml(const char* path, EurocCameraYaml* out) noexcept {
   try {

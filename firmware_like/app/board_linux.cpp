@@ -22,7 +22,7 @@ class LinuxBoardImpl final : public Board {
     const LinuxBoardConfig& lc = config.linux_board;
     if (config.calibration.source == CalibrationSource::kBoard) {
       return Status(StatusCode::kInvalidArgument,
-                    "board 'linux' needs a calibration: source inline, kalibr, euroc or kitti",
+                    "board 'linux' needs a calibration: source inline, kalibr, euroc, kitti, opencv or opencv_fisheye",
                     "calibration.source");
     }
     calibration_ = config.calibration.inline_calibration;

@@ -34,6 +34,8 @@ const char* CalibrationSourceName(CalibrationSource source) noexcept {
     case CalibrationSource::kKalibr: return "kalibr";
     case CalibrationSource::kEuroc: return "euroc";
     case CalibrationSource::kKitti: return "kitti";
+    case CalibrationSource::kOpenCv: return "opencv";
+    case CalibrationSource::kOpenCvFisheye: return "opencv_fisheye";
   }
   return "?";
 }
@@ -90,7 +92,7 @@ Status ParseConfig(const ConfigTree& tree, AppConfig* out, ConfigError* error) n
   r.Integer("camera.height", 64, 4096, &c.height);
   r.Number("camera.fps", 1.0, 200.0, &c.fps);
 
-  static const char* const kSources[] = {"board", "inline", "kalibr", "euroc", "kitti", nullptr};
+  static const char* const kSources[] = {"board", "inline", "kalibr", "euroc", "kitti", "opencv", "opencv_fisheye", nullptr};
   r.Choice("calibration.source", kSources, &c.calibration.source);
   r.Text("calibration.file", c.calibration.file, sizeof(Path));
   r.Text("calibration.file_right", c.calibration.file_right, sizeof(Path));
@@ -279,10 +281,12 @@ Status LoadKalibrCamchain(const char* path, ConfigTree* scratch, StereoCalibrati
     }
     FormatTo(key, sizeof(key), "%s.distortion_model", cams[i]);
     const ConfigEntry* dm = scratch->Find(key);
-    if (dm != nullptr && std::strcmp(dm->text, "radtan") != 0 && std::strcmp(dm->text, "none") != 0) {
-      r.FailPlain(Status(StatusCode::kNotSupported, "only radtan distortion is supported",
+    // Kalibr's pinhole-radtan and pinhole-equi (Kannala-Brandt k1..k4) models.
+    const bool equi = dm != nullptr && std::strcmp(dm->text, "equidistant") == 0;
+    if (dm != nullptr && !equi && std::strcmp(dm->text, "radtan") != 0 && std::strcmp(dm->text, "none") != 0) {
+      r.FailPlain(Status(StatusCode::kNotSupported, "only radtan and equidistant distortion are supported",
                          i == 0 ? "cam0.distortion_model" : "cam1.distortion_model"),
-                  "distortion_model must be 'radtan' (or 'none')");
+                  "distortion_model must be 'radtan', 'equidistant' (or 'none')");
       return r.status();
     }
     (void)text;
@@ -292,7 +296,7 @@ Status LoadKalibrCamchain(const char* path, ConfigTree* scratch, StereoCalibrati
       if (r.status().ok()) r.FailPlain(Status(StatusCode::kNotFound, "missing key", i == 0 ? "cam0.intrinsics" : "cam1.intrinsics"), "missing");
       return r.status();
     }
-    if (dm != nullptr && std::strcmp(dm->text, "radtan") == 0) {
+    if (dm != nullptr && (equi || std::strcmp(dm->text, "radtan") == 0)) {
       if (!r.Numbers(i == 0 ? "cam0.distortion_coeffs" : "cam1.distortion_coeffs", 4, d)) {
         if (r.status().ok()) r.FailPlain(Status(StatusCode::kNotFound, "missing key", i == 0 ? "cam0.distortion_coeffs" : "cam1.distortion_coeffs"), "missing");
         return r.status();
@@ -309,8 +313,14 @@ Status LoadKalibrCamchain(const char* path, ConfigTree* scratch, StereoCalibrati
     p.cy = k[3];
     p.k1 = d[0];
     p.k2 = d[1];
-    p.p1 = d[2];
-    p.p2 = d[3];
+    if (equi) {
+      p.model = DistortionModel::kEquidistant;
+      p.k3 = d[2];
+      p.k4 = d[3];
+    } else {
+      p.p1 = d[2];
+      p.p2 = d[3];
+    }
     p.width = static_cast<int>(res[0]);
     p.height = static_cast<int>(res[1]);
   }
@@ -367,8 +377,9 @@ Status ResolveCalibration(AppConfig* config, ConfigTree* scratch, ConfigError* e
       if (error != nullptr) {
         FormatTo(error->text, sizeof(error->text), "%s: calibration.source '%s' needs %s", key, source,
                  euroc ? "calibration.file and calibration.file_right (cam0 and cam1 sensor.yaml)"
-                       : cal.source == CalibrationSource::kKalibr ? "calibration.file (a Kalibr camchain.yaml)"
-                                                                 : "calibration.file (a KITTI calib.txt)");
+                 : cal.source == CalibrationSource::kKalibr ? "calibration.file (a Kalibr camchain.yaml)"
+                 : cal.source == CalibrationSource::kKitti  ? "calibration.file (a KITTI calib.txt)"
+                                                            : "calibration.file (an OpenCV stereo calibration YAML)");
       }
       return Status(StatusCode::kInvalidArgument, "missing calibration file", key);
     }
@@ -414,6 +425,13 @@ Status ResolveCalibration(AppConfig* config, ConfigTree* scratch, ConfigError* e
       break;
     case CalibrationSource::kKitti:
       s = LoadKittiCalibration(cal.file, config->width, config->height, &c);
+      break;
+    case CalibrationSource::kOpenCv:
+    case CalibrationSource::kOpenCvFisheye:
+      s = LoadOpenCvStereoCalibration(
+          cal.file, cal.source == CalibrationSource::kOpenCv ? OpenCvModel::kRadTan : OpenCvModel::kFisheye,
+          config->width, config->height, &c);
+      c.rate_hz = config->fps;
       break;
   }
   if (!s.ok()) {

@@ -29,15 +29,17 @@ enum class CalibrationSource : std::uint8_t {
   kKalibr,  // a Kalibr camchain.yaml (cam0 = left, cam1 = right)
   kEuroc,   // a pair of EuRoC/ASL sensor.yaml files
   kKitti,   // a KITTI calib.txt
+  kOpenCv,         // an OpenCV cv::stereoCalibrate result (YAML from cv::FileStorage)
+  kOpenCvFisheye,  // an OpenCV cv::fisheye::stereoCalibrate result (equidistant, 4 coefficients)
 };
 
 using Path = char[256];
 
 struct CalibrationConfig {
   CalibrationSource source = CalibrationSource::kBoard;
-  Path file = {};        // kalibr: camchain.yaml; kitti: calib.txt; euroc: cam0 sensor.yaml
+  Path file = {};        // kalibr: camchain.yaml; kitti: calib.txt; euroc: cam0 sensor.yaml; opencv*: the YAML
   Path file_right = {};  // euroc: cam1 sensor.yaml
-  StereoCalibration inline_calibration;  // kInline (also filled from Kalibr/EuRoC/KITTI at Init)
+  StereoCalibration inline_calibration;  // kInline (also filled from Kalibr/EuRoC/KITTI/OpenCV at Init)
 };
 
 struct LoopConfig {
