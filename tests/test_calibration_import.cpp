@@ -5,12 +5,14 @@
 // error paths: each bad file names its key.
 #include <opencv2/core.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <memory>
 #include <string>
+#include <vector>
 #include <unistd.h>
 
 #include "estimator/camera/calibration.hpp"
@@ -505,4 +507,47 @@ TEST_CASE("bad fisheye Kalibr and EuRoC files name the key") {
   s = swba::LoadEurocStereoCalibration(WriteText("e0n.yaml", cam0).c_str(), cam1.c_str(), &c);
   CHECK(s.code() == StatusCode::kInvalidArgument);
   CHECK(std::string(s.key()) == "distortion_coefficients");
+}
+
+TEST_CASE("fisheye remap tables: built at Init, raw pixels behind the whole image, no allocation after") {
+  const Rig truth = FisheyeRig();
+  const StereoCalibration k = LoadKalibr(KalibrCamchain(truth));
+  swba::frontend::StereoRectification rect;
+  REQUIRE_OK(swba::frontend::ComputeStereoRectification(k, &rect));
+  swba::frontend::RemapTable left, right;
+  REQUIRE_OK(left.Init(rect.model, rect.R_rect_left, k.left));
+  REQUIRE_OK(right.Init(rect.model, rect.R_rect_right, k.right));
+  const int w = rect.model.width, h = rect.model.height;
+  const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+  std::size_t valid_left = 0, valid_right = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    valid_left += left.valid()[i];
+    valid_right += right.valid()[i];
+  }
+  // At 100 degrees the rectified field lies inside the fisheye's: only the rotation between
+  // raw and rectified frames can push a border pixel out.
+  INFO("valid " << valid_left << " / " << valid_right << " of " << n);
+  CHECK(static_cast<double>(valid_left) > 0.99 * static_cast<double>(n));
+  CHECK(static_cast<double>(valid_right) > 0.99 * static_cast<double>(n));
+  // A smooth raw image f(x, y) = 20 + 0.15 x + 0.1 y is reproduced at the mapped raw point.
+  std::vector<std::uint8_t> raw(n), out(n);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      raw[static_cast<std::size_t>(y * w + x)] = static_cast<std::uint8_t>(std::lround(20 + 0.15 * x + 0.1 * y));
+    }
+  }
+  swba::alloc_guard::NoAllocScope scope;
+  left.Apply(swba::ImageView{raw.data(), w, h, w}, swba::MutableImageView{out.data(), w, h, w});
+  REQUIRE_NO_ALLOCATIONS(scope);
+  double worst = 0.0;
+  for (int v = 5; v < h; v += 31) {
+    for (int u = 5; u < w; u += 37) {
+      const std::size_t i = static_cast<std::size_t>(v * w + u);
+      if (!left.valid()[i]) continue;
+      double xs = 0.0, ys = 0.0;
+      REQUIRE(swba::frontend::RectifiedToRaw(rect.model, rect.R_rect_left, k.left, u, v, &xs, &ys));
+      worst = std::max(worst, std::fabs(out[i] - (20 + 0.15 * xs + 0.1 * ys)));
+    }
+  }
+  CHECK(worst <= 1.0);
 }
