@@ -1,6 +1,9 @@
 # firmware_like: the application's config, and the loop against the simulated board.
 if(TARGET swba_app)
   swba_add_test(test_config SOURCES test_config.cpp LIBS swba_app)
+  # Kalibr pinhole-equi, EuRoC equidistant and OpenCV stereo files, written by the test,
+  # rectified and checked on a synthetic checkerboard (< 0.1 px); their error paths.
+  swba_add_test(test_calibration_import SOURCES test_calibration_import.cpp LIBS swba_app)
   target_compile_definitions(test_config PRIVATE SWBA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   # The Linux board's keys, their way to the rig, and what its Init refuses (no devices).
   swba_add_test(test_linux_board SOURCES test_linux_board.cpp LIBS swba_app)
@@ -27,4 +30,19 @@ add_test(NAME config_keys_documented COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/ch
 if(TARGET swba_app)
   # Same input, same config -> byte-identical trajectory (sim with faults, EuRoC, KITTI replay).
   swba_add_test(test_determinism SOURCES test_determinism.cpp LIBS swba_app COST 40)
+endif()
+if(TARGET swba_app)
+  # The flight-controller output: framing, CRC, frames, keys, the loop over UDP; the
+  # trajectory file flushed at keyframes.
+  swba_add_test(test_mavlink SOURCES test_mavlink.cpp LIBS swba_app COST 20)
+endif()
+if(TARGET swba_app AND NOT CMAKE_CROSSCOMPILING)
+  # node-mavlink decodes the loop's ODOMETRY packets (host only: node runs on the host).
+  add_executable(swba_mavlink_capture mavlink_capture.cpp)
+  target_link_libraries(swba_mavlink_capture PRIVATE swba_app swba_alloc_guard swba_warnings)
+  set_target_properties(swba_mavlink_capture PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_test(NAME mavlink_node_decode
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_mavlink_node.sh $<TARGET_FILE:swba_mavlink_capture>
+            ${CMAKE_BINARY_DIR}/node ${CMAKE_BINARY_DIR}/mavlink_node_test)
+  set_tests_properties(mavlink_node_decode PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 COST 10)
 endif()
