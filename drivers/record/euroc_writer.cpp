@@ -38,11 +38,11 @@ int FormatSensorYaml(char* out, std::size_t n, int camera, const EurocCameraInfo
       "resolution: [%d, %d]\n"
       "camera_model: pinhole\n"
       "intrinsics: [%.17g, %.17g, %.17g, %.17g] #fu, fv, cu, cv\n"
-      "distortion_model: radial-tangential\n"
+      "distortion_model: %s\n"
       "distortion_coefficients: [%.17g, %.17g, %.17g, %.17g]\n",
       camera, camera == 0 ? "left" : "right", t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8], t[9], t[10], t[11],
       t[12], t[13], t[14], t[15], c.rate_hz, c.width, c.height, c.intrinsics[0], c.intrinsics[1], c.intrinsics[2],
-      c.intrinsics[3], c.distortion[0], c.distortion[1], c.distortion[2], c.distortion[3]);
+      c.intrinsics[3], c.equidistant ? "equidistant" : "radial-tangential", c.distortion[0], c.distortion[1], c.distortion[2], c.distortion[3]);
 }
 
 }  // namespace

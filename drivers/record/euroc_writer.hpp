@@ -32,7 +32,8 @@ struct EurocCameraInfo {
   double rate_hz = 20.0;                                               // [Hz]
   int width = 0, height = 0;                                           // [px]
   double intrinsics[4] = {0, 0, 0, 0};                                 // fu fv cu cv [px]
-  double distortion[4] = {0, 0, 0, 0};                                 // radial-tangential k1 k2 p1 p2
+  double distortion[4] = {0, 0, 0, 0};  // radial-tangential k1 k2 p1 p2, or equidistant k1 k2 k3 k4
+  bool equidistant = false;             // distortion_model: equidistant, else radial-tangential
 };
 
 struct EurocWriterStats {

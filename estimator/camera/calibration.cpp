@@ -216,10 +216,13 @@ Status CameraFromYaml(const EurocCameraYaml& y, PinholeCamera* cam, SE3* T_BS) n
 // axes and the right camera on the left camera's +x axis. Re-rectifying such a pair would
 // only resample it (the principal point moves to the image centre).
 bool IsRectifiedPair(const StereoCalibration& c) noexcept {
-  const PinholeRadTan& l = c.left;
-  const PinholeRadTan& r = c.right;
-  const bool undistorted = l.k1 == 0.0 && l.k2 == 0.0 && l.p1 == 0.0 && l.p2 == 0.0 && r.k1 == 0.0 && r.k2 == 0.0 &&
-                           r.p1 == 0.0 && r.p2 == 0.0;
+  const auto none = [](const PinholeCamera& k) {
+    return k.model == DistortionModel::kRadTan && k.k1 == 0.0 && k.k2 == 0.0 && k.p1 == 0.0 && k.p2 == 0.0 &&
+           k.k3 == 0.0 && k.k4 == 0.0 && k.k5 == 0.0 && k.k6 == 0.0;
+  };
+  const PinholeCamera& l = c.left;
+  const PinholeCamera& r = c.right;
+  const bool undistorted = none(l) && none(r);
   const bool same = l.fx == r.fx && l.fy == r.fy && l.cx == r.cx && l.cy == r.cy && l.width == r.width &&
                     l.height == r.height;
   const Mat3 R = c.T_right_left.rotation().Matrix();

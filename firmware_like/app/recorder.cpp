@@ -9,7 +9,7 @@
 namespace swba::app {
 namespace {
 
-void FromCamera(const PinholeRadTan& cam, const SE3& T_body_camera, double rate_hz, drivers::EurocCameraInfo* out) noexcept {
+void FromCamera(const PinholeCamera& cam, const SE3& T_body_camera, double rate_hz, drivers::EurocCameraInfo* out) noexcept {
   const Mat4 m = T_body_camera.Matrix();
   for (int r = 0; r < 4; ++r) {
     for (int c = 0; c < 4; ++c) out->T_BS[4 * r + c] = m(r, c);
@@ -21,10 +21,17 @@ void FromCamera(const PinholeRadTan& cam, const SE3& T_body_camera, double rate_
   out->intrinsics[1] = cam.fy;
   out->intrinsics[2] = cam.cx;
   out->intrinsics[3] = cam.cy;
+  out->equidistant = cam.model == DistortionModel::kEquidistant;
   out->distortion[0] = cam.k1;
   out->distortion[1] = cam.k2;
-  out->distortion[2] = cam.p1;
-  out->distortion[3] = cam.p2;
+  out->distortion[2] = out->equidistant ? cam.k3 : cam.p1;
+  out->distortion[3] = out->equidistant ? cam.k4 : cam.p2;
+}
+
+// EuRoC's sensor.yaml holds radial-tangential with k1 k2 p1 p2 only, or equidistant.
+bool EurocCanHold(const PinholeCamera& cam) noexcept {
+  return cam.model == DistortionModel::kEquidistant ||
+         (cam.k3 == 0.0 && cam.k4 == 0.0 && cam.k5 == 0.0 && cam.k6 == 0.0);
 }
 
 }  // namespace
@@ -37,6 +44,10 @@ void EurocCamerasOf(const StereoCalibration& c, double rate_hz, drivers::EurocCa
 Status Recorder::Start(const AppConfig& config, Board* board, drivers::RecordStorage* storage) noexcept {
   if (board == nullptr) return Status(StatusCode::kFailedPrecondition, "recorder needs an initialised board");
   const StereoCalibration& cal = board->calibration();
+  if (!EurocCanHold(cal.left) || !EurocCanHold(cal.right)) {
+    return Status(StatusCode::kInvalidArgument,
+                  "the calibration has OpenCV's k3..k6, which a EuRoC sensor.yaml cannot hold", "record.directory");
+  }
   const hal::CameraConfig cc = board->camera().Config();
   drivers::PairRecorderConfig rc;
   rc.directory = config.record.directory;
