@@ -15,6 +15,7 @@ add_library(swba_drivers STATIC
   replay/png_decoder.cpp
   replay/replay_text.cpp
   replay/dataset_replay.cpp
+  replay/dataset_replay_spool.cpp
 )
 target_include_directories(swba_drivers PUBLIC ${SWBA_DRIVERS_ROOT})
 if(NOT SPNG_INCLUDE_DIR OR NOT SPNG_LIBRARY)

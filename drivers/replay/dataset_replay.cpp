@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "drivers/replay/replay_text.hpp"
+#include "drivers/replay/stamp_pairing.hpp"
 #include "drivers/support/image_check.hpp"
 
 namespace swba::drivers {
@@ -54,7 +55,9 @@ Status DatasetReplay::Open() noexcept {
   if (std::strlen(config_.root) > kMaxPath - 128) {
     return Status(StatusCode::kInvalidArgument, "dataset root path too long", "root");
   }
-  if (!IsDir(config_.root)) return Status(StatusCode::kNotFound, "dataset folder does not exist", "root");
+  if (config_.kind != DatasetKind::kSpool && !IsDir(config_.root)) {
+    return Status(StatusCode::kNotFound, "dataset folder does not exist", "root");
+  }
   warnings_.clear();
   replay_stats_ = ReplayStats{};
   entry_count_ = 0;
@@ -63,7 +66,9 @@ Status DatasetReplay::Open() noexcept {
   paths_used_ = 0;
   ground_truth_count_ = 0;
   ground_truth_frame_ = GroundTruthFrame::kNone;
-  const Status s = config_.kind == DatasetKind::kEuroc ? OpenEuroc() : OpenKitti();
+  const Status s = config_.kind == DatasetKind::kEuroc   ? OpenEuroc()
+                   : config_.kind == DatasetKind::kKitti ? OpenKitti()
+                                                         : OpenSpool();
   if (!s.ok()) return s;
   opened_ = true;
   return Status::Ok();
@@ -126,28 +131,25 @@ Status DatasetReplay::OpenEuroc() noexcept {
   replay_stats_.rows_right = row_count[1];
   SWBA_RETURN_IF_ERROR(entries_.Allocate(row_count[0] < row_count[1] ? row_count[0] + 1 : row_count[1] + 1));
   SWBA_RETURN_IF_ERROR(paths_.Allocate(path_bytes + 1));
-  // Merge the two sorted lists of existing rows; equal stamps (within tolerance) pair.
-  std::size_t i = 0, j = 0;
-  while (i < row_count[0] || j < row_count[1]) {
-    if (i < row_count[0] && !rows[0][i].exists) { ++i; continue; }
-    if (j < row_count[1] && !rows[1][j].exists) { ++j; continue; }
-    if (i == row_count[0]) { ++replay_stats_.unpaired_right; ++j; continue; }
-    if (j == row_count[1]) { ++replay_stats_.unpaired_left; ++i; continue; }
-    const std::int64_t dt = rows[0][i].ns - rows[1][j].ns;
-    if (dt > config_.pair_tolerance_ns) { ++replay_stats_.unpaired_right; ++j; continue; }
-    if (-dt > config_.pair_tolerance_ns) { ++replay_stats_.unpaired_left; ++i; continue; }
-    Entry& e = entries_[entry_count_++];
-    e.left_ns = rows[0][i].ns;
-    e.right_ns = rows[1][j].ns;
-    e.left_sequence = i;
-    e.right_sequence = j;
-    std::snprintf(path, sizeof(path), "%s/mav0/cam0/data/%s", config_.root, rows[0][i].name);
-    e.left_path = AddPath(path);
-    std::snprintf(path, sizeof(path), "%s/mav0/cam1/data/%s", config_.root, rows[1][j].name);
-    e.right_path = AddPath(path);
-    ++i;
-    ++j;
-  }
+  // The two sorted lists of existing rows, paired by stamp (stamp_pairing.hpp).
+  const auto stamp_of = [&](int c) {
+    return [&rows, c](std::size_t k) { return rows[c][k].exists ? rows[c][k].ns : kNoStamp; };
+  };
+  const StampPairCounts counts =
+      PairByStamp(row_count[0], row_count[1], config_.pair_tolerance_ns, stamp_of(0), stamp_of(1),
+                  [&](std::size_t i, std::size_t j) {
+                    Entry& e = entries_[entry_count_++];
+                    e.left_ns = rows[0][i].ns;
+                    e.right_ns = rows[1][j].ns;
+                    e.left_sequence = i;
+                    e.right_sequence = j;
+                    std::snprintf(path, sizeof(path), "%s/mav0/cam0/data/%s", config_.root, rows[0][i].name);
+                    e.left_path = AddPath(path);
+                    std::snprintf(path, sizeof(path), "%s/mav0/cam1/data/%s", config_.root, rows[1][j].name);
+                    e.right_path = AddPath(path);
+                  });
+  replay_stats_.unpaired_left = counts.unpaired_left;
+  replay_stats_.unpaired_right = counts.unpaired_right;
   // sensor.yaml: intrinsics, distortion, resolution, rate, T_BS of both cameras.
   for (int c = 0; c < 2; ++c) {
     std::snprintf(path, sizeof(path), "%s/mav0/cam%d/sensor.yaml", config_.root, c);
@@ -452,6 +454,7 @@ Status DatasetReplay::Stop() noexcept {
 
 void DatasetReplay::Close() noexcept {
   if (streaming_) (void)Stop();
+  CloseSpool();
   configured_ = opened_ = false;
 }
 
@@ -478,8 +481,14 @@ Status DatasetReplay::WaitPair(std::int64_t timeout_ns, hal::StereoFrame* out) n
   const std::size_t position = next_position_++;
   const std::size_t index = PlaybackSource(p, entry_count_, position);
   const Entry& e = entries_[index];
-  Status s = decoder_.Decode(paths_.data() + e.left_path, pool_.Image(0, l));
-  if (s.ok()) s = decoder_.Decode(paths_.data() + e.right_path, pool_.Image(1, r));
+  Status s;
+  if (config_.kind == DatasetKind::kSpool) {
+    s = ReadSpoolImage(e.left_path, pool_.Image(0, l));
+    if (s.ok()) s = ReadSpoolImage(e.right_path, pool_.Image(1, r));
+  } else {
+    s = decoder_.Decode(paths_.data() + e.left_path, pool_.Image(0, l));
+    if (s.ok()) s = decoder_.Decode(paths_.data() + e.right_path, pool_.Image(1, r));
+  }
   if (!s.ok()) {
     pool_.Free(0, l);
     pool_.Free(1, r);

@@ -8,6 +8,9 @@
 // (libspng with an arena: no heap per frame). Ground truth is exposed as plain data.
 // ReplayConfig::playback plays a subset of the pairs in another order, with synthesised
 // stamps where the order changes, and scales the images' brightness (playback.hpp).
+// A frame spool (frame_spool.hpp: pairs already converted to 8-bit grey, as swba_replay
+// writes them from a ROS bag) is read the same way, with two pread calls per pair instead
+// of two PNG decodes; its calibration comes from the caller's configuration.
 #pragma once
 
 #include <cstddef>
@@ -23,12 +26,13 @@
 
 namespace swba::drivers {
 
-enum class DatasetKind : std::uint8_t { kEuroc, kKitti };
+enum class DatasetKind : std::uint8_t { kEuroc, kKitti, kSpool };
 
 struct ReplayConfig {
   DatasetKind kind = DatasetKind::kEuroc;
-  const char* root = nullptr;               // EuRoC: the folder holding mav0/; KITTI: the sequence
-  const char* ground_truth_path = nullptr;  // EuRoC: TUM text (t tx ty tz qx qy qz qw), optional;
+  const char* root = nullptr;               // EuRoC: the folder holding mav0/; KITTI: the sequence;
+                                            // spool: the spool file
+  const char* ground_truth_path = nullptr;  // EuRoC, spool: TUM text (t tx ty tz qx qy qz qw) of the body, optional;
                                             // KITTI: default root/poses.txt when present
   bool loop = false;                        // start again at the end (stamps repeat)
   PlaybackConfig playback;                  // stride, start, order, gain (default: as recorded)
@@ -40,7 +44,7 @@ struct ReplayConfig {
 // What a ground-truth pose is the pose of.
 enum class GroundTruthFrame : std::uint8_t {
   kNone,
-  kBody,        // EuRoC: body (IMU) frame to world; the left camera is body * T_BS(cam0)
+  kBody,        // EuRoC, spool: body (IMU) frame to world; the left camera is body * T_BS(cam0)
   kLeftCamera,  // KITTI: left camera to world (first pose = identity)
 };
 
@@ -64,8 +68,9 @@ struct ReplayCalibration {
 };
 
 struct ReplayStats {
-  std::uint64_t rows_left = 0, rows_right = 0;        // index rows read
+  std::uint64_t rows_left = 0, rows_right = 0;        // index rows read (spool: frames in the source)
   std::uint64_t missing_left = 0, missing_right = 0;  // rows whose image file does not exist
+                                                      // (spool: frames the source could not deliver)
   std::uint64_t unpaired_left = 0, unpaired_right = 0;  // existing rows with no partner
   std::uint64_t decode_errors = 0;
   std::uint64_t pairs_available = 0;
@@ -79,6 +84,7 @@ class DatasetReplay final : public hal::StereoCamera {
   static constexpr std::size_t kMaxPath = 1024;
 
   explicit DatasetReplay(const ReplayConfig& config) noexcept : config_(config) {}
+  ~DatasetReplay() override { CloseSpool(); }
 
   Status Open() noexcept override;
   Status Configure(const hal::CameraConfig& config) noexcept override;
@@ -120,10 +126,13 @@ class DatasetReplay final : public hal::StereoCamera {
   struct Entry {
     std::int64_t left_ns, right_ns;
     std::uint64_t left_sequence, right_sequence;  // row index in the index file
-    std::uint32_t left_path, right_path;          // offsets into paths_
+    std::uint32_t left_path, right_path;          // offsets into paths_ (spool: image indices)
   };
   Status OpenEuroc() noexcept;
   Status OpenKitti() noexcept;
+  Status OpenSpool() noexcept;
+  Status ReadSpoolImage(std::uint32_t image, const MutableImageView& out) noexcept;
+  void CloseSpool() noexcept;
   Status Finish(std::size_t max_file_bytes) noexcept;
   Status SetUpPlayback() noexcept;
   std::int64_t MedianInterval() const noexcept;
@@ -150,6 +159,7 @@ class DatasetReplay final : public hal::StereoCamera {
   std::size_t ground_truth_count_ = 0;
   GroundTruthFrame ground_truth_frame_ = GroundTruthFrame::kNone;
   PngDecoder decoder_;
+  int spool_fd_ = -1;               // kSpool: the open spool file
   FramePool pool_;
   hal::ImageMeta meta_[2][FramePool::kMaxSlotsPerSide] = {};
   std::uint64_t pair_index_ = 0;
