@@ -28,6 +28,25 @@ expect_rejected("--start x: not an integer" --start x)
 expect_rejected("--reverse and --palindrome exclude each other" --reverse --palindrome)
 message(STATUS "swba_replay: bad option values exit 2 with the range")
 
+# --rosbag: a build without the library says so with exit code 2; a build with it asks for
+# a calibration first (a bag has none), also exit code 2. ROSBAG: whether swba_rosbag is built.
+function(expect_rosbag_rejected pattern)
+  execute_process(COMMAND ${run} --rosbag ${OUT}/absent.bag --left /cam0/image_raw --right /cam1/image_raw --quiet ${ARGN}
+    RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL 2 OR NOT err MATCHES "${pattern}")
+    message(FATAL_ERROR "--rosbag ${ARGN}: exit code ${rc} (expected 2), stderr: ${err}")
+  endif()
+endfunction()
+expect_rejected("exactly one of --euroc DIR, --kitti DIR and --rosbag FILE is needed" --rosbag x.bag)
+expect_rejected("--left and --right name the topics of a --rosbag FILE" --left /cam0/image_raw)
+if(ROSBAG)
+  expect_rosbag_rejected("--rosbag needs --config F with calibration.source inline, kalibr, euroc or kitti")
+  message(STATUS "swba_replay --rosbag: refused without a calibration")
+else()
+  expect_rosbag_rejected("--rosbag: this build has no ROS bag support: librosbag-storage-dev and libsensor-msgs-dev")
+  message(STATUS "swba_replay --rosbag: this build has no ROS bag support, and says so")
+endif()
+
 if(NOT EXISTS ${kitti}/poses.txt)
   message(STATUS "SWBA-SKIP: real data not found at ${kitti} (clone ../shared beside the checkout or set SWBA_DATA_DIR)")
   return()

@@ -87,7 +87,7 @@ TEST_CASE("replay options: bad values exit 2 naming the option and the accepted 
   RequireRejected({"--strid", "2"}, {"unknown option --strid"});
   const Parsed none = Parse({"--stride", "2"});
   CHECK(none.code == 2);
-  CHECK(none.error.find("--euroc DIR and --kitti DIR") != std::string::npos);
+  CHECK(none.error.find("--euroc DIR, --kitti DIR and --rosbag FILE") != std::string::npos);
   CHECK(Parse({"--euroc", "/e", "--kitti", "/k"}).code == 2);
   CHECK(std::string(ReplayUsage()).find("--palindrome") != std::string::npos);
 }
@@ -118,4 +118,21 @@ TEST_CASE("replay options: start and stride must leave two pairs of the clip") {
   p.stride = 1;
   CHECK(CheckPlaybackAgainstClip(p, 1, &error) == 2);  // one pair: no trajectory
   CHECK(CheckPlaybackAgainstClip(p, 0, &error) == 2);
+}
+
+TEST_CASE("replay options: --rosbag takes the bag and its two topics, and only with them") {
+  Parsed p = Parse({"--rosbag", "/b.bag", "--left", "/cam0/image_raw", "--right", "/cam1/image_raw", "--stride", "2"});
+  REQUIRE(p.code == 0);
+  CHECK(std::string(p.options.rosbag) == "/b.bag");
+  CHECK(std::string(p.options.left_topic) == "/cam0/image_raw");
+  CHECK(std::string(p.options.right_topic) == "/cam1/image_raw");
+  CHECK(p.options.playback.stride == 2);
+  p = Parse({"--rosbag", "/b.bag", "--left", "/cam0/image_raw"});
+  CHECK(p.code == 2);
+  CHECK(p.error == "--rosbag needs --left TOPIC and --right TOPIC (the two sensor_msgs/Image topics)");
+  p = Parse({"--rosbag", "/b.bag", "--euroc", "/e", "--left", "/a", "--right", "/b"});
+  CHECK(p.code == 2);
+  CHECK(p.error == "exactly one of --euroc DIR, --kitti DIR and --rosbag FILE is needed");
+  RequireRejected({"--right", "/cam1/image_raw"}, {"--left and --right name the topics of a --rosbag FILE"});
+  RequireRejected({"--rosbag"}, {"--rosbag needs a value"});
 }

@@ -14,11 +14,20 @@ endif()
 # reports closure and steps (skipped without ../shared/data).
 if(TARGET swba_replay_options)
   swba_add_test(test_replay_options SOURCES test_replay_options.cpp LIBS swba_replay_options)
+  swba_add_test(test_replay_spool SOURCES test_replay_spool.cpp LIBS swba_replay_options)
+endif()
+# swba_replay --rosbag's reader on bags the test writes with the same library, and real
+# EuRoC frames through a bag against the folder (built where librosbag-storage-dev is).
+if(TARGET swba_rosbag)
+  swba_add_test(test_rosbag SOURCES test_rosbag.cpp LIBS swba_rosbag swba_app)
+  target_compile_definitions(test_rosbag PRIVATE SWBA_REPLAY_EXE="$<TARGET_FILE:swba_replay>")
+  add_dependencies(test_rosbag swba_replay)
 endif()
 if(TARGET swba_replay)
   add_test(NAME swba_replay_cli
     COMMAND ${CMAKE_COMMAND} -DREPLAY=$<TARGET_FILE:swba_replay> -DDATA=${SWBA_SHARED_DATA_DIR}
             -DOUT=${CMAKE_BINARY_DIR}/replay_cli_test "-DEMU=${CMAKE_CROSSCOMPILING_EMULATOR}"
+            -DROSBAG=$<TARGET_EXISTS:swba_rosbag>
             -P ${CMAKE_CURRENT_SOURCE_DIR}/check_replay_cli.cmake)
   set_tests_properties(swba_replay_cli PROPERTIES SKIP_REGULAR_EXPRESSION "SWBA-SKIP" TIMEOUT 300)
 endif()

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages swba needs, only those missing.
 # Usage: tools/install_deps.sh [GROUP]...   (default: host)
-#   host     compiler, CMake, Eigen 3.4, OpenCV core, libgpiod, Catch2 v2, libspng
+#   host     compiler, CMake, Eigen 3.4, OpenCV core, libgpiod, Catch2 v2, libspng; ROS1 bag
+#            storage + sensor_msgs (swba_replay --rosbag, a host tool: optional at configure)
 #   arm      aarch64 cross toolchain, qemu-user, arm64 OpenCV core + libgpiod + libspng
 #   armhf    armhf cross toolchain, armhf OpenCV core + libgpiod + libspng
 #   bench    Ceres (benchmarks only; never linked by the product)
@@ -14,7 +15,7 @@
 set -euo pipefail
 
 declare -A pkgs
-pkgs[host]="build-essential cmake pkg-config libeigen3-dev libopencv-core-dev libgpiod-dev catch2 libspng-dev"
+pkgs[host]="build-essential cmake pkg-config libeigen3-dev libopencv-core-dev libgpiod-dev catch2 libspng-dev librosbag-storage-dev libsensor-msgs-dev"
 pkgs[arm]="crossbuild-essential-arm64 qemu-user libopencv-core-dev:arm64 libgpiod-dev:arm64 libspng-dev:arm64"
 pkgs[armhf]="crossbuild-essential-armhf qemu-user libopencv-core-dev:armhf libgpiod-dev:armhf libspng-dev:armhf"
 pkgs[bench]="libceres-dev"

@@ -1,5 +1,5 @@
-// Board "replay": a recorded EuRoC (ASL) or KITTI odometry sequence played through the
-// same loop. Its clock is virtual: it follows the recording's stamps, plus the processing
+// Board "replay": a recorded EuRoC (ASL) or KITTI odometry sequence, or the frame spool
+// swba_replay writes from a ROS bag, played through the same loop. Its clock is virtual: it follows the recording's stamps, plus the processing
 // time the loop charges, so frame dropping behaves as it would on the board at that rate.
 // With loop.realtime the frames are also paced against the wall clock.
 #include <time.h>
@@ -79,7 +79,12 @@ class ReplayBoardImpl final : public Board {
   Status Init(const AppConfig& config) noexcept override {
     const ReplayBoardConfig& rc = config.replay;
     drivers::ReplayConfig c;
-    c.kind = rc.kitti ? drivers::DatasetKind::kKitti : drivers::DatasetKind::kEuroc;
+    c.kind = rc.spool ? drivers::DatasetKind::kSpool : rc.kitti ? drivers::DatasetKind::kKitti : drivers::DatasetKind::kEuroc;
+    if (rc.spool && config.calibration.source == CalibrationSource::kBoard) {
+      return Status(StatusCode::kInvalidArgument,
+                    "a ROS bag carries no stereo calibration: set calibration.source (inline, kalibr, euroc, kitti)",
+                    "calibration.source");
+    }
     c.root = rc.root;
     c.kitti_rate_hz = rc.kitti_rate_hz;
     c.playback.stride = rc.stride;
@@ -87,7 +92,7 @@ class ReplayBoardImpl final : public Board {
     c.playback.order = static_cast<drivers::PlaybackOrder>(rc.order);
     c.playback.gain = rc.gain;
     FormatTo(gt_path_, sizeof(gt_path_), "%s", rc.ground_truth);
-    if (gt_path_[0] == '\0' && !rc.kitti) {
+    if (gt_path_[0] == '\0' && !rc.kitti && !rc.spool) {
       // The layout of ../shared/data: the OpenVINS ground truth beside mav0/.
       FormatTo(gt_path_, sizeof(gt_path_), "%s/groundtruth_openvins/V1_01_easy.txt", rc.root);
       std::FILE* probe = std::fopen(gt_path_, "r");
@@ -116,9 +121,11 @@ class ReplayBoardImpl final : public Board {
       calibration_ = config.calibration.inline_calibration;
     }
     if (calibration_.rate_hz <= 0.0) calibration_.rate_hz = replay.calibration().rate_hz;
-    T_bs_left_ = FromRowMajor(replay.calibration().t_bs_left);
+    // A spool has no sensor.yaml: the body-to-left-camera transform is the calibration's.
+    T_bs_left_ = rc.spool ? calibration_.T_body_left : FromRowMajor(replay.calibration().t_bs_left);
     FormatTo(description_, sizeof(description_), "replay: %s %s, %zu pairs, %dx%d%s%s",
-                  rc.kitti ? "KITTI" : "EuRoC", rc.root, replay.pair_count(), replay.calibration().width,
+                  rc.spool ? "rosbag" : rc.kitti ? "KITTI" : "EuRoC", rc.spool ? rc.source : rc.root,
+                  replay.pair_count(), replay.calibration().width,
                   replay.calibration().height, replay.ground_truth_count() > 0 ? ", ground truth " : ", no ground truth",
                   replay.ground_truth_count() > 0 ? (rc.kitti ? "poses.txt" : gt_path_) : "");
     if (!c.playback.identity()) {

@@ -92,6 +92,10 @@ struct ReplayBoardConfig {
   std::uint32_t start = 0;          // first recorded pair of the selection
   int order = 0;                    // drivers::PlaybackOrder as int (0 forward, 1 reverse, 2 palindrome)
   double gain = 1.0;                // brightness scale of both images, saturating at 255
+  // Set by swba_replay --rosbag (no YAML key): root is then a frame spool
+  // (drivers/replay/frame_spool.hpp) written from the bag, and `source` names the bag.
+  bool spool = false;
+  Path source = {};                 // what the spool was made from, for the report header
 };
 
 struct LinuxBoardConfig {

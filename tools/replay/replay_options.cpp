@@ -57,9 +57,12 @@ bool ParseGain(const char* text, double* out, std::string* error) {
 }  // namespace
 
 const char* ReplayUsage() noexcept {
-  return "usage: swba_replay --euroc DIR | --kitti DIR [--config F] [--mode marginalize|fixed] [--out DIR]\n"
+  return "usage: swba_replay --euroc DIR | --kitti DIR | --rosbag FILE --left TOPIC --right TOPIC\n"
+         "                   [--config F] [--mode marginalize|fixed] [--out DIR]\n"
          "                   [--realtime] [--deterministic] [--frames N] [--quiet]\n"
          "                   [--stride K] [--start N] [--reverse | --palindrome] [--gain G]\n"
+         "  --rosbag FILE   a ROS1 bag: sensor_msgs/Image mono8 or mono16 on the two topics, paired by\n"
+         "                  header.stamp; needs --config F with a calibration (a bag carries none)\n"
          "  --stride K      every K-th recorded pair, K in [1, 1000] (ground truth follows)\n"
          "  --start N       the selection begins at recorded pair N (0-based), N in [0, 1000000]\n"
          "  --reverse       play the selection last to first (stamps synthesised, increasing)\n"
@@ -86,7 +89,8 @@ int ParseReplayOptions(int argc, const char* const* argv, ReplayOptions* out, st
       return true;
     };
     long long v = 0;
-    if (text_option("--euroc", &o.euroc) || text_option("--kitti", &o.kitti) ||
+    if (text_option("--euroc", &o.euroc) || text_option("--kitti", &o.kitti) || text_option("--rosbag", &o.rosbag) ||
+        text_option("--left", &o.left_topic) || text_option("--right", &o.right_topic) ||
         text_option("--config", &o.config_path) || text_option("--mode", &o.mode) || text_option("--out", &o.out)) {
       if (!error->empty()) return 2;
     } else if (std::strcmp(a, "--frames") == 0) {
@@ -118,8 +122,16 @@ int ParseReplayOptions(int argc, const char* const* argv, ReplayOptions* out, st
       return 2;
     }
   }
-  if ((o.euroc == nullptr) == (o.kitti == nullptr)) {
-    *error = "exactly one of --euroc DIR and --kitti DIR is needed";
+  if ((o.euroc != nullptr ? 1 : 0) + (o.kitti != nullptr ? 1 : 0) + (o.rosbag != nullptr ? 1 : 0) != 1) {
+    *error = "exactly one of --euroc DIR, --kitti DIR and --rosbag FILE is needed";
+    return 2;
+  }
+  if (o.rosbag != nullptr && (o.left_topic == nullptr || o.right_topic == nullptr)) {
+    *error = "--rosbag needs --left TOPIC and --right TOPIC (the two sensor_msgs/Image topics)";
+    return 2;
+  }
+  if (o.rosbag == nullptr && (o.left_topic != nullptr || o.right_topic != nullptr)) {
+    *error = "--left and --right name the topics of a --rosbag FILE (accepted only with --rosbag)";
     return 2;
   }
   if (o.mode != nullptr && std::strcmp(o.mode, "fixed") != 0 && std::strcmp(o.mode, "marginalize") != 0) {

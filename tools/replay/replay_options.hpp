@@ -15,6 +15,9 @@ inline constexpr long long kMaxReplayFrames = 1000000000;  // --frames upper bou
 struct ReplayOptions {
   const char* euroc = nullptr;        // --euroc DIR
   const char* kitti = nullptr;        // --kitti DIR
+  const char* rosbag = nullptr;       // --rosbag FILE (a ROS1 bag)
+  const char* left_topic = nullptr;   // --left TOPIC (with --rosbag)
+  const char* right_topic = nullptr;  // --right TOPIC (with --rosbag)
   const char* config_path = nullptr;  // --config F
   const char* mode = nullptr;         // --mode marginalize|fixed (validated)
   const char* out = nullptr;          // --out DIR
