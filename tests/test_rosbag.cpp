@@ -1,6 +1,6 @@
 // swba_replay --rosbag's reader (tools/replay/rosbag_spool.hpp) on bags this test writes
 // with librosbag_storage itself: mono8 and mono16 (both byte orders), a left frame without
-// its right, a chunk whose bytes are overwritten in the file; then refusals (encoding,
+// its right, a chunk whose bytes are overwritten in the file (bz2, and uncompressed); then refusals (encoding,
 // message type, topic, size); then real EuRoC frames through a bag against the same frames
 // from the EuRoC folder: the trajectories must be byte-identical.
 #include <fcntl.h>
@@ -79,12 +79,13 @@ sensor_msgs::Image Synthetic(int side, int k, const std::string& encoding, bool 
   return m;
 }
 
-// Frames 0..7 on the left, the same without frame 5 on the right; bz2 chunks of one message
-// each; receive times 2 ms after the stamps.
-void WriteSyntheticBag(const std::string& path, const std::string& encoding, bool big_endian) {
+// Frames 0..7 on the left, the same without frame 5 on the right; chunks of one message
+// each (bz2 unless told); receive times 2 ms after the stamps.
+void WriteSyntheticBag(const std::string& path, const std::string& encoding, bool big_endian,
+                       rosbag::compression::CompressionType compression = rosbag::compression::BZ2) {
   rosbag::Bag bag;
   bag.open(path, rosbag::bagmode::Write);
-  bag.setCompression(rosbag::compression::BZ2);
+  bag.setCompression(compression);
   bag.setChunkThreshold(1);
   for (int k = 0; k < 8; ++k) {
     for (int side = 0; side < 2; ++side) {
@@ -127,8 +128,9 @@ std::vector<Chunk> Chunks(const std::vector<char>& f) {
   return out;
 }
 
-// Inverts 8 bytes in the middle of the n-th chunk's compressed data.
-void CorruptChunk(const std::string& path, std::size_t n) {
+// Inverts 8 bytes of the n-th chunk's data: in its middle (compressed: the decompressor
+// sees it), or at its start (uncompressed: the length of the first record's header).
+void CorruptChunk(const std::string& path, std::size_t n, bool at_start = false) {
   std::ifstream in(path, std::ios::binary);
   std::vector<char> f((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   in.close();
@@ -137,7 +139,7 @@ void CorruptChunk(const std::string& path, std::size_t n) {
   const Chunk& c = chunks[n];
   REQUIRE(c.data_bytes > 32);
   for (std::size_t i = 0; i < 8; ++i) {
-    char& b = f[c.data_offset + c.data_bytes / 2 + i];
+    char& b = f[c.data_offset + (at_start ? 0 : c.data_bytes / 2) + i];
     b = static_cast<char>(~b);
   }
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
@@ -168,18 +170,23 @@ TEST_CASE("rosbag: mono8 and mono16 bags: the good pairs play, the dropped frame
   struct Case {
     const char* encoding;
     bool big_endian;
+    bool compressed;
   };
-  for (const Case& c : {Case{"mono8", false}, Case{"mono16", false}, Case{"mono16", true}}) {
-    INFO(c.encoding << (c.big_endian ? " big-endian" : ""));
-    const std::string bag = std::string("test_rosbag_") + c.encoding + (c.big_endian ? "_be" : "") + ".bag";
-    WriteSyntheticBag(bag, c.encoding, c.big_endian);
+  for (const Case& c : {Case{"mono8", false, true}, Case{"mono16", false, true}, Case{"mono16", true, true},
+                        Case{"mono8", false, false}}) {
+    INFO(c.encoding << (c.big_endian ? " big-endian" : "") << (c.compressed ? " bz2" : " uncompressed"));
+    const std::string bag = std::string("test_rosbag_") + c.encoding + (c.big_endian ? "_be" : "") +
+                            (c.compressed ? "" : "_plain") + ".bag";
+    WriteSyntheticBag(bag, c.encoding, c.big_endian,
+                      c.compressed ? rosbag::compression::BZ2 : rosbag::compression::Uncompressed);
     // Chunks in writing order: left 0, right 0, left 1, right 1, left 2, right 2: right 2.
-    CorruptChunk(bag, 5);
+    CorruptChunk(bag, 5, !c.compressed);
     Spool spool(bag + ".spool");
     tools::RosbagSpoolReport r;
     std::string error;
     REQUIRE(ReadBag(bag, spool, &r, &error));
-    std::printf("rosbag %s%s: %s\n", c.encoding, c.big_endian ? " be" : "", tools::RosbagSummary(r, 1000000).c_str());
+    std::printf("rosbag %s%s%s: %s\n", c.encoding, c.big_endian ? " be" : "", c.compressed ? "" : " uncompressed",
+                tools::RosbagSummary(r, 1000000).c_str());
     for (const std::string& p : r.problems) std::printf("  %s\n", p.c_str());
     CHECK(r.pairs == 6);
     CHECK(r.side[0].messages == 8);
@@ -265,7 +272,13 @@ TEST_CASE("rosbag: other encodings, message types, topics and sizes are refused 
   INFO(sizes);
   CHECK(sizes.find("right topic /cam1/image_raw, message 0 (bag time 1403715273.001000000 s): 24x8 differs from "
                    "the first image's 24x16") == 0);
-  CHECK(refused("test_rosbag_absent.bag").find("cannot read the bag") == 0);
+  CHECK(refused("test_rosbag_absent.bag").find("cannot open the bag: ") == 0);
+  // Cut off in the middle: the index at the end is missing.
+  WriteSyntheticBag("test_rosbag_cut.bag", "mono8", false);
+  REQUIRE(::truncate("test_rosbag_cut.bag", 3000) == 0);
+  const std::string cut = refused("test_rosbag_cut.bag");
+  CHECK(cut.find("cannot open the bag: ") == 0);
+  CHECK(cut.find("needs 'rosbag reindex' first") != std::string::npos);
 }
 
 namespace {

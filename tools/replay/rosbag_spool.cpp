@@ -232,7 +232,14 @@ bool WriteRosbagSpool(const RosbagSpoolOptions& options, int spool_fd, RosbagSpo
   }
   try {
     rosbag::Bag bag;
-    bag.open(options.path, rosbag::bagmode::Read);
+    try {
+      bag.open(options.path, rosbag::bagmode::Read);
+    } catch (const std::exception& e) {
+      // The index is at the end of the file: a recording cut off has none.
+      *error = std::string("cannot open the bag: ") + e.what() +
+               " (a bag whose recording was cut off needs 'rosbag reindex' first)";
+      return false;
+    }
     *error = CheckConnections(bag, topics);
     if (!error->empty()) return false;
     BagReader reader(options, spool_fd, report);
