@@ -16,6 +16,7 @@ add_library(swba_drivers STATIC
   replay/replay_text.cpp
   replay/dataset_replay.cpp
   replay/dataset_replay_spool.cpp
+  replay/frame_spool_writer.cpp
 )
 target_include_directories(swba_drivers PUBLIC ${SWBA_DRIVERS_ROOT})
 if(NOT SPNG_INCLUDE_DIR OR NOT SPNG_LIBRARY)

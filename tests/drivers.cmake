@@ -5,7 +5,7 @@ if(CMAKE_CROSSCOMPILING)
   # Under qemu-user the same tests run with smaller workloads (see kScale in the tests).
   target_compile_definitions(test_sim PRIVATE SWBA_TEST_EMULATED=1)
 endif()
-swba_add_test(test_replay SOURCES test_replay.cpp test_replay_playback.cpp LIBS swba_drivers Eigen3::Eigen)
+swba_add_test(test_replay SOURCES test_replay.cpp test_replay_playback.cpp test_replay_spool.cpp LIBS swba_drivers Eigen3::Eigen)
 if(CMAKE_CROSSCOMPILING)
   target_compile_definitions(test_replay PRIVATE SWBA_TEST_EMULATED=1)
 endif()

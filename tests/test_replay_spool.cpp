@@ -1,4 +1,4 @@
-// The frame spool (drivers/replay/frame_spool.hpp): written by tools/replay's SpoolWriter,
+// The frame spool (drivers/replay/frame_spool.hpp): written by SpoolWriter,
 // played by DatasetReplay like a dataset folder, its counters carried through, every
 // damaged header or table refused with a status, and no allocation while playing.
 #include <fcntl.h>
@@ -11,7 +11,7 @@
 
 #include "drivers/replay/dataset_replay.hpp"
 #include "drivers/replay/frame_spool.hpp"
-#include "spool_writer.hpp"
+#include "drivers/replay/frame_spool_writer.hpp"
 #include "test_support.hpp"
 
 using namespace swba::drivers;
@@ -30,7 +30,7 @@ std::uint8_t Pixel(int image, int x, int y) { return static_cast<std::uint8_t>(i
 std::string WriteSpool(const std::string& path, std::vector<SpoolPair>* pairs_out = nullptr) {
   const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_TRUNC, 0644);
   REQUIRE(fd >= 0);
-  swba::tools::SpoolWriter w;
+  SpoolWriter w;
   REQUIRE_OK(w.Begin(fd, kW, kH));
   std::vector<std::uint8_t> img(kW * kH);
   for (int i = 0; i < 7; ++i) {

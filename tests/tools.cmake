@@ -14,7 +14,6 @@ endif()
 # reports closure and steps (skipped without ../shared/data).
 if(TARGET swba_replay_options)
   swba_add_test(test_replay_options SOURCES test_replay_options.cpp LIBS swba_replay_options)
-  swba_add_test(test_replay_spool SOURCES test_replay_spool.cpp LIBS swba_replay_options)
 endif()
 # swba_replay --rosbag's reader on bags the test writes with the same library, and real
 # EuRoC frames through a bag against the folder (built where librosbag-storage-dev is).

@@ -10,8 +10,8 @@
 
 #include "drivers/linux/pixel_convert.hpp"
 #include "drivers/replay/dataset_replay.hpp"
+#include "drivers/replay/frame_spool_writer.hpp"
 #include "drivers/replay/stamp_pairing.hpp"
-#include "spool_writer.hpp"
 
 namespace swba::tools {
 namespace {
@@ -210,7 +210,7 @@ class BagReader {
   const RosbagSpoolOptions& options_;
   int fd_;
   RosbagSpoolReport* report_;
-  SpoolWriter writer_;
+  drivers::SpoolWriter writer_;
   std::vector<Frame> frames_[2];
   std::vector<std::uint8_t> grey_;
 };

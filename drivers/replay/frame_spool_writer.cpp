@@ -1,11 +1,11 @@
-#include "spool_writer.hpp"
+#include "drivers/replay/frame_spool_writer.hpp"
 
 #include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
 
-namespace swba::tools {
+namespace swba::drivers {
 
 Status SpoolWriter::WriteAt(const void* data, std::size_t n, std::uint64_t offset) noexcept {
   const auto* p = static_cast<const unsigned char*>(data);
@@ -29,7 +29,7 @@ Status SpoolWriter::Begin(int fd, int width, int height) noexcept {
   height_ = static_cast<std::uint32_t>(height);
   image_count_ = 0;
   if (::ftruncate(fd_, 0) != 0) return Status(StatusCode::kIoError, "cannot truncate the frame spool", "spool");
-  drivers::SpoolHeader placeholder;  // not a spool until Finish writes the magic
+  SpoolHeader placeholder;  // not a spool until Finish writes the magic
   std::memset(placeholder.magic, 0, sizeof(placeholder.magic));
   return WriteAt(&placeholder, sizeof(placeholder), 0);
 }
@@ -37,23 +37,23 @@ Status SpoolWriter::Begin(int fd, int width, int height) noexcept {
 Status SpoolWriter::AddImage(const std::uint8_t* grey, std::uint64_t* index) noexcept {
   if (fd_ < 0) return Status(StatusCode::kFailedPrecondition, "AddImage before Begin", "spool");
   const std::uint64_t bytes = static_cast<std::uint64_t>(width_) * height_;
-  SWBA_RETURN_IF_ERROR(WriteAt(grey, static_cast<std::size_t>(bytes), sizeof(drivers::SpoolHeader) + image_count_ * bytes));
+  SWBA_RETURN_IF_ERROR(WriteAt(grey, static_cast<std::size_t>(bytes), sizeof(SpoolHeader) + image_count_ * bytes));
   *index = image_count_++;
   return Status::Ok();
 }
 
-Status SpoolWriter::Finish(const drivers::SpoolPair* pairs, std::size_t pair_count,
-                           const drivers::SpoolHeader& counts) noexcept {
+Status SpoolWriter::Finish(const SpoolPair* pairs, std::size_t pair_count,
+                           const SpoolHeader& counts) noexcept {
   if (fd_ < 0) return Status(StatusCode::kFailedPrecondition, "Finish before Begin", "spool");
-  drivers::SpoolHeader h = counts;
-  std::memcpy(h.magic, drivers::kSpoolMagic, sizeof(h.magic));
+  SpoolHeader h = counts;
+  std::memcpy(h.magic, kSpoolMagic, sizeof(h.magic));
   h.width = width_;
   h.height = height_;
   h.image_count = image_count_;
   h.pair_count = pair_count;
-  h.table_offset = sizeof(drivers::SpoolHeader) + image_count_ * static_cast<std::uint64_t>(width_) * height_;
-  if (pair_count > 0) SWBA_RETURN_IF_ERROR(WriteAt(pairs, pair_count * sizeof(drivers::SpoolPair), h.table_offset));
+  h.table_offset = sizeof(SpoolHeader) + image_count_ * static_cast<std::uint64_t>(width_) * height_;
+  if (pair_count > 0) SWBA_RETURN_IF_ERROR(WriteAt(pairs, pair_count * sizeof(SpoolPair), h.table_offset));
   return WriteAt(&h, sizeof(h), 0);
 }
 
-}  // namespace swba::tools
+}  // namespace swba::drivers

@@ -1,7 +1,7 @@
-// SpoolWriter: writes a frame spool (drivers/replay/frame_spool.hpp) into an open file, the
-// form in which swba_replay hands DatasetReplay a recording that is not a folder of PNG
-// files. Images are appended as they come; Finish writes the pair table and the header.
-// Host code (tools/); errors are a Status whose message says what failed.
+// SpoolWriter: writes a frame spool (frame_spool.hpp) into an open file, the form in which
+// swba_replay hands DatasetReplay a recording that is not a folder of PNG files (a ROS bag).
+// Images are appended as they come; Finish writes the pair table and the header. Errors are
+// a Status whose message says what failed; nothing is allocated.
 #pragma once
 
 #include <cstddef>
@@ -10,7 +10,7 @@
 #include "common/status.hpp"
 #include "drivers/replay/frame_spool.hpp"
 
-namespace swba::tools {
+namespace swba::drivers {
 
 class SpoolWriter {
  public:
@@ -20,7 +20,7 @@ class SpoolWriter {
   Status AddImage(const std::uint8_t* grey, std::uint64_t* index) noexcept;
   // Writes the pair table and the header; `counts` gives the frames_*, unreadable_* and
   // unpaired_* fields (the rest is the writer's).
-  Status Finish(const drivers::SpoolPair* pairs, std::size_t pair_count, const drivers::SpoolHeader& counts) noexcept;
+  Status Finish(const SpoolPair* pairs, std::size_t pair_count, const SpoolHeader& counts) noexcept;
   std::uint64_t image_count() const noexcept { return image_count_; }
 
  private:
@@ -31,4 +31,4 @@ class SpoolWriter {
   std::uint64_t image_count_ = 0;
 };
 
-}  // namespace swba::tools
+}  // namespace swba::drivers
