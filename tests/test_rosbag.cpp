@@ -260,7 +260,8 @@ TEST_CASE("rosbag: other encodings, message types, topics and sizes are refused 
   const std::string type = refused("test_rosbag_string.bag");
   CHECK(type.find("right topic /cam1/image_raw has type std_msgs/String") == 0);
   CHECK(type.find("expected sensor_msgs/Image (md5sum 060021388200f6f0f447d0fcd9c64743)") != std::string::npos);
-  write_bag("test_rosbag_one_topic.bag", [](rosbag::Bag& b) { b.write("/other", RosTime(kT0), Synthetic(0, 0, "mono8", false)); });
+  write_bag("test_rosbag_one_topic.bag",
+            [](rosbag::Bag& b) { b.write("/other", RosTime(kT0), Synthetic(0, 0, "mono8", false)); });
   CHECK(refused("test_rosbag_one_topic.bag") == "left topic /cam0/image_raw is not in the bag (its topics: /other)");
   write_bag("test_rosbag_sizes.bag", [](rosbag::Bag& b) {
     b.write(kTopic[0], RosTime(kT0), Synthetic(0, 0, "mono8", false));
@@ -386,7 +387,8 @@ TEST_CASE("rosbag: EuRoC frames through a bag give the folder replay's trajector
   std::snprintf(bag.replay.ground_truth, sizeof(bag.replay.ground_truth), "%s", truth.c_str());
   bag.calibration.source = app::CalibrationSource::kEuroc;
   std::snprintf(bag.calibration.file, sizeof(bag.calibration.file), "%s/mav0/cam0/sensor.yaml", root.c_str());
-  std::snprintf(bag.calibration.file_right, sizeof(bag.calibration.file_right), "%s/mav0/cam1/sensor.yaml", root.c_str());
+  std::snprintf(bag.calibration.file_right, sizeof(bag.calibration.file_right), "%s/mav0/cam1/sensor.yaml",
+                root.c_str());
   std::uint64_t folder_frames = 0, bag_frames = 0;
   const std::string a = RunApp(folder, &folder_frames);
   const std::string b = RunApp(bag, &bag_frames);
@@ -401,18 +403,20 @@ TEST_CASE("rosbag: EuRoC frames through a bag give the folder replay's trajector
   {
     std::ofstream cfg("test_rosbag_euroc.yaml");
     cfg << "%YAML:1.0\nboard: replay\ncalibration:\n  source: euroc\n  file: " << root
-        << "/mav0/cam0/sensor.yaml\n  file_right: " << root << "/mav0/cam1/sensor.yaml\nreplay:\n  ground_truth: "
-        << truth << "\n";
+        << "/mav0/cam0/sensor.yaml\n  file_right: " << root
+        << "/mav0/cam1/sensor.yaml\nreplay:\n  ground_truth: " << truth << "\n";
   }
-  const Ran from_bag = Replay("--rosbag test_rosbag_euroc.bag --left /cam0/image_raw --right cam1/image_raw "
-                              "--config test_rosbag_euroc.yaml --deterministic --quiet --frames 4 "
-                              "--out test_rosbag_out/cli_bag");
+  const Ran from_bag = Replay(
+      "--rosbag test_rosbag_euroc.bag --left /cam0/image_raw --right cam1/image_raw "
+      "--config test_rosbag_euroc.yaml --deterministic --quiet --frames 4 "
+      "--out test_rosbag_out/cli_bag");
   INFO(from_bag.out);
   REQUIRE(from_bag.code == 0);
   CHECK(from_bag.out.find("swba_replay: rosbag test_rosbag_euroc.bag: 40 pairs of 752x480 (tolerance 1 ms); "
                           "left /cam0/image_raw (mono8): 40 messages, 0 unreadable, 0 unpaired") != std::string::npos);
   CHECK(from_bag.out.find("\"allocs_after_init\": 0,") != std::string::npos);
-  const Ran from_folder = Replay("--euroc " + root + " --deterministic --quiet --frames 4 --out test_rosbag_out/cli_folder");
+  const Ran from_folder =
+      Replay("--euroc " + root + " --deterministic --quiet --frames 4 --out test_rosbag_out/cli_folder");
   REQUIRE(from_folder.code == 0);
   const auto frames_of = [](const std::string& out) {
     const std::size_t at = out.rfind("{\"frames\": ");
@@ -423,8 +427,9 @@ TEST_CASE("rosbag: EuRoC frames through a bag give the folder replay's trajector
   const std::string cli_bag = test::ReadFile("test_rosbag_out/cli_bag/trajectory.tum");
   CHECK(cli_bag.size() > 200);
   CHECK(cli_bag == test::ReadFile("test_rosbag_out/cli_folder/trajectory.tum"));
-  const Ran wrong_topic = Replay("--rosbag test_rosbag_euroc.bag --left /cam0/image_raw --right /cam2 "
-                                 "--config test_rosbag_euroc.yaml --quiet --out test_rosbag_out/cli_bad");
+  const Ran wrong_topic = Replay(
+      "--rosbag test_rosbag_euroc.bag --left /cam0/image_raw --right /cam2 "
+      "--config test_rosbag_euroc.yaml --quiet --out test_rosbag_out/cli_bad");
   CHECK(wrong_topic.code == 1);
   CHECK(wrong_topic.out.find("swba_replay: rosbag test_rosbag_euroc.bag: right topic /cam2 is not in the bag "
                              "(its topics: /cam0/image_raw, /cam1/image_raw)") != std::string::npos);

@@ -38,7 +38,8 @@ Status DatasetReplay::OpenSpool() noexcept {
   spool_fd_ = ::open(config_.root, O_RDONLY | O_CLOEXEC);
   if (spool_fd_ < 0) return Status(StatusCode::kNotFound, "cannot open the frame spool", "root");
   struct stat st {};
-  if (::fstat(spool_fd_, &st) != 0 || st.st_size < 0) return Status(StatusCode::kIoError, "cannot stat the frame spool", "root");
+  if (::fstat(spool_fd_, &st) != 0 || st.st_size < 0)
+    return Status(StatusCode::kIoError, "cannot stat the frame spool", "root");
   const std::uint64_t file_bytes = static_cast<std::uint64_t>(st.st_size);
   SpoolHeader h;
   if (!ReadAt(spool_fd_, &h, sizeof(h), 0) || !SpoolMagicOk(h)) {
@@ -74,9 +75,12 @@ Status DatasetReplay::OpenSpool() noexcept {
     const bool stamps_ok = p.left_ns <= hal::kMaxTimestampNs && p.left_ns >= -hal::kMaxTimestampNs &&
                            p.right_ns <= hal::kMaxTimestampNs && p.right_ns >= -hal::kMaxTimestampNs &&
                            (k == 0 || p.left_ns > table[k - 1].left_ns);
-    if (!stamps_ok) return Status(StatusCode::kParseError, "frame spool stamps must increase within +-2^62 ns", "pair", static_cast<int>(k));
+    if (!stamps_ok)
+      return Status(StatusCode::kParseError, "frame spool stamps must increase within +-2^62 ns", "pair",
+                    static_cast<int>(k));
     if (p.left_image >= h.image_count || p.right_image >= h.image_count) {
-      return Status(StatusCode::kParseError, "frame spool pair names an image it does not hold", "pair", static_cast<int>(k));
+      return Status(StatusCode::kParseError, "frame spool pair names an image it does not hold", "pair",
+                    static_cast<int>(k));
     }
     Entry& e = entries_[entry_count_++];
     e.left_ns = p.left_ns;

@@ -42,8 +42,7 @@ Status SpoolWriter::AddImage(const std::uint8_t* grey, std::uint64_t* index) noe
   return Status::Ok();
 }
 
-Status SpoolWriter::Finish(const SpoolPair* pairs, std::size_t pair_count,
-                           const SpoolHeader& counts) noexcept {
+Status SpoolWriter::Finish(const SpoolPair* pairs, std::size_t pair_count, const SpoolHeader& counts) noexcept {
   if (fd_ < 0) return Status(StatusCode::kFailedPrecondition, "Finish before Begin", "spool");
   SpoolHeader h = counts;
   std::memcpy(h.magic, kSpoolMagic, sizeof(h.magic));

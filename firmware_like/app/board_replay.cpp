@@ -1,6 +1,7 @@
 // Board "replay": a recorded EuRoC (ASL) or KITTI odometry sequence, or the frame spool
-// swba_replay writes from a ROS bag, played through the same loop. Its clock is virtual: it follows the recording's stamps, plus the processing
-// time the loop charges, so frame dropping behaves as it would on the board at that rate.
+// swba_replay writes from a ROS bag, played through the same loop. Its clock is virtual: it
+// follows the recording's stamps, plus the processing time the loop charges, so frame
+// dropping behaves as it would on the board at that rate.
 // With loop.realtime the frames are also paced against the wall clock.
 #include <time.h>
 

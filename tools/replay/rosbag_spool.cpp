@@ -20,9 +20,9 @@ constexpr const char* kImageType = "sensor_msgs/Image";
 constexpr const char* kSideName[2] = {"left", "right"};
 
 struct Frame {
-  std::int64_t ns;          // header.stamp [ns]
-  std::uint64_t sequence;   // position among its topic's messages in the bag
-  std::uint64_t image;      // index in the spool
+  std::int64_t ns;         // header.stamp [ns]
+  std::uint64_t sequence;  // position among its topic's messages in the bag
+  std::uint64_t image;     // index in the spool
 };
 
 std::string WithSlash(const std::string& topic) { return !topic.empty() && topic[0] != '/' ? "/" + topic : topic; }
@@ -71,8 +71,8 @@ std::string CheckConnections(rosbag::Bag& bag, const std::string topics[2]) {
       names += listed.substr(at + 1, end - at - 1);
       at = end + 1;
     }
-    return std::string(kSideName[s]) + " topic " + topics[s] + " is not in the bag (its topics: " +
-           (names.empty() ? "none" : names) + ")";
+    return std::string(kSideName[s]) + " topic " + topics[s] +
+           " is not in the bag (its topics: " + (names.empty() ? "none" : names) + ")";
   }
   return "";
 }
@@ -81,8 +81,9 @@ std::string CheckConnections(rosbag::Bag& bag, const std::string topics[2]) {
 std::uint64_t SortSide(std::vector<Frame>* frames) {
   std::stable_sort(frames->begin(), frames->end(), [](const Frame& a, const Frame& b) { return a.ns < b.ns; });
   const std::size_t before = frames->size();
-  frames->erase(std::unique(frames->begin(), frames->end(), [](const Frame& a, const Frame& b) { return a.ns == b.ns; }),
-                frames->end());
+  frames->erase(
+      std::unique(frames->begin(), frames->end(), [](const Frame& a, const Frame& b) { return a.ns == b.ns; }),
+      frames->end());
   return before - frames->size();
 }
 
@@ -157,8 +158,7 @@ class BagReader {
     ++report_->side[s].unreadable;
     if (report_->problems.size() >= RosbagSpoolReport::kMaxProblemLines) return;
     report_->problems.push_back(std::string(kSideName[s]) + " " + report_->side[s].topic + ", message " +
-                                std::to_string(position) + " (bag time " + Seconds(t) + " s): " + why +
-                                "; skipped");
+                                std::to_string(position) + " (bag time " + Seconds(t) + " s): " + why + "; skipped");
   }
 
   bool Add(int s, std::uint64_t position, const ros::Time& t, const sensor_msgs::Image& m, std::string* error) {
@@ -191,8 +191,9 @@ class BagReader {
     const MutableImageView view{grey_.data(), report_->width, report_->height, report_->width};
     const Status conv = drivers::ConvertToGrey(format, m.data.data(), m.data.size(), m.step, view);
     if (!conv.ok()) {
-      Unreadable(s, position, t, std::string("malformed image (step ") + std::to_string(m.step) + ", " +
-                                     std::to_string(m.data.size()) + " bytes): " + conv.message());
+      Unreadable(s, position, t,
+                 std::string("malformed image (step ") + std::to_string(m.step) + ", " + std::to_string(m.data.size()) +
+                     " bytes): " + conv.message());
       return true;
     }
     std::uint64_t index = 0;

@@ -10,9 +10,10 @@
 // config/kitti.yaml show them). A ROS bag is read once at start-up into an unlinked frame
 // spool in $TMPDIR (rosbag_spool.hpp: 2 x width x height bytes per pair), which the replay
 // board then plays like a dataset folder; the bag carries no calibration, so --config must
-// give one. Builds without librosbag-storage-dev answer --rosbag with exit code 2. The playback options (drivers/replay/playback.hpp) play a
-// subset of the recording in another order, or brighter/darker; bad values exit 2 with the
-// option and its accepted range (replay_options.hpp). The last stdout line is one JSON object:
+// give one. Builds without librosbag-storage-dev answer --rosbag with exit code 2. The
+// playback options (drivers/replay/playback.hpp) play a subset of the recording in another
+// order, or brighter/darker; bad values exit 2 with the option and its accepted range
+// (replay_options.hpp). The last stdout line is one JSON object:
 // {"frames", "keyframes", "path_length_m", "ate_rmse_m", "rpe_trans_pct", "drift_pct",
 //  "t_err_pct", "r_err_deg_per_100m" (null until the path has a 100 m segment),
 //  "frame_ms_p50", "frame_ms_p99", "frame_ms_max", "deadline_misses", "allocs_after_init", "mode", ...,
@@ -81,7 +82,9 @@ int PrepareRosbag(const swba::tools::ReplayOptions& opt, swba::app::AppConfig* c
   swba::tools::RosbagSpoolReport report;
   std::string error;
   const bool ok = swba::tools::WriteRosbagSpool(o, fd, &report, &error);
-  for (const std::string& p : report.problems) std::fprintf(stderr, "swba_replay: rosbag %s: %s\n", opt.rosbag, p.c_str());
+  for (const std::string& p : report.problems) {
+    std::fprintf(stderr, "swba_replay: rosbag %s: %s\n", opt.rosbag, p.c_str());
+  }
   const std::uint64_t unreadable = report.side[0].unreadable + report.side[1].unreadable;
   if (unreadable > report.problems.size()) {
     std::fprintf(stderr, "swba_replay: rosbag %s: %llu more unreadable messages not listed\n", opt.rosbag,
@@ -91,7 +94,8 @@ int PrepareRosbag(const swba::tools::ReplayOptions& opt, swba::app::AppConfig* c
     std::fprintf(stderr, "swba_replay: rosbag %s: %s\n", opt.rosbag, error.c_str());
     return 1;
   }
-  std::printf("swba_replay: rosbag %s: %s\n", opt.rosbag, swba::tools::RosbagSummary(report, o.pair_tolerance_ns).c_str());
+  const std::string summary = swba::tools::RosbagSummary(report, o.pair_tolerance_ns);
+  std::printf("swba_replay: rosbag %s: %s\n", opt.rosbag, summary.c_str());
   std::fflush(stdout);
   std::snprintf(config->replay.root, sizeof(config->replay.root), "/proc/self/fd/%d", fd);
   std::snprintf(config->replay.source, sizeof(config->replay.source), "%s (%s, %s)", opt.rosbag,
@@ -149,7 +153,8 @@ int main(int argc, char** argv) {
     }
   }
   config.replay.kitti = kitti != nullptr;
-  std::snprintf(config.replay.root, sizeof(config.replay.root), "%s", kitti != nullptr ? kitti : euroc != nullptr ? euroc : "");
+  std::snprintf(config.replay.root, sizeof(config.replay.root), "%s",
+                kitti != nullptr ? kitti : euroc != nullptr ? euroc : "");  // --rosbag: set by PrepareRosbag
   if (opt.out != nullptr) std::snprintf(config.output.directory, sizeof(config.output.directory), "%s", opt.out);
   if (opt.realtime) config.loop.realtime = true;
   if (opt.quiet) config.output.quiet = true;
