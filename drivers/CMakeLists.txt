@@ -23,6 +23,8 @@ add_library(swba_drivers STATIC
   record/record_storage.cpp
   record/euroc_writer.cpp
   record/pair_recorder.cpp
+  replay/dataset_replay_spool.cpp
+  replay/frame_spool_writer.cpp
 )
 target_include_directories(swba_drivers PUBLIC ${SWBA_DRIVERS_ROOT})
 if(NOT SPNG_INCLUDE_DIR OR NOT SPNG_LIBRARY)
