@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <vector>
 
+#include "drivers/record/png_encoder.hpp"
 #include "drivers/support/frame_pool.hpp"
 #include "estimator/ba/solver.hpp"
 #include "estimator/core/capacities.hpp"
@@ -16,6 +17,7 @@ namespace swba::memory_budget {
 namespace {
 constexpr int kWidth = 752, kHeight = 480;
 constexpr int kBuffersPerSide = 6;  // drivers/sim SimRig default (hal::CameraConfig)
+constexpr int kRecordSlots = 16;    // record.queue_slots default (firmware_like/app/config.hpp)
 
 std::string Thousands(std::size_t v) {
   std::string s = std::to_string(v);
@@ -60,6 +62,10 @@ std::string MarkdownTable() {
       {"`FrameObservations` (one frame's features)", "kMaxFeatures", sizeof(FrameObservations), true},
       {"driver `FramePool`, 752x480, 6 buffers per side", "image size, buffers", 2 * kBuffersPerSide * frame, true},
       {"&nbsp;&nbsp;per additional buffer pair", "image size", 2 * frame, false},
+      {"recorder queue, 16 pairs (only with `record.directory`; not in the total)", "image size, record.queue_slots",
+       static_cast<std::size_t>(kRecordSlots) * 2 * frame, false},
+      {"recorder PNG encoder: arena + worst-case output (only with `record.directory`)", "image size",
+       drivers::PngEncoder::kDefaultArenaBytes + drivers::PngEncoder::WorstCaseBytes(kWidth, kHeight), false},
   };
   std::string out;
   out += "| object | sized by | bytes |\n";
