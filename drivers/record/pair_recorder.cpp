@@ -7,6 +7,7 @@
 
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 
 namespace swba::drivers {
 
@@ -51,6 +52,11 @@ Status PairRecorder::Start(const PairRecorderConfig& config, RecordStorage* stor
     return Status(StatusCode::kIoError, "cannot create the recorder's writer thread", "pthread_create", r);
   }
   thread_started_ = true;
+  // Start returns once the thread runs: the C library and a sanitizer runtime allocate for a
+  // new thread as it starts (its stack attributes, its TLS), and that belongs to start-up,
+  // not to the recording. Bounded: after 5 s the recording goes on without waiting.
+  const timespec ms{0, 1000000};
+  for (int i = 0; i < 5000 && !thread_running_.load(std::memory_order_acquire); ++i) nanosleep(&ms, nullptr);
   return Status::Ok();
 }
 
@@ -72,6 +78,7 @@ void PairRecorder::Run() noexcept {
   // Nice 10 on this thread only: where the loop itself is SCHED_OTHER (no real-time rights)
   // the disk writes still yield to it. Refusal changes nothing else.
   (void)setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
+  thread_running_.store(true, std::memory_order_release);
   for (;;) {
     RecordedPair* p = queue_.Take(100000000);  // 100 ms: the stop flag is looked at in between
     if (p == nullptr) {

@@ -95,6 +95,7 @@ class PairRecorder {
   EurocWriter writer_;
   pthread_t thread_{};
   bool thread_started_ = false;
+  std::atomic<bool> thread_running_{false};  // set by the writer thread first thing (Start waits)
   std::atomic<bool> stop_{false};
   std::atomic<RecordEnd> end_{RecordEnd::kNotStarted};
   std::atomic<std::uint64_t> written_{0}, out_of_order_{0}, not_recorded_{0}, png_bytes_{0};
