@@ -167,9 +167,10 @@ TEST_CASE("record queue: a producer faster than its consumer: order kept, nothin
   RecordQueue q;
   REQUIRE_OK(q.Allocate(slots, w, h));
   const std::uint64_t n = test::Frames(20000, 5000, 1000);
-  std::atomic<bool> done{false};
+  std::atomic<bool> done{false}, running{false};
   std::uint64_t taken = 0, torn = 0, disorder = 0;
   std::thread consumer([&] {
+    running.store(true);
     std::uint64_t last = 0;
     bool first = true;
     for (;;) {
@@ -193,6 +194,8 @@ TEST_CASE("record queue: a producer faster than its consumer: order kept, nothin
   hal::StereoFrame f;
   f.left = ImageView{left.data(), w, h, w};
   f.right = ImageView{right.data(), w, h, w};
+  // What a new thread's start allocates (a sanitizer runtime does) is not the queue's.
+  while (!running.load()) std::this_thread::yield();
   {
     alloc_guard::NoAllocScope scope;
     for (std::uint64_t i = 0; i < n; ++i) {

@@ -135,6 +135,12 @@ RecordedPair* RecordQueue::Take(std::int64_t timeout_ns) noexcept {
     std::uint64_t word = 0;
     const int oldest = OldestQueued(&word);
     if (oldest >= 0) {
+      // One scan is not a snapshot: a slot read before its pair was queued hides that pair
+      // from it, while a younger one queued after it is found in a slot read later. A second
+      // scan sees every pair queued before the first one found its oldest, so the two agree
+      // only when nothing older is queued.
+      std::uint64_t again = 0;
+      if (OldestQueued(&again) != oldest || again != word) continue;
       std::uint64_t expected = word;
       if (state_[static_cast<std::size_t>(oldest)].compare_exchange_strong(
               expected, (word & ~kStateMask) | kWriting, std::memory_order_acq_rel, std::memory_order_acquire)) {
