@@ -43,26 +43,46 @@ bool Blank(const std::string& line) {
   return line.find_first_not_of(" \t\r") == std::string::npos;
 }
 
+// The numeric lines of one of the three files, each non-blank line handed out as numbers
+// with its line number. Next is false at the end of the file, and also, with *status set
+// and keyed by the file, when the file cannot be opened or a line is not `count` numbers.
+class NumberLines {
+ public:
+  NumberLines(const std::string& path, const char* key) : f_(path), key_(key) {}
+
+  bool Next(std::size_t count, const char* expected, std::vector<double>* v, Status* status) {
+    if (!f_) {
+      if (line_no_ == 0) *status = Status(StatusCode::kNotFound, "cannot open the file", key_);
+      return false;
+    }
+    while (std::getline(f_, line_)) {
+      ++line_no_;
+      if (Blank(line_)) continue;
+      if (!ParseLine(line_, v) || v->size() != count) {
+        *status = Status(StatusCode::kParseError, expected, key_, Status::kNone, line_no_);
+        return false;
+      }
+      return true;
+    }
+    return false;
+  }
+  int line() const { return line_no_; }
+
+ private:
+  std::ifstream f_;
+  const char* key_;
+  std::string line_;
+  int line_no_ = 0;
+};
+
 // The calibration file: its first non-blank line, fx fy skew u0 v0 baseline. False (with
 // rep->status) on a malformed line, an unsupported skew or an empty file.
 bool ReadCalibrationFile(const std::string& path, Problem* p, GtsamReadReport* rep) {
   rep->file = "calibration";
-  std::ifstream f(path);
-  if (!f) {
-    rep->status = Status(StatusCode::kNotFound, "cannot open the file", "calibration");
-    return false;
-  }
+  NumberLines lines(path, "calibration");
   std::vector<double> v;
-  std::string line;
-  int line_no = 0;
-  while (std::getline(f, line)) {
-    ++line_no;
-    if (Blank(line)) continue;
-    if (!ParseLine(line, &v) || v.size() != 6) {
-      rep->status = Status(StatusCode::kParseError, "expected 6 numbers: fx fy skew u0 v0 baseline",
-                           "calibration", Status::kNone, line_no);
-      return false;
-    }
+  if (lines.Next(6, "expected 6 numbers: fx fy skew u0 v0 baseline", &v, &rep->status)) {
+    const int line_no = lines.line();
     p->camera.fx = v[0];
     p->camera.fy = v[1];
     p->camera.cx = v[3];
@@ -88,7 +108,7 @@ bool ReadCalibrationFile(const std::string& path, Problem* p, GtsamReadReport* r
     }
     return true;
   }
-  rep->status = Status(StatusCode::kDataLoss, "empty calibration file", "calibration");
+  if (rep->status.ok()) rep->status = Status(StatusCode::kDataLoss, "empty calibration file", "calibration");
   return false;
 }
 
@@ -98,22 +118,10 @@ bool ReadCalibrationFile(const std::string& path, Problem* p, GtsamReadReport* r
 bool ReadPosesFile(const std::string& path, Problem* p, std::map<long, std::uint32_t>* pose_index,
                    GtsamReadReport* rep) {
   rep->file = "poses";
-  std::ifstream f(path);
-  if (!f) {
-    rep->status = Status(StatusCode::kNotFound, "cannot open the file", "poses");
-    return false;
-  }
+  NumberLines lines(path, "poses");
   std::vector<double> v;
-  std::string line;
-  int line_no = 0;
-  while (std::getline(f, line)) {
-    ++line_no;
-    if (Blank(line)) continue;
-    if (!ParseLine(line, &v) || v.size() != 17) {
-      rep->status = Status(StatusCode::kParseError, "expected an id and 16 numbers (4x4 row-major)",
-                           "poses", Status::kNone, line_no);
-      return false;
-    }
+  while (lines.Next(17, "expected an id and 16 numbers (4x4 row-major)", &v, &rep->status)) {
+    const int line_no = lines.line();
     Mat4 m;
     for (int r = 0; r < 4; ++r)
       for (int c = 0; c < 4; ++c) m(r, c) = v[static_cast<std::size_t>(1 + 4 * r + c)];
@@ -139,6 +147,7 @@ bool ReadPosesFile(const std::string& path, Problem* p, std::map<long, std::uint
     rep->pose_ids.push_back(id);
     p->poses.push_back(T_wc.Inverse());
   }
+  if (!rep->status.ok()) return false;
   if (p->poses.empty()) {
     rep->status = Status(StatusCode::kDataLoss, "no poses", "poses");
     return false;
@@ -152,24 +161,12 @@ bool ReadPosesFile(const std::string& path, Problem* p, std::map<long, std::uint
 bool ReadFactorsFile(const std::string& path, const std::map<long, std::uint32_t>& pose_index, Problem* p,
                      GtsamReadReport* rep) {
   rep->file = "factors";
-  std::ifstream f(path);
-  if (!f) {
-    rep->status = Status(StatusCode::kNotFound, "cannot open the file", "factors");
-    return false;
-  }
+  NumberLines lines(path, "factors");
   std::map<long, std::uint32_t> landmark_index;
   std::vector<std::vector<BaObservation>> per_landmark;
   std::vector<double> v;
-  std::string line;
-  int line_no = 0;
-  while (std::getline(f, line)) {
-    ++line_no;
-    if (Blank(line)) continue;
-    if (!ParseLine(line, &v) || v.size() != 8) {
-      rep->status = Status(StatusCode::kParseError, "expected 8 numbers: pose landmark uL uR v X Y Z",
-                           "factors", Status::kNone, line_no);
-      return false;
-    }
+  while (lines.Next(8, "expected 8 numbers: pose landmark uL uR v X Y Z", &v, &rep->status)) {
+    const int line_no = lines.line();
     long pid = 0, lid = 0;
     if (!ToId(v[0], &pid) || !ToId(v[1], &lid)) {
       rep->status = Status(StatusCode::kInvalidArgument, "pose and landmark ids must be integers", "factors",
@@ -205,6 +202,7 @@ bool ReadFactorsFile(const std::string& path, const std::map<long, std::uint32_t
     o.stereo = true;
     per_landmark[lit->second].push_back(o);
   }
+  if (!rep->status.ok()) return false;
   for (auto& obs : per_landmark) {
     std::stable_sort(obs.begin(), obs.end(),
                      [](const BaObservation& a, const BaObservation& b) { return a.pose < b.pose; });
