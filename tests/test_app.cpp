@@ -13,6 +13,7 @@
 
 #include "firmware_like/app/app.hpp"
 #include "firmware_like/app/run.hpp"
+#include "app_run.hpp"
 #include "test_length.hpp"
 #include "test_support.hpp"
 
@@ -96,13 +97,7 @@ TEST_CASE("GIVEN the sim board WHEN 2000 frames run THEN every frame has a pose 
   // its covariance, encoding and sends are inside the no-heap proof.
   c.mavlink.enabled = true;
   c.mavlink.rate_hz = 1000.0;
-  ConfigError err;
-  const Status s = app->Init(c, &err);
-  INFO(err.text);
-  REQUIRE_OK(s);
-  REQUIRE_OK(app->Arm());
-  CHECK(app->Run() == RunEnd::kMaxFrames);
-  REQUIRE_OK(app->Shutdown());
+  CHECK(test::RunApp(*app, c) == RunEnd::kMaxFrames);
   CHECK(app->allocations_after_init() == 0);
   CHECK(app->violations_after_init() == 0);
   const std::uint64_t n = c.loop.max_frames;
@@ -140,10 +135,7 @@ TEST_CASE("GIVEN a stall of 230 ms on the sim board WHEN the frames queued behin
   c.loop.charge_processing_time = false;
   Stall stall{Frames(50, 12), 230000000};
   app->SetFrameHook(StallHook, &stall);
-  REQUIRE_OK(app->Init(c));
-  REQUIRE_OK(app->Arm());
-  app->Run();
-  REQUIRE_OK(app->Shutdown());
+  test::RunApp(*app, c);
   // At 20 Hz, 230 ms of stall leaves 4 frames older than the 50 ms budget.
   CHECK(app->health().dropped_late >= 3);
   CHECK(app->health().dropped_late <= 5);
@@ -166,10 +158,7 @@ TEST_CASE("GIVEN a stall of 230 ms in a replay THEN the frames behind it are dro
   c.loop.charge_processing_time = false;  // only the injected stall makes frames late
   Stall stall{30, 230000000};
   app->SetFrameHook(StallHook, &stall);
-  REQUIRE_OK(app->Init(c));
-  REQUIRE_OK(app->Arm());
-  CHECK(app->Run() == RunEnd::kEndOfData);
-  REQUIRE_OK(app->Shutdown());
+  CHECK(test::RunApp(*app, c) == RunEnd::kEndOfData);
   // At 20 Hz, 230 ms of stall leaves 4 frames older than the 50 ms budget.
   CHECK(app->health().dropped_late >= 3);
   CHECK(app->health().dropped_late <= 5);
@@ -186,10 +175,7 @@ TEST_CASE("GIVEN a budget below the processing time THEN frames count as deadlin
   c.loop.solver_reserve_ms = 0.0;
   c.loop.drop_late_frames = false;       // keep every frame: count the misses
   c.loop.charge_processing_time = false;
-  REQUIRE_OK(app->Init(c));
-  REQUIRE_OK(app->Arm());
-  app->Run();
-  REQUIRE_OK(app->Shutdown());
+  test::RunApp(*app, c);
   CHECK(app->health().frames == c.loop.max_frames);
   CHECK(app->health().deadline_misses > c.loop.max_frames / 2);
   CHECK(app->estimator_health().solver_deadline > 0);
@@ -203,10 +189,7 @@ TEST_CASE("GIVEN a textureless stretch WHEN tracking is lost THEN degraded poses
   AppConfig c = SimConfig("test_app_out/textureless", 900);
   c.sim.scenario = 4;  // drivers::SimScenario::kTextureless
   c.loop.reinit_after_degraded = 10;
-  REQUIRE_OK(app->Init(c));
-  REQUIRE_OK(app->Arm());
-  app->Run();
-  REQUIRE_OK(app->Shutdown());
+  test::RunApp(*app, c);
   const LoopHealth& h = app->health();
   INFO("degraded " << h.degraded << " reinit " << h.reinitialisations);
   CHECK(h.frames == 900);  // a pose for every frame, lost or not
@@ -229,10 +212,7 @@ TEST_CASE("GIVEN black frames (a covered lens) THEN they are counted as uninform
   AppConfig c = SimConfig("test_app_out/black", Frames(300, 30));
   c.sim.black_frame = 0.2;  // one side all black on 20% of the frames
   c.loop.deterministic = true;  // not about timing: a loaded host must not drop frames here
-  REQUIRE_OK(app->Init(c));
-  REQUIRE_OK(app->Arm());
-  CHECK(app->Run() == RunEnd::kMaxFrames);
-  REQUIRE_OK(app->Shutdown());
+  CHECK(test::RunApp(*app, c) == RunEnd::kMaxFrames);
   const LoopHealth& h = app->health();
   INFO("uninformative " << h.uninformative << " degraded " << h.degraded);
   CHECK(h.frames == c.loop.max_frames);
@@ -253,10 +233,7 @@ TEST_CASE("GIVEN a kidnapping jump THEN the jump is flagged degraded and trackin
   c.loop.reinit_after_degraded = 5;
   c.loop.deterministic = true;  // not about timing (under ctest -j2 beside a soak run, frames
                                 // dropped late moved the outcome)
-  REQUIRE_OK(app->Init(c));
-  REQUIRE_OK(app->Arm());
-  CHECK(app->Run() == RunEnd::kMaxFrames);
-  REQUIRE_OK(app->Shutdown());
+  CHECK(test::RunApp(*app, c) == RunEnd::kMaxFrames);
   const LoopHealth& h = app->health();
   INFO("degraded " << h.degraded << " reinit " << h.reinitialisations);
   CHECK(h.frames == 500);
@@ -307,10 +284,7 @@ TEST_CASE("GIVEN a starved pool on the road WHEN the rig jumps 19 m ahead THEN t
   c.sim.kidnap_jump_s = 3.141;  // 18.8 m at 6 m/s
   c.window.max_landmarks = 128;
   c.frontend.grid_cell_px = 16;
-  REQUIRE_OK(app->Init(c));
-  REQUIRE_OK(app->Arm());
-  CHECK(app->Run() == RunEnd::kMaxFrames);
-  REQUIRE_OK(app->Shutdown());
+  CHECK(test::RunApp(*app, c) == RunEnd::kMaxFrames);
   std::size_t jump = 0;
   for (std::size_t i = 1; i < app->record_count() && jump == 0; ++i) {
     const FrameRecord& a = app->records()[i - 1];
@@ -372,10 +346,7 @@ TEST_CASE("GIVEN the same config twice THEN the trajectories are bit-identical")
     AppConfig c = SimConfig(out, Frames(300, 40, 16));
     c.loop.deterministic = true;  // no wall-clock deadline inside the solver
     c.sim.drop_left = 0.01;
-    REQUIRE_OK(app->Init(c));
-    REQUIRE_OK(app->Arm());
-    app->Run();
-    REQUIRE_OK(app->Shutdown());
+    test::RunApp(*app, c);
     return ReadFile(std::string(out) + "/trajectory.tum");
   };
   const std::string a = run("test_app_out/det_a");
@@ -404,13 +375,7 @@ TEST_CASE("GIVEN the EuRoC micro sequence WHEN replayed THEN ATE stays under 3 c
   c.board = BoardKind::kReplay;
   c.loop.drop_late_frames = false;
   std::snprintf(c.replay.root, sizeof(c.replay.root), "%s", root.c_str());
-  ConfigError err;
-  const Status s = app->Init(c, &err);
-  INFO(err.text);
-  REQUIRE_OK(s);
-  REQUIRE_OK(app->Arm());
-  CHECK(app->Run() == RunEnd::kEndOfData);
-  REQUIRE_OK(app->Shutdown());
+  CHECK(test::RunApp(*app, c) == RunEnd::kEndOfData);
   CHECK(app->health().frames == 95);
   CHECK(app->allocations_after_init() == 0);
   CHECK(MaxPositionError(*app) < 0.03);

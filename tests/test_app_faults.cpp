@@ -9,6 +9,7 @@
 #include <memory>
 
 #include "firmware_like/app/app.hpp"
+#include "app_run.hpp"
 #include "test_length.hpp"
 #include "test_support.hpp"
 
@@ -56,10 +57,7 @@ TEST_CASE("GIVEN NaN/inf written into observations by the hook THEN the estimato
   Tamper t;
   app->SetObservationHook(TamperEveryThird, &t);
   app->SetFrameHook(CheckFinite, &t);
-  REQUIRE_OK(app->Init(c));
-  REQUIRE_OK(app->Arm());
-  CHECK(app->Run() == RunEnd::kMaxFrames);
-  REQUIRE_OK(app->Shutdown());
+  CHECK(test::RunApp(*app, c) == RunEnd::kMaxFrames);
   CHECK(t.frames_tampered >= c.loop.max_frames / 3);
   CHECK(app->estimator_health().rejected_nonfinite == t.tampered);
   CHECK(t.nonfinite_poses == 0);

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "firmware_like/app/app.hpp"
+#include "app_run.hpp"
 #include "test_length.hpp"
 #include "test_support.hpp"
 
@@ -39,13 +40,7 @@ AppConfig BaseConfig(const char* out, std::uint64_t frames) {
 
 RunOutput RunOnce(const AppConfig& c) {
   auto app = std::make_unique<App>();
-  ConfigError err;
-  const Status s = app->Init(c, &err);
-  INFO(err.text);
-  REQUIRE_OK(s);
-  REQUIRE_OK(app->Arm());
-  app->Run();
-  REQUIRE_OK(app->Shutdown());
+  test::RunApp(*app, c);
   RunOutput r;
   r.trajectory = swba::test::ReadFile(std::string(c.output.directory) + "/trajectory.tum");
   r.health = app->health();

@@ -18,6 +18,7 @@
 #include "firmware_like/app/config.hpp"
 #include "firmware_like/app/mavlink_encode.hpp"
 #include "firmware_like/app/mavlink_frames.hpp"
+#include "app_run.hpp"
 #include "test_length.hpp"
 #include "test_support.hpp"
 
@@ -330,13 +331,7 @@ TEST_CASE("GIVEN mavlink enabled WHEN the sim loop runs THEN every packet arrive
   got.rx = &rx;
   got.app = app.get();
   app->SetFrameHook(DrainHook, &got);
-  ConfigError err;
-  const Status s = app->Init(c, &err);
-  INFO(err.text);
-  REQUIRE_OK(s);
-  REQUIRE_OK(app->Arm());
-  CHECK(app->Run() == RunEnd::kMaxFrames);
-  REQUIRE_OK(app->Shutdown());
+  CHECK(test::RunApp(*app, c) == RunEnd::kMaxFrames);
   got.Drain();
   const MavlinkHealth& m = app->mavlink().health();
   INFO("sent " << m.sent << " dropped " << m.dropped << " errors " << m.errors << " no_cov " << m.no_covariance
@@ -388,10 +383,7 @@ TEST_CASE("GIVEN a jump into a blank stretch WHEN tracking is lost THEN the pack
   got.rx = &rx;
   got.app = app.get();
   app->SetFrameHook(DrainHook, &got);
-  REQUIRE_OK(app->Init(c));
-  REQUIRE_OK(app->Arm());
-  CHECK(app->Run() == RunEnd::kMaxFrames);
-  REQUIRE_OK(app->Shutdown());
+  CHECK(test::RunApp(*app, c) == RunEnd::kMaxFrames);
   got.Drain();
   const MavlinkHealth& m = app->mavlink().health();
   INFO("sent " << m.sent << " no_cov " << m.no_covariance << " good " << got.quality_good << " degraded "
@@ -413,10 +405,7 @@ TEST_CASE("GIVEN a destination the socket refuses THEN every send is counted as 
   c.mavlink.enabled = true;
   std::snprintf(c.mavlink.address, sizeof(c.mavlink.address), "%s", "255.255.255.255");  // no SO_BROADCAST: EACCES
   auto app = std::make_unique<App>();
-  REQUIRE_OK(app->Init(c));
-  REQUIRE_OK(app->Arm());
-  CHECK(app->Run() == RunEnd::kMaxFrames);
-  REQUIRE_OK(app->Shutdown());
+  CHECK(test::RunApp(*app, c) == RunEnd::kMaxFrames);
   CHECK(app->health().frames == c.loop.max_frames);
   CHECK(app->mavlink().health().sent == 0);
   CHECK(app->mavlink().health().errors > 0);
