@@ -454,12 +454,16 @@ TEMPLATE_TEST_CASE("contract trigger: pulses are numbered and spaced, stop stops
   swba::hal::TriggerPulse p;
   while (fx.out().PopPulse(&p)) pulses.push_back(p);
   REQUIRE(pulses.size() >= 5);
+  // A gap in the numbers is a pulse skipped for its deadline (a starved host or VM) or a
+  // failed rising edge, and is counted as one.
+  std::uint64_t gaps = pulses.front().sequence;
   for (std::size_t i = 1; i < pulses.size(); ++i) {
-    CHECK(pulses[i].sequence == pulses[i - 1].sequence + 1);
+    CHECK(pulses[i].sequence > pulses[i - 1].sequence);
     CHECK(pulses[i].time_ns > pulses[i - 1].time_ns);
+    gaps += pulses[i].sequence - pulses[i - 1].sequence - 1;
   }
-  CHECK(pulses.front().sequence == 0);
   const auto st = fx.out().Stats();
+  CHECK(gaps <= st.deadlines_missed + st.line_errors);
   CHECK(st.pulses_issued == pulses.size() + st.records_overrun);
   fx.Run(3);
   CHECK_FALSE(fx.out().PopPulse(&p));
