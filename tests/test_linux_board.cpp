@@ -3,10 +3,13 @@
 // themselves run under make test-kernel (tests/test_hal_contract_rig.cpp, tests/test_v4l2.cpp).
 #include <catch2/catch.hpp>
 
+#include <cstdio>
 #include <memory>
 #include <string>
 
+#include "drivers/linux/stream_timing.hpp"
 #include "drivers/linux/v4l2_device.hpp"
+#include "drivers/sync/pair_sync.hpp"
 #include "firmware_like/app/app.hpp"
 #include "firmware_like/app/board_linux.hpp"
 #include "firmware_like/app/config.hpp"
@@ -256,4 +259,149 @@ TEST_CASE("a calibration of another image size than camera.width/height is refus
   const Status st2 = app2.Init(ok.config, nullptr);
   CHECK_FALSE(st2.ok());
   CHECK(Key(st2) != "calibration.file");
+}
+
+// swba_fw --probe --measure: the settings proposed from a stream's measured timing parse
+// as config keys, and the pair sync built from them pairs that stream.
+namespace {
+
+using drivers::StreamTimingSamples;
+
+
+// 60 frames per side at 20 Hz; stamps `latency` (2 ms more every 10th frame, 2 ms less every
+// 10th, 4 frames later) after pulse k (the right side 1 ms later), or,
+// free-running, the right side `latency` after the left; dequeued `delivery` after the stamp.
+StreamTimingSamples Stream(bool triggered, double latency_ms, double delivery_ms) {
+  StreamTimingSamples s;
+  s.fps = 20.0;
+  s.external_trigger = triggered;
+  const std::int64_t T = 50 * kMs, t0 = 1000 * kMs;
+  for (int k = 0; k < 60; ++k) {
+    const std::int64_t wobble = (k % 10 == 3 ? 2 : k % 10 == 7 ? -2 : 0) * kMs;
+    const std::int64_t lat = static_cast<std::int64_t>(latency_ms * 1e6) + wobble;
+    s.stamp_ns[0][k] = t0 + k * T + (triggered ? lat : 0);
+    s.stamp_ns[1][k] = t0 + k * T + lat + (triggered ? kMs : 0);
+    for (int side = 0; side < 2; ++side) {
+      s.dequeue_ns[side][k] = s.stamp_ns[side][k] + static_cast<std::int64_t>(delivery_ms * 1e6);
+    }
+    if (triggered) s.pulse_ns[s.pulses++] = t0 + k * T;
+  }
+  s.frames[0] = s.frames[1] = 60;
+  return s;
+}
+
+// The proposal as swba_fw prints it, reduced to its YAML block.
+std::string ProposedYaml(const StreamTimingSamples& s, const drivers::StreamProposal& p) {
+  drivers::StreamTimingRequest q;
+  q.left_device = "/dev/video0";
+  q.right_device = "/dev/video1";
+  q.width = 640;
+  q.height = 480;
+  q.fps = s.fps;
+  std::FILE* f = std::tmpfile();
+  REQUIRE(f != nullptr);
+  drivers::PrintStreamTiming(drivers::SummariseStreamTiming(s), p, q, f);
+  std::rewind(f);
+  std::string text;
+  char buf[512];
+  while (std::fgets(buf, sizeof(buf), f) != nullptr) text += buf;
+  std::fclose(f);
+  const std::string head = "proposed configuration (YAML):\n";
+  const std::size_t at = text.find(head);
+  REQUIRE(at != std::string::npos);
+  return "board: linux\n" + text.substr(at + head.size());
+}
+
+void NoRelease(void*, drivers::Side, std::uint32_t) noexcept {}
+
+// Pairs the stream with the sync the config gives: how many pairs come out.
+std::uint64_t PairsWith(const AppConfig& c, const StreamTimingSamples& s) {
+  LinuxBoardSetup setup;
+  REQUIRE_OK(LinuxBoardSetupFor(c, &setup));
+  drivers::PairSync sync;
+  REQUIRE_OK(sync.Configure(setup.rig.camera.sync, &NoRelease, nullptr));
+  drivers::SyncedPair pair;
+  for (int k = 0; k < s.frames[0]; ++k) {
+    if (s.external_trigger) sync.PushPulse(hal::TriggerPulse{static_cast<std::uint64_t>(k), s.pulse_ns[k]});
+    for (int side = 0; side < 2; ++side) {
+      drivers::SyncImage im;
+      im.sequence = static_cast<std::uint64_t>(k);
+      im.timestamp_ns = s.stamp_ns[side][k];
+      im.buffer = static_cast<std::uint32_t>(2 * k + side);
+      sync.PushImage(side == 0 ? drivers::Side::kLeft : drivers::Side::kRight, im);
+    }
+    sync.Advance(s.dequeue_ns[1][k]);
+    while (sync.PopPair(&pair)) {
+    }
+  }
+  return sync.Counters().pairs;
+}
+
+}  // namespace
+
+TEST_CASE("probe --measure: a trigger latency beyond the derived window gets a window that pairs it") {
+  // Frames stamped 46 +- 2 ms (right 1 ms later) after their pulse: past 0.9 T = 45 ms.
+  const StreamTimingSamples s = Stream(true, 46.0, 3.0);
+  const drivers::StreamTimingSummary sum = drivers::SummariseStreamTiming(s);
+  CHECK(sum.period[0].median == Approx(50.0));
+  CHECK(sum.jitter_ms[0] == Approx(2.0));
+  CHECK(sum.latency[0].min == Approx(44.0));
+  CHECK(sum.latency[1].max == Approx(49.0));
+  CHECK(sum.delivery[0].max == Approx(3.0));
+  const drivers::StreamProposal p = drivers::ProposeStreamSettings(sum);
+  REQUIRE(p.window_ok);
+  CHECK(p.sync_window_min_ms == Approx(42.75));  // 44 - max(1, 5 / 4)
+  CHECK(p.sync_window_max_ms == Approx(50.25));
+  CHECK(p.sync_grace_ms == Approx(40.0));       // 0.8 T: above the delivery latency + 1 ms
+  const Parsed proposed = ParseText(ProposedYaml(s, p));
+  INFO(proposed.error);
+  REQUIRE_OK(proposed.status);
+  CHECK(PairsWith(proposed.config, s) >= 59);
+  const Parsed derived = ParseText("board: linux\n");
+  REQUIRE_OK(derived.status);
+  CHECK(PairsWith(derived.config, s) <= 6);  // the derived [5, 45] ms window: only the early ones
+}
+
+TEST_CASE("probe --measure: free-running skew sets the tolerance; unlocked nodes get none") {
+  const StreamTimingSamples locked = Stream(false, 6.0, 2.0);  // right 4..8 ms after left
+  const drivers::StreamProposal p = drivers::ProposeStreamSettings(drivers::SummariseStreamTiming(locked));
+  REQUIRE(p.tolerance_ok);
+  CHECK(p.sync_tolerance_ms == Approx(13.0));  // 1.5 x 8 + 1
+  const Parsed proposed = ParseText(ProposedYaml(locked, p));
+  INFO(proposed.error);
+  REQUIRE_OK(proposed.status);
+  CHECK(proposed.config.linux_board.sync_tolerance_ms == Approx(13.0));
+  CHECK(PairsWith(proposed.config, locked) >= 59);
+
+  const StreamTimingSamples unlocked = Stream(false, 16.0, 2.0);  // up to 18 ms apart at 20 Hz
+  const drivers::StreamProposal q = drivers::ProposeStreamSettings(drivers::SummariseStreamTiming(unlocked));
+  CHECK_FALSE(q.tolerance_ok);
+  REQUIRE(q.refused != nullptr);
+  CHECK(std::string(q.refused).find("not locked") != std::string::npos);
+  const Parsed block = ParseText(ProposedYaml(unlocked, q));
+  REQUIRE_OK(block.status);
+  CHECK(block.config.linux_board.sync_tolerance_ms < 0.0);  // not written: derived
+}
+
+TEST_CASE("probe --measure: a slow driver's delivery latency widens the grace") {
+  const drivers::StreamProposal p =
+      drivers::ProposeStreamSettings(drivers::SummariseStreamTiming(Stream(true, 12.0, 45.0)));
+  CHECK(p.sync_grace_ms == Approx(46.0));
+}
+
+TEST_CASE("probe --measure: a bad request is refused before any device is opened") {
+  drivers::StreamTimingSamples s;
+  drivers::StreamTimingRequest q;
+  CHECK(drivers::MeasureStreamTiming(q, &s).code() == StatusCode::kInvalidArgument);
+  q.left_device = "/nonexistent/a";
+  q.right_device = "/nonexistent/b";
+  q.frames = 3;
+  CHECK(Key(drivers::MeasureStreamTiming(q, &s)) == "frames");
+  q.frames = 40;
+  q.fps = 0.0;
+  CHECK(Key(drivers::MeasureStreamTiming(q, &s)) == "fps");
+  q.fps = 20.0;
+  const Status st = drivers::MeasureStreamTiming(q, &s);
+  CHECK(st.code() == StatusCode::kNotFound);
+  CHECK(Key(st) == "left_device");
 }

@@ -71,6 +71,18 @@ if [ $rc_probe -eq 0 ] && grep -q '(linux.pixel_format: GREY)' /tmp/fw/probe.txt
 else
   echo "swba-vm: swba_fw --probe rc=$rc_probe, listing not as expected"; rc=$((rc + 10000))
 fi
+# swba_fw --probe --measure on the vivid pair: 30 frames a side streamed, their period and
+# delivery latency measured, and a proposal printed (two vivid instances are not locked to
+# each other, so the free-running tolerance may be refused with its reason).
+/swba_fw --probe --config /fw/vivid.yaml --measure 30 > /tmp/fw/measure.txt
+rc_measure=$?
+sed -n '/^stream timing/,$p' /tmp/fw/measure.txt
+if [ $rc_measure -eq 0 ] && grep -q '^  left period .* ms (29)' /tmp/fw/measure.txt &&
+   grep -q '^  pair skew ' /tmp/fw/measure.txt && grep -q '^  sync_grace_ms: ' /tmp/fw/measure.txt; then
+  echo "swba-vm: swba_fw --probe --measure timed the pair and proposed its settings"
+else
+  echo "swba-vm: swba_fw --probe --measure rc=$rc_measure, output not as expected"; rc=$((rc + 1000000))
+fi
 # The trigger line (0): the suite saw it toggle (contract trigger: the gpio-sim line goes high
 # and low); released, gpio-sim lets it rest low.
 idle=$(cat "$SWBA_GPIO_SIM_LINE0")
