@@ -164,6 +164,30 @@ std::uint32_t SlidingWindowEstimator::NonFiniteStateValues() const noexcept {
   return bad;
 }
 
+// A change of world frame, X_new = G X_old. With T_cw and left perturbations in the camera
+// frame (dx = Log(T T0^-1)), every cost term is invariant when the poses, the prior's FEJ
+// points and the motion model move with the world: T_cw <- T_cw G^-1, T0 <- T0 G^-1,
+// T_wc <- G T_wc, X <- G X. The prior's H and b, the motion and odometry factors (relative
+// poses) and the carried point priors (camera frame) stay as they are (docs/estimator.md,
+// "Re-anchoring the window").
+Status SlidingWindowEstimator::Reanchor(const SE3& G_new_old) noexcept {
+  const Mat4 m = G_new_old.Matrix();
+  if (!m.allFinite()) return Status(StatusCode::kInvalidArgument, "non-finite transform", "G_new_old");
+  const Mat3 R = m.block<3, 3>(0, 0);
+  if (!((R.transpose() * R - Mat3::Identity()).norm() < 1e-9 && R.determinant() > 0.0)) {
+    return Status(StatusCode::kInvalidArgument, "rotation is not orthonormal", "G_new_old");
+  }
+  const SE3 G_inv = G_new_old.Inverse();
+  for (std::uint32_t k = 0; k < num_kf_; ++k) kf_[k].T_cw = kf_[k].T_cw * G_inv;
+  for (std::uint32_t k = 0; k < prior_n_; ++k) prior_T0_[k] = prior_T0_[k] * G_inv;
+  pool_.ForEach([&](Handle, Landmark& lm) { lm.X = G_new_old * lm.X; });
+  last_T_wc_ = G_new_old * last_T_wc_;
+  prev_T_wc_ = G_new_old * prev_T_wc_;
+  first_T_wc_ = G_new_old * first_T_wc_;
+  ++health_.reanchors;
+  return Status::Ok();
+}
+
 // ---- track id map ------------------------------------------------------------------
 
 // Linear probing without tombstones: an erase moves later entries of the probe chain back

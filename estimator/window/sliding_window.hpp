@@ -141,6 +141,7 @@ struct WindowHealth {
   std::uint64_t solver_converged = 0;
   std::uint64_t solver_failures = 0;        // numerical failure / no progress / refused
   std::uint64_t prior_psd_repairs = 0;      // negative eigenvalues clamped in the prior
+  std::uint64_t reanchors = 0;              // Reanchor calls applied (world frame moved)
 };
 
 class SlidingWindowEstimator {
@@ -169,6 +170,12 @@ class SlidingWindowEstimator {
   FrameResult SkipFrame(std::int64_t timestamp_ns) noexcept;
 
   void AddOdometry(const SE3& T_prev_next, const Mat6& sqrt_info) noexcept;
+
+  // Moves the whole state into a new world frame, X_new = G_new_old X_old (a global
+  // correction's hand-back): keyframes, landmarks, the prior's linearization points and the
+  // motion model, so every cost term and the next frame's prediction are unchanged.
+  // kInvalidArgument (state untouched) for a non-finite or non-rigid G.
+  Status Reanchor(const SE3& G_new_old) noexcept;
 
   const WindowHealth& health() const noexcept { return health_; }
   std::uint32_t num_keyframes() const noexcept { return num_kf_; }
