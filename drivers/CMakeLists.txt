@@ -12,6 +12,7 @@ add_library(swba_drivers STATIC
   sync/pair_sync.cpp
   sim/sim_world.cpp
   sim/sim_trajectory.cpp
+  sim/sim_hallway.cpp
   sim/sim_render.cpp
   sim/sim_rig.cpp
   support/spng_arena.cpp

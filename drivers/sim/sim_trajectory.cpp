@@ -1,20 +1,18 @@
 // SimWorld's scenario trajectories: the true left-camera pose at any time (PoseAt) and the
 // nominal length of each scenario (DurationS). Every trajectory is a closed-form function of
 // time (smooth sines, half-cosine ramps for the turns, tilts and spins), so a pose is
-// exact at any stamp, also between frames and after a kidnapping's jump in time.
+// exact at any stamp, also between frames and after a kidnapping's jump in time. The
+// corridor loop's lap (LoopPoint, LoopPose) is shared with the hallway figure-eight, whose
+// path is in sim_hallway.cpp.
 #include <cmath>
 
 #include "drivers/sim/sim_world.hpp"
 #include "drivers/sim/sim_world_internal.hpp"
 
 namespace swba::drivers {
-namespace {
+namespace sim_detail {
 
-using sim_detail::kPi;
-
-// Left camera orientation for a heading psi in the world's x-y plane (world z up), with
-// pitch, roll and an extra yaw applied in the camera frame [rad].
-Eigen::Quaterniond Orientation(double heading, double pitch, double roll, double extra_yaw) {
+Eigen::Quaterniond Orientation(double heading, double pitch, double roll, double extra_yaw) noexcept {
   Eigen::Matrix3d base;
   base.col(0) = Eigen::Vector3d(std::sin(heading), -std::cos(heading), 0.0);  // x right
   base.col(1) = Eigen::Vector3d(0.0, 0.0, -1.0);                              // y down
@@ -25,15 +23,11 @@ Eigen::Quaterniond Orientation(double heading, double pitch, double roll, double
   return Eigen::Quaterniond(r).normalized();
 }
 
-// Corridor loop: a rounded rectangle of centreline corners (0,0), (16,0), (16,10), (0,10).
-constexpr double kLoopLength = 16.0;  // [m]
-constexpr double kLoopWidth = 10.0;   // [m]
-constexpr double kLoopRadius = 0.8;   // corner radius [m]
-constexpr double kLoopSpeed = 1.0;    // [m/s]
-double LoopPerimeter() {
+double LoopPerimeter() noexcept {
   return 2.0 * (kLoopLength + kLoopWidth) - 8.0 * kLoopRadius + 2.0 * kPi * kLoopRadius;
 }
-void LoopPoint(double s, Eigen::Vector2d* p, double* heading) {
+
+void LoopPoint(double s, Eigen::Vector2d* p, double* heading) noexcept {
   const Eigen::Vector2d corner[4] = {{0.0, 0.0}, {kLoopLength, 0.0}, {kLoopLength, kLoopWidth}, {0.0, kLoopWidth}};
   const Eigen::Vector2d dir[4] = {{1.0, 0.0}, {0.0, 1.0}, {-1.0, 0.0}, {0.0, -1.0}};
   const double side[4] = {kLoopLength, kLoopWidth, kLoopLength, kLoopWidth};
@@ -62,7 +56,22 @@ void LoopPoint(double s, Eigen::Vector2d* p, double* heading) {
   }
 }
 
-}  // namespace
+RigPose LoopPose(const Eigen::Vector2d& p, double heading, double t) noexcept {
+  const double w = 2.0 * kPi;
+  RigPose pose;
+  pose.position_w = Eigen::Vector3d(p.x(), p.y(), 1.2 + 0.02 * std::sin(w * 0.9 * t));
+  pose.rotation_wc = Orientation(heading, 0.035 * std::sin(w * 0.5 * t), 0.02 * std::sin(w * 0.3 * t),
+                                 0.05 * std::sin(w * 0.23 * t));
+  return pose;
+}
+
+}  // namespace sim_detail
+
+using sim_detail::kLoopSpeed;
+using sim_detail::kPi;
+using sim_detail::LoopPerimeter;
+using sim_detail::LoopPoint;
+using sim_detail::Orientation;
 
 double SimWorld::DurationS() const noexcept {
   switch (scenario_) {
@@ -75,6 +84,7 @@ double SimWorld::DurationS() const noexcept {
     case SimScenario::kLeaveView: return 16.0;
     case SimScenario::kSpin180: return 14.0;
     case SimScenario::kTextureRich: return 55.0;
+    case SimScenario::kHallway: return sim_detail::HallwayTourLength() / kLoopSpeed;
   }
   return 0.0;
 }
@@ -87,11 +97,10 @@ RigPose SimWorld::PoseAt(double t) const noexcept {
       Eigen::Vector2d p;
       double heading = 0.0;
       LoopPoint(kLoopSpeed * t, &p, &heading);
-      pose.position_w = Eigen::Vector3d(p.x(), p.y(), 1.2 + 0.02 * std::sin(w * 0.9 * t));
-      pose.rotation_wc = Orientation(heading, 0.035 * std::sin(w * 0.5 * t), 0.02 * std::sin(w * 0.3 * t),
-                                     0.05 * std::sin(w * 0.23 * t));
+      pose = sim_detail::LoopPose(p, heading, t);
       break;
     }
+    case SimScenario::kHallway: pose = sim_detail::HallwayPoseAt(t); break;
     case SimScenario::kOutdoorDrive: {
       const double x = 6.0 * t;
       const double y = 3.0 * std::sin(x / 50.0);

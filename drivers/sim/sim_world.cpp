@@ -3,7 +3,8 @@
 // the landmarks spread over the textured planes (BuildLandmarks), and what a stereo pair
 // sees of them (Observe, with occlusion by every plane). Build allocates everything the
 // world and its renderer use; after it nothing is allocated. The trajectories are in
-// sim_trajectory.cpp, the renderer in sim_render.cpp.
+// sim_trajectory.cpp, the renderer in sim_render.cpp, the hallway's scene and path in
+// sim_hallway.cpp.
 #include "drivers/sim/sim_world.hpp"
 
 #include <cmath>
@@ -46,6 +47,7 @@ const char* SimScenarioName(SimScenario scenario) noexcept {
     case SimScenario::kLeaveView: return "leave_view";
     case SimScenario::kSpin180: return "spin_180";
     case SimScenario::kTextureRich: return "texture_rich";
+    case SimScenario::kHallway: return "hallway";
   }
   return "unknown";
 }
@@ -213,6 +215,7 @@ void SimWorld::AddScenePlanes(SimScenario scenario, std::uint64_t seed) noexcept
     case SimScenario::kTextureless: AddTexturelessCorridor(); break;
     case SimScenario::kLeaveView: AddCourtyard(); break;
     case SimScenario::kTextureRich: AddSlats(seed); break;
+    case SimScenario::kHallway: AddHallway(); break;
   }
 }
 

@@ -33,6 +33,8 @@ enum class SimScenario : std::uint8_t {
   kSpin180,             // in the room, two fast 180-degree spins in place (yaw, ~2.5 rad/s)
   kTextureRich,         // sideways past a row of slats in front of a dense far wall: the
                         // slats hide and reveal corners, more than the landmark pool holds
+  kHallway,             // a figure-eight of two corridor loops sharing their middle corridor:
+                        // three laps of the left loop, then one of the right (1 m/s)
 };
 const char* SimScenarioName(SimScenario scenario) noexcept;
 
@@ -62,7 +64,8 @@ class SimWorld {
 
   // True left-camera pose at time t_s [s] since the start of the trajectory.
   RigPose PoseAt(double t_s) const noexcept;
-  // Nominal length of the scenario [s] (the corridor: three laps); poses continue past it.
+  // Nominal length of the scenario [s] (the corridor: three laps; the hallway: three left
+  // laps and one right lap); poses continue past it.
   double DurationS() const noexcept;
 
   // Renders the view from camera-to-world pose `pose` into `out` (calibration size).
@@ -101,6 +104,7 @@ class SimWorld {
   void AddTexturelessCorridor() noexcept;
   void AddCourtyard() noexcept;
   void AddSlats(std::uint64_t seed) noexcept;
+  void AddHallway() noexcept;  // sim_hallway.cpp
   Status AllocateRenderScratch() noexcept;
   void BuildTexture(std::uint64_t seed) noexcept;
   void BuildLandmarks(std::uint64_t seed) noexcept;

@@ -217,7 +217,7 @@ void ReadRecordKeys(Reader& r, RecordConfig* rec) {
 void ReadSimKeys(Reader& r, SimBoardConfig* s) {
   static const char* const kScenarios[] = {"corridor_loop", "outdoor_drive", "aggressive_rotation",
                                            "pure_rotation", "textureless", "standing_still", "leave_view",
-                                           "spin_180", "texture_rich", nullptr};
+                                           "spin_180", "texture_rich", "hallway", nullptr};
   r.Choice("sim.scenario", kScenarios, &s->scenario);
   r.Integer("sim.world_seed", 0, kMaxU32, &s->world_seed);
   r.Integer("sim.noise_amplitude", 0, 64, &s->noise_amplitude);
