@@ -13,6 +13,7 @@ add_library(swba_drivers STATIC
   sim/sim_world.cpp
   sim/sim_trajectory.cpp
   sim/sim_hallway.cpp
+  sim/sim_revisits.cpp
   sim/sim_render.cpp
   sim/sim_rig.cpp
   support/spng_arena.cpp
