@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 namespace swba::frontend {
 
@@ -103,19 +104,27 @@ Status RawToRectified(const StereoPinhole& rect, const Mat3& R_rect_raw, const P
 
 Status RemapTable::Init(const StereoPinhole& rect, const Mat3& R_rect_raw,
                         const PinholeCamera& raw) noexcept {
+  // n = W H < 2^28 keeps every tap offset below 2^28 and makes the reciprocal division of
+  // the strided path exact (RowOf).
   if (rect.width <= 0 || rect.height <= 0 || raw.width <= 1 || raw.height <= 1 ||
-      raw.width > 16384 || raw.height > 16384) {
+      raw.width > 16384 || raw.height > 16384 ||
+      static_cast<std::int64_t>(raw.width) * raw.height >= (std::int64_t{1} << 28)) {
     return Status(StatusCode::kInvalidArgument, "image size out of range", "resolution");
   }
   width_ = rect.width;
   height_ = rect.height;
   src_width_ = raw.width;
   src_height_ = raw.height;
+  // m = ceil(2^42 / W): floor(n m / 2^42) = floor(n / W) for every n < 2^42 / W, which
+  // covers n < W H < 2^28 since W <= 2^14; n m < 2^28 (2^42 / W + 1) < 2^64.
+  row_magic_ = ((std::uint64_t{1} << kRowShift) + static_cast<std::uint64_t>(src_width_) - 1) /
+               static_cast<std::uint64_t>(src_width_);
   const std::size_t n = static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_);
-  tap_.assign(n, kInvalid);
+  tap_.assign(n, 0);
   frac_.assign(n, 0);
   valid_.assign(n, 0);
   constexpr double kScale = 1 << kFractionBits;
+  constexpr int kOne = 1 << kFractionBits;
   for (int v = 0; v < height_; ++v) {
     for (int u = 0; u < width_; ++u) {
       const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(width_) +
@@ -129,10 +138,10 @@ Status RemapTable::Init(const StereoPinhole& rect, const Mat3& R_rect_raw,
       int ay = static_cast<int>(std::lround((ys - fy_floor) * kScale));
       int x0 = static_cast<int>(fx_floor), y0 = static_cast<int>(fy_floor);
       // A fraction that rounds to 1.0 moves to the next tap (still inside: xs < w - 1).
-      if (ax == (1 << kFractionBits)) { ax = 0; ++x0; }
-      if (ay == (1 << kFractionBits)) { ay = 0; ++y0; }
-      if (x0 > src_width_ - 2) { x0 = src_width_ - 2; ax = (1 << kFractionBits) - 1; }
-      if (y0 > src_height_ - 2) { y0 = src_height_ - 2; ay = (1 << kFractionBits) - 1; }
+      if (ax == kOne) { ax = 0; ++x0; }
+      if (ay == kOne) { ay = 0; ++y0; }
+      if (x0 > src_width_ - 2) { x0 = src_width_ - 2; ax = kOne - 1; }
+      if (y0 > src_height_ - 2) { y0 = src_height_ - 2; ay = kOne - 1; }
       tap_[i] = y0 * src_width_ + x0;
       frac_[i] = static_cast<std::uint16_t>((ax << 8) | ay);
       valid_[i] = 1;
@@ -141,26 +150,91 @@ Status RemapTable::Init(const StereoPinhole& rect, const Mat3& R_rect_raw,
   return Status::Ok();
 }
 
+namespace {
+
+// Load16's word holds the left tap in its low byte only in little-endian memory order.
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "RemapTable reads taps little-endian");
+
+inline std::uint16_t Load16(const std::uint8_t* p) noexcept {
+  std::uint16_t v;
+  std::memcpy(&v, p, sizeof(v));  // one unaligned 16-bit load
+  return v;
+}
+
+// Pass 1, scalar (NEON has no gather; AVX2's cannot load bytes): the two taps of the top
+// row as one 16-bit word (p00 in the low byte on a little-endian target), and those of the
+// bottom row. Dense source: the tap offsets address it directly.
+inline void GatherDense(const std::uint8_t* __restrict src, int stride,
+                        const std::int32_t* __restrict tap, int n, std::uint16_t* __restrict top,
+                        std::uint16_t* __restrict bottom) noexcept {
+  const std::uint8_t* below = src + stride;
+  for (int i = 0; i < n; ++i) {
+    top[i] = Load16(src + tap[i]);
+    bottom[i] = Load16(below + tap[i]);
+  }
+}
+
+// A source with stride S != W: tap y0 W + x0 sits at y0 S + x0 = tap + y0 (S - W), with
+// y0 = floor(tap / W) by the reciprocal multiply of Init.
+inline void GatherStrided(const std::uint8_t* __restrict src, int stride, int src_width,
+                          std::uint64_t magic, const std::int32_t* __restrict tap, int n,
+                          std::uint16_t* __restrict top, std::uint16_t* __restrict bottom) noexcept {
+  const std::ptrdiff_t pad = stride - src_width;
+  for (int i = 0; i < n; ++i) {
+    const std::uint64_t t = static_cast<std::uint64_t>(tap[i]);
+    const auto y0 = static_cast<std::ptrdiff_t>((t * magic) >> RemapTable::kRowShift);
+    const std::uint8_t* p = src + (static_cast<std::ptrdiff_t>(tap[i]) + y0 * pad);
+    top[i] = Load16(p);
+    bottom[i] = Load16(p + stride);
+  }
+}
+
+// Pass 2, vectorised in 16-bit lanes (GCC: 16 pixels per AVX2 op, 8 per NEON op), the
+// integers of the header's formula exactly:
+//   top = 256 p00 + ax (p01 - p00)   in [0, 65280]: computed modulo 2^16, exact
+//   with top = 256 th + tl, bottom = 256 bh + bl (high and low bytes):
+//   top (256 - ay) + bottom ay = 256 A + B,  A = th (256 - ay) + bh ay,
+//                                            B = tl (256 - ay) + bl ay,  both <= 65280
+//   (256 A + B + 2^15) >> 16 = (A + (B >> 8) + 128) >> 8   (A integer: the floors nest)
+// and the last sum stays below 2^16 because the result is at most 255. Pixels without a
+// source are multiplied by their validity byte 0.
+inline void Blend(const std::uint16_t* __restrict top_pair, const std::uint16_t* __restrict bottom_pair,
+                  const std::uint16_t* __restrict frac, const std::uint8_t* __restrict valid, int n,
+                  std::uint8_t* __restrict out) noexcept {
+  for (int i = 0; i < n; ++i) {
+    const auto ax = static_cast<std::uint16_t>(frac[i] >> 8);
+    const auto ay = static_cast<std::uint16_t>(frac[i] & 0xff);
+    const auto ry = static_cast<std::uint16_t>(256 - ay);
+    const auto p00 = static_cast<std::uint16_t>(top_pair[i] & 0xff);
+    const auto p01 = static_cast<std::uint16_t>(top_pair[i] >> 8);
+    const auto p10 = static_cast<std::uint16_t>(bottom_pair[i] & 0xff);
+    const auto p11 = static_cast<std::uint16_t>(bottom_pair[i] >> 8);
+    const auto top = static_cast<std::uint16_t>(p00 * 256 + ax * (p01 - p00));
+    const auto bottom = static_cast<std::uint16_t>(p10 * 256 + ax * (p11 - p10));
+    const auto a = static_cast<std::uint16_t>((top >> 8) * ry + (bottom >> 8) * ay);
+    const auto b = static_cast<std::uint16_t>((top & 0xff) * ry + (bottom & 0xff) * ay);
+    const auto value = static_cast<std::uint16_t>((a + (b >> 8) + 128) >> 8);
+    out[i] = static_cast<std::uint8_t>(value * valid[i]);
+  }
+}
+
+}  // namespace
+
 void RemapTable::Apply(const ImageView& src, const MutableImageView& dst) const noexcept {
-  // out = ((p00 (256 - ax) + p01 ax) (256 - ay) + (p10 (256 - ax) + p11 ax) ay + 2^15) >> 16
+  std::uint16_t top[kChunk], bottom[kChunk];
   const bool dense = src.stride == src_width_;
   for (int v = 0; v < height_; ++v) {
     std::uint8_t* out = dst.Row(v);
     const std::size_t row = static_cast<std::size_t>(v) * static_cast<std::size_t>(width_);
-    const std::int32_t* tr = tap_.data() + row;
-    const std::uint16_t* fr = frac_.data() + row;
-    for (int u = 0; u < width_; ++u) {
-      const std::int32_t tap = tr[u];
-      if (tap < 0) {
-        out[u] = 0;
-        continue;
+    for (int u0 = 0; u0 < width_; u0 += kChunk) {
+      const int n = width_ - u0 < kChunk ? width_ - u0 : kChunk;
+      const std::size_t i = row + static_cast<std::size_t>(u0);
+      if (dense) {
+        GatherDense(src.data, src.stride, tap_.data() + i, n, top, bottom);
+      } else {
+        GatherStrided(src.data, src.stride, src_width_, row_magic_, tap_.data() + i, n, top, bottom);
       }
-      const std::uint8_t* p =
-          dense ? src.data + tap : src.Row(tap / src_width_) + tap % src_width_;
-      const int ax = fr[u] >> 8, ay = fr[u] & 0xff;
-      const int top = p[0] * (256 - ax) + p[1] * ax;
-      const int bottom = p[src.stride] * (256 - ax) + p[src.stride + 1] * ax;
-      out[u] = static_cast<std::uint8_t>((top * (256 - ay) + bottom * ay + (1 << 15)) >> 16);
+      Blend(top, bottom, frac_.data() + i, valid_.data() + i, n, out + u0);
     }
   }
 }

@@ -47,27 +47,41 @@ bool RectifiedToRaw(const StereoPinhole& rect, const Mat3& R_rect_raw, const Pin
 Status RawToRectified(const StereoPinhole& rect, const Mat3& R_rect_raw, const PinholeCamera& raw,
                       double u_raw, double v_raw, double* u, double* v) noexcept;
 
-// A precomputed bilinear remap, fixed point: per output pixel the index of the top-left
-// source tap (row * source width + column) and two 8-bit fractions (weights /256).
-// Built once at Init; Apply never allocates. Memory: width * height * 7 bytes
-// (tap 4, fractions 2, validity mask 1). Rows with a stride other than the width take a
-// slower path that splits the index again.
+// A precomputed bilinear remap, fixed point. Per output pixel the table holds the offset
+// y0 W + x0 of the top-left source tap in a dense W-wide raw image, the two 8-bit
+// fractions (ax, ay in 1/256 px) and a validity byte:
+//   out = ((p00 (256 - ax) + p01 ax) (256 - ay) + (p10 (256 - ax) + p11 ax) ay + 2^15) >> 16
+// Apply runs two passes per chunk of kChunk pixels of a row: a scalar gather loads the
+// two taps of each source row as one 16-bit word (three loads per pixel), then a
+// branch-free loop over the words, fractions and validity bytes evaluates the formula in
+// 16-bit lanes with the same integers (rectifier.cpp, Blend), which GCC vectorises (SSE2 /
+// AVX2 on x86-64, NEON on AArch64 and armhf). Pixels without a source point at tap 0 and
+// are zeroed by their validity byte: no branch per pixel. A source whose stride is not
+// its width takes a gather that finds the tap's row by a reciprocal multiply (exact:
+// rectifier.cpp). The chunk buffers live on the stack: Apply is const, reentrant and never
+// allocates. Built once at Init. Memory: width * height * 7 bytes (tap 4, fractions 2,
+// validity 1). The taps are read as 16-bit words in memory order: little-endian targets
+// only (x86-64, AArch64 and armhf Linux), checked at compile time.
 class RemapTable {
  public:
-  static constexpr std::int32_t kInvalid = -1;
   static constexpr int kFractionBits = 8;
+  static constexpr int kChunk = 256;     // pixels per gather/blend pass (1 kB of stack)
+  static constexpr int kRowShift = 42;   // reciprocal division tap / W (rectifier.cpp)
 
-  // Allocates and fills the table for one camera (the only allocation).
+  // Allocates and fills the table for one camera (the only allocation). Fails on a raw
+  // image side outside [2, 16384] or W H >= 2^28.
   Status Init(const StereoPinhole& rect, const Mat3& R_rect_raw, const PinholeCamera& raw) noexcept;
-  // Remaps `src` (raw, size raw.width x raw.height) into `dst` (rect size).
+  // Remaps `src` (raw, size raw.width x raw.height, stride >= width) into `dst` (rect
+  // size); pixels without a source are 0.
   void Apply(const ImageView& src, const MutableImageView& dst) const noexcept;
   // 1 where the output pixel has a source (inside the raw image), else 0.
   const std::uint8_t* valid() const noexcept { return valid_.data(); }
 
  private:
   int width_ = 0, height_ = 0, src_width_ = 0, src_height_ = 0;
-  std::vector<std::int32_t> tap_;     // y0 * src_width + x0 of the top-left tap, or kInvalid
-  std::vector<std::uint16_t> frac_;   // (fx << 8) | fy, fractions in 1/256 px
+  std::uint64_t row_magic_ = 0;       // ceil(2^kRowShift / src_width_)
+  std::vector<std::int32_t> tap_;     // y0 * src_width + x0 of the top-left tap; 0 if invalid
+  std::vector<std::uint16_t> frac_;   // (ax << 8) | ay, fractions in 1/256 px
   std::vector<std::uint8_t> valid_;
 };
 
