@@ -1,7 +1,10 @@
 // swba_frontend_bench: the front-end on the 95 EuRoC V1_01 pairs, one core.
 // Prints per-stage median / max time per 752x480 pair, allocations per frame, feature
 // counts and the median track length, for both corner detectors (the measurement behind
-// the default choice). All images are decoded before the timed loop.
+// the default choice). All images are decoded before the timed loop. Then the remap
+// alone against its floating-point and previous scalar references (remap_compare.hpp) on
+// the EuRoC pairs and on the KITTI seq 1 pairs seen through a distorted, rotated stereo
+// calibration (KITTI's own images are rectified already: the front-end copies them).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -14,6 +17,7 @@
 #include "common/alloc_guard.hpp"
 #include "estimator/frontend/frontend.hpp"
 #include "png_reader.hpp"
+#include "remap_compare.hpp"
 
 using namespace swba;
 using namespace swba::frontend;
@@ -140,6 +144,54 @@ void Print(const char* name, const RunResult& r) {
               r.match.v[worst], r.reject.v[worst], r.total.v[worst], r.total.v.size() > 1 ? r.total.v[1] : 0.0);
 }
 
+// KITTI's left intrinsics with EuRoC-like radial-tangential distortion on both cameras and
+// a 1-degree rotation of the right camera: a raw pair that needs the full remap.
+StereoCalibration DistortedKitti(const StereoCalibration& k) {
+  StereoCalibration c = k;
+  c.rectified = false;
+  c.source = StereoCalibration::Source::kNone;
+  for (PinholeCamera* cam : {&c.left, &c.right}) {
+    cam->k1 = -0.28;
+    cam->k2 = 0.07;
+    cam->p1 = 2e-4;
+    cam->p2 = 2e-5;
+  }
+  const double a = 1.0 * 3.14159265358979323846 / 180.0;
+  const SO3 R = SO3::Exp(Vec3(0.3 * a, a, 0.2 * a));
+  c.T_right_left = SE3(R, k.T_right_left.translation());
+  return c;
+}
+
+void RemapSection(const StereoCalibration& euroc, const std::vector<test::StereoPairImages>& pairs,
+                  const std::string& kitti_root) {
+  constexpr int kPasses = 5;
+  std::string error;
+  frontend::StereoRectification rect;
+  bench::RemapCompareResult r;
+  if (ComputeStereoRectification(euroc, &rect).ok() &&
+      bench::CompareRemaps(rect, euroc, pairs, kPasses, &r, &error)) {
+    bench::PrintRemapComparison("EuRoC V1_01, both cameras", r);
+  } else {
+    std::printf("--- remap, EuRoC: %s\n", error.c_str());
+  }
+  std::vector<test::StereoPairImages> kitti;
+  if (!test::LoadKittiPairs(kitti_root, 0, &kitti, &error) || kitti.empty()) {
+    std::printf("--- remap, KITTI seq 1: data not found (%s): skipped\n", error.c_str());
+    return;
+  }
+  StereoCalibration kc;
+  const Status st = LoadKittiCalibration((kitti_root + "/calib.txt").c_str(), kitti[0].left.width,
+                                         kitti[0].left.height, &kc);
+  frontend::StereoRectification krect;
+  const StereoCalibration raw = DistortedKitti(kc);
+  if (st.ok() && ComputeStereoRectification(raw, &krect).ok() &&
+      bench::CompareRemaps(krect, raw, kitti, kPasses, &r, &error)) {
+    bench::PrintRemapComparison("KITTI seq 1 through a distorted calibration, both cameras", r);
+  } else {
+    std::printf("--- remap, KITTI seq 1: %s %s\n", st.ToText().c_str, error.c_str());
+  }
+}
+
 }  // namespace
 
 int main() {
@@ -236,5 +288,6 @@ int main() {
                 static_cast<double>(run.second->allocations) / static_cast<double>(run.second->frames),
                 run.second->allocations == 0 ? "met" : "MISSED");
   }
+  RemapSection(calib, pairs, std::string(env ? env : SWBA_SHARED_DATA_DIR) + "/kitti_seq1");
   return 0;
 }
