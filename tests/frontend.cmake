@@ -5,6 +5,8 @@ if(SPNG_INCLUDE_DIR AND SPNG_LIBRARY)
   target_link_libraries(swba_png_reader PUBLIC swba_common ${SPNG_LIBRARY} PRIVATE swba_warnings)
 endif()
 swba_add_test(test_frontend_stages SOURCES test_frontend_stages.cpp LIBS swba_frontend COST 20)
+# The remap: the two-pass fixed-point path against the formula, a float reference, borders.
+swba_add_test(test_remap SOURCES test_remap.cpp LIBS swba_frontend)
 # Large motion on a synthetic wall: predicted scale and disparity, re-prediction, mono depth.
 swba_add_test(test_brief SOURCES test_brief.cpp LIBS swba_frontend)
 swba_add_test(test_frontend_motion SOURCES test_frontend_motion.cpp LIBS swba_frontend COST 10)

@@ -1,0 +1,226 @@
+// RemapTable (estimator/frontend/rectifier.hpp): the two-pass fixed-point remap against
+// the fixed-point formula evaluated pixel by pixel, against a floating-point bilinear
+// remap, the border policy, strided sources, and no allocation after Init.
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "estimator/frontend/rectifier.hpp"
+#include "test_frontend_synthetic.hpp"
+#include "test_support.hpp"
+
+using namespace swba;
+using namespace swba::frontend;
+
+namespace {
+
+constexpr int kW = 752, kH = 480;
+
+// The table's quantisation done here independently (RemapTable::Init's rule: both taps
+// inside, fractions rounded to 1/256, a fraction of 1.0 moves to the next tap) and the
+// header's formula in plain 32-bit integers, one pixel at a time. -1: no source.
+int ReferencePixel(const StereoPinhole& rect, const Mat3& R, const PinholeCamera& raw,
+                   const ImageView& src, int u, int v) {
+  double xs = 0.0, ys = 0.0;
+  if (!RectifiedToRaw(rect, R, raw, u, v, &xs, &ys)) return -1;
+  if (!(xs >= 0.0 && ys >= 0.0 && xs < raw.width - 1 && ys < raw.height - 1)) return -1;
+  int x0 = static_cast<int>(std::floor(xs)), y0 = static_cast<int>(std::floor(ys));
+  int ax = static_cast<int>(std::lround((xs - x0) * 256.0));
+  int ay = static_cast<int>(std::lround((ys - y0) * 256.0));
+  if (ax == 256) { ax = 0; ++x0; }
+  if (ay == 256) { ay = 0; ++y0; }
+  if (x0 > raw.width - 2) { x0 = raw.width - 2; ax = 255; }
+  if (y0 > raw.height - 2) { y0 = raw.height - 2; ay = 255; }
+  const std::uint8_t* p = src.Row(y0) + x0;
+  const int top = p[0] * (256 - ax) + p[1] * ax;
+  const int bottom = p[src.stride] * (256 - ax) + p[src.stride + 1] * ax;
+  return (top * (256 - ay) + bottom * ay + (1 << 15)) >> 16;
+}
+
+// Bilinear interpolation in double at the exact raw point (no quantisation, no rounding).
+double FloatBilinear(const ImageView& src, double xs, double ys) {
+  const int x0 = static_cast<int>(std::floor(xs)), y0 = static_cast<int>(std::floor(ys));
+  const double ax = xs - x0, ay = ys - y0;
+  const std::uint8_t* p = src.Row(y0) + x0;
+  const double top = p[0] * (1.0 - ax) + p[1] * ax;
+  const double bottom = p[src.stride] * (1.0 - ax) + p[src.stride + 1] * ax;
+  return top * (1.0 - ay) + bottom * ay;
+}
+
+std::vector<std::uint8_t> Noise(int w, int h) {
+  std::vector<std::uint8_t> img(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+  for (auto& p : img) p = static_cast<std::uint8_t>(test::Rng()() & 0xff);
+  return img;
+}
+
+// Two 3x3 box blurs of noise: a camera-like texture with gradients up to ~40 grey/px.
+std::vector<std::uint8_t> Texture(int w, int h) {
+  std::vector<std::uint8_t> img = Noise(w, h);
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<std::uint8_t> o(img);
+    for (int y = 1; y < h - 1; ++y) {
+      for (int x = 1; x < w - 1; ++x) {
+        int s = 0;
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dx = -1; dx <= 1; ++dx) s += img[static_cast<std::size_t>((y + dy) * w + x + dx)];
+        }
+        o[static_cast<std::size_t>(y * w + x)] = static_cast<std::uint8_t>((s + 4) / 9);
+      }
+    }
+    img = o;
+  }
+  return img;
+}
+
+}  // namespace
+
+TEST_CASE("the two-pass remap equals the fixed-point formula pixel by pixel, both cameras") {
+  const StereoCalibration calib = test::RawCalibration();
+  StereoRectification rect;
+  REQUIRE_OK(ComputeStereoRectification(calib, &rect));
+  const Mat3* R[2] = {&rect.R_rect_left, &rect.R_rect_right};
+  const PinholeCamera* raw[2] = {&calib.left, &calib.right};
+  // White noise: every tap value and every pair of neighbours occurs.
+  const std::vector<std::uint8_t> src = Noise(kW, kH);
+  std::vector<std::uint8_t> out(static_cast<std::size_t>(kW * kH));
+  for (int c = 0; c < 2; ++c) {
+    RemapTable table;
+    REQUIRE_OK(table.Init(rect.model, *R[c], *raw[c]));
+    table.Apply(test::View(src, kW, kH), MutableImageView{out.data(), kW, kH, kW});
+    int mismatches = 0, invalid = 0;
+    for (int v = 0; v < kH; ++v) {
+      for (int u = 0; u < kW; ++u) {
+        const std::size_t i = static_cast<std::size_t>(v * kW + u);
+        const int ref = ReferencePixel(rect.model, *R[c], *raw[c], test::View(src, kW, kH), u, v);
+        if (ref < 0) {
+          ++invalid;
+          mismatches += (out[i] != 0 || table.valid()[i] != 0) ? 1 : 0;
+        } else {
+          mismatches += (out[i] != ref || table.valid()[i] != 1) ? 1 : 0;
+        }
+      }
+    }
+    INFO("camera " << c << ": " << invalid << " pixels without a source");
+    CHECK(mismatches == 0);
+  }
+}
+
+TEST_CASE("the fixed-point remap is within 1 grey level of a floating-point bilinear remap") {
+  const StereoCalibration calib = test::RawCalibration();
+  StereoRectification rect;
+  REQUIRE_OK(ComputeStereoRectification(calib, &rect));
+  RemapTable table;
+  REQUIRE_OK(table.Init(rect.model, rect.R_rect_left, calib.left));
+  const std::vector<std::uint8_t> src = Texture(kW, kH);
+  std::vector<std::uint8_t> out(static_cast<std::size_t>(kW * kH));
+  table.Apply(test::View(src, kW, kH), MutableImageView{out.data(), kW, kH, kW});
+  double worst = 0.0, sum = 0.0;
+  int n = 0;
+  for (int v = 0; v < kH; ++v) {
+    for (int u = 0; u < kW; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v * kW + u);
+      if (!table.valid()[i]) continue;
+      double xs = 0.0, ys = 0.0;
+      REQUIRE(RectifiedToRaw(rect.model, rect.R_rect_left, calib.left, u, v, &xs, &ys));
+      const double e = std::fabs(out[i] - FloatBilinear(test::View(src, kW, kH), xs, ys));
+      worst = std::max(worst, e);
+      sum += e;
+      ++n;
+    }
+  }
+  // Rounding to an integer costs <= 0.5; the 1/256 px grid <= 1/512 px per axis, times the
+  // texture's gradient (<= ~40 grey/px): < 0.2 more.
+  INFO("max " << worst << ", mean " << sum / n << " over " << n << " px");
+  CHECK(n > kW * kH * 9 / 10);
+  CHECK(worst <= 1.0);
+  CHECK(sum / n < 0.3);
+}
+
+TEST_CASE("remap border policy, both taps inside or black and invalid, exact at known shifts") {
+  // Raw and rectified pinholes differ by a shift of (+0.25, +0.5) px: xs = u + 0.25,
+  // ys = v + 0.5. The last column (xs = w - 0.75) and row (ys = h - 0.5) have no
+  // bottom-right tap inside; everything else is valid with ax = 64, ay = 128 exactly.
+  constexpr int w = 64, h = 48;
+  PinholeCamera raw{500.0, 500.0, 31.5, 23.5, 0.0, 0.0, 0.0, 0.0, w, h};
+  StereoPinhole rect;
+  rect.fx = rect.fy = 500.0;
+  rect.cx = 31.5 - 0.25;
+  rect.cy = 23.5 - 0.5;
+  rect.baseline = 0.1;
+  rect.width = w;
+  rect.height = h;
+  RemapTable table;
+  REQUIRE_OK(table.Init(rect, Mat3::Identity(), raw));
+  // p(x, y) = x + 2 y: bilinear at (u + 0.25, v + 0.5) = u + 2 v + 1.25, rounds to u + 2 v + 1.
+  std::vector<std::uint8_t> src(static_cast<std::size_t>(w * h));
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) src[static_cast<std::size_t>(y * w + x)] = static_cast<std::uint8_t>(x + 2 * y);
+  }
+  std::vector<std::uint8_t> out(static_cast<std::size_t>(w * h), 77);
+  table.Apply(test::View(src, w, h), MutableImageView{out.data(), w, h, w});
+  int wrong = 0;
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v * w + u);
+      const bool inside = u < w - 1 && v < h - 1;
+      const int expect = inside ? u + 2 * v + 1 : 0;
+      wrong += (out[i] != expect || table.valid()[i] != (inside ? 1 : 0)) ? 1 : 0;
+    }
+  }
+  CHECK(wrong == 0);
+  // A saturated source: valid pixels give exactly 255, the border stays 0.
+  std::fill(src.begin(), src.end(), std::uint8_t{255});
+  table.Apply(test::View(src, w, h), MutableImageView{out.data(), w, h, w});
+  CHECK(out[static_cast<std::size_t>(5 * w + 7)] == 255);
+  CHECK(out[static_cast<std::size_t>(5 * w + w - 1)] == 0);
+  CHECK(out[static_cast<std::size_t>((h - 1) * w + 3)] == 0);
+  // Sizes the table cannot address are refused.
+  RemapTable bad;
+  PinholeCamera huge = raw;
+  huge.width = 16385;
+  CHECK(bad.Init(rect, Mat3::Identity(), huge).code() == StatusCode::kInvalidArgument);
+  huge.width = 16384;
+  huge.height = 16384;
+  CHECK(bad.Init(rect, Mat3::Identity(), huge).code() == StatusCode::kInvalidArgument);
+}
+
+TEST_CASE("strided sources remap bit-identically to dense ones, with no allocation after Init") {
+  const StereoCalibration calib = test::RawCalibration();
+  StereoRectification rect;
+  REQUIRE_OK(ComputeStereoRectification(calib, &rect));
+  RemapTable left, right;
+  REQUIRE_OK(left.Init(rect.model, rect.R_rect_left, calib.left));
+  REQUIRE_OK(right.Init(rect.model, rect.R_rect_right, calib.right));
+  const std::vector<std::uint8_t> dense = Noise(kW, kH);
+  // The same image in rows of 800 (V4L2's bytesperline) and of 753 bytes (odd).
+  std::vector<std::uint8_t> wide[2];
+  const int strides[2] = {800, 753};
+  for (int k = 0; k < 2; ++k) {
+    wide[k].assign(static_cast<std::size_t>(strides[k] * kH), 0xAB);
+    for (int y = 0; y < kH; ++y) {
+      std::copy_n(dense.begin() + y * kW, kW, wide[k].begin() + y * strides[k]);
+    }
+  }
+  std::vector<std::uint8_t> a(static_cast<std::size_t>(kW * kH)), b(a.size());
+  // The destination may be strided too.
+  std::vector<std::uint8_t> c(static_cast<std::size_t>(kW + 5) * kH);
+  int differ = 0;
+  {
+    alloc_guard::NoAllocScope scope;
+    for (int frame = 0; frame < 4; ++frame) {
+      RemapTable& t = frame % 2 == 0 ? left : right;
+      t.Apply(ImageView{dense.data(), kW, kH, kW}, MutableImageView{a.data(), kW, kH, kW});
+      for (int k = 0; k < 2; ++k) {
+        t.Apply(ImageView{wide[k].data(), kW, kH, strides[k]}, MutableImageView{b.data(), kW, kH, kW});
+        differ += a == b ? 0 : 1;
+      }
+      t.Apply(ImageView{dense.data(), kW, kH, kW}, MutableImageView{c.data(), kW, kH, kW + 5});
+      for (int y = 0; y < kH; ++y) {
+        differ += std::equal(a.begin() + y * kW, a.begin() + (y + 1) * kW, c.begin() + y * (kW + 5)) ? 0 : 1;
+      }
+    }
+    REQUIRE_NO_ALLOCATIONS(scope);
+  }
+  CHECK(differ == 0);
+}
