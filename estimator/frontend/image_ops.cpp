@@ -26,19 +26,24 @@ Status ImagePyramid::Init(int width, int height, int levels) noexcept {
   return Status::Ok();
 }
 
+namespace {
+// One output row of the 2x2 box average. The width is a local and the rows are
+// __restrict: with the loop bound read through the level's view, a store to o[x] (a byte:
+// it may alias anything) could change it, and GCC left the loop scalar.
+inline void HalveRow(const std::uint8_t* __restrict a, const std::uint8_t* __restrict b, int width,
+                     std::uint8_t* __restrict o) noexcept {
+  for (int x = 0; x < width; ++x) {
+    const int s = a[2 * x] + a[2 * x + 1] + b[2 * x] + b[2 * x + 1];
+    o[x] = static_cast<std::uint8_t>((s + 2) >> 2);
+  }
+}
+}  // namespace
+
 void ImagePyramid::Build() noexcept {
   for (int l = 1; l < levels_; ++l) {
-    const MutableImageView& src = level_[l - 1];
-    const MutableImageView& dst = level_[l];
-    for (int y = 0; y < dst.height; ++y) {
-      const std::uint8_t* a = src.Row(2 * y);
-      const std::uint8_t* b = src.Row(2 * y + 1);
-      std::uint8_t* o = dst.Row(y);
-      for (int x = 0; x < dst.width; ++x) {
-        const int s = a[2 * x] + a[2 * x + 1] + b[2 * x] + b[2 * x + 1];
-        o[x] = static_cast<std::uint8_t>((s + 2) >> 2);
-      }
-    }
+    const MutableImageView src = level_[l - 1];
+    const MutableImageView dst = level_[l];
+    for (int y = 0; y < dst.height; ++y) HalveRow(src.Row(2 * y), src.Row(2 * y + 1), dst.width, dst.Row(y));
   }
 }
 
