@@ -116,13 +116,16 @@ TEST_CASE("the fixed-point remap is within 1 grey level of a floating-point bili
   std::vector<std::uint8_t> out(static_cast<std::size_t>(kW * kH));
   table.Apply(test::View(src, kW, kH), MutableImageView{out.data(), kW, kH, kW});
   double worst = 0.0, sum = 0.0;
-  int n = 0;
+  int n = 0, unmapped = 0;
   for (int v = 0; v < kH; ++v) {
     for (int u = 0; u < kW; ++u) {
       const std::size_t i = static_cast<std::size_t>(v * kW + u);
       if (!table.valid()[i]) continue;
       double xs = 0.0, ys = 0.0;
-      REQUIRE(RectifiedToRaw(rect.model, rect.R_rect_left, calib.left, u, v, &xs, &ys));
+      if (!RectifiedToRaw(rect.model, rect.R_rect_left, calib.left, u, v, &xs, &ys)) {
+        ++unmapped;  // a valid pixel must have a raw point
+        continue;
+      }
       const double e = std::fabs(out[i] - FloatBilinear(test::View(src, kW, kH), xs, ys));
       worst = std::max(worst, e);
       sum += e;
@@ -132,6 +135,7 @@ TEST_CASE("the fixed-point remap is within 1 grey level of a floating-point bili
   // Rounding to an integer costs <= 0.5; the 1/256 px grid <= 1/512 px per axis, times the
   // texture's gradient (<= ~40 grey/px): < 0.2 more.
   INFO("max " << worst << ", mean " << sum / n << " over " << n << " px");
+  CHECK(unmapped == 0);
   CHECK(n > kW * kH * 9 / 10);
   CHECK(worst <= 1.0);
   CHECK(sum / n < 0.3);
