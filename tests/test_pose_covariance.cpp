@@ -4,6 +4,7 @@
 // and a dense pose prior in it; and it does not allocate.
 #include <Eigen/Dense>
 #include <cmath>
+#include <utility>
 #include <vector>
 
 #include "estimator/ba/solver.hpp"
@@ -106,6 +107,26 @@ TEST_CASE("PoseCovariance equals the block of the inverse of the full Hessian") 
     CHECK((cov - cov.transpose()).norm() == 0.0);
     CHECK(Eigen::LLT<Mat6>(cov).info() == Eigen::Success);
   }
+  // The joint marginal of two poses: the (a, b) blocks of the same inverse.
+  for (const auto& pair : {std::pair<std::uint32_t, std::uint32_t>{4u, 2u}, {1u, 3u}}) {
+    Mat12 joint;
+    swba::alloc_guard::Forbid();
+    const bool ok = s.solver.PosePairCovariance(&p, pair.first, pair.second, &joint);
+    swba::alloc_guard::Allow();
+    REQUIRE(ok);
+    const int ba = 6 * block[pair.first], bb = 6 * block[pair.second];
+    Mat12 ref;
+    ref << Sigma.block<6, 6>(ba, ba), Sigma.block<6, 6>(ba, bb), Sigma.block<6, 6>(bb, ba), Sigma.block<6, 6>(bb, bb);
+    const double rel = (joint - ref).norm() / ref.norm();
+    INFO("poses " << pair.first << ", " << pair.second << ": relative difference " << rel);
+    CHECK(rel < 1e-9);
+  }
+  // With the fixed pose: its rows and columns are zero, the other block its marginal.
+  Mat12 with_fixed;
+  REQUIRE(s.solver.PosePairCovariance(&p, 0, 4, &with_fixed));
+  CHECK(with_fixed.topRows<6>().norm() == 0.0);
+  CHECK((with_fixed.block<6, 6>(6, 6) - Sigma.block<6, 6>(6 * block[4], 6 * block[4])).norm() <
+        1e-9 * Sigma.block<6, 6>(6 * block[4], 6 * block[4]).norm());
   CHECK(swba::alloc_guard::ViolationCount() == violations_before);
   // The fixed pose (the gauge) has no covariance of its own here.
   Mat6 cov;

@@ -47,4 +47,37 @@ bool BaSolver::PoseCovariance(BaProblem* problem, std::uint32_t pose, Mat6* cov)
   return cov->allFinite();
 }
 
+bool BaSolver::PosePairCovariance(BaProblem* problem, std::uint32_t pose_a, std::uint32_t pose_b,
+                                  Mat12* cov) noexcept {
+  // The (a, b) 12x12 block of S^-1 from twelve solves with S's Cholesky factor; a fixed pose
+  // has no variance of its own in the problem: its rows and columns are zero.
+  const BaProblem& p = *problem;
+  if (pose_a >= p.num_poses || pose_b >= p.num_poses || pose_a == pose_b) return false;
+  if (!AssignBlocks(p).ok() || !OrderByPose(p).ok()) return false;
+  const int blocks[2] = {block_[pose_a], block_[pose_b]};
+  if (blocks[0] < 0 && blocks[1] < 0) return false;
+  double cost = 0.0;
+  if (!Linearize(p, &cost)) return false;
+  OrderLandmarks(p);
+  BuildReducedSystem(p, kCovarianceDamping);
+  const int n = 6 * n_blocks_;
+  if (!CholeskyLowerInPlace(S_, n, n)) return false;
+  cov->setZero();
+  for (int c = 0; c < 2; ++c) {
+    if (blocks[c] < 0) continue;
+    for (int d = 0; d < 6; ++d) {
+      for (int r = 0; r < n; ++r) rhs_[r] = 0.0;
+      rhs_[6 * blocks[c] + d] = 1.0;
+      CholeskySolveInPlace(S_, n, n, rhs_);
+      for (int rb = 0; rb < 2; ++rb) {
+        if (blocks[rb] < 0) continue;
+        for (int r = 0; r < 6; ++r) (*cov)(6 * rb + r, 6 * c + d) = rhs_[6 * blocks[rb] + r];
+      }
+    }
+  }
+  const Mat12 m = *cov;
+  *cov = 0.5 * (m + m.transpose());
+  return cov->allFinite();
+}
+
 }  // namespace swba

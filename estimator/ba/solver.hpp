@@ -91,6 +91,12 @@ class BaSolver {
   // the problem refused or the system not positive definite. Costs one linearization and
   // one factorization; no allocation.
   bool PoseCovariance(BaProblem* problem, std::uint32_t pose, Mat6* cov) noexcept;
+  // The joint marginal covariance of poses a and b (a != b): the (a, b) blocks of the
+  // inverse of the reduced camera system, rows/columns [a; b], in the same tangent; a fixed
+  // pose's rows and columns are zero. False if both are fixed, the problem is refused or the
+  // system is not positive definite. One linearization and one factorization; no allocation.
+  bool PosePairCovariance(BaProblem* problem, std::uint32_t pose_a, std::uint32_t pose_b,
+                          Mat12* cov) noexcept;
   const Vec3& landmark_step(std::uint32_t j) const noexcept { return dl_[j]; }
 
   const SolverCapacity& capacity() const noexcept { return cap_; }

@@ -15,6 +15,7 @@ using Mat2 = Eigen::Matrix<double, 2, 2>;
 using Mat3 = Eigen::Matrix<double, 3, 3>;
 using Mat4 = Eigen::Matrix<double, 4, 4>;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
+using Mat12 = Eigen::Matrix<double, 12, 12>;
 using Mat23 = Eigen::Matrix<double, 2, 3>;
 using Mat36 = Eigen::Matrix<double, 3, 6>;
 using Quat = Eigen::Quaterniond;

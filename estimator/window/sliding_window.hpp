@@ -188,6 +188,15 @@ class SlidingWindowEstimator {
   std::uint32_t prior_pose_index(std::uint32_t k) const noexcept { return prior_index_[k]; }
   const SE3& prior_linearization_point(std::uint32_t k) const noexcept { return prior_T0_[k]; }
   const WindowConfig& config() const noexcept { return cfg_; }
+  // The relative pose of window keyframes i != j (0 = oldest), T_i_j = T_wc_i^-1 T_wc_j
+  // (camera i from camera j), and its 6x6 information over the tangent of the window's
+  // RelativePoseFactor residual Log(T_i_j^-1 T_cw_i T_cw_j^-1): the joint marginal of the
+  // two poses in the window (the Schur complement, prior and motion factors in it) carried
+  // through the residual's Jacobians and inverted (docs/estimator.md, "The information of
+  // a relative pose"). For a pose-graph edge. One linearization and one factorization of
+  // the window; no allocation. Errors: an index out of range, or a marginal that is not
+  // positive definite.
+  Status KeyframeRelativeInformation(std::uint32_t i, std::uint32_t j, SE3* T_i_j, Mat6* information) noexcept;
   // Non-finite numbers in the state: keyframe poses, landmark positions, the frame-to-frame
   // poses of the motion model and the marginalization prior (H, b). 0 in a healthy
   // estimator; the soak checks it after every frame. O(state size), reads only.

@@ -9,6 +9,7 @@
 //   4. NeedKeyframe, AddKeyframe: the keyframe decision, and for a keyframe making room,
 //      insertion, the window solve and the outlier gate;
 //   5. UpdateFrameState: the state the next frame's tests and prediction start from.
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 
@@ -336,6 +337,35 @@ Termination SlidingWindowEstimator::AddKeyframe(const FrameObservations& f, cons
   RemoveOutliers();
   if (cfg_.pose_covariance) UpdateKeyframeCovariance();
   return t;
+}
+
+Status SlidingWindowEstimator::KeyframeRelativeInformation(std::uint32_t i, std::uint32_t j, SE3* T_i_j,
+                                                          Mat6* information) noexcept {
+  if (i >= num_kf_ || j >= num_kf_ || i == j) {
+    return Status(StatusCode::kOutOfRange, "two different keyframes of the window", i >= num_kf_ ? "i" : "j",
+                  static_cast<int>(i >= num_kf_ ? i : j));
+  }
+  BuildProblem();
+  Mat12 C;
+  if (!solver_.PosePairCovariance(&problem_, i, j, &C)) {
+    return Status(StatusCode::kNumericalFailure, "window marginal not positive definite", "window");
+  }
+  // r = Log(Z^-1 T_i T_j^-1) at Z = T_i T_j^-1 (T = T_cw): r ~= Ad_{Z^-1} d_i - d_j, the
+  // RelativePoseFactor Jacobians at r = 0 (factors.hpp); Cov(r) = J C J^T.
+  const SE3 Z = kf_[i].T_cw * kf_[j].T_cw.Inverse();
+  Eigen::Matrix<double, 6, 12> J;
+  J.leftCols<6>() = Z.Inverse().Adjoint();
+  J.rightCols<6>() = -Mat6::Identity();
+  const Mat6 cov_r = J * C * J.transpose();
+  const Eigen::LLT<Mat6> llt(0.5 * (cov_r + cov_r.transpose()));
+  if (llt.info() != Eigen::Success) {
+    return Status(StatusCode::kNumericalFailure, "relative covariance not positive definite", "window");
+  }
+  const Mat6 info = llt.solve(Mat6::Identity());
+  if (!info.allFinite()) return Status(StatusCode::kNumericalFailure, "relative information not finite", "window");
+  *information = 0.5 * (info + info.transpose());
+  *T_i_j = Z;
+  return Status::Ok();
 }
 
 void SlidingWindowEstimator::UpdateKeyframeCovariance() noexcept {
