@@ -10,6 +10,8 @@ add_library(swba_estimator STATIC
   ba/reduced_system.cpp
   ba/covariance.cpp
   ba/marginalization.cpp
+  global/pose_graph.cpp
+  global/pose_graph_linear.cpp
   window/pose_tracker.cpp
   window/sliding_window.cpp
   window/sliding_window_marginalization.cpp
