@@ -1,0 +1,234 @@
+// swba_pose_graph_eval: the keyframe pose graph's loop correction, measured offline.
+//
+//   swba_pose_graph_eval sim [--frames N] [--faults none|light] [--seed S]
+//                            [--loop-sigma-t M] [--loop-sigma-r RAD] [--min-gap K]
+//   swba_pose_graph_eval scaling [--sizes 50,100,...]
+//   both: [--lm-max N] [--cg-max N] [--cg-tol X]   (PoseGraphOptions of the correction)
+//
+// sim: the simulated corridor loop (drivers/sim, as swba_sim_run) for N frames; every
+// keyframe's last window estimate is a node, consecutive keyframes are joined by the window's
+// relative pose and marginal information. ORACLE LOOPS stand in for loop detection: a
+// keyframe within 0.5 m and 30 deg (ground truth) of one at least --min-gap keyframes older
+// gets an edge to the oldest such keyframe, with the TRUE relative pose plus Gaussian noise
+// of --loop-sigma-t / --loop-sigma-r (a relative pose from the estimates would carry the
+// drift the loop must remove). Prints keyframe ATE before and after, and the same graph with
+// a constant odometry information instead of the window's, for comparison.
+// scaling: synthetic 3-lap circle graphs (tools/synth/pose_graph_synth.hpp) of each size:
+// correction time, LM and PCG iterations, ATE before/after, the graph's memory.
+// Last stdout line: one JSON object with the figures.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "pose_graph_synth.hpp"
+#include "sim_keyframes.hpp"
+
+using namespace swba;
+
+namespace {
+
+int Usage() {
+  std::fprintf(stderr,
+               "usage: swba_pose_graph_eval sim [--frames N] [--faults none|light] [--seed S]\n"
+               "                                [--loop-sigma-t M] [--loop-sigma-r RAD] [--min-gap K]\n"
+               "       swba_pose_graph_eval scaling [--sizes 50,100,...]\n"
+               "  both: [--lm-max N] [--cg-max N] [--cg-tol X]  (PoseGraphOptions; defaults: the product's)\n");
+  return 2;
+}
+
+struct Correction {
+  double ate_before = 0.0, ate_after = 0.0, ms = 0.0;
+  PoseGraphSummary sum;
+};
+
+// Loads nodes and edges, optimises with the default options; the wall time of Optimize.
+Correction Correct(const synth::SyntheticPoseGraph& s, const PoseGraphCapacity& cap, const PoseGraphOptions& opt) {
+  std::vector<unsigned char> memory(PoseGraph::BytesNeeded(cap));
+  Arena arena(memory.data(), memory.size());
+  PoseGraph g;
+  Correction c;
+  Status st = g.Init(cap, &arena);
+  if (st.ok()) st = synth::LoadPoseGraph(s, &g);
+  if (!st.ok()) {
+    std::fprintf(stderr, "swba_pose_graph_eval: graph: %s\n", st.ToText().c_str);
+    c.sum.status = st;
+    return c;
+  }
+  c.ate_before = synth::PoseGraphAte(g, s.truth);
+  const auto t0 = std::chrono::steady_clock::now();
+  c.sum = g.Optimize(opt);
+  c.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  c.ate_after = synth::PoseGraphAte(g, s.truth);
+  return c;
+}
+
+struct SimOptions {
+  global_eval::SimRunOptions run;
+  double loop_sigma_t = 0.005, loop_sigma_r = 0.001;
+  std::uint32_t min_gap = 60;
+  PoseGraphOptions solver;
+};
+
+// Oracle loop edges at ground-truth revisits (see the file comment).
+std::uint32_t AddOracleLoops(const SimOptions& o, const std::vector<SE3>& truth,
+                             std::vector<synth::PoseGraphEdge>* edges) {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  Mat6 info = Mat6::Zero();
+  for (int k = 0; k < 3; ++k) {
+    info(k, k) = 1.0 / (o.loop_sigma_t * o.loop_sigma_t);
+    info(k + 3, k + 3) = 1.0 / (o.loop_sigma_r * o.loop_sigma_r);
+  }
+  std::uint32_t loops = 0;
+  const std::uint32_t n = static_cast<std::uint32_t>(truth.size());
+  for (std::uint32_t j = o.min_gap; j < n; ++j) {
+    for (std::uint32_t i = 0; i + o.min_gap <= j; ++i) {
+      const SE3 rel = truth[i].Inverse() * truth[j];
+      if (rel.translation().norm() >= 0.5 || rel.rotation().Log().norm() >= 0.5236) continue;
+      Vec6 noise;
+      for (int d = 0; d < 3; ++d) noise(d) = o.loop_sigma_t * gauss(rng);
+      for (int d = 3; d < 6; ++d) noise(d) = o.loop_sigma_r * gauss(rng);
+      synth::PoseGraphEdge e;
+      e.i = i;
+      e.j = j;
+      e.T_i_j = rel * SE3::Exp(noise);
+      e.information = info;
+      e.kind = EdgeKind::kLoop;
+      edges->push_back(e);
+      ++loops;
+      break;
+    }
+  }
+  return loops;
+}
+
+int RunSim(const SimOptions& o) {
+  std::printf("swba_pose_graph_eval sim: corridor loop, %d frames, faults %s; ORACLE loops (true relative pose "
+              "+ %.1f mm / %.1f mrad noise) stand in for loop detection\n",
+              o.run.frames, o.run.faults ? "light" : "none", 1e3 * o.loop_sigma_t, 1e3 * o.loop_sigma_r);
+  std::fflush(stdout);
+  global_eval::SimKeyframes kf;
+  if (!global_eval::RunSimCorridor(o.run, &kf)) return 1;
+  synth::SyntheticPoseGraph s;
+  s.truth = kf.truth;
+  s.initial = kf.estimate;
+  s.edges = kf.odometry;
+  const std::uint32_t loops = AddOracleLoops(o, s.truth, &s.edges);
+  const PoseGraphCapacity cap{kMaxPoseGraphNodes, kMaxPoseGraphEdges};
+  const Correction c = Correct(s, cap, o.solver);
+  // The same graph with one constant odometry information (2 cm, 0.01 rad) for comparison.
+  synth::SyntheticPoseGraph s_const = s;
+  Mat6 const_info = Mat6::Zero();
+  for (int k = 0; k < 3; ++k) const_info(k, k) = 1.0 / (0.02 * 0.02), const_info(k + 3, k + 3) = 1e4;
+  for (synth::PoseGraphEdge& e : s_const.edges) {
+    if (e.kind == EdgeKind::kOdometry) e.information = const_info;
+  }
+  const Correction cc = Correct(s_const, cap, o.solver);
+  std::printf("frames %d (%.1f s), keyframes %zu, odometry edges %zu (window information unusable: %u), "
+              "oracle loop edges %u\n",
+              kf.frames, kf.seconds, s.truth.size(), kf.odometry.size(), kf.information_failures, loops);
+  std::printf("keyframe ATE RMSE: before %.4f m, after %.4f m (window information); %.4f m (constant "
+              "information)\n", c.ate_before, c.ate_after, cc.ate_after);
+  std::printf("correction: %s, %d LM iterations (%d accepted), %d PCG iterations (%d capped), cost %.4g -> %.4g, "
+              "%.1f ms\n",
+              TerminationName(c.sum.termination), c.sum.iterations, c.sum.accepted, c.sum.cg_iterations,
+              c.sum.cg_capped, c.sum.initial_cost, c.sum.final_cost, c.ms);
+  std::printf("{\"frames\": %d, \"keyframes\": %zu, \"oracle_loops\": %u, \"ate_before_m\": %.4f, "
+              "\"ate_after_m\": %.4f, \"ate_after_constant_info_m\": %.4f, \"lm_iterations\": %d, "
+              "\"pcg_iterations\": %d, \"correction_ms\": %.1f, \"termination\": \"%s\"}\n",
+              kf.frames, s.truth.size(), loops, c.ate_before, c.ate_after, cc.ate_after, c.sum.iterations,
+              c.sum.cg_iterations, c.ms, TerminationName(c.sum.termination));
+  return c.sum.status.ok() ? 0 : 1;
+}
+
+int RunScaling(const std::vector<std::uint32_t>& sizes, const PoseGraphOptions& opt) {
+  std::printf("swba_pose_graph_eval scaling: 3-lap circle graphs, odometry 1 cm / 2 mrad, loop edge every 4th "
+              "node of laps 2-3 (5 mm / 1 mrad); wall time on this host (ratios are what carries over)\n");
+  std::printf("%6s %6s %6s %4s %6s %10s %10s %9s %9s %10s\n", "nodes", "edges", "loops", "LM", "PCG", "time_ms",
+              "ms/node", "ATE0_m", "ATE1_m", "memory_MB");
+  std::string json = "{\"scaling\": [";
+  for (std::size_t k = 0; k < sizes.size(); ++k) {
+    synth::PoseGraphConfig cfg;
+    cfg.nodes = sizes[k];
+    cfg.laps = 3;
+    const synth::SyntheticPoseGraph s = synth::MakePoseGraph(cfg);
+    const PoseGraphCapacity cap{cfg.nodes, 2 * cfg.nodes};
+    const Correction c = Correct(s, cap, opt);
+    const double mb = static_cast<double>(PoseGraph::BytesNeeded(cap)) / 1048576.0;
+    std::uint32_t loops = 0;
+    for (const synth::PoseGraphEdge& e : s.edges) loops += e.kind == EdgeKind::kLoop ? 1u : 0u;
+    std::printf("%6u %6zu %6u %4d %6d %10.1f %10.4f %9.4f %9.4f %10.2f  %s\n", cfg.nodes, s.edges.size(), loops,
+                c.sum.iterations, c.sum.cg_iterations, c.ms, c.ms / cfg.nodes, c.ate_before, c.ate_after, mb,
+                TerminationName(c.sum.termination));
+    std::fflush(stdout);
+    char item[256];
+    std::snprintf(item, sizeof(item),
+                  "%s{\"nodes\": %u, \"edges\": %zu, \"lm\": %d, \"pcg\": %d, \"ms\": %.1f, \"ate_before_m\": %.4f, "
+                  "\"ate_after_m\": %.4f, \"memory_mb\": %.2f}",
+                  k == 0 ? "" : ", ", cfg.nodes, s.edges.size(), c.sum.iterations, c.sum.cg_iterations, c.ms,
+                  c.ate_before, c.ate_after, mb);
+    json += item;
+  }
+  std::printf("%s]}\n", json.c_str());
+  return 0;
+}
+
+}  // namespace
+
+// --lm-max N, --cg-max N, --cg-tol X (the PoseGraphOptions of the correction); true if taken.
+bool SolverFlag(int argc, char** argv, int* i, PoseGraphOptions* o) {
+  const std::string a = argv[*i];
+  if (*i + 1 >= argc) return false;
+  if (a == "--lm-max") o->max_iterations = std::atoi(argv[++*i]);
+  else if (a == "--cg-max") o->max_cg_iterations = std::atoi(argv[++*i]);
+  else if (a == "--cg-tol") o->cg_tolerance = std::atof(argv[++*i]);
+  else return false;
+  return true;
+}
+
+int main(int argc, char** argv) {
+  if (argc < 2) return Usage();
+  const std::string mode = argv[1];
+  if (mode == "sim") {
+    SimOptions o;
+    for (int i = 2; i < argc; ++i) {
+      const std::string a = argv[i];
+      if (a == "--frames" && i + 1 < argc) o.run.frames = std::max(2, std::atoi(argv[++i]));
+      else if (a == "--faults" && i + 1 < argc) o.run.faults = std::string(argv[++i]) != "none";
+      else if (a == "--seed" && i + 1 < argc) o.run.seed = std::strtoull(argv[++i], nullptr, 10);
+      else if (a == "--loop-sigma-t" && i + 1 < argc) o.loop_sigma_t = std::atof(argv[++i]);
+      else if (a == "--loop-sigma-r" && i + 1 < argc) o.loop_sigma_r = std::atof(argv[++i]);
+      else if (a == "--min-gap" && i + 1 < argc) o.min_gap = static_cast<std::uint32_t>(std::atoi(argv[++i]));
+      else if (!SolverFlag(argc, argv, &i, &o.solver)) return Usage();
+    }
+    if (!(o.loop_sigma_t > 0.0) || !(o.loop_sigma_r > 0.0) || o.min_gap < 1) return Usage();
+    return RunSim(o);
+  }
+  if (mode == "scaling") {
+    std::vector<std::uint32_t> sizes = {50, 100, 200, 500, 1000, 2000, 4096};
+    PoseGraphOptions solver;
+    for (int i = 2; i < argc; ++i) {
+      if (SolverFlag(argc, argv, &i, &solver)) continue;
+      if (std::strcmp(argv[i], "--sizes") == 0 && i + 1 < argc) {
+        sizes.clear();
+        for (const char* p = argv[++i]; *p != '\0';) {
+          char* end = nullptr;
+          const unsigned long v = std::strtoul(p, &end, 10);
+          if (end == p || v < 3 || v > kMaxPoseGraphNodes) return Usage();
+          sizes.push_back(static_cast<std::uint32_t>(v));
+          p = *end == ',' ? end + 1 : end;
+        }
+      } else {
+        return Usage();
+      }
+    }
+    return RunScaling(sizes, solver);
+  }
+  return Usage();
+}
