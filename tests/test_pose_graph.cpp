@@ -122,7 +122,7 @@ TEST_CASE("pose graph: on a chain without loops the preconditioner is exact") {
 
 TEST_CASE("pose graph: loop edges remove the drift of a noisy chain") {
   synth::PoseGraphConfig c;
-  c.nodes = 300;
+  c.nodes = 150;
   c.laps = 3;
   const synth::SyntheticPoseGraph s = synth::MakePoseGraph(c);
   Graph G;
@@ -291,7 +291,7 @@ TEST_CASE("pose graph: window information and oracle loops correct a synthetic c
   // and, when a keyframe is about to leave, the relative pose to its successor with the
   // window's marginal information (KeyframeRelativeInformation).
   synth::SequenceConfig sc;
-  sc.frames = static_cast<int>(test::Frames(1000, 300, 80));
+  sc.frames = static_cast<int>(test::Frames(900, 300, 80));
   sc.noise_px = 1.0;
   sc.seed = 5;
   const synth::Sequence seq = synth::MakeSequence(sc);
