@@ -56,7 +56,7 @@ TEST_CASE("pose graph: relative-pose Jacobians equal finite differences") {
   REQUIRE(G.g.AddRelative(0, 1, Z, RandomInformation(3)).ok());
   Mat6 Ji, Jj;
   (void)G.g.EdgeResidual(0, &Ji, &Jj);
-  // The tangent: T_cw <- Exp(d) T_cw, i.e. T_wc <- T_wc Exp(d)^-1... set through the API.
+  // The tangent T_cw <- Exp(d) T_cw, set through the API as T_wc = (Exp(d) T_cw)^-1.
   auto residual_at = [&](std::uint32_t node, const SE3& T_wc0) {
     return [&, node, T_wc0](const Vec6& d) {
       REQUIRE(G.g.SetPose(node, (SE3::Exp(d) * T_wc0.Inverse()).Inverse()).ok());

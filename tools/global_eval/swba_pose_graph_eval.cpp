@@ -139,6 +139,8 @@ int RunSim(const SimOptions& o) {
               "%.1f ms\n",
               TerminationName(c.sum.termination), c.sum.iterations, c.sum.accepted, c.sum.cg_iterations,
               c.sum.cg_capped, c.sum.initial_cost, c.sum.final_cost, c.ms);
+  std::printf("correction with constant information: %s, %d LM iterations, %d PCG iterations, %.1f ms\n",
+              TerminationName(cc.sum.termination), cc.sum.iterations, cc.sum.cg_iterations, cc.ms);
   std::printf("{\"frames\": %d, \"keyframes\": %zu, \"oracle_loops\": %u, \"ate_before_m\": %.4f, "
               "\"ate_after_m\": %.4f, \"ate_after_constant_info_m\": %.4f, \"lm_iterations\": %d, "
               "\"pcg_iterations\": %d, \"correction_ms\": %.1f, \"termination\": \"%s\"}\n",
