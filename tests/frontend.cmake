@@ -16,3 +16,5 @@ endif()
 if(TARGET swba_app)
   swba_add_test(test_kitti_speed SOURCES test_kitti_speed.cpp LIBS swba_app COST 30)
 endif()
+# The per-frame work caps: each one reached, its degradation and counters.
+swba_add_test(test_frontend_caps SOURCES test_frontend_caps.cpp LIBS swba_frontend COST 5)

@@ -123,6 +123,39 @@ TEST_CASE("bad values are refused with the key and what is allowed") {
   }
 }
 
+TEST_CASE("the front-end's work caps are read, and out-of-range ones refused with the key and range") {
+  const Parsed ok = ParseText(
+      "%YAML:1.0\nfrontend:\n  max_tracks: 200\n  max_lk_iterations: 20000\n  max_detect_cells: 100\n"
+      "  max_zncc_evaluations: 30000\n  max_ransac_iterations: 96\n");
+  REQUIRE_OK(ok.status);
+  CHECK(ok.config.frontend.max_tracks == 200);
+  CHECK(ok.config.frontend.max_lk_iterations == 20000);
+  CHECK(ok.config.frontend.max_detect_cells == 100);
+  CHECK(ok.config.frontend.max_zncc_evaluations == 30000);
+  CHECK(ok.config.frontend.max_ransac_iterations == 96);
+  struct Case {
+    const char* yaml;
+    const char* key;
+    const char* range;
+  };
+  const Case cases[] = {
+      {"max_tracks: 301", "frontend.max_tracks", "[1, 300]"},
+      {"max_lk_iterations: 87", "frontend.max_lk_iterations", "[88, 1000000]"},
+      {"max_detect_cells: 0", "frontend.max_detect_cells", "[1, 4096]"},
+      {"max_zncc_evaluations: 100", "frontend.max_zncc_evaluations", "[1024, 1000000]"},
+      {"max_ransac_iterations: 200", "frontend.max_ransac_iterations", "[16, 192]"},
+  };
+  for (const Case& c : cases) {
+    const Parsed p = ParseText(std::string("%YAML:1.0\nfrontend:\n  ") + c.yaml + "\n");
+    INFO(c.yaml << " -> " << p.error);
+    REQUIRE_FALSE(p.status.ok());
+    CHECK(p.status.code() == StatusCode::kOutOfRange);
+    REQUIRE(p.status.key() != nullptr);
+    CHECK(std::string(p.status.key()) == c.key);
+    CHECK(p.error.find(c.range) != std::string::npos);
+  }
+}
+
 TEST_CASE("a failed parse leaves the config untouched") {
   auto tree = std::make_unique<ConfigTree>();
   REQUIRE_OK(tree->LoadFromString("%YAML:1.0\nwindow:\n  mode: fixed\n  max_keyframes: 99\n"));

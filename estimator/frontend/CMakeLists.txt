@@ -9,6 +9,7 @@ add_library(swba_frontend STATIC
   frontend.cpp
   frontend_track.cpp
   frontend_relocalise.cpp
+  frontend_detect.cpp
   brief.cpp
 )
 target_link_libraries(swba_frontend PUBLIC swba_estimator PRIVATE swba_product)

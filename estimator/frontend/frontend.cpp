@@ -47,6 +47,30 @@ inline Vec3 Triangulate(const StereoPinhole& cam, float u, float v, float d, boo
   return p;
 }
 
+// The work caps' ranges (docs/frontend.md, "Work caps"). The LK cap must cover one attempt
+// (forward and backward call at full depth), else no track could ever be followed.
+Status CheckCaps(const FrontendConfig& c) {
+  if (c.max_tracks < 1 || c.max_tracks > static_cast<int>(kMaxFeatures)) {
+    return Status(StatusCode::kOutOfRange, "must be in [1, 300] tracks", "max_tracks");
+  }
+  const int attempt = 2 * LkCallMaxWork(c.lk, c.lk.levels);
+  if (c.max_lk_iterations < attempt || c.max_lk_iterations > 1000000) {
+    return Status(StatusCode::kOutOfRange,
+                  "must be in [2 lk.levels (1 + lk.max_iterations), 1000000] (88 with the default LK)",
+                  "max_lk_iterations");
+  }
+  if (c.max_detect_cells < 1 || c.max_detect_cells > 4096) {
+    return Status(StatusCode::kOutOfRange, "must be in [1, 4096] cells", "max_detect_cells");
+  }
+  if (c.max_zncc_evaluations < 1024 || c.max_zncc_evaluations > 1000000) {
+    return Status(StatusCode::kOutOfRange, "must be in [1024, 1000000]", "max_zncc_evaluations");
+  }
+  if (c.max_ransac_iterations < 16 || c.max_ransac_iterations > 3 * kRansacIterations) {
+    return Status(StatusCode::kOutOfRange, "must be in [16, 192] hypotheses", "max_ransac_iterations");
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 Status StereoFrontend::Init(const StereoCalibration& calib, const FrontendConfig& config) noexcept {
@@ -81,6 +105,7 @@ Status StereoFrontend::Init(const StereoCalibration& calib, const FrontendConfig
   if (config.stereo.max_disparity_px < 1 || config.stereo.max_disparity_px > 511) {
     return Status(StatusCode::kOutOfRange, "must be in [1, 511] px", "stereo.max_disparity_px");
   }
+  SWBA_RETURN_IF_ERROR(CheckCaps(config));
   config_ = config;
   calib_ = calib;
   const int w = rect_.model.width, h = rect_.model.height;
@@ -118,12 +143,15 @@ Status StereoFrontend::Init(const StereoCalibration& calib, const FrontendConfig
   const std::size_t cells = static_cast<std::size_t>(grid_cols_ * grid_rows_);
   cell_used_.assign(cells, 0);
   cell_cooldown_.assign(cells, 0);
+  cell_search_.assign(cells, 0);
+  detect_next_cell_ = 0;
+  lk_attempt_max_ = 2 * LkCallMaxWork(config.lk, std::min(config.lk.levels, config.pyramid_levels));
   candidates_.assign(cells, Candidate{});
   const int half = std::max(8, config.grid_cell_px / 2);
   const std::size_t half_cells =
       static_cast<std::size_t>(((w + half - 1) / half) * ((h + half - 1) / half));
   reloc_candidates_.assign(half_cells, Candidate{});
-  memory_bytes_ += (cells * (2 + sizeof(Candidate)) + half_cells * sizeof(Candidate)) + sizeof(*this);
+  memory_bytes_ += (cells * (3 + sizeof(Candidate)) + half_cells * sizeof(Candidate)) + sizeof(*this);
   candidate_count_ = 0;
   tracks_[0].clear();
   tracks_[1].clear();
@@ -271,6 +299,7 @@ Status StereoFrontend::ProcessFrame(const ImageView& left, const ImageView& righ
   const Status content = CheckContent(left, right);
   if (!content.ok()) return content;
   const std::int64_t t0 = Now();
+  lk_capped_ = zncc_capped_ = ransac_capped_ = false;
   // The previous frame's buffers become "prev"; this frame writes the other set.
   cur_ = 1 - cur_;
   tracks_[cur_].clear();
@@ -336,6 +365,7 @@ Status StereoFrontend::ProcessFrame(const ImageView& left, const ImageView& righ
   health_.totals.stereo_matched += static_cast<std::uint64_t>(health_.last.stereo);
   health_.totals.mono += static_cast<std::uint64_t>(health_.last.mono);
   ++health_.totals.frames_ok;
+  FinishCaps();
   const std::int64_t t7 = Now();
   StageTimes& st = health_.last.times;
   st.rectify_ns = t1 - t0;
@@ -346,93 +376,6 @@ Status StereoFrontend::ProcessFrame(const ImageView& left, const ImageView& righ
   st.reject_ns = t6 - t5;
   st.total_ns = t7 - t0;
   return Status::Ok();
-}
-
-float StereoFrontend::Score(const ImageView& img, int x, int y) const noexcept {
-  if (config_.detector == DetectorKind::kFast) {
-    return static_cast<float>(FastScore(img, x, y, config_.fast_threshold));
-  }
-  const float s = ShiTomasiScore(img, x, y);
-  return s > config_.shi_tomasi_min ? s : 0.0f;
-}
-
-void StereoFrontend::DetectNew() noexcept {
-  const ImageView img = pyr_[cur_].Level(0).View();
-  const int w = img.width, h = img.height, cell = config_.grid_cell_px;
-  std::fill(cell_used_.begin(), cell_used_.end(), std::uint8_t{0});
-  for (const Track& t : tracks_[cur_]) {
-    const int cx = std::min(static_cast<int>(t.u) / cell, grid_cols_ - 1);
-    const int cy = std::min(static_cast<int>(t.v) / cell, grid_rows_ - 1);
-    cell_used_[static_cast<std::size_t>(cy * grid_cols_ + cx)] = 1;
-  }
-  candidate_count_ = 0;
-  for (int gy = 0; gy < grid_rows_; ++gy) {
-    for (int gx = 0; gx < grid_cols_; ++gx) {
-      const int c = gy * grid_cols_ + gx;
-      if (cell_used_[static_cast<std::size_t>(c)]) continue;
-      std::uint8_t& cooldown = cell_cooldown_[static_cast<std::size_t>(c)];
-      if (cooldown > 0) {
-        --cooldown;
-        continue;
-      }
-      // Per-cell maximum of the corner score (bucketing: at most one new corner per cell).
-      int bx = -1, by = -1;
-      const int y_end = std::min((gy + 1) * cell, h), x_end = std::min((gx + 1) * cell, w);
-      const float best = BestCornerInRect(
-          img, left_mask_.data(), gx * cell, gy * cell, x_end, y_end,
-          config_.detector == DetectorKind::kFast ? 0 : 1, config_.fast_threshold,
-          config_.shi_tomasi_min, &bx, &by);
-      if (bx < 0) {
-        cooldown = static_cast<std::uint8_t>(std::clamp(config_.empty_cell_cooldown_frames, 0, 255));
-        continue;
-      }
-      // Non-maximum suppression against the 8 neighbours (which may lie in another
-      // cell), then a parabola through the scores for sub-pixel position.
-      float n[3][3];
-      bool is_max = true;
-      for (int dy = -1; dy <= 1; ++dy) {
-        for (int dx = -1; dx <= 1; ++dx) {
-          n[dy + 1][dx + 1] = (dx == 0 && dy == 0) ? best : Score(img, bx + dx, by + dy);
-          if ((dx != 0 || dy != 0) && n[dy + 1][dx + 1] > best) is_max = false;
-        }
-      }
-      if (!is_max) {
-        ++health_.totals.nms_suppressed;
-        continue;
-      }
-      Candidate& cand = candidates_[static_cast<std::size_t>(candidate_count_++)];
-      cand.score = best;
-      cand.u = static_cast<float>(bx) + ParabolaOffset(n[1][0], n[1][1], n[1][2]);
-      cand.v = static_cast<float>(by) + ParabolaOffset(n[0][1], n[1][1], n[2][1]);
-      cand.cell = c;
-    }
-  }
-  // Capacity: keep the strongest (ties by cell index: deterministic).
-  const int room = static_cast<int>(kMaxFeatures) - static_cast<int>(tracks_[cur_].size());
-  int keep = candidate_count_;
-  if (keep > room) {
-    std::sort(candidates_.begin(), candidates_.begin() + candidate_count_,
-              [](const Candidate& a, const Candidate& b) {
-                return a.score != b.score ? a.score > b.score : a.cell < b.cell;
-              });
-    keep = room > 0 ? room : 0;
-    health_.totals.detect_cap_drops += static_cast<std::uint64_t>(candidate_count_ - keep);
-  }
-  for (int i = 0; i < keep; ++i) {
-    Track t;
-    t.id = next_id_++;
-    t.u = candidates_[static_cast<std::size_t>(i)].u;
-    t.v = candidates_[static_cast<std::size_t>(i)].v;
-    t.disparity = NAN;
-    t.prev_u = t.u;
-    t.prev_v = t.v;
-    t.prev_disparity = NAN;
-    t.length = 1;
-    t.fresh = true;
-    (void)tracks_[cur_].push_back(t);
-  }
-  health_.last.detected = keep;
-  health_.totals.detected += static_cast<std::uint64_t>(keep);
 }
 
 void StereoFrontend::RejectOutliers() noexcept {
@@ -458,9 +401,16 @@ void StereoFrontend::RejectOutliers() noexcept {
   }
   health_.last.ransac_pairs = static_cast<int>(pairs.size());
   bool inlier[kMaxFeatures];
-  const RansacResult res =
-      RansacRigid(cam, pairs, dst, config_.ransac_threshold_px,
-                  0x2545f491u ^ static_cast<std::uint32_t>(frame_index_), inlier);
+  // The last fit of the frame: whatever the motion passes left of the RANSAC cap.
+  const int grant = RansacGrant(0);
+  RansacResult res;
+  if (grant > 0) {
+    res = RansacRigid(cam, pairs, dst, config_.ransac_threshold_px,
+                      0x2545f491u ^ static_cast<std::uint32_t>(frame_index_), inlier, grant);
+    health_.last.ransac_iterations += res.iterations;
+  } else {
+    for (std::size_t k = 0; k < pairs.size(); ++k) inlier[k] = false;
+  }
   motion_valid_ = res.ok;
   if (res.ok) {
     motion_R_ = res.R;

@@ -76,6 +76,14 @@ struct FrontendConfig {
   // good frame tracks against the last good one (docs/frontend.md, "Uninformative frames").
   float min_contrast = 3.0f;          // std dev of the sample below this: flat [grey]
   float max_clipped_fraction = 0.9f;  // samples within 4 grey of 0 or 255 above this: clipped
+  // Per-frame work caps (docs/frontend.md, "Work caps"): the most work one frame may do,
+  // whatever the input; a stage that reaches its cap degrades in the documented order and
+  // counts it (FrontendCounters::*_cap_*). The defaults bind on no recorded sequence.
+  int max_tracks = 300;               // tracks per frame, new features fill up to it, 1..300
+  int max_lk_iterations = 40000;      // LK iterations per frame, all passes (+1 per level template), 88..1000000
+  int max_detect_cells = 4096;        // grid cells FAST searches per frame, 1..4096
+  int max_zncc_evaluations = 65536;   // stereo ZNCC window evaluations per frame (both directions), 1024..1000000
+  int max_ransac_iterations = 192;    // RANSAC hypotheses per frame over its up to 3 fits, 16..192
   NowNsFn now_ns = nullptr;
 };
 
@@ -112,11 +120,30 @@ struct FrontendCounters {  // running totals since Init
                 stereo_right_invalid = 0;
   std::uint64_t ransac_runs = 0, ransac_skipped = 0, ransac_rejected = 0,
                 reprojection_rejected = 0, epipolar_rejected = 0, unverified = 0;
+  // Work caps (docs/frontend.md, "Work caps"): frames where a cap bound, and what it cost.
+  std::uint64_t tracks_cap_frames = 0;     // new features limited by max_tracks (dropped: detect_cap_drops)
+  std::uint64_t lk_cap_frames = 0;         // frames where max_lk_iterations refused an LK attempt
+  std::uint64_t lk_cap_retries = 0;        // ... retries not run (zero-motion, re-predicted, relocalised, rescue)
+  std::uint64_t lk_cap_dropped = 0;        // ... tracks ended without a first attempt
+  std::uint64_t detect_cap_frames = 0;     // frames where max_detect_cells left cells unsearched
+  std::uint64_t detect_cap_cells = 0;      // ... cells left for later frames
+  std::uint64_t zncc_cap_frames = 0;       // frames where max_zncc_evaluations refused a stereo search
+  std::uint64_t zncc_cap_reloc = 0;        // ... relocalisation matches not searched
+  std::uint64_t zncc_cap_mono = 0;         // ... features left mono (new ones first)
+  std::uint64_t ransac_cap_frames = 0;     // frames where max_ransac_iterations reduced a fit
+  std::uint64_t ransac_cap_passes = 0;     // ... motion passes (re-prediction, relocalisation) skipped
+  std::uint64_t ransac_cap_reduced = 0;    // ... fits run with fewer than kRansacIterations hypotheses
+  // The most work of one frame since Init, per capped unit (how far below the caps a run stays).
+  std::uint64_t lk_iterations_max = 0, detect_cells_max = 0, zncc_evaluations_max = 0,
+                ransac_iterations_max = 0;
 };
 
 struct FrameStats {  // the last frame
   int detected = 0, tracked = 0, stereo = 0, mono = 0, rejected = 0, output = 0;
   int ransac_pairs = 0, ransac_inliers = 0;
+  // The work units the caps count: LK iterations (+1 per level template), FAST grid cells,
+  // ZNCC window evaluations, RANSAC hypotheses.
+  int lk_iterations = 0, detect_cells = 0, zncc_evaluations = 0, ransac_iterations = 0;
   StageTimes times;
 };
 
@@ -181,7 +208,8 @@ class StereoFrontend {
     float u = 0.0f, v = 0.0f, scale = 1.0f;
     float disparity = std::numeric_limits<float>::quiet_NaN();
   };
-  enum class Attempt : std::uint8_t { kOk, kOutOfImage, kLowTexture, kDiverged, kFbRejected };
+  // kNoBudget: not run, the frame's LK cap could not cover the attempt.
+  enum class Attempt : std::uint8_t { kOk, kOutOfImage, kLowTexture, kDiverged, kFbRejected, kNoBudget };
   struct Candidate {
     float score = 0.0f;
     float u = 0.0f, v = 0.0f;
@@ -205,13 +233,22 @@ class StereoFrontend {
   float NeighbourDisparity(float u, float v) const noexcept;
   bool GuessFor(const Track& p, const Mat3& R, const Vec3& t, Guess* g) noexcept;
   Attempt TryTrack(const Track& p, const Guess& g, float* u, float* v) noexcept;
+  // Work caps (frontend_track.cpp): whether the frame's LK budget covers one more attempt at
+  // its worst while keeping `reserve` attempts' worth for later tracks; whether the ZNCC
+  // budget covers `evaluations` more beyond `reserve`; the hypotheses a RANSAC fit may use
+  // while keeping `reserve` for later fits (0: the fit is not run).
+  bool LkAdmit(int reserve) noexcept;
+  bool ZnccAdmit(int evaluations, int reserve) noexcept;
+  int RansacGrant(int reserve) noexcept;
+  void FinishCaps() noexcept;
   void AcceptTrack(const Track& p, float u, float v, float pred_disparity) noexcept;
   void FailTrack(const Track& p, Attempt a) noexcept;
   bool MeasureMotion(Mat3* R, Vec3* t) noexcept;
   bool MeasureShift(float* shift_u, float* shift_v) const noexcept;
   void MatchTrack(Track* t) noexcept;
   void MatchStereo() noexcept;
-  void DetectNew() noexcept;
+  void DetectNew() noexcept;  // frontend_detect.cpp
+  int SelectDetectCells() noexcept;
   void RejectOutliers() noexcept;
   void EndTrack(const Track& t) noexcept;
   float Score(const ImageView& img, int x, int y) const noexcept;
@@ -234,6 +271,11 @@ class StereoFrontend {
   std::vector<std::uint8_t> cell_cooldown_;  // frames left before an empty cell is searched
   std::vector<Candidate> candidates_;  // capacity = cells, sized at Init
   int candidate_count_ = 0;
+  std::vector<std::uint8_t> cell_search_;  // 1: searched this frame (SelectDetectCells)
+  int detect_next_cell_ = 0;  // where a capped detection starts (round robin over frames)
+  // This frame's work against the caps and whether each bound (FinishCaps counts them).
+  int lk_attempt_max_ = 0;    // one attempt (forward + backward LK call) at its worst
+  bool lk_capped_ = false, zncc_capped_ = false, ransac_capped_ = false;
   // The last frame's RANSAC motion (previous -> current rectified left frame) over
   // motion_dt_ns_, the constant-velocity prior that predicts where stereo features move
   // next; scaled to this frame's interval into pred_R_, pred_t_ (a dropped frame doubles it).

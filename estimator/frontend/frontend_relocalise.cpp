@@ -8,7 +8,8 @@
 // continue. docs/frontend.md, "Relocalisation".
 //
 // Bounded: at most kMaxFeatures descriptors per side, kMaxFeatures x kMaxFeatures Hamming
-// distances, one full-range stereo search per match, kRansacIterations samples.
+// distances, one full-range stereo search per match, kRansacIterations samples; within the
+// frame's ZNCC, RANSAC and LK caps (docs/frontend.md, "Work caps").
 #include <algorithm>
 #include <cmath>
 
@@ -79,6 +80,10 @@ int StereoFrontend::RelocaliseQuerySet() noexcept {
 
 bool StereoFrontend::Relocalise(Mat3* R, Vec3* t) noexcept {
   if (pyr_[0].levels() < 2) return false;  // the descriptors live on level 1
+  // The RANSAC cap: the pass is skipped when it would leave the rejection too few hypotheses
+  // (nothing else takes any before this pass's fit).
+  const int grant = RansacGrant(kRansacIterations);
+  if (grant == 0) return false;
   const int n_train = RelocaliseTrainSet();
   if (n_train < config_.relocalisation_min_inliers) return false;
   const int n_query = RelocaliseQuerySet();
@@ -94,12 +99,23 @@ bool StereoFrontend::Relocalise(Mat3* R, Vec3* t) noexcept {
   const ImageView r = right_view_.View();
   StaticVector<PointPair, kMaxFeatures> pairs;
   Vec3 dst[kMaxFeatures];  // <= one pair per train descriptor (mutual matches)
+  // The ZNCC cap: the full-range searches leave room for every previous track's tracked
+  // search (+- tracked_search_px, both directions) in MatchStereo.
+  const int track_reserve = static_cast<int>(tracks_[1 - cur_].size()) * 2 *
+                            (2 * config_.stereo.tracked_search_px + 1);
   for (int i = 0; i < n_query; ++i) {
     if (reloc_.match[i] < 0) continue;
     const float u = reloc_.query_u[i], v = reloc_.query_v[i];
+    const int span = std::min(config_.stereo.max_disparity_px,
+                              static_cast<int>(u) - kStereoHalfWindow) + 1;
+    if (span > 0 && !ZnccAdmit(2 * span, track_reserve)) {
+      ++health_.totals.zncc_cap_reloc;
+      continue;
+    }
     float d = 0.0f;
     if (MatchAlongRow(l, r, static_cast<int>(u), static_cast<int>(v), 0,
-                      config_.stereo.max_disparity_px, config_.stereo, &d) != StereoOutcome::kOk ||
+                      config_.stereo.max_disparity_px, config_.stereo, &d,
+                      &health_.last.zncc_evaluations) != StereoOutcome::kOk ||
         !RightValid(u - d, v)) {
       continue;
     }
@@ -115,7 +131,8 @@ bool StereoFrontend::Relocalise(Mat3* R, Vec3* t) noexcept {
   bool inlier[kMaxFeatures];
   const RansacResult res =
       RansacRigid(cam, pairs, dst, config_.ransac_threshold_px,
-                  0x85ebca6bu ^ static_cast<std::uint32_t>(frame_index_), inlier);
+                  0x85ebca6bu ^ static_cast<std::uint32_t>(frame_index_), inlier, grant);
+  health_.last.ransac_iterations += res.iterations;
   if (!res.ok || res.inliers < config_.relocalisation_min_inliers) return false;
   *R = res.R;
   *t = res.t;

@@ -17,6 +17,9 @@ namespace {
 constexpr float kMinScaleChange = 0.01f;
 // A second guess within 1 px of one already tried repeats it: not tried again [px^2].
 constexpr float kSameGuessPx2 = 1.0f;
+// A RANSAC fit granted fewer hypotheses than this is not run (with half the points outliers
+// 8 samples all miss with 0.875^8 = 34 %: not worth a motion pass).
+constexpr int kRansacMinGrant = 8;
 
 inline float Dist2(float au, float av, float bu, float bv) {
   return (au - bu) * (au - bu) + (av - bv) * (av - bv);
@@ -88,7 +91,9 @@ StereoFrontend::Attempt StereoFrontend::TryTrack(const Track& p, const Guess& g,
   // error", ICPR 2010): tracked back with the inverse scale, the point must return.
   const ImagePyramid& from = pyr_[1 - cur_];
   const ImagePyramid& to = pyr_[cur_];
-  const LkOutcome r = TrackPointScaled(from, to, p.u, p.v, g.u, g.v, g.scale, config_.lk, u, v);
+  int& work = health_.last.lk_iterations;
+  const LkOutcome r =
+      TrackPointScaled(from, to, p.u, p.v, g.u, g.v, g.scale, config_.lk, u, v, &work);
   switch (r) {
     case LkOutcome::kOk:
       break;
@@ -101,7 +106,7 @@ StereoFrontend::Attempt StereoFrontend::TryTrack(const Track& p, const Guess& g,
   }
   float bu = 0.0f, bv = 0.0f;
   const LkOutcome b =
-      TrackPointScaled(to, from, *u, *v, p.u, p.v, 1.0f / g.scale, config_.lk, &bu, &bv);
+      TrackPointScaled(to, from, *u, *v, p.u, p.v, 1.0f / g.scale, config_.lk, &bu, &bv, &work);
   if (b != LkOutcome::kOk || Dist2(bu, bv, p.u, p.v) > config_.fb_max_px * config_.fb_max_px) {
     return Attempt::kFbRejected;
   }
@@ -141,6 +146,9 @@ void StereoFrontend::FailTrack(const Track& p, Attempt a) noexcept {
     case Attempt::kFbRejected:
       ++health_.totals.fb_rejected;
       break;
+    case Attempt::kNoBudget:
+      ++health_.totals.lk_cap_dropped;
+      break;
     default:
       ++health_.totals.lk_diverged;
       break;
@@ -172,9 +180,12 @@ bool StereoFrontend::MeasureMotion(Mat3* R, Vec3* t) noexcept {
     (void)pairs.push_back(pp);
   }
   bool inlier[kMaxFeatures];
+  const int grant = RansacGrant(kRansacIterations);  // the rejection's fit comes first
+  if (grant == 0) return false;
   const RansacResult res =
       RansacRigid(cam, pairs, dst, config_.ransac_threshold_px,
-                  0x9e3779b9u ^ static_cast<std::uint32_t>(frame_index_), inlier);
+                  0x9e3779b9u ^ static_cast<std::uint32_t>(frame_index_), inlier, grant);
+  health_.last.ransac_iterations += res.iterations;
   if (!res.ok) return false;
   *R = res.R;
   *t = res.t;
@@ -192,8 +203,16 @@ void StereoFrontend::TrackPrevious() noexcept {
   StaticVector<std::uint16_t, kMaxFeatures> failed;
   Attempt failed_how[kMaxFeatures];
   Guess tried[kMaxFeatures];  // per failed track: the guess pass 1 tried
+  // The LK cap (docs/frontend.md, "Work caps"): every track's first attempt comes before any
+  // retry, so a retry runs only when the budget also covers the first attempts of the
+  // tracks after it; a track whose first attempt the budget cannot cover ends (the last in
+  // order: the youngest).
   for (std::size_t i = 0; i < previous.size(); ++i) {
     const Track& p = previous[i];
+    if (!LkAdmit(0)) {
+      FailTrack(p, Attempt::kNoBudget);
+      continue;
+    }
     Guess g{p.u, p.v, 1.0f, NAN};
     const bool predicted = motion_valid_ && GuessFor(p, pred_R_, pred_t_, &g);
     if (predicted) ++health_.totals.motion_prior_used;
@@ -208,7 +227,10 @@ void StereoFrontend::TrackPrevious() noexcept {
       AcceptTrack(p, u, v, g.disparity);
       continue;
     }
-    if (a != Attempt::kFbRejected && moved) {
+    if (a != Attempt::kFbRejected && moved &&
+        !LkAdmit(static_cast<int>(previous.size() - i - 1))) {
+      ++health_.totals.lk_cap_retries;
+    } else if (a != Attempt::kFbRejected && moved) {
       // The guess may be what failed: retry from zero motion.
       a = TryTrack(p, Guess{p.u, p.v, 1.0f, NAN}, &u, &v);
       if (a == Attempt::kOk) {
@@ -236,7 +258,9 @@ std::uint64_t StereoFrontend::Repredict(VectorRef<std::uint16_t>& failed, Attemp
     float u = 0.0f, v = 0.0f;
     if (GuessFor(p, R, t, &g) && Dist2(g.u, g.v, tried[k].u, tried[k].v) > kSameGuessPx2 &&
         Dist2(g.u, g.v, p.u, p.v) > kSameGuessPx2) {
-      if (TryTrack(p, g, &u, &v) == Attempt::kOk) {
+      if (!LkAdmit(0)) {
+        ++health_.totals.lk_cap_retries;
+      } else if (TryTrack(p, g, &u, &v) == Attempt::kOk) {
         ++recovered;
         AcceptTrack(p, u, v, g.disparity);
         continue;
@@ -306,7 +330,10 @@ void StereoFrontend::RetryFailed(VectorRef<std::uint16_t>& failed, Attempt* fail
     const Track& p = previous[failed[k]];
     Attempt a = failed_how[k];
     // A shift within a pixel of zero repeats the zero-motion retry: skip it.
-    if (have_shift && shift_u * shift_u + shift_v * shift_v > kSameGuessPx2) {
+    const bool retry = have_shift && shift_u * shift_u + shift_v * shift_v > kSameGuessPx2;
+    if (retry && !LkAdmit(0)) {
+      ++health_.totals.lk_cap_retries;
+    } else if (retry) {
       float u = 0.0f, v = 0.0f;
       a = TryTrack(p, Guess{p.u + shift_u, p.v + shift_v, 1.0f, NAN}, &u, &v);
       if (a == Attempt::kOk) {
@@ -362,8 +389,16 @@ void StereoFrontend::MatchTrack(Track* t) noexcept {
     d_max = std::min(sp.max_disparity_px, static_cast<int>(std::lround(hi)) + sp.tracked_search_px);
   }
   const int x = static_cast<int>(std::lround(t->u)), y = static_cast<int>(std::lround(t->v));
+  // The ZNCC cap: the search at its worst (both directions over the range MatchAlongRow
+  // keeps); the tracks come before the new features in tracks_, so new ones stay mono first.
+  const int span = std::min(d_max, x - kStereoHalfWindow) - d_min + 1;
+  if (span > 0 && !ZnccAdmit(2 * span, 0)) {
+    ++health_.totals.zncc_cap_mono;
+    return;
+  }
   float d = 0.0f;
-  const StereoOutcome o = MatchAlongRow(l, r, x, y, d_min, d_max, sp, &d);
+  const StereoOutcome o =
+      MatchAlongRow(l, r, x, y, d_min, d_max, sp, &d, &health_.last.zncc_evaluations);
   switch (o) {
     case StereoOutcome::kOk:
       if (!RightValid(t->u - d, t->v)) {
@@ -388,6 +423,48 @@ void StereoFrontend::MatchTrack(Track* t) noexcept {
       ++health_.totals.stereo_flat;
       break;
   }
+}
+
+bool StereoFrontend::LkAdmit(int reserve) noexcept {
+  const std::int64_t need = static_cast<std::int64_t>(health_.last.lk_iterations) +
+                            static_cast<std::int64_t>(1 + reserve) * lk_attempt_max_;
+  if (need <= config_.max_lk_iterations) return true;
+  lk_capped_ = true;
+  return false;
+}
+
+bool StereoFrontend::ZnccAdmit(int evaluations, int reserve) noexcept {
+  const std::int64_t need = static_cast<std::int64_t>(health_.last.zncc_evaluations) + evaluations + reserve;
+  if (need <= config_.max_zncc_evaluations) return true;
+  zncc_capped_ = true;
+  return false;
+}
+
+int StereoFrontend::RansacGrant(int reserve) noexcept {
+  // The frame's three fits in order: re-prediction's motion, relocalisation's, the outlier
+  // rejection's. The motion passes keep kRansacIterations for the rejection (reserve).
+  const int left = config_.max_ransac_iterations - health_.last.ransac_iterations - reserve;
+  const int grant = std::min(kRansacIterations, left);
+  if (grant >= kRansacIterations) return grant;
+  ransac_capped_ = true;
+  if (grant < kRansacMinGrant) {
+    if (reserve > 0) ++health_.totals.ransac_cap_passes;
+    return 0;
+  }
+  ++health_.totals.ransac_cap_reduced;
+  return grant;
+}
+
+void StereoFrontend::FinishCaps() noexcept {
+  FrontendCounters& c = health_.totals;
+  const FrameStats& f = health_.last;
+  c.lk_cap_frames += lk_capped_ ? 1u : 0u;
+  c.zncc_cap_frames += zncc_capped_ ? 1u : 0u;
+  c.ransac_cap_frames += ransac_capped_ ? 1u : 0u;
+  c.lk_iterations_max = std::max(c.lk_iterations_max, static_cast<std::uint64_t>(f.lk_iterations));
+  c.detect_cells_max = std::max(c.detect_cells_max, static_cast<std::uint64_t>(f.detect_cells));
+  c.zncc_evaluations_max = std::max(c.zncc_evaluations_max, static_cast<std::uint64_t>(f.zncc_evaluations));
+  c.ransac_iterations_max = std::max(c.ransac_iterations_max, static_cast<std::uint64_t>(f.ransac_iterations));
 }
 
 void StereoFrontend::MatchStereo() noexcept {

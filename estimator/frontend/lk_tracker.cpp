@@ -80,6 +80,13 @@ LkOutcome TrackPoint(const ImagePyramid& from, const ImagePyramid& to, float x, 
 LkOutcome TrackPointScaled(const ImagePyramid& from, const ImagePyramid& to, float x, float y,
                            float gx, float gy, float scale, const LkParams& params, float* out_x,
                            float* out_y) noexcept {
+  int work = 0;
+  return TrackPointScaled(from, to, x, y, gx, gy, scale, params, out_x, out_y, &work);
+}
+
+LkOutcome TrackPointScaled(const ImagePyramid& from, const ImagePyramid& to, float x, float y,
+                           float gx, float gy, float scale, const LkParams& params, float* out_x,
+                           float* out_y, int* work) noexcept {
   if (!std::isfinite(scale)) scale = 1.0f;
   scale = std::fmin(std::fmax(scale, kLkMinScale), kLkMaxScale);
   const bool scaled = scale != 1.0f;
@@ -114,6 +121,7 @@ LkOutcome TrackPointScaled(const ImagePyramid& from, const ImagePyramid& to, flo
       if (l == 0) return LkOutcome::kOutOfImage;
       continue;
     }
+    ++*work;  // the template, its gradients and Hessian: about one iteration's pixel work
     float t[kN * kN], jx[kN * kN], jy[kN * kN];
     float hxx = 0.0f, hxy = 0.0f, hyy = 0.0f, t_mean = 0.0f;
     for (int r = 0; r < kN; ++r) {
@@ -139,6 +147,7 @@ LkOutcome TrackPointScaled(const ImagePyramid& from, const ImagePyramid& to, flo
     }
     const float inv_det = 1.0f / det;
     for (int it = 0; it < params.max_iterations; ++it) {
+      ++*work;
       float w[kN * kN];
       if (!SamplePatch<kN>(target, px + dx, py + dy, w)) {
         if (l == 0) return LkOutcome::kOutOfImage;

@@ -52,4 +52,14 @@ LkOutcome TrackPointScaled(const ImagePyramid& from, const ImagePyramid& to, flo
                            float gx, float gy, float scale, const LkParams& params, float* out_x,
                            float* out_y) noexcept;
 
+// The same, adding the work done to *work [LK iterations]: one per iteration and one per
+// level whose template was built (the unit of the front-end's per-frame LK cap). One call
+// does at most LkCallMaxWork(params, levels) of it.
+LkOutcome TrackPointScaled(const ImagePyramid& from, const ImagePyramid& to, float x, float y,
+                           float gx, float gy, float scale, const LkParams& params, float* out_x,
+                           float* out_y, int* work) noexcept;
+constexpr int LkCallMaxWork(const LkParams& params, int levels) {
+  return (levels < params.levels ? levels : params.levels) * (1 + params.max_iterations);
+}
+
 }  // namespace swba::frontend

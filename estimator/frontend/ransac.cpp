@@ -79,7 +79,7 @@ bool FitRigid(const Vec3* src, const Vec3* dst, const int* idx, int n, Mat3* R, 
 
 RansacResult RansacRigid(const StereoPinhole& cam, const VectorRef<PointPair>& pairs,
                          const Vec3* dst_points, double threshold_px, std::uint32_t seed,
-                         bool* inlier) noexcept {
+                         bool* inlier, int iterations) noexcept {
   RansacResult best;
   const int n = static_cast<int>(pairs.size());
   for (int i = 0; i < n; ++i) inlier[i] = false;
@@ -88,7 +88,8 @@ RansacResult RansacRigid(const StereoPinhole& cam, const VectorRef<PointPair>& p
   Vec3 src[kMaxFeatures];
   for (int i = 0; i < n; ++i) src[i] = pairs[static_cast<std::size_t>(i)].p_prev;
   std::uint32_t state = seed == 0 ? 0x9e3779b9u : seed;
-  for (int it = 0; it < kRansacIterations; ++it) {
+  if (iterations > kRansacIterations) iterations = kRansacIterations;
+  for (int it = 0; it < iterations; ++it) {
     int s[3];
     s[0] = static_cast<int>(XorShift(&state) % static_cast<std::uint32_t>(n));
     do { s[1] = static_cast<int>(XorShift(&state) % static_cast<std::uint32_t>(n)); } while (s[1] == s[0]);

@@ -41,8 +41,10 @@ bool FitRigid(const Vec3* src, const Vec3* dst, const int* idx, int n, Mat3* R, 
 
 // Marks inlier[i] for every pair whose reprojection error (max over uL, vL, uR) is below
 // threshold_px. `dst_points` (the current triangulation of each pair) feed the fits.
+// `iterations` hypotheses are sampled, in [1, kRansacIterations] (the front-end's per-frame
+// cap may grant fewer than the default).
 RansacResult RansacRigid(const StereoPinhole& cam, const VectorRef<PointPair>& pairs,
                          const Vec3* dst_points, double threshold_px, std::uint32_t seed,
-                         bool* inlier) noexcept;
+                         bool* inlier, int iterations = kRansacIterations) noexcept;
 
 }  // namespace swba::frontend

@@ -86,6 +86,13 @@ inline void Scan(const Patch& p, const ImageView& img, int x, int y, int sign, i
 StereoOutcome MatchAlongRow(const ImageView& left, const ImageView& right, int x, int y,
                             int d_min, int d_max, const StereoParams& params,
                             float* disparity) noexcept {
+  int evaluations = 0;
+  return MatchAlongRow(left, right, x, y, d_min, d_max, params, disparity, &evaluations);
+}
+
+StereoOutcome MatchAlongRow(const ImageView& left, const ImageView& right, int x, int y,
+                            int d_min, int d_max, const StereoParams& params,
+                            float* disparity, int* evaluations) noexcept {
   // Clip the range so that every probe window lies inside the right image.
   if (d_min < 0) d_min = 0;
   const int d_fit = x - kStereoHalfWindow;  // uR - half >= 0
@@ -101,6 +108,7 @@ StereoOutcome MatchAlongRow(const ImageView& left, const ImageView& right, int x
   float scores[kMaxRange];
   Search s;
   Scan(pl, right, x, y, -1, d_min, d_max, &s, scores);
+  *evaluations += d_max - d_min + 1;
   if (s.best_d < 0 || !(s.best >= params.min_zncc)) return StereoOutcome::kLowScore;
   if (s.second > -2.0f && !((1.0f - s.best) < params.max_ratio * (1.0f - s.second))) {
     return StereoOutcome::kAmbiguous;
@@ -114,6 +122,7 @@ StereoOutcome MatchAlongRow(const ImageView& left, const ImageView& right, int x
   if (back_max >= d_min) {
     Search back;
     Scan(pr, left, xr, y, +1, d_min, back_max, &back, scores);
+    *evaluations += back_max - d_min + 1;
     const int diff = back.best_d - s.best_d;
     if (back.best_d < 0 || diff > params.lr_tolerance_px || diff < -params.lr_tolerance_px) {
       return StereoOutcome::kLeftRight;

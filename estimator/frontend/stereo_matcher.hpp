@@ -41,4 +41,10 @@ StereoOutcome MatchAlongRow(const ImageView& left, const ImageView& right, int x
                             int d_min, int d_max, const StereoParams& params,
                             float* disparity) noexcept;
 
+// The same, adding the ZNCC window evaluations done (both directions) to *evaluations: at
+// most 2 (d_max - d_min + 1), the unit of the front-end's per-frame stereo cap.
+StereoOutcome MatchAlongRow(const ImageView& left, const ImageView& right, int x, int y,
+                            int d_min, int d_max, const StereoParams& params,
+                            float* disparity, int* evaluations) noexcept;
+
 }  // namespace swba::frontend
