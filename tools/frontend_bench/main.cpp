@@ -130,6 +130,15 @@ void Print(const char* name, const RunResult& r) {
               static_cast<unsigned long long>(c.stereo_out_of_range), static_cast<unsigned long long>(c.ransac_rejected),
               static_cast<unsigned long long>(c.reprojection_rejected), static_cast<unsigned long long>(c.epipolar_rejected),
               static_cast<unsigned long long>(c.nms_suppressed), static_cast<unsigned long long>(c.detect_cap_drops));
+  using U = unsigned long long;
+  std::printf("  work caps (docs/frontend.md): most per frame LK %llu iterations, ZNCC %llu, cells %llu, "
+              "RANSAC %llu; frames capped: tracks %llu, LK %llu (%llu retries, %llu tracks), cells %llu, "
+              "ZNCC %llu, RANSAC %llu\n",
+              static_cast<U>(c.lk_iterations_max), static_cast<U>(c.zncc_evaluations_max),
+              static_cast<U>(c.detect_cells_max), static_cast<U>(c.ransac_iterations_max),
+              static_cast<U>(c.tracks_cap_frames), static_cast<U>(c.lk_cap_frames), static_cast<U>(c.lk_cap_retries),
+              static_cast<U>(c.lk_cap_dropped), static_cast<U>(c.detect_cap_frames), static_cast<U>(c.zncc_cap_frames),
+              static_cast<U>(c.ransac_cap_frames));
   std::printf("  median track length: %.0f frames (ended and live tracks)\n", r.median_track_length);
   std::printf("  detection on the first frame (every grid cell empty): %.3f ms\n", r.first_frame_detect_ms);
   std::size_t worst = 0;
