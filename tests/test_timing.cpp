@@ -7,6 +7,7 @@
 #include <string>
 
 #include "memory_budget.hpp"
+#include "op_model.hpp"
 #include "test_support.hpp"
 #include "timing_run.hpp"
 
@@ -62,7 +63,7 @@ TEST_CASE("swba_timing: quick run reports every stage and the bounds cover the c
   CHECK(r.host_pixel_ops_per_s > 0.0);
   CHECK(r.host_mem_bytes_per_s > 0.0);
   // Every calibration kernel ran and measured a cost per unit.
-  REQUIRE(r.kernels.size() == 12);
+  REQUIRE(r.kernels.size() == 13);
   for (const timing::KernelResult& k : r.kernels) {
     INFO(k.name);
     CHECK(k.reps > 0);
@@ -97,6 +98,13 @@ TEST_CASE("swba_timing: quick run reports every stage and the bounds cover the c
     if (s.case_ops_max >= 0.0) CHECK(s.case_ops_max <= s.bound_ops);
   }
   CHECK(seen == expected);
+  // The front-end's bounds come from the work caps: never above the capacities' alone.
+  for (const timing::StageResult& s : r.stages) {
+    if (s.name.rfind("fe_", 0) != 0) continue;
+    INFO(s.name);
+    CHECK(s.uncapped_bound_ms > 0.0);
+    CHECK(s.bound_ms <= s.uncapped_bound_ms * (1.0 + 1e-12));
+  }
   // Cases whose op count is observable: the window BA, tracking, marginalization.
   int counted = 0;
   for (const timing::StageResult& s : r.stages) counted += s.case_ops_max > 0.0 ? 1 : 0;
@@ -115,6 +123,7 @@ TEST_CASE("swba_timing: quick run reports every stage and the bounds cover the c
   const timing::Projection p = timing::ProjectOnto(r, o.target);
   CHECK(p.frame_ms == Approx(r.frame_target_ms).epsilon(1e-9));
   CHECK(p.name == r.target.name);
+  CHECK(p.uncapped_frame_ms >= p.frame_ms);
   CHECK(r.frame_target_ms > 0.0);
   // The JSON line: one object with the figures.
   REQUIRE(!r.json.empty());
@@ -124,7 +133,7 @@ TEST_CASE("swba_timing: quick run reports every stage and the bounds cover the c
   for (const char* key : {"\"host_flops_per_s\"", "\"target\"", "\"budget_ms\"", "\"stages\"",
                           "\"p50_ms\"", "\"p999_ms\"", "\"max_ms\"", "\"bound_ops\"", "\"bound_ms\"",
                           "\"bound_over_max\"", "\"target_ms\"", "\"wall_max_ms\"", "\"kernels\"", "\"frame\"", "\"margin_ms\"",
-                          "\"verdict\""}) {
+                          "\"verdict\"", "\"uncapped_bound_ms\"", "\"uncapped_fe_bound_ms\""}) {
     INFO(key);
     CHECK(r.json.find(key) != std::string::npos);
   }
@@ -136,6 +145,39 @@ TEST_CASE("swba_timing: quick run reports every stage and the bounds cover the c
   CHECK(table.find("EMULATED") != std::string::npos);
   CHECK(r.json.find("\"verdict\":\"N/A\"") != std::string::npos);
 #endif
+}
+
+TEST_CASE("swba_timing: the front-end's work counts are the caps where they are lower") {
+  timing::FrontendCapacity c;  // 752x480, 4 levels, 300 features, 10 iterations, 96 px
+  // At the capacities: 300 tracks x 5 full-depth calls; every pixel through FAST and 9 per
+  // cell; 300 full-range matches; 64 hypotheses.
+  CHECK(timing::TrackLkCalls(c) == Approx(1500.0));
+  CHECK(timing::DetectUnits(c) == Approx(752.0 * 480.0 + 24 * 15 * 9));
+  CHECK(timing::MatchCalls(c) == Approx(300.0));
+  CHECK(timing::RejectHypotheses(c) == Approx(64.0));
+  CHECK(timing::MotionHypotheses(c) == Approx(128.0));
+  // Caps above the capacities' counts change nothing (but relocalisation's matches count).
+  c.lk_cap = 1e6;
+  c.detect_cells_cap = 4096;
+  c.ransac_cap = 192;
+  CHECK(timing::TrackLkCalls(c) == Approx(1500.0));
+  CHECK(timing::DetectUnits(c) == Approx(752.0 * 480.0 + 24 * 15 * 9));
+  CHECK(timing::RejectHypotheses(c) == Approx(64.0));
+  c.zncc_cap = 1e6;
+  CHECK(timing::MatchCalls(c) == Approx(600.0));
+  // Binding caps: 8800 LK iterations are 200 full-depth calls of 4 x (1 + 10); 10 cells of
+  // 32 x 32 px; 19200 evaluations are 100 full-range matches of 2 x 96; 16 hypotheses.
+  c.lk_cap = 8800;
+  c.detect_cells_cap = 10;
+  c.zncc_cap = 19200;
+  c.ransac_cap = 16;
+  CHECK(timing::LkCallUnits(c) == Approx(44.0));
+  CHECK(timing::TrackLkCalls(c) == Approx(200.0));
+  CHECK(timing::DetectUnits(c) == Approx(10 * 32 * 32 + 10 * 9));
+  CHECK(timing::MatchCalls(c) == Approx(100.0));
+  CHECK(timing::RejectHypotheses(c) == Approx(16.0));
+  CHECK(timing::MotionHypotheses(c) == Approx(0.0));
+  CHECK(timing::RejectFlops(300, 0, 16) < timing::RejectFlops(300, 0));
 }
 
 TEST_CASE("memory budget: docs/memory_budget.md holds the generated table") {

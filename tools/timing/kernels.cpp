@@ -2,6 +2,9 @@
 // their longest path, plus the reference kernels of the target files' rates.
 #include "kernels.hpp"
 
+#include "estimator/core/capacities.hpp"
+#include "estimator/frontend/brief.hpp"
+#include "estimator/frontend/frontend.hpp"
 #include "estimator/frontend/image_ops.hpp"
 #include "estimator/frontend/lk_tracker.hpp"
 #include "estimator/frontend/rectifier.hpp"
@@ -176,6 +179,32 @@ KernelRep FrontendKernels::Fast(NowFn now) {
   return {static_cast<double>(t1 - t0), static_cast<double>(m.w) * m.h};
 }
 
+KernelRep FrontendKernels::Brief(NowFn now) {
+  // Relocalise's descriptor work at its most: every train and query descriptor computed
+  // (frontend_relocalise.cpp), then the query x train Hamming matching (brief.cpp).
+  Impl& m = *impl_;
+  const ImageView l1 = m.from.Level(1).View();
+  constexpr int kTrain = static_cast<int>(kMaxFeatures), kQuery = frontend::kMaxRelocQuery;
+  static frontend::Descriptor train[kTrain], query[kQuery];
+  static int match[kQuery];
+  Evict(l1.data, static_cast<std::size_t>(l1.width * l1.height));
+  const int margin = 2 * frontend::kBriefBorder;
+  const std::int64_t t0 = now();
+  int n = 0;
+  for (int i = 0; i < kTrain + kQuery; ++i) {
+    const int j = i + m.phase * 61;
+    const float u = static_cast<float>(margin + (j * 53) % (m.w - 2 * margin));
+    const float v = static_cast<float>(margin + (j * 29) % (m.h - 2 * margin));
+    n += frontend::ComputeBrief(l1, u, v, i < kTrain ? &train[i] : &query[i - kTrain]) ? 1 : 0;
+  }
+  const frontend::DescriptorMatchParams mp;
+  const int matched = frontend::MatchDescriptors(query, kQuery, train, kTrain, mp, match);
+  const std::int64_t t1 = now();
+  ++m.phase;
+  g_kernel_sink = g_kernel_sink + n + matched;
+  return {static_cast<double>(t1 - t0), 1.0};
+}
+
 KernelRep FrontendKernels::Lk(NowFn now, int calls) {
   Impl& m = *impl_;
   Evict(m.from.Level(0).data, m.pyramid_bytes);
@@ -189,7 +218,10 @@ KernelRep FrontendKernels::Lk(NowFn now, int calls) {
     const float x = static_cast<float>(margin + (i * 53) % (m.w - 2 * margin)) + 0.3f;
     const float y = static_cast<float>(margin + (i * 29) % (m.h - 2 * margin)) + 0.6f;
     float u = 0.0f, v = 0.0f;
-    const frontend::LkOutcome r = frontend::TrackPoint(m.from, m.to, x, y, x + 1.0f, y + 1.0f, m.cfg.lk, &u, &v);
+    // With a predicted scale (the template resampled with a weight set per tap: the dearer
+    // of LK's two paths; re-predicted and relocalised guesses take it).
+    const frontend::LkOutcome r =
+        frontend::TrackPointScaled(m.from, m.to, x, y, x + 1.0f, y + 1.0f, 1.1f, m.cfg.lk, &u, &v);
     done += r == frontend::LkOutcome::kOk || r == frontend::LkOutcome::kDiverged ? 1 : 0;
     acc += u + v;
   }

@@ -47,12 +47,16 @@ class FrontendKernels {
   KernelRep Pyramid(NowFn now);
   // Units: pixels visited by BestCornerInRect over every cell of the image (FAST).
   KernelRep Fast(NowFn now);
-  // Units: TrackPoint calls at full depth (every level to the iteration cap).
+  // Units: TrackPointScaled calls at full depth (every level to the iteration cap), with a
+  // predicted scale (the template's dearer path).
   KernelRep Lk(NowFn now, int calls);
   // Units: samples of one EstimateGlobalShift search on the top level.
   KernelRep Shift(NowFn now);
   // Units: MatchAlongRow calls over the full range with the left-right search.
   KernelRep Match(NowFn now, int calls);
+  // Units: relocalisations' descriptor work (one unit: kMaxFeatures train and kMaxRelocQuery
+  // query BRIEF descriptors on level 1, and their mutual matching).
+  KernelRep Brief(NowFn now);
 
  private:
   struct Impl;

@@ -181,6 +181,8 @@ int main(int argc, char** argv) {
     std::fprintf(stdout, "also projected to %s: %.3f ms against a budget of %.1f ms: %s, margin %.3f ms (%.0f%% of the budget)\n",
                  p.name.c_str(), p.frame_ms, r.budget_ms, r.emulated ? "N/A (emulated)" : (p.pass ? "PASS" : "FAIL"),
                  p.margin_ms, 100.0 * p.margin_ms / r.budget_ms);
+    std::fprintf(stdout, "  (without the work caps: %.3f ms: the caps make it %.2fx)\n", p.uncapped_frame_ms,
+                 p.uncapped_frame_ms > 0 ? p.frame_ms / p.uncapped_frame_ms : 0.0);
   }
   if (!plot_path.empty()) {
     const bool ok = WritePlot(r, plot_path);

@@ -184,7 +184,16 @@ struct FrontendCapacity {
   double lk_calls_per_track = 5;  // see TrackCalls
   double max_disparity = 96;    // full search range of a new feature [px]
   double shift_samples = 0;     // SAD samples of one global-shift search (ShiftSamples)
+  double lk_iterations = 10;    // LkParams::max_iterations, per level
+  bool relocalisation = true;   // its full-range matches share the ZNCC cap
+  // The per-frame work caps (FrontendConfig::max_*); 0: uncapped (the capacities alone).
+  double lk_cap = 0;            // LK iterations, a level's template counting one
+  double detect_cells_cap = 0;  // grid cells FAST searches
+  double zncc_cap = 0;          // ZNCC window evaluations, both directions
+  double ransac_cap = 0;        // RANSAC hypotheses over the frame's fits
 };
+
+inline double Capped(double count, double cap) { return cap > 0 && cap < count ? cap : count; }
 
 // Rectify: a remap of both images (2 W H output pixels); the pass-through path copies the
 // same pixels, cheaper per pixel (counted with the remap cost: an upper bound).
@@ -206,6 +215,16 @@ inline double PyramidUnits(const FrontendCapacity& c) {
 // full depth (every level to the iteration cap: the unit of the LK kernel).
 inline double TrackCalls(const FrontendCapacity& c) { return c.features * c.lk_calls_per_track; }
 
+// The LK cap's unit: one iteration, plus one per level for the template (lk_tracker.hpp
+// LkCallMaxWork): a full-depth call is levels x (1 + iterations) of them (44).
+inline double LkCallUnits(const FrontendCapacity& c) { return c.levels * (1 + c.lk_iterations); }
+
+// LK work per frame in full-depth calls: the capacities' count, or the cap when it is
+// lower (frontend_track.cpp admits an attempt only when the cap covers it at its worst).
+inline double TrackLkCalls(const FrontendCapacity& c) {
+  return Capped(TrackCalls(c) * LkCallUnits(c), c.lk_cap) / LkCallUnits(c);
+}
+
 // The rescue's exhaustive search on the top level (EstimateGlobalShift): (2r+1)^2 shifts
 // of the mean absolute difference over the level minus the r border, every stride-th pixel.
 inline double ShiftSamples(double top_w, double top_h, int r, int stride) {
@@ -222,17 +241,35 @@ inline double ShiftSamples(double top_w, double top_h, int r, int stride) {
 // though the mask skips them), plus per cell the 8 neighbour scores of the non-maximum
 // suppression (360 x 8 FAST pixels). The sort of <= 360 candidates and the track creation
 // are ~50 compares per candidate, well below one FAST pixel each: counted as 1 pixel per cell.
+// With the cell cap, at most detect_cells_cap cells of cell_px^2 pixels each.
 inline double DetectUnits(const FrontendCapacity& c) {
   const double cells = std::ceil(c.width / c.cell_px) * std::ceil(c.height / c.cell_px);
-  return c.width * c.height + cells * (8 + 1);
+  const double searched = Capped(cells, c.detect_cells_cap);
+  const double px = searched < cells ? searched * c.cell_px * c.cell_px : c.width * c.height;
+  return px + searched * (8 + 1);
 }
 
 // MatchStereo: every feature new, so MatchAlongRow over the full range [1, max] (max ZNCC
 // probes) and through the left-right search over the same range back (max more), plus the
 // two 7x7 patch loads: one full-range match per feature (the unit of the match kernel).
-inline double MatchCalls(const FrontendCapacity& c) { return c.features; }
+// With the ZNCC cap: the cap's evaluations (every stereo search of the frame, relocalisation's
+// full-range ones included), in full-range matches of 2 x max evaluations each.
+inline double MatchCalls(const FrontendCapacity& c) {
+  const double per_match = 2 * c.max_disparity;
+  const double uncapped = c.features * per_match * (c.zncc_cap > 0 && c.relocalisation ? 2 : 1);
+  return c.zncc_cap > 0 ? Capped(uncapped, c.zncc_cap) / per_match : c.features;
+}
 
-inline double RejectFlops(double ransac_pairs, double other_tracks) {
+// The outlier rejection's hypotheses: kRansacIterations, or what the RANSAC cap leaves.
+inline double RejectHypotheses(const FrontendCapacity& c) { return Capped(64, c.ransac_cap); }
+// The motion passes' fits (re-prediction, relocalisation): 2 x 64, or what the cap leaves
+// them beside the rejection's 64.
+inline double MotionHypotheses(const FrontendCapacity& c) {
+  const double left = c.ransac_cap > 0 ? c.ransac_cap - 64 : 128;
+  return left < 0 ? 0 : (left > 128 ? 128 : left);
+}
+
+inline double RejectFlops(double ransac_pairs, double other_tracks, double hypotheses = 64) {
   // ransac.cpp: triangulation of both points per pair (~30); 64 hypotheses, each a
   // 6-point rigid fit (centroids, 3x3 covariance, SVD ~ 1500) and scoring every pair
   // (R p + t, projection, max-abs error: ~35); 3 refinement rounds of a fit on the
@@ -240,7 +277,7 @@ inline double RejectFlops(double ransac_pairs, double other_tracks) {
   // ~330 per pair, LDLT + Exp ~450) and a rescoring; the tracks outside RANSAC
   // (reprojection or Sampson distance, ~60 each).
   const double n = ransac_pairs;
-  return 30 * n + 64 * (1500 + 35 * n) + 3 * (25 * n + 1500 + 5 * (330 * n + 450) + 35 * n) +
+  return 30 * n + hypotheses * (1500 + 35 * n) + 3 * (25 * n + 1500 + 5 * (330 * n + 450) + 35 * n) +
          60 * other_tracks;
 }
 

@@ -97,14 +97,24 @@ struct FrontendSeries {
   StageResult rectify, pyramid, track, detect, match, reject, total;
   double tracked_max = 0, detected_max = 0, stereo_max = 0, output_max = 0;
   std::uint64_t rescue_runs = 0, rescue_recovered = 0, lk_diverged = 0, fb_rejected = 0;
-  KernelResult remap, pyr, fast, lk, shift, zncc, ransac;
+  std::uint64_t relocalisation_runs = 0, lk_cap_frames = 0, lk_cap_retries = 0, lk_cap_dropped = 0,
+                zncc_cap_frames = 0;
+  double lk_iterations_max = 0, zncc_max = 0;  // the most of one frame
+  double uncapped_bound_ms = 0;  // fe_total's bound at the capacities alone (no work caps)
+  KernelResult remap, pyr, fast, lk, shift, zncc, ransac, brief;
 };
 
 // The front-end as the tool configures it (FrontendConfig defaults, lk.epsilon_px = 0, the
 // tool's clock hook), its capacities for the bound, and the rescue's search (radius,
 // stride, top-level size) by StereoFrontend::TrackPrevious' formulas.
 frontend::FrontendConfig ToolFrontendConfig();
-FrontendCapacity FrontendBoundCapacity(const frontend::FrontendConfig& cfg);
+FrontendCapacity FrontendBoundCapacity(const frontend::FrontendConfig& cfg);  // with the work caps
+FrontendCapacity FrontendUncappedCapacity(const frontend::FrontendConfig& cfg);
+constexpr int kFrontendWidth = 752, kFrontendHeight = 480;  // the driver's image size
+// Adds an instance's counters (and per-frame maxima) to the driver's (timing_frontend.cpp).
+void AddFrontendTotals(const frontend::StereoFrontend& fe, FrontendSeries* fs);
+// fe_total's bound at the capacities alone (no work caps) [ms on this machine].
+double FrontendUncappedMs(const Report& r);
 void RescueSearch(const frontend::FrontendConfig& cfg, int* r, int* stride, int* top_w, int* top_h);
 
 // The stage drivers (timing_stages.cpp): each drives its stage at its worst case, returns

@@ -18,6 +18,8 @@ namespace swba::timing {
 using internal::CalibrationKernels;
 using internal::CpuNow;
 using internal::FrontendBoundCapacity;
+using internal::FrontendUncappedCapacity;
+using internal::FrontendUncappedMs;
 using internal::FrontendSeries;
 using internal::MedianRate;
 using internal::RescueSearch;
@@ -136,6 +138,7 @@ std::string Num(double v) {
 
 double MsOf(double units, double ns_per_unit) { return units * ns_per_unit * 1e-6; }
 
+
 void SetStage(StageResult* s, const char* name, const char* unit, const char* kind) {
   s->name = name;
   s->unit = unit;
@@ -167,53 +170,83 @@ std::vector<StageResult*> FrontendRows(FrontendSeries* fs) {
   return {&fs->rectify, &fs->pyramid, &fs->track, &fs->detect, &fs->match, &fs->reject};
 }
 
-// The front-end stages' bounds: work at the capacities x the worst per-unit cost of the
-// kernel of that loop; the total is their sum.
+// The front-end stages' bounds: work at the capacities, limited by the per-frame work caps
+// (FrontendConfig::max_*), x the upper-quartile per-unit cost of the kernel of that loop;
+// the total is their sum. The same at the capacities alone (no caps) is kept for the
+// comparison in the report (StageResult::uncapped_bound_ms).
 void SetFrontendBounds(FrontendSeries* fs) {
   const frontend::FrontendConfig fcfg = ToolFrontendConfig();
   const FrontendCapacity cap = FrontendBoundCapacity(fcfg);
+  const FrontendCapacity nocap = FrontendUncappedCapacity(fcfg);
   int sr = 0, sstride = 0, top_w = 0, top_h = 0;
   RescueSearch(fcfg, &sr, &sstride, &top_w, &top_h);
   const double shift_samples = ShiftSamples(top_w, top_h, sr, sstride);
+  const double shift_ms = MsOf(shift_samples, fs->shift.upper);
   char b[400];
   SetStage(&fs->rectify, "fe_rectify", "px", "mem");
   fs->rectify.bound_ops = RectifyUnits(cap);
   fs->rectify.bound_ms = MsOf(fs->rectify.bound_ops, fs->remap.upper);
+  fs->rectify.uncapped_bound_ms = fs->rectify.bound_ms;
   std::snprintf(b, sizeof(b), "%.0f remapped px x %.3f ns", fs->rectify.bound_ops, fs->remap.upper);
   fs->rectify.model = b;
   SetStage(&fs->pyramid, "fe_pyramid", "px", "mem");
   fs->pyramid.bound_ops = PyramidUnits(cap);
   fs->pyramid.bound_ms = MsOf(fs->pyramid.bound_ops, fs->pyr.upper);
+  fs->pyramid.uncapped_bound_ms = fs->pyramid.bound_ms;
   std::snprintf(b, sizeof(b), "%.0f output px x %.3f ns", fs->pyramid.bound_ops, fs->pyr.upper);
   fs->pyramid.model = b;
+  // TrackPrevious also runs the relocalisation (FAST over the half cells: every pixel once;
+  // its descriptors; its full-range matches) and the motion passes' RANSAC fits and stereo
+  // searches: any of the frame's ZNCC evaluations may run there, so the ZNCC bound enters
+  // both fe_track and fe_match, and fe_total once.
+  const double reloc_ms = cap.relocalisation ? MsOf(cap.width * cap.height, fs->fast.upper) + MsOf(1, fs->brief.upper) : 0;
+  const double zncc_ms = MsOf(MatchCalls(cap), fs->zncc.upper);
+  const double zncc_nocap_ms = MsOf(MatchCalls(nocap) * (nocap.relocalisation ? 2 : 1), fs->zncc.upper);
+  const double motion_flops = RejectFlops(cap.features, 0, MotionHypotheses(cap)) + RejectFlops(cap.features, 0, 0);
+  const double motion_ms = MsOf(motion_flops, fs->ransac.upper);
+  const double motion_nocap_ms = MsOf(2 * RejectFlops(nocap.features, 0), fs->ransac.upper);
   SetStage(&fs->track, "fe_track", "call", "int");
-  fs->track.bound_ops = TrackCalls(cap);
-  fs->track.bound_ms = MsOf(fs->track.bound_ops, fs->lk.upper) + MsOf(shift_samples, fs->shift.upper);
-  std::snprintf(b, sizeof(b), "%.0f full-depth LK calls x %.0f ns + %.0f shift samples x %.3f ns",
-                fs->track.bound_ops, fs->lk.upper, shift_samples, fs->shift.upper);
+  fs->track.bound_ops = TrackLkCalls(cap);
+  fs->track.bound_ms = MsOf(fs->track.bound_ops, fs->lk.upper) + shift_ms + reloc_ms + motion_ms + zncc_ms;
+  fs->track.uncapped_bound_ms =
+      MsOf(TrackLkCalls(nocap), fs->lk.upper) + shift_ms + reloc_ms + motion_nocap_ms + zncc_nocap_ms;
+  std::snprintf(b, sizeof(b),
+                "min(cap %.0f, %.0f) LK iterations = %.0f full-depth calls x %.0f ns + %.0f shift samples x %.3f ns "
+                "+ relocalisation %.3f ms (FAST px, k_brief) + motion fits %.3g FLOP + the ZNCC bound",
+                cap.lk_cap, TrackCalls(cap) * LkCallUnits(cap), fs->track.bound_ops, fs->lk.upper, shift_samples,
+                fs->shift.upper, reloc_ms, motion_flops);
   fs->track.model = b;
   SetStage(&fs->detect, "fe_detect", "px", "int");
   fs->detect.bound_ops = DetectUnits(cap);
   fs->detect.bound_ms = MsOf(fs->detect.bound_ops, fs->fast.upper);
-  std::snprintf(b, sizeof(b), "%.0f FAST px x %.3f ns", fs->detect.bound_ops, fs->fast.upper);
+  fs->detect.uncapped_bound_ms = MsOf(DetectUnits(nocap), fs->fast.upper);
+  std::snprintf(b, sizeof(b), "%.0f FAST px (cell cap %.0f) x %.3f ns", fs->detect.bound_ops, cap.detect_cells_cap,
+                fs->fast.upper);
   fs->detect.model = b;
   SetStage(&fs->match, "fe_match", "match", "int");
   fs->match.bound_ops = MatchCalls(cap);
   fs->match.bound_ms = MsOf(fs->match.bound_ops, fs->zncc.upper);
-  std::snprintf(b, sizeof(b), "%.0f full-range matches (%.0f ZNCC probes each) x %.0f ns", fs->match.bound_ops,
-                2 * cap.max_disparity, fs->zncc.upper);
+  fs->match.uncapped_bound_ms = zncc_nocap_ms;
+  std::snprintf(b, sizeof(b), "ZNCC cap %.0f = %.1f full-range matches (%.0f ZNCC probes each) x %.0f ns", cap.zncc_cap,
+                fs->match.bound_ops, 2 * cap.max_disparity, fs->zncc.upper);
   fs->match.model = b;
   SetStage(&fs->reject, "fe_reject", "flop", "f64");
-  fs->reject.bound_ops = RejectFlops(cap.features, 0);
+  fs->reject.bound_ops = RejectFlops(cap.features, 0, RejectHypotheses(cap));
   fs->reject.bound_ms = MsOf(fs->reject.bound_ops, fs->ransac.upper);
-  std::snprintf(b, sizeof(b), "%.3g FLOP x %.4f ns (k_ransac150)", fs->reject.bound_ops, fs->ransac.upper);
+  fs->reject.uncapped_bound_ms = MsOf(RejectFlops(nocap.features, 0), fs->ransac.upper);
+  std::snprintf(b, sizeof(b), "%.3g FLOP (%.0f hypotheses) x %.4f ns (k_ransac150)", fs->reject.bound_ops,
+                RejectHypotheses(cap), fs->ransac.upper);
   fs->reject.model = b;
-  double fe_bound_ms = 0;
-  for (StageResult* s : FrontendRows(fs)) fe_bound_ms += s->bound_ms;
+  double fe_bound_ms = -zncc_ms, fe_uncapped_ms = -zncc_nocap_ms;  // the ZNCC bound once
+  for (StageResult* s : FrontendRows(fs)) {
+    fe_bound_ms += s->bound_ms;
+    fe_uncapped_ms += s->uncapped_bound_ms;
+  }
   SetStage(&fs->total, "fe_total", "sum", "int");
   fs->total.bound_ops = -1;
   fs->total.bound_ms = fe_bound_ms;
-  fs->total.model = "sum of the front-end stages";
+  fs->total.uncapped_bound_ms = fe_uncapped_ms;
+  fs->total.model = "sum of the front-end stages, the ZNCC bound (in fe_track and fe_match) once";
 }
 
 // The estimator stages' bounds: FLOPs at the capacities x the cost per FLOP of the stage's
@@ -263,6 +296,14 @@ void FinishStages(const RunOptions& o, FrontendSeries* fs, StageResult* tracking
                 fs->tracked_max, fs->detected_max, fs->stereo_max, fs->output_max,
                 static_cast<unsigned long long>(fs->rescue_runs), static_cast<unsigned long long>(fs->rescue_recovered),
                 static_cast<unsigned long long>(fs->lk_diverged), static_cast<unsigned long long>(fs->fb_rejected));
+  rep->notes.push_back(b);
+  std::snprintf(b, sizeof(b),
+                "front-end work caps: at most %.0f LK iterations and %.0f ZNCC evaluations per frame; "
+                "%llu relocalisation runs; LK cap bound in %llu frames (%llu retries not run, %llu tracks "
+                "without an attempt); ZNCC cap bound in %llu frames",
+                fs->lk_iterations_max, fs->zncc_max, static_cast<unsigned long long>(fs->relocalisation_runs),
+                static_cast<unsigned long long>(fs->lk_cap_frames), static_cast<unsigned long long>(fs->lk_cap_retries),
+                static_cast<unsigned long long>(fs->lk_cap_dropped), static_cast<unsigned long long>(fs->zncc_cap_frames));
   rep->notes.push_back(b);
 }
 
@@ -325,6 +366,7 @@ std::string ReportJson(const RunOptions& o, const Report& rep) {
        << ",\"switched_samples\":" << s.switched_samples << ",\"worst_ms\":" << Num(s.worst_ms)
        << ",\"work_classes\":" << s.work_classes << ",\"repeats_min\":" << s.repeats_min
        << ",\"bound_ops\":" << Num(s.bound_ops) << ",\"bound_ms\":" << Num(s.bound_ms)
+       << ",\"uncapped_bound_ms\":" << Num(s.uncapped_bound_ms)
        << ",\"bound_over_max\":" << Num(s.ratio()) << ",\"case_ops_max\":" << Num(s.case_ops_max)
        << ",\"target_ms\":" << Num(s.target_ms) << "}";
   }
@@ -337,6 +379,7 @@ std::string ReportJson(const RunOptions& o, const Report& rep) {
   }
   js << "],\"bounds_valid\":" << (rep.bounds_valid ? "true" : "false") << ",\"frame\":{\"measured_max_ms\":" << Num(rep.frame_measured_max_ms) << ",\"raw_max_ms\":" << Num(rep.frame_raw_max_ms)
      << ",\"bound_ms\":" << Num(rep.frame_bound_ms) << ",\"target_ms\":" << Num(rep.frame_target_ms)
+     << ",\"uncapped_fe_bound_ms\":" << Num(FrontendUncappedMs(rep))
      << ",\"margin_ms\":" << Num(rep.margin_ms) << "},\"verdict\":\""
      << (o.emulated ? "N/A" : (rep.pass ? "PASS" : "FAIL")) << "\"}";
   return js.str();
@@ -420,7 +463,9 @@ Report Run(const RunOptions& o) {
   log("front-end");
   FrontendSeries fs;
   internal::RunFrontend(o, &fs, &rep.notes);
-  for (KernelResult* k : {&fs.remap, &fs.pyr, &fs.fast, &fs.lk, &fs.shift, &fs.zncc, &fs.ransac}) SummarizeKernel(k);
+  for (KernelResult* k : {&fs.remap, &fs.pyr, &fs.fast, &fs.lk, &fs.shift, &fs.zncc, &fs.ransac, &fs.brief}) {
+    SummarizeKernel(k);
+  }
   log("pose-only tracking");
   StageResult tracking = internal::RunTrackingStage(o, &kc, &rep.notes);
   tracking.bound_ops = TrackFlops(TrackBoundShape());
@@ -436,7 +481,7 @@ Report Run(const RunOptions& o) {
                  marg.bound_ops + ba.bound_ops;
 
   for (KernelResult* k : {&kc.chol, &kc.chol_big, &kc.trk_cal, &kc.ba_cal, &kc.marg_cal}) SummarizeKernel(k);
-  rep.kernels = {fs.remap, fs.pyr, fs.fast, fs.lk, fs.shift, fs.zncc, fs.ransac,
+  rep.kernels = {fs.remap, fs.pyr, fs.fast, fs.lk, fs.shift, fs.zncc, fs.ransac, fs.brief,
                  kc.chol, kc.chol_big, kc.trk_cal, kc.ba_cal, kc.marg_cal};
   SetFrontendBounds(&fs);
   SetEstimatorBounds(kc, &tracking, &ba, &marg, &kf);
@@ -458,13 +503,14 @@ Projection ProjectOnto(const Report& r, const Target& t) {
     if (kind == "mem") return r.host_mem_bytes_per_s / mem;
     return r.host_pixel_ops_per_s / px;
   };
-  double fe = 0, fe_total_max = 0, kf = 0;
+  double fe = 0, fe_uncapped = 0, fe_total_max = 0, kf = 0;
   for (const StageResult& s : r.stages) {
     const double v = std::max(s.bound_ms, s.worst_ms) * factor(s.kind);
     if (s.name == "fe_total") {
       fe_total_max = s.worst_ms * factor("int");
     } else if (s.name.rfind("fe_", 0) == 0) {
       fe += v;
+      fe_uncapped += std::max(s.uncapped_bound_ms, s.worst_ms) * factor(s.kind);
     } else if (s.name == "estimator_keyframe") {
       kf = v;
     }
@@ -472,6 +518,7 @@ Projection ProjectOnto(const Report& r, const Target& t) {
   Projection p;
   p.name = t.name;
   p.frame_ms = std::max(fe, fe_total_max) + kf;
+  p.uncapped_frame_ms = std::max(fe_uncapped, fe_total_max) + kf;
   p.margin_ms = r.budget_ms - p.frame_ms;
   p.pass = !r.emulated && p.margin_ms >= 0.0;
   return p;
@@ -538,6 +585,13 @@ std::string FormatReport(const Report& r) {
                   r.margin_ms, 100.0 * r.margin_ms / r.budget_ms);
     os << b;
   }
+  const Projection self = ProjectOnto(r, r.target);
+  std::snprintf(b, sizeof(b),
+                "  (the front-end bound at the capacities alone, without the work caps: %.3f ms on this machine, "
+                "%.3f ms projected: the caps make it %.2fx)\n",
+                FrontendUncappedMs(r), self.uncapped_frame_ms,
+                self.uncapped_frame_ms > 0 ? self.frame_ms / self.uncapped_frame_ms : 0.0);
+  os << b;
   for (const std::string& n : r.notes) os << "  note: " << n << "\n";
   return os.str();
 }

@@ -55,6 +55,7 @@ struct StageResult {
   int switched_samples = 0;
   double bound_ops = 0;         // work at the capacities, in `unit` (-1: a sum of stages)
   double bound_ms = 0;          // bound_ops x the measured worst cost per unit
+  double uncapped_bound_ms = 0;  // front-end: the bound at the capacities alone, no work caps
   double case_ops_max = -1;     // largest op count of a measured case (-1: not observable)
   double target_ms = 0;         // projected onto the target
   void Add(double cpu, double wall, bool sw, int work_id) {
@@ -107,6 +108,7 @@ Report Run(const RunOptions& options);
 struct Projection {
   std::string name;
   double frame_ms = 0, margin_ms = 0;
+  double uncapped_frame_ms = 0;  // the same with the front-end bound at the capacities alone
   bool pass = false;
 };
 Projection ProjectOnto(const Report& r, const Target& t);

@@ -37,7 +37,7 @@ volatile double g_sink = 0.0;  // keeps the calibration kernels from being optim
 
 // ---- front-end --------------------------------------------------------------------------
 
-constexpr int kWidth = 752, kHeight = 480;
+constexpr int kWidth = kFrontendWidth, kHeight = kFrontendHeight;
 constexpr int kDisparityPx = 24;  // constant disparity of the synthetic pair [px]
 constexpr int kJumpX = 64, kJumpY = 16;  // image jump between consecutive frames [px]
 
@@ -181,32 +181,6 @@ void MakeBaCase(std::uint64_t seed, BaCase* c, int landmarks = static_cast<int>(
 
 }  // namespace
 
-// The capacities of the front-end as the tool configures it (FrontendConfig defaults,
-// lk.epsilon_px = 0), for the bound.
-FrontendCapacity FrontendBoundCapacity(const frontend::FrontendConfig& cfg) {
-  FrontendCapacity c;
-  c.width = kWidth;
-  c.height = kHeight;
-  c.levels = cfg.pyramid_levels;
-  c.remap = true;
-  c.cell_px = cfg.grid_cell_px;
-  c.features = static_cast<double>(kMaxFeatures);
-  c.lk_calls_per_track = 5;
-  c.max_disparity = cfg.stereo.max_disparity_px;
-  return c;
-}
-
-// StereoFrontend::TrackPrevious' search radius and stride of the rescue (same formulas).
-void RescueSearch(const frontend::FrontendConfig& cfg, int* r, int* stride, int* top_w, int* top_h) {
-  const int top = cfg.pyramid_levels - 1, scale = 1 << top;
-  *top_w = kWidth >> top;
-  *top_h = kHeight >> top;
-  *r = std::clamp(std::min((cfg.rescue_max_shift_px + scale - 1) / scale, (std::min(*top_w, *top_h) - 8) / 4), 1,
-                  frontend::kMaxGlobalShift);
-  *stride = std::max(1, static_cast<int>(std::sqrt(static_cast<double>(*top_w * *top_h) / 3000.0)));
-}
-
-
 frontend::FrontendConfig ToolFrontendConfig() {
   frontend::FrontendConfig cfg;
   cfg.now_ns = &FrontendHook;
@@ -250,6 +224,7 @@ void RunFrontend(const RunOptions& o, FrontendSeries* fs, std::vector<std::strin
   fs->lk = {"k_lk", "call", {}, 0, 0, 0};
   fs->shift = {"k_shift", "sample", {}, 0, 0, 0};
   fs->zncc = {"k_match", "match", {}, 0, 0, 0};
+  fs->brief = {"k_brief", "reloc", {}, 0, 0, 0};
   fs->ransac = {"k_ransac150", "flop", {}, 0, 0, 0, 0};
   // RANSAC calibration: RansacRigid itself on 150 pairs (10% outliers), FLOPs from the op model.
   const StereoPinhole rcam = synth::Config::DefaultCamera();
@@ -276,7 +251,7 @@ void RunFrontend(const RunOptions& o, FrontendSeries* fs, std::vector<std::strin
   bool rinlier[kMaxFeatures];
   // Each repetition does the work of the stage at its capacity (the same duration, so the
   // same exposure to interference per repetition as per stage sample).
-  const int lk_calls = static_cast<int>(TrackCalls(FrontendBoundCapacity(cfg)));
+  const int lk_calls = static_cast<int>(TrackLkCalls(FrontendBoundCapacity(cfg)));
   FrameObservations out;
   const int frames = o.frontend_frames;
   for (int k = 0; k < frames; ++k) {
@@ -323,6 +298,7 @@ void RunFrontend(const RunOptions& o, FrontendSeries* fs, std::vector<std::strin
     Rep(&fs->lk, [&] { return kern.Lk(&CpuNow, lk_calls); });
     Rep(&fs->shift, [&] { return kern.Shift(&CpuNow); });
     Rep(&fs->zncc, [&] { return kern.Match(&CpuNow, static_cast<int>(kMaxFeatures)); });
+    Rep(&fs->brief, [&] { return kern.Brief(&CpuNow); });
     Rep(&fs->ransac, [&] {  // two half-size runs: about one stage sample's duration
       KernelRep kr;
       for (int h = 0; h < 2; ++h) {
@@ -337,12 +313,7 @@ void RunFrontend(const RunOptions& o, FrontendSeries* fs, std::vector<std::strin
       return kr;
     });
   }
-  for (const frontend::StereoFrontend* fe : {&fe_rect, &fe_raw}) {
-    fs->rescue_runs += fe->health().totals.rescue_runs;
-    fs->rescue_recovered += fe->health().totals.rescue_recovered;
-    fs->lk_diverged += fe->health().totals.lk_diverged;
-    fs->fb_rejected += fe->health().totals.fb_rejected;
-  }
+  for (const frontend::StereoFrontend* fe : {&fe_rect, &fe_raw}) AddFrontendTotals(*fe, fs);
 }
 
 // Pose-only tracking, 300 observations.
