@@ -26,3 +26,7 @@ set_source_files_properties(camera/calibration_yaml.cpp PROPERTIES COMPILE_OPTIO
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/frontend/CMakeLists.txt)
   add_subdirectory(frontend)
 endif()
+# Loop detection (library swba_loop), off the real-time path: same include root.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/loop/CMakeLists.txt)
+  add_subdirectory(loop)
+endif()
