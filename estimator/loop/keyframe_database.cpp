@@ -73,6 +73,12 @@ Status LoopDetector::Init(const LoopConfig& c, const StereoPinhole& camera) noex
   if (!(c.min_reverse_fraction >= 0.0 && c.min_reverse_fraction <= 1.0)) {
     return Status(StatusCode::kInvalidArgument, "must be in [0, 1]", "loop.min_reverse_fraction");
   }
+  if (!(c.max_drift_fraction >= 0.0 && c.max_drift_fraction <= 10.0)) {
+    return Status(StatusCode::kInvalidArgument, "must be in [0, 10]", "loop.max_drift_fraction");
+  }
+  if (!(c.drift_floor_m >= 0.0 && c.drift_floor_m <= 1e3)) {
+    return Status(StatusCode::kInvalidArgument, "must be in [0, 1e3] m", "loop.drift_floor_m");
+  }
   config_ = c;
   camera_ = camera;
   slots_.assign(static_cast<std::size_t>(c.capacity), Slot{});
@@ -80,6 +86,8 @@ Status LoopDetector::Init(const LoopConfig& c, const StereoPinhole& camera) noex
   next_sequence_ = 1;
   have_id_ = false;
   last_id_ = 0;
+  last_position_ = Vec3::Zero();
+  path_m_ = 0.0;
   counters_ = LoopCounters{};
   BuildPattern();
   initialised_ = true;
@@ -182,14 +190,21 @@ Status LoopDetector::Insert(const LoopKeyframe& kf) noexcept {
     SWBA_ASSERT(slot >= 0);  // protect_recent <= capacity / 2 leaves a victim
     ++counters_.evicted;
   }
+  path_m_ = PathAt(kf);
+  last_position_ = kf.T_wc.translation();
   Slot& s = slots_[static_cast<std::size_t>(slot)];
   s.kf = kf;
+  s.path_m = path_m_;
   s.word_count = WordsOf(kf, s.words);
   s.sequence = next_sequence_++;
   last_id_ = kf.id;
   have_id_ = true;
   ++counters_.inserted;
   return Status::Ok();
+}
+
+double LoopDetector::PathAt(const LoopKeyframe& kf) const noexcept {
+  return have_id_ ? path_m_ + (kf.T_wc.translation() - last_position_).norm() : 0.0;
 }
 
 const LoopKeyframe* LoopDetector::Find(std::uint64_t id) const noexcept {

@@ -37,9 +37,10 @@ Status LoopDetector::Detect(const LoopKeyframe& query, LoopConstraint* out, bool
   const int word_count = WordsOf(query, query_words_);
   Candidate cand[kMaxLoopCandidates];
   const int n = Retrieve(query, query_words_, word_count, cand);
+  const double query_path_m = PathAt(query);
   for (int k = 0; k < n; ++k) {
     ++counters_.candidates;
-    const Verdict v = Verify(query, slots_[static_cast<std::size_t>(cand[k].slot)].kf, cand[k].score);
+    const Verdict v = Verify(query, slots_[static_cast<std::size_t>(cand[k].slot)], query_path_m, cand[k].score);
     if (v.accepted && (!*found || v.loop.inliers > out->inliers)) {
       *out = v.loop;
       *found = true;
@@ -52,9 +53,10 @@ Status LoopDetector::Detect(const LoopKeyframe& query, LoopConstraint* out, bool
 // The pairs are (match point, query observation): RansacRigid fits p_query = R p_match + t,
 // scored by the reprojection into the query's stereo pair. Accepted only when every test
 // passes; each rejection counts under its reason (the first that fails).
-LoopDetector::Verdict LoopDetector::Verify(const LoopKeyframe& query, const LoopKeyframe& match,
-                                           double score) noexcept {
+LoopDetector::Verdict LoopDetector::Verify(const LoopKeyframe& query, const Slot& match_slot,
+                                           double query_path_m, double score) noexcept {
   Verdict v;
+  const LoopKeyframe& match = match_slot.kf;
   frontend::DescriptorMatchParams mp;
   mp.max_distance = config_.max_hamming;
   mp.ratio = static_cast<float>(config_.match_ratio);
@@ -130,8 +132,17 @@ LoopDetector::Verdict LoopDetector::Verify(const LoopKeyframe& query, const Loop
     ++counters_.reverse_failed;
     return v;
   }
+  // Odometry gate: where the loop puts the query against where the odometry has it.
+  const double path_m = std::fabs(query_path_m - match_slot.path_m);
+  const double drift_m = ((match.T_wc * T_mq).translation() - query.T_wc.translation()).norm();
+  if (config_.max_drift_fraction > 0.0 && drift_m > config_.drift_floor_m + config_.max_drift_fraction * path_m) {
+    ++counters_.drift_rejected;
+    return v;
+  }
   v.accepted = true;
   LoopConstraint& c = v.loop;
+  c.drift_m = drift_m;
+  c.path_m = path_m;
   c.query_id = query.id;
   c.match_id = match.id;
   c.query_timestamp_ns = query.timestamp_ns;

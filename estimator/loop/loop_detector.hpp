@@ -10,7 +10,8 @@
 //     -> verification: BRIEF matching (mutual, ratio), RansacRigid (3-point rigid fits
 //        scored by stereo reprojection, Gauss-Newton refit on the inliers), then strict
 //        acceptance: inlier count and ratio, spread over a 4x4 image grid, RMS after the
-//        refit, and the reverse mapping (query into match) agreeing.
+//        refit, the reverse mapping (query into match) agreeing, and the odometry gate
+//        (the loop may not move the query further than the drift the path allows).
 //     -> LoopConstraint { query_id, match_id, T_match_query, inliers, ... }
 //
 // Every buffer is allocated in Init; Insert and Detect never touch the heap. When the
@@ -60,6 +61,7 @@ class LoopDetector {
     std::uint64_t words[kLoopWordBlocks];
     int word_count = 0;
     std::uint64_t sequence = 0;  // insertion number, from 1; 0: free
+    double path_m = 0.0;         // odometry path length from the first keyframe [m]
   };
   struct Candidate {
     int slot = -1;
@@ -78,7 +80,9 @@ class LoopDetector {
   int Retrieve(const LoopKeyframe& query, const std::uint64_t* words, int word_count,
                Candidate* out) const noexcept;
   // loop_detector.cpp: geometric verification of one candidate.
-  Verdict Verify(const LoopKeyframe& query, const LoopKeyframe& match, double score) noexcept;
+  Verdict Verify(const LoopKeyframe& query, const Slot& match, double query_path_m, double score) noexcept;
+  // Path length at `kf` if it were inserted now [m].
+  double PathAt(const LoopKeyframe& kf) const noexcept;
 
   bool initialised_ = false;
   LoopConfig config_;
@@ -88,6 +92,8 @@ class LoopDetector {
   std::uint64_t next_sequence_ = 1;
   std::uint64_t last_id_ = 0;
   bool have_id_ = false;
+  Vec3 last_position_ = Vec3::Zero();  // of the last inserted keyframe (world) [m]
+  double path_m_ = 0.0;                // path length at it [m]
   std::uint8_t pattern_[kLoopHashTables][kLoopHashBits] = {};  // bit index per table and bit
   LoopCounters counters_;
   // Verification scratch.

@@ -37,11 +37,16 @@ struct LoopConfig {
   int max_hamming = 64;           // BRIEF match distance, of 256 bits, 1..256
   double match_ratio = 0.8;       // best < ratio x second best (Lowe), 0.1..1
   double ransac_threshold_px = 2.0;  // reprojection error of an inlier (max of uL, vL, uR) [px], 0.1..20
-  int min_inliers = 30;           // inliers of the rigid fit, 6..kMaxLoopPoints
+  int min_inliers = 20;           // inliers of the rigid fit, 6..kMaxLoopPoints
   double min_inlier_ratio = 0.5;  // inliers / descriptor matches, 0..1
   int min_cells = 5;              // occupied cells of a 4x4 image grid by the inliers, 1..16
   double max_rms_px = 1.0;        // RMS reprojection error of the inliers after the refit [px], 0.05..20
   double min_reverse_fraction = 0.9;  // inliers also within threshold mapped back into the match, 0..1
+  // Odometry gate: the loop's position of the query (match pose x T_match_query) within
+  // drift_floor_m + max_drift_fraction x the path travelled since the match of the
+  // query's own pose. Catches a repeated place (the same texture 10 m further on).
+  double max_drift_fraction = 0.1;  // drift allowed per metre of path [m/m], 0..10; 0: no gate
+  double drift_floor_m = 0.5;       // drift allowed at any path length [m], 0..1e3
 };
 
 // A verified loop: the query keyframe seen from the matched one.
@@ -57,6 +62,8 @@ struct LoopConstraint {
   double rms_px = 0.0;     // RMS reprojection error of the inliers [px]
   int cells = 0;           // occupied cells of the 4x4 grid
   double score = 0.0;      // retrieval similarity
+  double drift_m = 0.0;    // the loop's query position against the odometry's [m]
+  double path_m = 0.0;     // path travelled from the match to the query (odometry) [m]
 };
 
 // Running totals since Init (PX4 style: monotonic, read any time).
@@ -72,6 +79,7 @@ struct LoopCounters {
   std::uint64_t clustered = 0;          // ... inliers in fewer than min_cells cells
   std::uint64_t high_rms = 0;           // ... RMS after the refit above max_rms_px
   std::uint64_t reverse_failed = 0;     // ... the reverse check below min_reverse_fraction
+  std::uint64_t drift_rejected = 0;     // ... the odometry gate
   std::uint64_t accepted = 0;           // loops returned
 };
 
