@@ -39,6 +39,6 @@ function(swba_add_test name)
 endfunction()
 
 # Each area keeps its test list in its own file, so work on one area never touches another's.
-foreach(area foundation estimator frontend drivers report firmware timing tools fuzz)
+foreach(area foundation estimator frontend loop drivers report firmware timing tools fuzz)
   include(${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake OPTIONAL)
 endforeach()
