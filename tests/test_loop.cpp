@@ -352,8 +352,8 @@ TEST_CASE("loop: bad input returns a Status and leaves the database as it was") 
 
 TEST_CASE("loop: the odometry gate refuses a place the odometry puts far away, unless disabled") {
   // The same view three times, but the odometry puts the query 10 m further on, after 10 m
-  // of path: a repeated place. Allowed drift: 0.5 m + 0.1 x 10 m = 1.5 m.
-  for (const double fraction : {0.1, 0.0}) {
+  // of path: a repeated place. Allowed drift: 0.5 m + 0.05 x 10 m = 1 m.
+  for (const double fraction : {0.05, 0.0}) {
     SyntheticWorld w;
     LoopConfig config;
     config.exclude_recent = 0;

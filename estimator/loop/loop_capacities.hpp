@@ -6,9 +6,9 @@
 
 namespace swba::loop {
 
-// Keyframes the database holds. At the rig's keyframe rate (about one per 0.2 m or per
-// 5 degrees) this is about 400 m of new path before the eviction policy thins the history
-// (docs/loop_closure.md, "Eviction").
+// Keyframes the database holds. At the window's keyframe rate on the simulated corridor
+// (784 keyframes on 152 m) this is about 400 m of new path before the eviction policy
+// thins the history (docs/loop_closure.md, "Eviction").
 constexpr std::size_t kMaxLoopKeyframes = 2048;
 // Stereo landmarks kept per keyframe (BRIEF descriptor + 3D point). At most the front-end's
 // kMaxFeatures (RansacRigid's bound) and MatchDescriptors' kMaxMatchTrain.

@@ -45,7 +45,7 @@ struct LoopConfig {
   // Odometry gate: the loop's position of the query (match pose x T_match_query) within
   // drift_floor_m + max_drift_fraction x the path travelled since the match of the
   // query's own pose. Catches a repeated place (the same texture 10 m further on).
-  double max_drift_fraction = 0.1;  // drift allowed per metre of path [m/m], 0..10; 0: no gate
+  double max_drift_fraction = 0.05;  // drift allowed per metre of path [m/m], 0..10; 0: no gate
   double drift_floor_m = 0.5;       // drift allowed at any path length [m], 0..1e3
 };
 
