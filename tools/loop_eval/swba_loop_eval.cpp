@@ -13,7 +13,7 @@
 //                  --revisit-m and --revisit-deg of it and overlap >= --min-overlap
 //   precision = true / accepted;  recall = revisits with a true loop / revisits
 //
-//   swba_loop_eval [--scenario NAME|all] [--frames N] [--faults none|light] [--seed S]
+//   swba_loop_eval [--scenario NAME|all] [--frames N] [--faults none|light|realistic] [--seed S]
 //                  [--min-inliers N] [--min-ratio R] [--min-cells C]
 //                  [--drift-fraction F] [--quiet]
 // Last stdout line: one JSON object with the totals.
@@ -43,7 +43,8 @@ constexpr double kPi = 3.14159265358979323846;
 struct Options {
   std::string scenario = "all";
   int frames = 0;  // 0: the scenario's nominal length
-  bool faults = false, quiet = false;
+  int faults = 0;  // 0 none, 1 light, 2 realistic (the soak's profile of sensor faults)
+  bool quiet = false;
   std::uint64_t seed = 42;
   double max_err_m = 0.5, max_err_deg = 10.0, min_overlap = 0.2;
   double revisit_m = 1.0, revisit_deg = 15.0;
@@ -52,11 +53,14 @@ struct Options {
 
 int Usage() {
   std::fprintf(stderr,
-               "usage: swba_loop_eval [--scenario NAME|all] [--frames N] [--faults none|light] [--seed S] [--quiet]\n"
-               "                      [--min-inliers N] [--min-ratio R] [--min-cells C] [--drift-fraction F]\n"
+               "usage: swba_loop_eval [--scenario NAME|all] [--frames N] [--faults none|light|realistic] [--seed S]\n"
+               "                      [--quiet] [--min-inliers N] [--min-ratio R] [--min-cells C] [--drift-fraction F]\n"
                "  --scenario    corridor_loop, outdoor_drive, aggressive_rotation, pure_rotation, textureless,\n"
                "                standing_still, leave_view, spin_180, texture_rich, or all (default)\n"
                "  --frames N    frames per scenario (default: the scenario's nominal length at 20 Hz)\n"
+               "  --faults      light: 0.5 %% drops per side, 20 us jitter; realistic: the sensor faults of\n"
+               "                swba_soak's realistic profile (drops, missed pulses, duplicates, black and\n"
+               "                saturated frames, stamp jumps); --seed seeds them (default 42)\n"
                "  --min-inliers N, --min-ratio R, --min-cells C, --drift-fraction F   acceptance (loop.*; F 0: no gate)\n");
   return 2;
 }
@@ -66,7 +70,13 @@ bool ParseOptions(int argc, char** argv, Options* o) {
     const std::string a = argv[i];
     if (a == "--scenario" && i + 1 < argc) o->scenario = argv[++i];
     else if (a == "--frames" && i + 1 < argc) o->frames = std::atoi(argv[++i]);
-    else if (a == "--faults" && i + 1 < argc) o->faults = std::string(argv[++i]) == "light";
+    else if (a == "--faults" && i + 1 < argc) {
+      const std::string v = argv[++i];
+      if (v == "none") o->faults = 0;
+      else if (v == "light") o->faults = 1;
+      else if (v == "realistic") o->faults = 2;
+      else return false;
+    }
     else if (a == "--seed" && i + 1 < argc) o->seed = std::strtoull(argv[++i], nullptr, 10);
     else if (a == "--quiet") o->quiet = true;
     else if (a == "--min-inliers" && i + 1 < argc) o->loop.min_inliers = std::atoi(argv[++i]);
@@ -127,9 +137,15 @@ bool Revisit(const Options& o, const loop::LoopDetector& det, const std::vector<
 bool RunScenario(const Options& o, drivers::SimScenario scenario, Figures* f) {
   drivers::SimRigConfig rc;
   rc.scenario = scenario;
-  if (o.faults) {
-    rc.faults.seed = o.seed;
+  rc.faults.seed = o.seed;
+  if (o.faults == 1) {
     rc.faults.drop_left = rc.faults.drop_right = 0.005;
+    rc.faults.timestamp_jitter_ns = 20000;
+  } else if (o.faults == 2) {  // tools/soak's "realistic" rates (no device loss, kidnap, NaN)
+    rc.faults.drop_left = rc.faults.drop_right = 0.01;
+    rc.faults.drop_both = rc.faults.missed_pulse = rc.faults.duplicate_buffer = 0.002;
+    rc.faults.black_frame = rc.faults.saturated_frame = 0.002;
+    rc.faults.timestamp_jump = 0.001;
     rc.faults.timestamp_jitter_ns = 20000;
   }
   auto rig = std::make_unique<drivers::SimRig>(rc);
