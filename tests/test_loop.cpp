@@ -350,6 +350,26 @@ TEST_CASE("loop: bad input returns a Status and leaves the database as it was") 
   CHECK_FALSE(found);
 }
 
+TEST_CASE("loop: the newest exclude_recent keyframes are never candidates, also before there are more") {
+  SyntheticWorld w;
+  LoopConfig config;
+  config.exclude_recent = 3;
+  config.min_separation_s = 0.0;
+  LoopDetector det;
+  REQUIRE_OK(det.Init(config, SimCamera()));
+  auto kf = std::make_unique<LoopKeyframe>();
+  LoopConstraint lc;
+  bool found = true;
+  for (std::uint64_t id = 0; id < 5; ++id) {
+    w.Make(id, Vec3(2.0, 0.0, 0.0), kf.get());  // the same view every time
+    REQUIRE_OK(det.Detect(*kf, &lc, &found));
+    // Stored before this query: id keyframes, the newest 3 of them excluded.
+    CHECK(found == (id > 3));
+    if (found) CHECK(lc.match_id + 3 < id);
+    REQUIRE_OK(det.Insert(*kf));
+  }
+}
+
 TEST_CASE("loop: the odometry gate refuses a place the odometry puts far away, unless disabled") {
   // The same view three times, but the odometry puts the query 10 m further on, after 10 m
   // of path: a repeated place. Allowed drift: 0.5 m + 0.05 x 10 m = 1 m.

@@ -223,7 +223,9 @@ int LoopDetector::Retrieve(const LoopKeyframe& query, const std::uint64_t* words
                            Candidate* out) const noexcept {
   int n = 0;
   if (word_count == 0) return 0;
-  const std::uint64_t first_excluded = next_sequence_ - static_cast<std::uint64_t>(config_.exclude_recent);
+  const std::uint64_t excluded = static_cast<std::uint64_t>(config_.exclude_recent);
+  // Insertion numbers >= first_excluded are among the newest exclude_recent (all, early on).
+  const std::uint64_t first_excluded = next_sequence_ > excluded ? next_sequence_ - excluded : 1;
   const double sep_ns = config_.min_separation_s * 1e9;
   for (int s = 0; s < stored_; ++s) {
     const Slot& slot = slots_[static_cast<std::size_t>(s)];
