@@ -50,3 +50,8 @@ if(TARGET swba_record AND TARGET swba_replay AND TARGET swba_fw AND NOT CMAKE_CR
             -P ${CMAKE_CURRENT_SOURCE_DIR}/check_record_cli.cmake)
   set_tests_properties(swba_record_cli PROPERTIES TIMEOUT 300 COST 20)
 endif()
+# The multigrid error-state bundle adjustment study (host only): interpolation Jacobians,
+# the coarse summary, and the optimum against BaSolver's.
+if(TARGET swba_mg)
+  swba_add_test(test_multigrid SOURCES test_multigrid.cpp LIBS swba_mg)
+endif()
