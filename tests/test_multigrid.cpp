@@ -110,7 +110,7 @@ TEST_CASE("coarse summary = Schur complement of the measurements in the control 
   double cost = 0.0;
   REQUIRE(s.Linearize(p, &cost));
   REQUIRE(s.BuildSystem(p, 0.0));
-  mg::Hierarchy h = s.hierarchy();
+  mg::Hierarchy& h = s.hierarchy();
   REQUIRE(h.num_levels() >= 2);
   REQUIRE(h.Build(true));
   const std::vector<mg::InterpRow>& rows = h.rows(0);

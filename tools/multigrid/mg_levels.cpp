@@ -29,6 +29,7 @@ const char* InnerSolverName(InnerSolver s) {
     case InnerSolver::kMultigridPcg: return "mg-pcg";
     case InnerSolver::kJacobiPcg: return "jacobi-pcg";
     case InnerSolver::kVCycle: return "v-cycle";
+    case InnerSolver::kSparseCholesky: return "sparse-cholesky";
   }
   return "?";
 }
@@ -168,6 +169,46 @@ void Hierarchy::ApplyPreconditioner(InnerSolver s, const std::vector<double>& r,
   for (std::uint32_t i = 0; i < L.A.n; ++i) Vec(z->data() + 6 * i) = L.diag_inv[i] * CVec(r.data() + 6 * i);
 }
 
+// The fine system's lower triangle as a sparse matrix; the ordering and the symbolic
+// factorization are computed once (the pattern does not change between iterations).
+InnerResult Hierarchy::SolveSparse(const std::vector<double>& b, std::vector<double>* x) {
+  InnerResult res;
+  const BlockCsr& A = levels_[0].A;
+  std::vector<Eigen::Triplet<double>> trip;
+  for (std::uint32_t i = 0; i < A.n; ++i) {
+    for (std::uint32_t s = A.row_begin[i]; s < A.row_begin[i + 1]; ++s) {
+      if (A.col[s] > i) continue;
+      for (int c = 0; c < 6; ++c)
+        for (int r = 0; r < 6; ++r) {
+          const int gr = static_cast<int>(6 * i) + r, gc = static_cast<int>(6 * A.col[s]) + c;
+          if (gr >= gc) trip.emplace_back(gr, gc, A.val[s](r, c));
+        }
+    }
+  }
+  const int n = static_cast<int>(6 * A.n);
+  Eigen::SparseMatrix<double> M(n, n);
+  M.setFromTriplets(trip.begin(), trip.end());
+  if (!sparse_analyzed_) {
+    sparse_.analyzePattern(M);
+    sparse_analyzed_ = true;
+  }
+  sparse_.factorize(M);
+  if (sparse_.info() != Eigen::Success) return res;
+  const Eigen::VectorXd sol = sparse_.solve(Eigen::Map<const Eigen::VectorXd>(b.data(), n));
+  x->assign(sol.data(), sol.data() + n);
+  res.ok = true;
+  res.iterations = 1;
+  std::vector<double> ax;
+  A.Multiply(*x, &ax);
+  double rn = 0.0, bn = 0.0;
+  for (std::size_t k = 0; k < b.size(); ++k) {
+    rn += (b[k] - ax[k]) * (b[k] - ax[k]);
+    bn += b[k] * b[k];
+  }
+  res.residual_ratio = bn > 0.0 ? std::sqrt(rn / bn) : 0.0;
+  return res;
+}
+
 InnerResult Hierarchy::Solve(InnerSolver s, const std::vector<double>& b, double forcing, int max_iterations,
                              std::vector<double>* x) {
   InnerResult res;
@@ -179,6 +220,7 @@ InnerResult Hierarchy::Solve(InnerSolver s, const std::vector<double>& b, double
     res.residual_ratio = 0.0;
     return res;
   }
+  if (s == InnerSolver::kSparseCholesky) return SolveSparse(b, x);
   pcg_r_ = b;
   if (s == InnerSolver::kVCycle) {
     while (res.iterations < max_iterations) {

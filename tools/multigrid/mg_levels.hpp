@@ -15,6 +15,7 @@
 // preconditioner of conjugate gradients.
 #pragma once
 
+#include <Eigen/SparseCholesky>
 #include <cstdint>
 #include <vector>
 
@@ -27,6 +28,7 @@ enum class InnerSolver : std::uint8_t {
   kMultigridPcg,  // conjugate gradients preconditioned by one V-cycle
   kJacobiPcg,     // conjugate gradients preconditioned by the 6x6 block diagonal
   kVCycle,        // stationary: repeated V-cycles on the residual
+  kSparseCholesky,  // reference: sparse direct LL^T of the fine system (AMD ordering)
 };
 const char* InnerSolverName(InnerSolver s);
 
@@ -75,12 +77,15 @@ class Hierarchy {
   };
   void SetupCoarse(std::size_t l);
   void Smooth(const Level& L, const std::vector<double>& b, std::vector<double>* x, bool forward) const;
+  InnerResult SolveSparse(const std::vector<double>& b, std::vector<double>* x);
   void ApplyPreconditioner(InnerSolver s, const std::vector<double>& r, std::vector<double>* z);
 
   HierarchyOptions opt_;
   std::vector<Level> levels_;
   std::vector<double> dense_;  // coarsest system, column-major, factored
   int dense_dim_ = 0;
+  Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower> sparse_;
+  bool sparse_analyzed_ = false;
   std::vector<double> pcg_r_, pcg_z_, pcg_p_, pcg_q_;
 };
 

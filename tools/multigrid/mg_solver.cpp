@@ -197,7 +197,7 @@ MgStats MgSolver::Solve(BaProblem* problem) {
   st.initial_cost = st.final_cost = cost;
   st.trace.push_back({Since(t0), cost, 0, 0});
   double radius = opt_.initial_radius, nu = 2.0;
-  const bool mg = opt_.inner != InnerSolver::kJacobiPcg;
+  const bool mg = opt_.inner == InnerSolver::kMultigridPcg || opt_.inner == InnerSolver::kVCycle;
   while (st.iterations < opt_.max_iterations) {
     if (opt_.target_cost > 0.0 && cost <= opt_.target_cost) break;
     const double mu = 1.0 / radius;
@@ -216,7 +216,7 @@ MgStats MgSolver::Solve(BaProblem* problem) {
     }
     ++st.iterations;
     st.inner += in.iterations;
-    if (ok && in.iterations > 0 && in.residual_ratio > 0.0) {
+    if (ok && in.iterations > 0 && in.residual_ratio > 0.0 && opt_.inner != InnerSolver::kSparseCholesky) {
       st.log_factor_sum += std::log(in.residual_ratio) / in.iterations;
       ++st.factor_steps;
     }

@@ -64,7 +64,7 @@ class MgSolver {
   // For tests: linearize at the current state and build the hierarchy for damping mu.
   bool Linearize(const BaProblem& p, double* cost);
   bool BuildSystem(const BaProblem& p, double mu);
-  const Hierarchy& hierarchy() const { return h_; }
+  Hierarchy& hierarchy() { return h_; }
   const std::vector<double>& rhs() const { return rhs_; }
   std::int32_t node_of_pose(std::uint32_t i) const { return node_[i]; }
 

@@ -138,12 +138,12 @@ struct Row {
   double optimum = 0.0;
   bool optimum_from_lm = false;
   Reach lm;
-  Reach mgr[3];
-  mg::MgStats mgs[3];
+  Reach mgr[4];
+  mg::MgStats mgs[4];
 };
 
-const mg::InnerSolver kInner[3] = {mg::InnerSolver::kMultigridPcg, mg::InnerSolver::kJacobiPcg,
-                                   mg::InnerSolver::kVCycle};
+const mg::InnerSolver kInner[4] = {mg::InnerSolver::kMultigridPcg, mg::InnerSolver::kJacobiPcg,
+                                   mg::InnerSolver::kVCycle, mg::InnerSolver::kSparseCholesky};
 
 Row RunCase(const std::string& name, const synth::Problem& prob, const std::vector<double>& times, bool lm,
             double rel) {
@@ -163,7 +163,7 @@ Row RunCase(const std::string& name, const synth::Problem& prob, const std::vect
     row.optimum = ref.final_cost;
   }
   const double target = row.optimum * (1.0 + rel);
-  for (int k = 0; k < 3; ++k) {
+  for (int k = 0; k < 4; ++k) {
     row.mgs[k] = RunMg(prob, times, kInner[k], target, 60, 1e-2);
     row.mgr[k] = FirstBelow(row.mgs[k].trace, target);
   }
@@ -172,9 +172,9 @@ Row RunCase(const std::string& name, const synth::Problem& prob, const std::vect
 
 void PrintRow(const Row& r) {
   auto cell = [](const Reach& x, bool inner) {
-    static char buf[4][64];
+    static char buf[5][64];
     static int k = 0;
-    char* b = buf[k++ % 4];
+    char* b = buf[k++ % 5];
     if (x.seconds < 0) std::snprintf(b, 64, "not reached");
     else if (inner) std::snprintf(b, 64, "%8.3f s %3d it %5d in", x.seconds, x.iterations, x.inner);
     else std::snprintf(b, 64, "%8.3f s %3d it", x.seconds, x.iterations);
@@ -182,10 +182,12 @@ void PrintRow(const Row& r) {
   };
   const mg::MgStats& m = r.mgs[0];
   const double busy = m.t_linearize + m.t_schur + m.t_summary + m.t_inner + m.t_candidate;
-  std::printf("| %s | %d | %zu | %zu | %.10g%s | %s | %s | %s | %s | %.0f%% | %.3f | %.3f |\n", r.name.c_str(), r.n,
-              r.landmarks, r.observations, r.optimum, r.optimum_from_lm ? "" : " (mg)", r.optimum_from_lm ? cell(r.lm, false) : "-",
-              cell(r.mgr[0], true), cell(r.mgr[1], true), cell(r.mgr[2], true),
-              busy > 0 ? 100.0 * m.t_summary / busy : 0.0, r.mgs[0].MeanFactor(), r.mgs[2].MeanFactor());
+  auto pct = [&](double t) { return busy > 0 ? 100.0 * t / busy : 0.0; };
+  std::printf("| %s | %d | %zu | %zu | %.10g%s | %s | %s | %s | %s | %s | %.0f/%.0f/%.0f/%.0f/%.0f | %.3f | %.3f |\n",
+              r.name.c_str(), r.n, r.landmarks, r.observations, r.optimum, r.optimum_from_lm ? "" : " (mg)",
+              r.optimum_from_lm ? cell(r.lm, false) : "-", cell(r.mgr[0], true), cell(r.mgr[1], true),
+              cell(r.mgr[2], true), cell(r.mgr[3], false), pct(m.t_linearize), pct(m.t_schur), pct(m.t_summary),
+              pct(m.t_inner), pct(m.t_candidate), r.mgs[0].MeanFactor(), r.mgs[2].MeanFactor());
   std::fflush(stdout);
 }
 
@@ -222,8 +224,8 @@ int main(int argc, char** argv) {
     }
   }
   std::printf("time and iterations (linear solves; in = inner iterations) to reach cost <= optimum (1 + %g)\n", rel);
-  std::printf("| problem | poses | landmarks | obs | optimum | plain LM | MG-PCG | Jacobi-PCG | V-cycle | MG summary share | MG-PCG factor/it | V-cycle factor |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| problem | poses | landmarks | obs | optimum | plain LM | MG-PCG | Jacobi-PCG | V-cycle | sparse Cholesky | MG-PCG time %% lin/schur/summary/inner/cand | MG-PCG factor/it | V-cycle factor |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::vector<Row> rows;
   if (gtsam) {
     const std::string d = data + "/gtsam_stereo_vo/";
@@ -247,9 +249,10 @@ int main(int argc, char** argv) {
   }
   if (!svg.empty()) {
     mg::SvgPlot plot("keyframes", "time to optimum (1 + 1e-6) [s]");
-    const char* names[4] = {"plain LM (BaSolver, dense Schur)", "MG-PCG (V-cycle preconditioner)",
-                            "Jacobi-PCG (same system, no coarse levels)", "V-cycle (stationary)"};
-    for (int k = 0; k < 4; ++k) {
+    const char* names[5] = {"plain LM (BaSolver, dense Schur)", "MG-PCG (V-cycle preconditioner)",
+                            "Jacobi-PCG (same system, no coarse levels)", "V-cycle (stationary)",
+                            "sparse Cholesky of the same system"};
+    for (int k = 0; k < 5; ++k) {
       std::vector<std::pair<double, double>> pts;
       for (const Row& r : rows) {
         const Reach& x = k == 0 ? r.lm : r.mgr[k - 1];
