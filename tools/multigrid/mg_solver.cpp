@@ -160,8 +160,8 @@ bool MgSolver::BuildSystem(const BaProblem& p, double mu) {
   return true;
 }
 
-void MgSolver::BackSubstitute(const BaProblem& p, double mu) {
-  (void)mu;
+// dl_j = -(V_j + mu D_j)^-1 (g_j + W_j^T dp), with the damped inverse of BuildSystem.
+void MgSolver::BackSubstitute(const BaProblem& p) {
   for (std::uint32_t j = 0; j < p.num_landmarks; ++j) {
     Vec3 acc = gl_[j];
     for (std::uint32_t a = p.landmark_begin[j]; a < p.landmark_begin[j + 1]; ++a) {
@@ -223,7 +223,7 @@ MgStats MgSolver::Solve(BaProblem* problem) {
     bool accepted = false;
     if (ok) {
       tp = Clock::now();
-      BackSubstitute(p, mu);
+      BackSubstitute(p);
       for (std::uint32_t i = 0; i < p.num_poses; ++i) {
         cand_poses_[i] = node_[i] < 0 ? p.poses[i] : SE3::Exp(Eigen::Map<const Vec6>(dx_.data() + 6 * node_[i])) * p.poses[i];
       }

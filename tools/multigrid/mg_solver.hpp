@@ -70,7 +70,7 @@ class MgSolver {
 
  private:
   double ModelDecrease(const BaProblem& p) const;
-  void BackSubstitute(const BaProblem& p, double mu);
+  void BackSubstitute(const BaProblem& p);
 
   MgOptions opt_;
   Hierarchy h_;

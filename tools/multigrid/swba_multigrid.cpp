@@ -4,7 +4,10 @@
 // --rel of it; then the multigrid solver runs to the same target with each inner solver.
 //
 //   swba_multigrid [--sizes 50,100,...] [--lm-max N] [--mg-max N] [--rel 1e-6]
-//                  [--svg FILE] [--no-gtsam] [--data DIR]
+//                  [--points FILE] [--svg FILE] [--no-gtsam] [--data DIR]
+// --points appends "keyframes method seconds" lines; --svg plots every point of that file
+// (so that runs over different sizes make one figure), or of this run without --points.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -164,6 +167,7 @@ Row RunCase(const std::string& name, const synth::Problem& prob, const std::vect
   }
   const double target = row.optimum * (1.0 + rel);
   for (int k = 0; k < 4; ++k) {
+    if (kInner[k] == mg::InnerSolver::kSparseCholesky && !lm) continue;  // as slow as plain LM
     row.mgs[k] = RunMg(prob, times, kInner[k], target, 60, 1e-2);
     row.mgr[k] = FirstBelow(row.mgs[k].trace, target);
   }
@@ -186,7 +190,7 @@ void PrintRow(const Row& r) {
   std::printf("| %s | %d | %zu | %zu | %.10g%s | %s | %s | %s | %s | %s | %.0f/%.0f/%.0f/%.0f/%.0f | %.3f | %.3f |\n",
               r.name.c_str(), r.n, r.landmarks, r.observations, r.optimum, r.optimum_from_lm ? "" : " (mg)",
               r.optimum_from_lm ? cell(r.lm, false) : "-", cell(r.mgr[0], true), cell(r.mgr[1], true),
-              cell(r.mgr[2], true), cell(r.mgr[3], false), pct(m.t_linearize), pct(m.t_schur), pct(m.t_summary),
+              cell(r.mgr[2], true), r.optimum_from_lm ? cell(r.mgr[3], false) : "-", pct(m.t_linearize), pct(m.t_schur), pct(m.t_summary),
               pct(m.t_inner), pct(m.t_candidate), r.mgs[0].MeanFactor(), r.mgs[2].MeanFactor());
   std::fflush(stdout);
 }
@@ -208,7 +212,7 @@ int main(int argc, char** argv) {
   std::vector<int> sizes = {50, 100, 200, 400};
   int lm_max = 400;
   double rel = 1e-6;
-  std::string svg, data = SWBA_SHARED_DATA_DIR;
+  std::string svg, points, data = SWBA_SHARED_DATA_DIR;
   bool gtsam = true;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -216,10 +220,11 @@ int main(int argc, char** argv) {
     else if (a == "--lm-max" && i + 1 < argc) lm_max = std::atoi(argv[++i]);
     else if (a == "--rel" && i + 1 < argc) rel = std::atof(argv[++i]);
     else if (a == "--svg" && i + 1 < argc) svg = argv[++i];
+    else if (a == "--points" && i + 1 < argc) points = argv[++i];
     else if (a == "--data" && i + 1 < argc) data = argv[++i];
     else if (a == "--no-gtsam") gtsam = false;
     else {
-      std::fprintf(stderr, "usage: swba_multigrid [--sizes a,b,..] [--lm-max N] [--rel R] [--svg F] [--no-gtsam] [--data D]\n");
+      std::fprintf(stderr, "usage: swba_multigrid [--sizes a,b,..] [--lm-max N] [--rel R] [--points F] [--svg F] [--no-gtsam] [--data D]\n");
       return 2;
     }
   }
@@ -247,19 +252,37 @@ int main(int argc, char** argv) {
     rows.push_back(RunCase("loop" + std::to_string(n), lp.problem, lp.times, n <= lm_max, rel));
     PrintRow(rows.back());
   }
+  // (keyframes, seconds) per method: 0 plain LM, then the inner solvers in kInner's order.
+  std::vector<std::pair<double, double>> pts[5];
+  for (const Row& r : rows) {
+    for (int k = 0; k < 5; ++k) {
+      const Reach& x = k == 0 ? r.lm : r.mgr[k - 1];
+      if (x.seconds > 0) pts[k].emplace_back(r.n, x.seconds);
+    }
+  }
+  if (!points.empty()) {
+    if (std::FILE* f = std::fopen(points.c_str(), "a")) {
+      for (int k = 0; k < 5; ++k)
+        for (const auto& p : pts[k]) std::fprintf(f, "%.0f %d %.6g\n", p.first, k, p.second);
+      std::fclose(f);
+    }
+    for (auto& v : pts) v.clear();
+    if (std::FILE* f = std::fopen(points.c_str(), "r")) {
+      double n = 0, t = 0;
+      int k = 0;
+      while (std::fscanf(f, "%lf %d %lf", &n, &k, &t) == 3) {
+        if (k >= 0 && k < 5) pts[k].emplace_back(n, t);
+      }
+      std::fclose(f);
+    }
+    for (auto& v : pts) std::sort(v.begin(), v.end());
+  }
   if (!svg.empty()) {
     mg::SvgPlot plot("keyframes", "time to optimum (1 + 1e-6) [s]");
     const char* names[5] = {"plain LM (BaSolver, dense Schur)", "MG-PCG (V-cycle preconditioner)",
                             "Jacobi-PCG (same system, no coarse levels)", "V-cycle (stationary)",
                             "sparse Cholesky of the same system"};
-    for (int k = 0; k < 5; ++k) {
-      std::vector<std::pair<double, double>> pts;
-      for (const Row& r : rows) {
-        const Reach& x = k == 0 ? r.lm : r.mgr[k - 1];
-        if (x.seconds > 0) pts.emplace_back(r.n, x.seconds);
-      }
-      plot.AddSeries(names[k], pts);
-    }
+    for (int k = 0; k < 5; ++k) plot.AddSeries(names[k], pts[k]);
     if (!plot.Write(svg)) std::fprintf(stderr, "cannot write %s\n", svg.c_str());
   }
   return 0;
