@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "common/assert.hpp"
+#include "estimator/core/xorshift.hpp"
 
 namespace swba::frontend {
 namespace {
@@ -18,15 +19,6 @@ namespace {
 struct Pattern {
   std::array<std::int8_t, 4 * kBriefBits> offsets{};
 };
-
-constexpr std::uint32_t XorShift(std::uint32_t* s) {
-  std::uint32_t x = *s;
-  x ^= x << 13;
-  x ^= x >> 17;
-  x ^= x << 5;
-  *s = x;
-  return x;
-}
 
 constexpr Pattern MakePattern() {
   Pattern p;

@@ -4,19 +4,11 @@
 #include <Eigen/SVD>
 #include <cmath>
 
+#include "estimator/core/xorshift.hpp"
 #include "estimator/geometry/se3.hpp"
 
 namespace swba::frontend {
 namespace {
-
-inline std::uint32_t XorShift(std::uint32_t* s) noexcept {
-  std::uint32_t x = *s;
-  x ^= x << 13;
-  x ^= x >> 17;
-  x ^= x << 5;
-  *s = x;
-  return x;
-}
 
 inline bool IsInlier(const StereoPinhole& cam, const Mat3& R, const Vec3& t, const PointPair& p,
                      double threshold_px) noexcept {

@@ -3,19 +3,11 @@
 #include <cmath>
 #include <cstring>
 
+#include "estimator/core/xorshift.hpp"
 #include "estimator/loop/loop_detector.hpp"
 
 namespace swba::loop {
 namespace {
-
-inline std::uint32_t XorShift(std::uint32_t* s) noexcept {
-  std::uint32_t x = *s;
-  x ^= x << 13;
-  x ^= x >> 17;
-  x ^= x << 5;
-  *s = x;
-  return x;
-}
 
 inline int TrailingZeros(std::uint64_t x) noexcept {
   return x == 0 ? 64 : __builtin_ctzll(x);
