@@ -243,7 +243,13 @@ TEST_CASE("pose graph: bad input is refused with a status and a counter") {
   sum = G.g.Optimize(o);
   CHECK(sum.termination == Termination::kRefused);
   CHECK(std::strcmp(sum.status.key(), "max_cg_iterations") == 0);
-  CHECK(G.g.counters().failures == 2);
+  o = PoseGraphOptions{};
+  o.cost_tolerance = std::nan("");
+  CHECK(std::strcmp(G.g.Optimize(o).status.key(), "cost_tolerance") == 0);
+  o = PoseGraphOptions{};
+  o.min_relative_decrease = 1.0;
+  CHECK(std::strcmp(G.g.Optimize(o).status.key(), "min_relative_decrease") == 0);
+  CHECK(G.g.counters().failures == 4);
   CHECK(G.g.Optimize(PoseGraphOptions{}).status.ok());
 }
 
@@ -365,4 +371,26 @@ TEST_CASE("pose graph: window information and oracle loops correct a synthetic c
     REQUIRE(G.g.num_loop_edges() > 10);
     CHECK(after < 0.5 * before);
   }
+}
+
+TEST_CASE("pose graph: capacities no size_t holds exhaust the arena instead of wrapping") {
+  // On a 32-bit board 2^24 nodes and 2^25 edges need more than 4 GiB: the sizing must say
+  // "too much" (SIZE_MAX), never a wrapped small number that Init would then accept.
+  PoseGraphCapacity huge;
+  huge.max_nodes = 1u << 24;
+  huge.max_edges = 1u << 25;
+  const std::size_t need = PoseGraph::BytesNeeded(huge);
+  const double exact = static_cast<double>(PoseGraph::BytesNeeded(PoseGraphCapacity{})) *
+                       static_cast<double>(1u << 24) / static_cast<double>(kMaxPoseGraphNodes);
+  if (sizeof(std::size_t) == 4) {
+    CHECK(need == static_cast<std::size_t>(-1));
+  } else {
+    CHECK(static_cast<double>(need) > 0.5 * exact);
+  }
+  // A request beyond the address space on a real buffer: refused, nothing wraps.
+  alignas(16) unsigned char buf[256];
+  Arena a(buf, sizeof(buf));
+  CHECK(a.Allocate<Mat6>(static_cast<std::size_t>(-1) / 8) == nullptr);
+  CHECK(a.exhausted());
+  CHECK(a.BytesNeeded() == static_cast<std::size_t>(-1));
 }

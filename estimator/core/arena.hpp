@@ -31,11 +31,15 @@ class Arena {
     const std::uintptr_t base = reinterpret_cast<std::uintptr_t>(base_);
     const std::size_t offset =
         static_cast<std::size_t>(((base + used_ + kAlign - 1) & ~(std::uintptr_t{kAlign} - 1)) - base);
-    const std::size_t bytes = n * sizeof(T);
-    if (base_ == nullptr || offset + bytes > capacity_) {
+    // Sizes saturate at SIZE_MAX instead of wrapping (a 32-bit size_t wraps at 4 GiB): a
+    // request no size_t holds exhausts the arena and BytesNeeded() reads SIZE_MAX.
+    constexpr std::size_t kMax = static_cast<std::size_t>(-1);
+    const std::size_t bytes = n > kMax / sizeof(T) ? kMax : n * sizeof(T);
+    if (base_ == nullptr || offset > capacity_ || bytes > capacity_ - offset) {
       exhausted_ = true;
       // Sizing (no buffer) cannot know the final alignment: count the worst-case padding.
-      const std::size_t worst = used_ + (kAlign - 1) + bytes;
+      const std::size_t pad = used_ > kMax - (kAlign - 1) ? kMax : used_ + (kAlign - 1);
+      const std::size_t worst = bytes > kMax - pad ? kMax : pad + bytes;
       needed_ = worst > needed_ ? worst : needed_;
       used_ = worst;
       return nullptr;

@@ -196,8 +196,15 @@ Status PoseGraph::CheckOptions(const PoseGraphOptions& o) noexcept {
   if (!(o.cg_tolerance > 0.0 && o.cg_tolerance < 1.0)) {
     return Status(StatusCode::kInvalidArgument, "outside (0, 1)", "cg_tolerance");
   }
-  if (!(o.initial_radius > 0.0) || !(o.min_radius > 0.0) || !(o.max_radius >= o.initial_radius)) {
-    return Status(StatusCode::kInvalidArgument, "need 0 < min_radius, 0 < initial_radius <= max_radius",
+  if (!(o.gradient_tolerance >= 0.0)) return Status(StatusCode::kInvalidArgument, "not >= 0", "gradient_tolerance");
+  if (!(o.step_tolerance >= 0.0)) return Status(StatusCode::kInvalidArgument, "not >= 0", "step_tolerance");
+  if (!(o.cost_tolerance >= 0.0)) return Status(StatusCode::kInvalidArgument, "not >= 0", "cost_tolerance");
+  if (!(o.min_relative_decrease > 0.0 && o.min_relative_decrease < 1.0)) {
+    return Status(StatusCode::kInvalidArgument, "outside (0, 1)", "min_relative_decrease");
+  }
+  if (!(o.initial_radius > 0.0) || !(o.min_radius > 0.0) || !(o.min_radius < o.initial_radius) ||
+      !(o.max_radius >= o.initial_radius)) {
+    return Status(StatusCode::kInvalidArgument, "need 0 < min_radius < initial_radius <= max_radius",
                   "initial_radius");
   }
   if (!(o.min_diagonal > 0.0) || !(o.max_diagonal >= o.min_diagonal)) {
