@@ -360,6 +360,13 @@ TEST_CASE("probe --measure: a trigger latency beyond the derived window gets a w
   const Parsed derived = ParseText("board: linux\n");
   REQUIRE_OK(derived.status);
   CHECK(PairsWith(derived.config, s) <= 6);  // the derived [5, 45] ms window: only the early ones
+  // Stamps in another clock than the pulses' do not give a window.
+  StreamTimingSamples other = s;
+  other.monotonic[1] = false;
+  const drivers::StreamProposal q = drivers::ProposeStreamSettings(drivers::SummariseStreamTiming(other));
+  CHECK_FALSE(q.window_ok);
+  REQUIRE(q.refused != nullptr);
+  CHECK(std::string(q.refused).find("CLOCK_MONOTONIC") != std::string::npos);
 }
 
 TEST_CASE("probe --measure: free-running skew sets the tolerance; unlocked nodes get none") {

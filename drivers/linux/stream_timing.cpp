@@ -124,6 +124,7 @@ StreamTimingSummary SummariseStreamTiming(const StreamTimingSamples& s) noexcept
   StreamTimingSummary r;
   r.requested_period_ms = s.fps > 0.0 ? 1000.0 / s.fps : 0.0;
   r.external_trigger = s.external_trigger;
+  r.monotonic_stamps = s.monotonic[0] && s.monotonic[1];
   double v[kMaxTimingFrames];
   for (int side = 0; side < 2; ++side) {
     const int n = std::min(s.frames[side], kMaxTimingFrames);
@@ -139,9 +140,10 @@ StreamTimingSummary SummariseStreamTiming(const StreamTimingSamples& s) noexcept
       v[k++] = 1e-6 * static_cast<double>(s.dequeue_ns[side][i] - stamp[i]);
     }
     r.delivery[side] = RangeOf(v, k);
-    // Trigger: each stamp after the latest rising edge at or before it.
+    // Trigger: each stamp after the latest rising edge at or before it (the edges are
+    // CLOCK_MONOTONIC: only monotonic stamps compare with them).
     k = 0;
-    for (int i = 0; s.external_trigger && i < n; ++i) {
+    for (int i = 0; s.external_trigger && s.monotonic[side] && i < n; ++i) {
       const std::int64_t* end = s.pulse_ns + std::min(s.pulses, kMaxTimingPulses);
       const std::int64_t* after = std::upper_bound(s.pulse_ns, end, stamp[i]);
       if (after != s.pulse_ns) v[k++] = 1e-6 * static_cast<double>(stamp[i] - *(after - 1));
@@ -187,6 +189,10 @@ StreamProposal ProposeStreamSettings(const StreamTimingSummary& s) noexcept {
     all.min = std::min(all.min, l.min);
     all.max = std::max(all.max, l.max);
     all.count += l.count;
+  }
+  if (!s.monotonic_stamps) {
+    p.refused = "the stamps are not CLOCK_MONOTONIC: they do not compare with the pulses";
+    return p;
   }
   if (all.count == 0) {
     p.refused = "no frame followed a trigger pulse";

@@ -16,7 +16,8 @@
 //     (with the reason) when that is not below half the period: the nodes are not locked;
 //   - linux.sync_window_min_ms / max_ms (trigger) = the latency range widened by
 //     m = max(1 ms, a quarter of its width) on each side, min clipped at 0; refused when
-//     the window is not narrower than the period;
+//     the window is not narrower than the period, or when the stamps are not
+//     CLOCK_MONOTONIC (the pulses are, so the two would not compare);
 //   - linux.sync_grace_ms = the largest delivery latency + 1 ms, at least the derived
 //     default 0.8 T.
 // The samples are fixed arrays (kMaxTimingFrames per side, kMaxTimingPulses): nothing is
@@ -73,7 +74,9 @@ struct StreamTimingSummary {
   TimingRange delivery[2];          // dequeue - stamp per side [ms] (monotonic stamps only)
   TimingRange skew;                 // free-running: |left - nearest right| [ms]
   TimingRange latency[2];           // trigger: stamp - latest rising edge before it [ms]
+                                    // (monotonic stamps only)
   bool external_trigger = false;
+  bool monotonic_stamps = true;     // both sides stamped in CLOCK_MONOTONIC
 };
 
 struct StreamProposal {
