@@ -397,8 +397,11 @@ TEST_CASE("loop: the odometry gate refuses a place the odometry puts far away, u
       CHECK(det.counters().drift_rejected == 2);  // both stored views of the place
     } else {
       REQUIRE(found);
-      CHECK(lc.drift_m == Approx(10.0).margin(0.05));
-      CHECK(lc.path_m == Approx(10.0).margin(1e-9));
+      // Matched to keyframe 0 (at 2 m) or 1 (at 2.5 m): the path and the drift since it.
+      REQUIRE(lc.match_id <= 1);
+      const double since = lc.match_id == 0 ? 10.0 : 9.5;
+      CHECK(lc.drift_m == Approx(since).margin(0.05));
+      CHECK(lc.path_m == Approx(since).margin(1e-9));
     }
   }
 }

@@ -222,7 +222,9 @@ int LoopDetector::Retrieve(const LoopKeyframe& query, const std::uint64_t* words
   for (int s = 0; s < stored_; ++s) {
     const Slot& slot = slots_[static_cast<std::size_t>(s)];
     if (slot.sequence >= first_excluded || slot.word_count == 0) continue;
-    const double dt = std::fabs(static_cast<double>(query.timestamp_ns - slot.kf.timestamp_ns));
+    // In double: two arbitrary int64 stamps may differ by more than an int64 holds.
+    const double dt =
+        std::fabs(static_cast<double>(query.timestamp_ns) - static_cast<double>(slot.kf.timestamp_ns));
     if (dt < sep_ns) continue;
     int common = 0;
     for (std::size_t b = 0; b < kLoopWordBlocks; ++b) common += __builtin_popcountll(words[b] & slot.words[b]);
