@@ -170,10 +170,11 @@ TEST_CASE("multigrid LM reaches plain LM's optimum on the GTSAM stereo VO proble
   synth::Problem real;
   const auto rep = synth::ReadGtsam(d + "VO_calibration.txt", d + "VO_camera_poses_large.txt",
                                     d + "VO_stereo_factors_large.txt", &real);
-  if (!rep.status.ok()) {
-    std::printf("SWBA-SKIP: %s not readable\n", d.c_str());
+  if (rep.status.code() == StatusCode::kNotFound) {
+    std::printf("SWBA-SKIP: %s not found\n", d.c_str());
     return;
   }
+  REQUIRE_OK(rep.status);
   std::vector<double> times;
   for (std::size_t i = 0; i < real.poses.size(); ++i) times.push_back(static_cast<double>(i));
   const double opt = LmOptimum(real);

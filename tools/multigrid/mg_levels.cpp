@@ -1,6 +1,7 @@
 #include "mg_levels.hpp"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
 
 #include "estimator/ba/dense_cholesky.hpp"
@@ -40,7 +41,15 @@ void Hierarchy::Setup(const BlockCsr& fine, const std::vector<double>& times, co
   levels_.emplace_back();
   levels_[0].A = fine;
   levels_[0].times = times;
-  while (levels_.back().A.n > static_cast<std::uint32_t>(opt_.coarsest_nodes)) SetupCoarse(levels_.size() - 1);
+  // A level of n nodes keeps ceil((n - 1) / k) + 1 controls: with k >= 2 that is fewer
+  // than n while n > 2, so the loop ends; the options are clamped to where that holds.
+  opt_.control_spacing = std::max(opt_.control_spacing, 2);
+  opt_.coarsest_nodes = std::max(opt_.coarsest_nodes, 2);
+  while (levels_.back().A.n > static_cast<std::uint32_t>(opt_.coarsest_nodes)) {
+    const std::uint32_t before = levels_.back().A.n;
+    SetupCoarse(levels_.size() - 1);
+    if (levels_.back().A.n >= before) break;
+  }
   for (Level& L : levels_) L.diag_inv.assign(L.A.n, Mat6::Identity());
 }
 

@@ -33,8 +33,8 @@ enum class InnerSolver : std::uint8_t {
 const char* InnerSolverName(InnerSolver s);
 
 struct HierarchyOptions {
-  int control_spacing = 4;  // k: controls every k nodes (>= 2)
-  int coarsest_nodes = 64;  // solve densely at or below this many nodes (>= 1)
+  int control_spacing = 4;  // k: controls every k nodes (>= 2; smaller is taken as 2)
+  int coarsest_nodes = 64;  // solve densely at or below this many nodes (>= 2; smaller is taken as 2)
   int pre_sweeps = 1;       // forward block Gauss-Seidel sweeps before the coarse correction
   int post_sweeps = 1;      // backward sweeps after it
 };
