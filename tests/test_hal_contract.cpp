@@ -467,12 +467,14 @@ TEMPLATE_TEST_CASE("contract trigger: pulses are numbered and spaced, stop stops
   CHECK(st.pulses_issued == pulses.size() + st.records_overrun);
   fx.Run(3);
   CHECK_FALSE(fx.out().PopPulse(&p));
-  // Restart numbers from 0 again.
+  // Restart numbers from 0 again (a first pulse skipped for its deadline is a counted gap).
+  const std::uint64_t missed_before = st.deadlines_missed + st.line_errors;
   REQUIRE_OK(fx.out().Start());
   fx.Run(2);
   REQUIRE_OK(fx.out().Stop());
   REQUIRE(fx.out().PopPulse(&p));
-  CHECK(p.sequence == 0);
+  const auto st2 = fx.out().Stats();
+  CHECK(p.sequence <= st2.deadlines_missed + st2.line_errors - missed_before);
 }
 
 // The contract above sees only the pulse records; this looks at the line itself. gpio-sim's

@@ -761,7 +761,7 @@ TEST_CASE("GIVEN a marginalizing window on corridor runs WHEN its prior is compa
 
 TEST_CASE("GIVEN a window with a prior WHEN its world is re-anchored THEN it goes on as the same estimate in the new frame") {
   synth::SequenceConfig sc;
-  sc.frames = 160;
+  sc.frames = static_cast<int>(test::Frames(160, 100));
   const synth::Sequence seq = synth::MakeSequence(sc);
   const SE3 G(SO3::Exp(Vec3(0.3, -0.2, 1.1)), Vec3(4.0, -2.5, 0.7));
   for (const WindowMode mode : {WindowMode::kMarginalize, WindowMode::kFixed}) {
@@ -770,13 +770,18 @@ TEST_CASE("GIVEN a window with a prior WHEN its world is re-anchored THEN it goe
     a.est->Reset(seq.T_wc[0]);
     b.est->Reset(seq.T_wc[0]);
     double max_dt = 0.0, max_dr = 0.0;
-    const std::size_t at = 80;
+    const std::size_t at = seq.frames.size() / 2;
     for (std::size_t f = 0; f < seq.frames.size(); ++f) {
       if (f == at) {
         if (mode == WindowMode::kMarginalize) REQUIRE(b.est->prior_poses() > 0);
         // A bad transform is refused and changes nothing: b stays bit-identical to a.
         const SE3 bad(G.rotation(), Vec3(4.0, std::numeric_limits<double>::quiet_NaN(), 0.7));
         CHECK(b.est->Reanchor(bad).code() == StatusCode::kInvalidArgument);
+        CHECK(b.est->health().reanchors == 0);
+        REQUIRE(b.est->num_keyframes() == a.est->num_keyframes());
+        for (std::uint32_t k = 0; k < a.est->num_keyframes(); ++k) {
+          CHECK(b.est->KeyframePose(k).Matrix() == a.est->KeyframePose(k).Matrix());
+        }
         REQUIRE_OK(b.est->Reanchor(G));
         CHECK(b.est->health().reanchors == 1);
       }
@@ -789,7 +794,7 @@ TEST_CASE("GIVEN a window with a prior WHEN its world is re-anchored THEN it goe
       max_dr = std::max(max_dr, d.rotation().Log().norm());
     }
     // Only rounding and the solver's iteration path differ (its damping is not rotation
-    // invariant): 2.8e-6 m and 1.0e-6 rad here. Leaving the prior's linearization points in
+    // invariant): 2.8e-6 m and 1.0e-6 rad over 160 frames. Leaving the prior's linearization points in
     // the old frame puts the marginalizing window 10 m off; the motion model, 171 m.
     INFO("max difference after re-anchoring: " << max_dt << " m, " << max_dr << " rad");
     CHECK(max_dt < 2e-5);

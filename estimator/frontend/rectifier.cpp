@@ -116,7 +116,8 @@ Status RemapTable::Init(const StereoPinhole& rect, const Mat3& R_rect_raw,
   src_width_ = raw.width;
   src_height_ = raw.height;
   // m = ceil(2^42 / W): floor(n m / 2^42) = floor(n / W) for every n < 2^42 / W, which
-  // covers n < W H < 2^28 since W <= 2^14; n m < 2^28 (2^42 / W + 1) < 2^64.
+  // covers n < W H < 2^28 since H <= 2^14; and n m < W 2^14 (2^42 / W + 1) <= 2^56 + 2^28
+  // < 2^64.
   row_magic_ = ((std::uint64_t{1} << kRowShift) + static_cast<std::uint64_t>(src_width_) - 1) /
                static_cast<std::uint64_t>(src_width_);
   const std::size_t n = static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_);
