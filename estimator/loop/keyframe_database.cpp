@@ -71,6 +71,9 @@ Status LoopDetector::Init(const LoopConfig& c, const StereoPinhole& camera) noex
   if (!(c.drift_floor_m >= 0.0 && c.drift_floor_m <= 1e3)) {
     return Status(StatusCode::kInvalidArgument, "must be in [0, 1e3] m", "loop.drift_floor_m");
   }
+  if (!(c.information_sigma_px >= 0.01 && c.information_sigma_px <= 20.0)) {
+    return Status(StatusCode::kInvalidArgument, "must be in [0.01, 20] px", "loop.information_sigma_px");
+  }
   config_ = c;
   camera_ = camera;
   slots_.assign(static_cast<std::size_t>(c.capacity), Slot{});

@@ -21,6 +21,29 @@ inline bool Reprojects(const StereoPinhole& cam, const Mat3& R, const Vec3& t, c
   return e.cwiseAbs().maxCoeff() < threshold_px;
 }
 
+// The Gauss-Newton Hessian of the inliers' reprojection residuals r = Project(p_q) - z_q,
+// p_q = T_qm p_m, over the right perturbation T_mq <- T_mq Exp(d): then T_qm <- Exp(-d) T_qm
+// and p_q <- p_q - rho + Hat(p_q) phi to first order, so dr/dd = J_proj [-I, Hat(p_q)].
+// Each residual's noise is 2 sigma^2: the query's observation and the match's triangulated
+// point (a revisit sees it at about the same depth, so its projected error is alike).
+Mat6 FitInformation(const StereoPinhole& cam, const Mat3& R, const Vec3& t,
+                    const StaticVector<frontend::PointPair, kMaxLoopPoints>& pairs, const bool* inlier,
+                    double sigma_px) noexcept {
+  Mat6 H = Mat6::Zero();
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    if (!inlier[i]) continue;
+    const Vec3 p_q = R * pairs[i].p_prev + t;
+    Vec3 uvu;
+    Mat3 J_proj;
+    if (!cam.Project(p_q, &uvu, &J_proj).ok()) continue;
+    Mat36 J;
+    J.leftCols<3>() = -J_proj;
+    J.rightCols<3>() = J_proj * Hat(p_q);
+    H.noalias() += J.transpose() * J;
+  }
+  return H / (2.0 * sigma_px * sigma_px);
+}
+
 }  // namespace
 
 Status LoopDetector::Detect(const LoopKeyframe& query, LoopConstraint* out, bool* found) noexcept {
@@ -154,6 +177,7 @@ LoopDetector::Verdict LoopDetector::Verify(const LoopKeyframe& query, const Slot
   c.rms_px = rms;
   c.cells = occupied;
   c.score = score;
+  c.information = FitInformation(camera_, r.R, r.t, pairs_, inlier_, std::fmax(rms, config_.information_sigma_px));
   return v;
 }
 

@@ -47,6 +47,9 @@ struct LoopConfig {
   // query's own pose. Catches a repeated place (the same texture 10 m further on).
   double max_drift_fraction = 0.05;  // drift allowed per metre of path [m/m], 0..10; 0: no gate
   double drift_floor_m = 0.5;       // drift allowed at any path length [m], 0..1e3
+  // A loop's information (LoopConstraint::information) takes the pixel noise as the larger
+  // of this and the fit's RMS: a floor for fits that happen to be near-perfect.
+  double information_sigma_px = 0.3;  // pixel noise floor of the loop's information [px], 0.01..20
 };
 
 // A verified loop: the query keyframe seen from the matched one.
@@ -64,6 +67,12 @@ struct LoopConstraint {
   double score = 0.0;      // retrieval similarity
   double drift_m = 0.0;    // the loop's query position against the odometry's [m]
   double path_m = 0.0;     // path travelled from the match to the query (odometry) [m]
+  // Information of T_match_query over its right perturbation T_match_query Exp(d),
+  // d = [rho (m); phi (rad)]: the Gauss-Newton Hessian of the inliers' stereo reprojection
+  // residuals at the refit, sum J^T J / (2 sigma^2), sigma = max(rms_px,
+  // information_sigma_px); the 2 counts the match's triangulated point as noisy as the
+  // query's observation (docs/global_correction.md, "Loop edges from the detector").
+  Mat6 information = Mat6::Zero();
 };
 
 // Running totals since Init (PX4 style: monotonic, read any time).
