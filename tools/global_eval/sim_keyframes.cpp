@@ -6,6 +6,8 @@
 
 #include "drivers/sim/sim_rig.hpp"
 #include "estimator/frontend/frontend.hpp"
+#include "estimator/loop/keyframe_builder.hpp"
+#include "estimator/loop/loop_detector.hpp"
 #include "estimator/window/sliding_window.hpp"
 #include "firmware_like/app/board.hpp"
 
@@ -48,9 +50,31 @@ struct Recorder {
 };
 }  // namespace
 
-bool RunSimCorridor(const SimRunOptions& o, SimKeyframes* out) {
+// Queries the detector with the newest keyframe (slot `id`, the window's pose at its
+// creation), then inserts it; an accepted loop is kept as an edge (match -> query).
+void DetectLoop(const frontend::StereoFrontend& fe, const FrameObservations& obs, std::uint32_t id, const SE3& T_wc,
+                loop::LoopDetector* det, loop::LoopKeyframe* kf, SimKeyframes* out) {
+  const auto t0 = std::chrono::steady_clock::now();
+  (void)loop::BuildLoopKeyframe(obs, fe.left_pyramid().Level(1).View(), fe.model(), id, T_wc, kf);
+  loop::LoopConstraint lc;
+  bool found = false;
+  if (det->Detect(*kf, &lc, &found).ok() && found) {
+    synth::PoseGraphEdge e;
+    e.i = static_cast<std::uint32_t>(lc.match_id);
+    e.j = static_cast<std::uint32_t>(lc.query_id);
+    e.T_i_j = lc.T_match_query;
+    e.information = lc.information;
+    e.kind = EdgeKind::kLoop;
+    out->detected.push_back(e);
+    out->detected_inliers.push_back(lc.inliers);
+  }
+  (void)det->Insert(*kf);
+  out->detect_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+bool RunSimScenario(const SimRunOptions& o, SimKeyframes* out) {
   drivers::SimRigConfig rc;
-  rc.scenario = drivers::SimScenario::kCorridorLoop;
+  rc.scenario = o.scenario;
   if (o.faults) {
     rc.faults.seed = o.seed;
     rc.faults.drop_left = 0.005;
@@ -75,19 +99,23 @@ bool RunSimCorridor(const SimRunOptions& o, SimKeyframes* out) {
   auto est = std::make_unique<SlidingWindowEstimator>();
   const WindowConfig wc;
   if (st.ok()) st = est->Init(wc, fe->model(), &arena);
+  auto det = std::make_unique<loop::LoopDetector>();
+  if (st.ok() && o.detect_loops) st = det->Init(o.loop, fe->model());
   if (!st.ok()) {
     std::fprintf(stderr, "swba_pose_graph_eval: front-end/window: %s\n", st.ToText().c_str);
     return false;
   }
+  const int frames = o.frames > 0 ? o.frames : static_cast<int>(rig->camera().world().DurationS() * 20.0);
   auto obs = std::make_unique<FrameObservations>();
+  auto kf = std::make_unique<loop::LoopKeyframe>();
   Recorder rec;
   rec.out = out;
-  rec.slot.assign(static_cast<std::size_t>(o.frames), -1);
-  rec.truth_by_frame.resize(static_cast<std::size_t>(o.frames));
+  rec.slot.assign(static_cast<std::size_t>(frames), -1);
+  rec.truth_by_frame.resize(static_cast<std::size_t>(frames));
   const auto t0 = std::chrono::steady_clock::now();
   bool first = true;
   int done = 0;
-  for (int attempt = 0; done < o.frames && attempt < 4 * o.frames; ++attempt) {
+  for (int attempt = 0; done < frames && attempt < 4 * frames; ++attempt) {
     hal::StereoFrame f;
     if (!rig->camera().WaitPair(100000000, &f).ok()) continue;
     drivers::SimGroundTruth gt;
@@ -103,8 +131,12 @@ bool RunSimCorridor(const SimRunOptions& o, SimKeyframes* out) {
       first = false;
     }
     const FrameResult r = est->ProcessFrame(*obs);
-    (void)rig->camera().Release(f);
     rec.Keyframes(*est);
+    const int id = rec.slot[static_cast<std::size_t>(done)];
+    if (o.detect_loops && r.keyframe && id >= 0) {
+      DetectLoop(*fe, *obs, static_cast<std::uint32_t>(id), r.T_wc, det.get(), kf.get(), out);
+    }
+    (void)rig->camera().Release(f);
     if (r.keyframe && est->num_keyframes() == wc.max_keyframes) rec.Pair(*est, 0, 1);
     ++done;
   }

@@ -1,18 +1,29 @@
 // swba_pose_graph_eval: the keyframe pose graph's loop correction, measured offline.
 //
-//   swba_pose_graph_eval sim [--frames N] [--faults none|light] [--seed S]
+//   swba_pose_graph_eval sim [--scenario corridor_loop|hallway] [--frames N (0: nominal)]
+//                            [--faults none|light] [--seed S]
 //                            [--loop-sigma-t M] [--loop-sigma-r RAD] [--min-gap K]
+//                            [--loop-loss none|huber|cauchy] [--loop-loss-scale D]
+//                            [--incremental K]
 //   swba_pose_graph_eval scaling [--sizes 50,100,...]
 //   both: [--lm-max N] [--cg-max N] [--cg-tol X]   (PoseGraphOptions of the correction)
 //
-// sim: the simulated corridor loop (drivers/sim, as swba_sim_run) for N frames; every
-// keyframe's last window estimate is a node, consecutive keyframes are joined by the window's
-// relative pose and marginal information. ORACLE LOOPS stand in for loop detection: a
+// sim: a simulated scenario (drivers/sim, as swba_sim_run) for N frames; every keyframe's
+// last window estimate is a node, consecutive keyframes are joined by the window's relative
+// pose and marginal information. Two sets of loop edges, each corrected on its own:
+// DETECTED LOOPS: every keyframe is queried against the loop detector (estimator/loop) as it
+// is made, then inserted (as swba_loop_eval); each accepted loop is an edge with the
+// verification's T_match_query and its information (LoopConstraint::information); each is
+// labelled false when it is more than 0.5 m or 10 deg from the true relative pose.
+// ORACLE LOOPS, for reference: a
 // keyframe within 0.5 m and 30 deg (ground truth) of one at least --min-gap keyframes older
 // gets an edge to the oldest such keyframe, with the TRUE relative pose plus Gaussian noise
 // of --loop-sigma-t / --loop-sigma-r (a relative pose from the estimates would carry the
-// drift the loop must remove). Prints keyframe ATE before and after, and the same graph with
-// a constant odometry information instead of the window's, for comparison.
+// drift the loop must remove). Prints keyframe ATE before and after, and the oracle graph with
+// a constant odometry information instead of the window's, for comparison. The loop loss
+// (PoseGraphOptions::loop_loss, default Cauchy at 3 whitened units) applies to both.
+// --incremental K: the detected-loop correction also at every K-th accepted loop, on the
+// keyframes up to it (the solve a correction thread would run then), with its time.
 // scaling: synthetic 3-lap circle graphs (tools/synth/pose_graph_synth.hpp) of each size:
 // correction time, LM and PCG iterations, ATE before/after, the graph's memory.
 // Last stdout line: one JSON object with the figures.
@@ -35,8 +46,11 @@ namespace {
 
 int Usage() {
   std::fprintf(stderr,
-               "usage: swba_pose_graph_eval sim [--frames N] [--faults none|light] [--seed S]\n"
+               "usage: swba_pose_graph_eval sim [--scenario corridor_loop|hallway] [--frames N (0: nominal)]\n"
+               "                                [--faults none|light] [--seed S]\n"
                "                                [--loop-sigma-t M] [--loop-sigma-r RAD] [--min-gap K]\n"
+               "                                [--loop-loss none|huber|cauchy] [--loop-loss-scale D]\n"
+               "                                [--incremental K]  (also correct at every K-th detected loop)\n"
                "       swba_pose_graph_eval scaling [--sizes 50,100,...]\n"
                "  both: [--lm-max N] [--cg-max N] [--cg-tol X]  (PoseGraphOptions; defaults: the product's)\n");
   return 2;
@@ -72,6 +86,7 @@ struct SimOptions {
   global_eval::SimRunOptions run;
   double loop_sigma_t = 0.005, loop_sigma_r = 0.001;
   std::uint32_t min_gap = 60;
+  int incremental_every = 0;  // 0: no incremental corrections
   PoseGraphOptions solver;
 };
 
@@ -108,21 +123,83 @@ std::uint32_t AddOracleLoops(const SimOptions& o, const std::vector<SE3>& truth,
   return loops;
 }
 
+// Detected loops labelled against the truth (as swba_loop_eval): false beyond 0.5 m / 10 deg.
+std::uint32_t CountFalseLoops(const global_eval::SimKeyframes& kf, double* max_err_m, double* max_err_rad) {
+  std::uint32_t false_loops = 0;
+  *max_err_m = *max_err_rad = 0.0;
+  for (std::size_t k = 0; k < kf.detected.size(); ++k) {
+    const synth::PoseGraphEdge& e = kf.detected[k];
+    const SE3 err = (kf.truth[e.i].Inverse() * kf.truth[e.j]).Inverse() * e.T_i_j;
+    const double em = err.translation().norm(), er = err.rotation().Log().norm();
+    if (em > 0.5 || er > 10.0 * 3.14159265358979323846 / 180.0) {
+      ++false_loops;
+      std::printf("  FALSE loop kf %u -> %u: %d inliers, error %.3f m %.4f rad\n", e.j, e.i, kf.detected_inliers[k],
+                  em, er);
+    } else {
+      *max_err_m = std::max(*max_err_m, em);
+      *max_err_rad = std::max(*max_err_rad, er);
+    }
+  }
+  return false_loops;
+}
+
+// The correction as a correction thread would run it at accepted loop k: the graph of the
+// keyframes up to that loop's query (odometry and detected loops among them), from the
+// window's estimates; every `every`-th loop and the last. Solve time against graph size.
+void IncrementalCorrections(const synth::SyntheticPoseGraph& s, const std::vector<synth::PoseGraphEdge>& detected,
+                            int every, const PoseGraphOptions& opt) {
+  if (every <= 0 || detected.empty()) return;
+  std::printf("incremental correction (cold start from the window's estimates) at accepted loop k:\n");
+  std::printf("%6s %9s %6s %6s %4s %6s %10s %9s %9s\n", "loop", "keyframes", "edges", "loops", "LM", "PCG", "time_ms",
+              "ATE0_m", "ATE1_m");
+  for (std::size_t k = 0; k < detected.size(); ++k) {
+    if ((k + 1) % static_cast<std::size_t>(every) != 0 && k + 1 != detected.size()) continue;
+    const std::uint32_t n = detected[k].j + 1;
+    synth::SyntheticPoseGraph g;
+    g.truth.assign(s.truth.begin(), s.truth.begin() + n);
+    g.initial.assign(s.initial.begin(), s.initial.begin() + n);
+    std::uint32_t loops = 0;
+    for (const synth::PoseGraphEdge& e : s.edges) {
+      if (e.kind == EdgeKind::kOdometry && e.j < n) g.edges.push_back(e);
+    }
+    for (std::size_t l = 0; l <= k; ++l, ++loops) g.edges.push_back(detected[l]);
+    const Correction c = Correct(g, PoseGraphCapacity{kMaxPoseGraphNodes, kMaxPoseGraphEdges}, opt);
+    std::printf("%6zu %9u %6zu %6u %4d %6d %10.1f %9.4f %9.4f  %s\n", k + 1, n, g.edges.size(), loops,
+                c.sum.iterations, c.sum.cg_iterations, c.ms, c.ate_before, c.ate_after,
+                TerminationName(c.sum.termination));
+    std::fflush(stdout);
+  }
+}
+
+void PrintCorrection(const char* name, const Correction& c) {
+  std::printf("%s: ATE %.4f -> %.4f m; %s, %d LM iterations (%d accepted), %d PCG iterations (%d capped), "
+              "cost %.4g -> %.4g, %.1f ms\n",
+              name, c.ate_before, c.ate_after, TerminationName(c.sum.termination), c.sum.iterations, c.sum.accepted,
+              c.sum.cg_iterations, c.sum.cg_capped, c.sum.initial_cost, c.sum.final_cost, c.ms);
+}
+
 int RunSim(const SimOptions& o) {
-  std::printf("swba_pose_graph_eval sim: corridor loop, %d frames, faults %s; ORACLE loops (true relative pose "
-              "+ %.1f mm / %.1f mrad noise) stand in for loop detection\n",
-              o.run.frames, o.run.faults ? "light" : "none", 1e3 * o.loop_sigma_t, 1e3 * o.loop_sigma_r);
+  std::printf("swba_pose_graph_eval sim: %s, %d frames (0: nominal), faults %s; detected loops, and ORACLE loops "
+              "(true relative pose + %.1f mm / %.1f mrad noise) for reference; loop loss %d scale %.2f\n",
+              drivers::SimScenarioName(o.run.scenario), o.run.frames, o.run.faults ? "light" : "none",
+              1e3 * o.loop_sigma_t, 1e3 * o.loop_sigma_r, static_cast<int>(o.solver.loop_loss.type),
+              o.solver.loop_loss.scale);
   std::fflush(stdout);
   global_eval::SimKeyframes kf;
-  if (!global_eval::RunSimCorridor(o.run, &kf)) return 1;
+  global_eval::SimRunOptions run = o.run;
+  run.detect_loops = true;
+  if (!global_eval::RunSimScenario(run, &kf)) return 1;
   synth::SyntheticPoseGraph s;
   s.truth = kf.truth;
   s.initial = kf.estimate;
   s.edges = kf.odometry;
+  synth::SyntheticPoseGraph s_detected = s;
   const std::uint32_t loops = AddOracleLoops(o, s.truth, &s.edges);
+  s_detected.edges.insert(s_detected.edges.end(), kf.detected.begin(), kf.detected.end());
   const PoseGraphCapacity cap{kMaxPoseGraphNodes, kMaxPoseGraphEdges};
+  const Correction cd = Correct(s_detected, cap, o.solver);
   const Correction c = Correct(s, cap, o.solver);
-  // The same graph with one constant odometry information (2 cm, 0.01 rad) for comparison.
+  // The oracle graph with one constant odometry information (2 cm, 0.01 rad) for comparison.
   synth::SyntheticPoseGraph s_const = s;
   Mat6 const_info = Mat6::Zero();
   for (int k = 0; k < 3; ++k) const_info(k, k) = 1.0 / (0.02 * 0.02), const_info(k + 3, k + 3) = 1e4;
@@ -130,23 +207,26 @@ int RunSim(const SimOptions& o) {
     if (e.kind == EdgeKind::kOdometry) e.information = const_info;
   }
   const Correction cc = Correct(s_const, cap, o.solver);
-  std::printf("frames %d (%.1f s), keyframes %zu, odometry edges %zu (window information unusable: %u), "
+  double max_err_m = 0.0, max_err_rad = 0.0;
+  const std::uint32_t false_loops = CountFalseLoops(kf, &max_err_m, &max_err_rad);
+  std::printf("frames %d (%.1f s, of which loop detection %.1f s), keyframes %zu, odometry edges %zu (window "
+              "information unusable: %u), detected loops %zu (false %u, max error of a true one %.3f m %.4f rad), "
               "oracle loop edges %u\n",
-              kf.frames, kf.seconds, s.truth.size(), kf.odometry.size(), kf.information_failures, loops);
-  std::printf("keyframe ATE RMSE: before %.4f m, after %.4f m (window information); %.4f m (constant "
-              "information)\n", c.ate_before, c.ate_after, cc.ate_after);
-  std::printf("correction: %s, %d LM iterations (%d accepted), %d PCG iterations (%d capped), cost %.4g -> %.4g, "
-              "%.1f ms\n",
-              TerminationName(c.sum.termination), c.sum.iterations, c.sum.accepted, c.sum.cg_iterations,
-              c.sum.cg_capped, c.sum.initial_cost, c.sum.final_cost, c.ms);
-  std::printf("correction with constant information: %s, %d LM iterations, %d PCG iterations, %.1f ms\n",
-              TerminationName(cc.sum.termination), cc.sum.iterations, cc.sum.cg_iterations, cc.ms);
-  std::printf("{\"frames\": %d, \"keyframes\": %zu, \"oracle_loops\": %u, \"ate_before_m\": %.4f, "
-              "\"ate_after_m\": %.4f, \"ate_after_constant_info_m\": %.4f, \"lm_iterations\": %d, "
-              "\"pcg_iterations\": %d, \"correction_ms\": %.1f, \"termination\": \"%s\"}\n",
-              kf.frames, s.truth.size(), loops, c.ate_before, c.ate_after, cc.ate_after, c.sum.iterations,
-              c.sum.cg_iterations, c.ms, TerminationName(c.sum.termination));
-  return c.sum.status.ok() ? 0 : 1;
+              kf.frames, kf.seconds, kf.detect_seconds, s.truth.size(), kf.odometry.size(), kf.information_failures,
+              kf.detected.size(), false_loops, max_err_m, max_err_rad, loops);
+  PrintCorrection("detected loops", cd);
+  PrintCorrection("oracle loops", c);
+  PrintCorrection("oracle loops, constant odometry information", cc);
+  std::fflush(stdout);
+  IncrementalCorrections(s_detected, kf.detected, o.incremental_every, o.solver);
+  std::printf("{\"scenario\": \"%s\", \"frames\": %d, \"keyframes\": %zu, \"detected_loops\": %zu, "
+              "\"false_loops\": %u, \"oracle_loops\": %u, \"ate_before_m\": %.4f, \"ate_after_detected_m\": %.4f, "
+              "\"ate_after_oracle_m\": %.4f, \"ate_after_oracle_constant_info_m\": %.4f, \"detected_ms\": %.1f, "
+              "\"oracle_ms\": %.1f, \"detected_termination\": \"%s\"}\n",
+              drivers::SimScenarioName(o.run.scenario), kf.frames, s.truth.size(), kf.detected.size(), false_loops,
+              loops, cd.ate_before, cd.ate_after, c.ate_after, cc.ate_after, cd.ms, c.ms,
+              TerminationName(cd.sum.termination));
+  return c.sum.status.ok() && cd.sum.status.ok() ? 0 : 1;
 }
 
 int RunScaling(const std::vector<std::uint32_t>& sizes, const PoseGraphOptions& opt) {
@@ -199,9 +279,25 @@ int main(int argc, char** argv) {
   const std::string mode = argv[1];
   if (mode == "sim") {
     SimOptions o;
+    o.solver.loop_loss = RobustLoss{LossType::kCauchy, 3.0};
     for (int i = 2; i < argc; ++i) {
       const std::string a = argv[i];
-      if (a == "--frames" && i + 1 < argc) o.run.frames = std::max(2, std::atoi(argv[++i]));
+      if (a == "--frames" && i + 1 < argc) o.run.frames = std::max(0, std::atoi(argv[++i]));
+      else if (a == "--scenario" && i + 1 < argc) {
+        const std::string v = argv[++i];
+        if (v == "corridor_loop") o.run.scenario = drivers::SimScenario::kCorridorLoop;
+        else if (v == "hallway") o.run.scenario = drivers::SimScenario::kHallway;
+        else return Usage();
+      }
+      else if (a == "--loop-loss" && i + 1 < argc) {
+        const std::string v = argv[++i];
+        if (v == "none") o.solver.loop_loss.type = LossType::kNone;
+        else if (v == "huber") o.solver.loop_loss.type = LossType::kHuber;
+        else if (v == "cauchy") o.solver.loop_loss.type = LossType::kCauchy;
+        else return Usage();
+      }
+      else if (a == "--incremental" && i + 1 < argc) o.incremental_every = std::atoi(argv[++i]);
+      else if (a == "--loop-loss-scale" && i + 1 < argc) o.solver.loop_loss.scale = std::atof(argv[++i]);
       else if (a == "--faults" && i + 1 < argc) o.run.faults = std::string(argv[++i]) != "none";
       else if (a == "--seed" && i + 1 < argc) o.run.seed = std::strtoull(argv[++i], nullptr, 10);
       else if (a == "--loop-sigma-t" && i + 1 < argc) o.loop_sigma_t = std::atof(argv[++i]);
@@ -209,7 +305,7 @@ int main(int argc, char** argv) {
       else if (a == "--min-gap" && i + 1 < argc) o.min_gap = static_cast<std::uint32_t>(std::atoi(argv[++i]));
       else if (!SolverFlag(argc, argv, &i, &o.solver)) return Usage();
     }
-    if (!(o.loop_sigma_t > 0.0) || !(o.loop_sigma_r > 0.0) || o.min_gap < 1) return Usage();
+    if (!(o.loop_sigma_t > 0.0) || !(o.loop_sigma_r > 0.0) || o.min_gap < 1 || o.run.frames == 1) return Usage();
     return RunSim(o);
   }
   if (mode == "scaling") {
