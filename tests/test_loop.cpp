@@ -1,5 +1,6 @@
 // The loop detector (estimator/loop): precision and recall on the simulated corridor loop,
 // the eviction policy and its counter, no heap after Init, bad input answered by a Status.
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -404,4 +405,35 @@ TEST_CASE("loop: the odometry gate refuses a place the odometry puts far away, u
       CHECK(lc.path_m == Approx(since).margin(1e-9));
     }
   }
+}
+
+TEST_CASE("loop: a verified loop's information is positive definite, scales with 1/sigma^2, and trusts depth least") {
+  Mat6 info[2];
+  const double sigma[2] = {2.0, 4.0};  // both above the noise-free fit's RMS: sigma is the floor
+  for (int k = 0; k < 2; ++k) {
+    SyntheticWorld w;
+    LoopConfig config;
+    config.exclude_recent = 0;
+    config.min_separation_s = 0.0;
+    config.information_sigma_px = sigma[k];
+    LoopDetector det;
+    REQUIRE_OK(det.Init(config, SimCamera()));
+    auto kf = std::make_unique<LoopKeyframe>();
+    w.Make(0, Vec3(0.0, 0.0, 0.0), kf.get());
+    REQUIRE_OK(det.Insert(*kf));
+    w.Make(1, Vec3(0.3, 0.0, 0.0), kf.get());
+    LoopConstraint lc;
+    bool found = false;
+    REQUIRE_OK(det.Detect(*kf, &lc, &found));
+    REQUIRE(found);
+    REQUIRE(lc.rms_px < sigma[0]);
+    info[k] = lc.information;
+  }
+  CHECK((info[0] - info[0].transpose()).norm() <= 1e-12 * info[0].norm());
+  const Eigen::SelfAdjointEigenSolver<Mat6> eig(info[0]);
+  CHECK(eig.eigenvalues().minCoeff() > 0.0);
+  CHECK((info[0] - 4.0 * info[1]).norm() <= 1e-9 * info[0].norm());
+  // Stereo: the depth (z) of the camera is known least of the three translations.
+  CHECK(info[0](2, 2) < info[0](0, 0));
+  CHECK(info[0](2, 2) < info[0](1, 1));
 }
