@@ -215,12 +215,19 @@ bool RunScenario(const Options& o, drivers::SimScenario scenario, Figures* f) {
     bool is_true = false;
     if (ds.ok() && found) {
       ++f->accepted;
-      const KeyframeTruth* m = nullptr;
-      for (const KeyframeTruth& c : kfs) m = c.id == lc.match_id ? &c : m;
+      // The matched keyframe's truth; a match id the run never stored counts as false.
+      const KeyframeTruth* m = &truth;
+      bool known = false;
+      for (const KeyframeTruth& c : kfs) {
+        if (c.id == lc.match_id) {
+          m = &c;
+          known = true;
+        }
+      }
       const SE3 gt_rel = m->gt.Inverse() * truth.gt;
       const SE3 err = gt_rel.Inverse() * lc.T_match_query;
       const double em = err.translation().norm(), ed = AngleDeg(err.rotation());
-      is_true = em <= o.max_err_m && ed <= o.max_err_deg && Overlap(truth, *m) >= o.min_overlap;
+      is_true = known && em <= o.max_err_m && ed <= o.max_err_deg && Overlap(truth, *m) >= o.min_overlap;
       if (is_true) {
         ++f->true_loops;
         f->max_true_err_m = std::max(f->max_true_err_m, em);
