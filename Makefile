@@ -77,7 +77,7 @@ sanitize:
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
 	  ctest $(CTEST_FLAGS) -j $(JOBS)
 
-TSAN_TESTS = test_common test_sync test_sim test_hal_contract test_gpio test_recorder test_correction
+TSAN_TESTS = test_common test_sync test_sim test_hal_contract test_gpio test_recorder test_correction_queue
 TSAN_BUILD = build-tsan
 .PHONY: tsan-configure
 tsan-configure:

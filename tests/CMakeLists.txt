@@ -33,8 +33,11 @@ function(swba_add_test name)
                              SWBA_TEST_BUILD=${SWBA_TEST_BUILD})
   target_link_libraries(${name} PRIVATE swba_catch_main swba_alloc_guard swba_warnings ${T_LIBS})
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  # -w NoTests: a test whose name no longer matches (ctest splits discovered names at ';')
+  # fails instead of passing with nothing run.
   catch_discover_tests(${name}
     TEST_PREFIX "${name}: "
+    EXTRA_ARGS -w NoTests
     PROPERTIES SKIP_REGULAR_EXPRESSION "SWBA-SKIP" TIMEOUT 600 COST ${T_COST})
 endfunction()
 

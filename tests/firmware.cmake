@@ -24,9 +24,14 @@ if(TARGET swba_app)
   swba_add_test(test_degenerate SOURCES test_degenerate.cpp LIBS swba_app COST 30)
   # Recording on sim: round trip through the replay, no heap, SIGINT, a full disk.
   swba_add_test(test_record_app SOURCES test_record_app.cpp LIBS swba_app COST 20)
-  # The global correction thread: its queue, the thread on synthetic keyframes, the App on
-  # the corridor past a lap (host only: 640 frames at 10 Hz, twice).
+  # The global correction thread on synthetic keyframes, the App on the corridor past a lap
+  # (host only: 640 frames at 10 Hz, twice).
   swba_add_test(test_correction SOURCES test_correction.cpp LIBS swba_app COST 60)
+  # The queue and the mailbox between the loop and that thread, each from two threads
+  # (header-only: the TSan tree builds it without compiling the estimator).
+  swba_add_test(test_correction_queue SOURCES test_correction_queue.cpp LIBS swba_common Eigen3::Eigen)
+  target_include_directories(test_correction_queue PRIVATE ${CMAKE_BINARY_DIR}/include_roots/estimator
+                             ${CMAKE_BINARY_DIR}/include_roots/firmware_like)
   # The observation hook the soak injects NaN/inf through (docs/soak.md).
   swba_add_test(test_app_faults SOURCES test_app_faults.cpp LIBS swba_app)
   # swba_fw itself: a bad config exits 2 naming the key and range; a run exits 0; SIGINT exits 0.

@@ -389,7 +389,7 @@ TEST_CASE("every rejected config listed in docs/reliability.md gives exactly the
   }
 }
 
-TEST_CASE("loop_closure keys are read; one out of range is named with its range") {
+TEST_CASE("loop_closure keys are read, one out of range is named with its range") {
   const Parsed p = ParseText(
       "%YAML:1.0\nloop_closure:\n  enabled: true\n  queue_capacity: 8\n  max_keyframes: 512\n  min_loops: 3\n"
       "  deadline_ms: 500\n  apply_delay_frames: 20\n  wait_ms: 100\n  cpu: 0\n  nice: 5\n");

@@ -1,6 +1,6 @@
 // The global correction on the second core (firmware_like/app/correction_thread.hpp,
-// app_correction.cpp): the queue between the threads, the thread on synthetic keyframes
-// (no heap after Start, a full queue refuses the newest), and the App on the simulated
+// app_correction.cpp): the thread on synthetic keyframes (no heap after Start, a full
+// queue refuses the newest), and the App on the simulated
 // corridor (10 Hz, past one lap) with loop_closure enabled: corrections applied without a jump in the published
 // stream, no heap in either thread, the corrected keyframes closer to the truth, and two
 // runs in deterministic mode bit-identical.
@@ -55,53 +55,7 @@ void FillKeyframe(std::uint64_t k, CorrectionKeyframe* kf) {
 
 }  // namespace
 
-TEST_CASE("SpscSlots: first in, first out; full refuses the newest; two threads hand over every item in order") {
-  SpscSlots<std::uint64_t> q;
-  REQUIRE_OK(q.Init(4));
-  for (std::uint64_t i = 0; i < 4; ++i) {
-    std::uint64_t* s = q.Claim();
-    REQUIRE(s != nullptr);
-    *s = i;
-    q.Commit();
-  }
-  CHECK(q.Claim() == nullptr);  // full: the producer's policy decides (the App drops and counts)
-  CHECK(q.size() == 4);
-  for (std::uint64_t i = 0; i < 4; ++i) {
-    REQUIRE(q.Front() != nullptr);
-    CHECK(*q.Front() == i);
-    q.Pop();
-  }
-  CHECK(q.Front() == nullptr);
-
-  // A producer and a consumer thread (the TSan build checks the hand-over).
-  const std::uint64_t n = swba::test::Frames(200000, 20000, 2000);
-  std::atomic<bool> in_order{true};
-  std::thread consumer([&] {
-    std::uint64_t next = 0;
-    while (next < n) {
-      const std::uint64_t* v = q.Front();
-      if (v == nullptr) continue;
-      if (*v != next) in_order = false;
-      ++next;
-      q.Pop();
-    }
-  });
-  std::uint64_t refused = 0;
-  for (std::uint64_t i = 0; i < n;) {
-    std::uint64_t* s = q.Claim();
-    if (s == nullptr) {
-      ++refused;
-      continue;
-    }
-    *s = i++;
-    q.Commit();
-  }
-  consumer.join();
-  CHECK(in_order);
-  CHECK(q.size() == 0);
-}
-
-TEST_CASE("CorrectionThread: a full queue refuses the newest; the thread drains it and builds the chain without heap") {
+TEST_CASE("CorrectionThread: a full queue refuses the newest, the thread drains it and builds the chain without heap") {
   LoopClosureConfig lc;
   lc.enabled = true;
   lc.queue_capacity = 8;

@@ -411,7 +411,7 @@ TEST_CASE("probe --measure: a trigger latency beyond the derived window gets a w
   CHECK(std::string(q.refused).find("CLOCK_MONOTONIC") != std::string::npos);
 }
 
-TEST_CASE("probe --measure: free-running skew sets the tolerance; unlocked nodes get none") {
+TEST_CASE("probe --measure: free-running skew sets the tolerance, unlocked nodes get none") {
   const StreamTimingSamples locked = Stream(false, 6.0, 2.0);  // right 4..8 ms after left
   const drivers::StreamProposal p = drivers::ProposeStreamSettings(drivers::SummariseStreamTiming(locked));
   REQUIRE(p.tolerance_ok);

@@ -94,7 +94,7 @@ TEST_CASE("sd_notify: an abstract socket name, and no watchdog without WATCHDOG_
   CHECK(n.watchdog_interval_ns() == 500000000);
 }
 
-TEST_CASE("sd_notify: not under systemd every call is a no-op; bad values are refused") {
+TEST_CASE("sd_notify: not under systemd every call is a no-op, bad values are refused") {
   SdNotifier n;
   REQUIRE_OK(n.Open(nullptr, "1000000", nullptr));
   CHECK_FALSE(n.enabled());

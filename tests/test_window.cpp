@@ -479,7 +479,7 @@ TEST_CASE("GIVEN tracking WHEN the camera jumps ahead THEN the jump frame is fla
   }
 }
 
-TEST_CASE("GIVEN a keyframe WHEN a tracked observation is a little outside the tracker's gate THEN it is attached and the window's gate decides; one far off is not attached") {
+TEST_CASE("GIVEN a keyframe WHEN a tracked observation is a little outside the tracker's gate THEN it is attached and the window's gate decides, one far off is not attached") {
   // The tracker gates at its solved pose with the pixel noise alone; a landmark triangulated
   // from one stereo pair is not exact, so a good observation can fall outside that gate.
   // Below window.attach_chi2_scale (4) x the gate it is still attached to the keyframe and
