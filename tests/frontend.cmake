@@ -25,3 +25,5 @@ swba_add_test(test_frontend_caps SOURCES test_frontend_caps.cpp LIBS swba_fronte
 swba_add_test(test_frontend_kernels SOURCES test_frontend_kernels.cpp LIBS swba_frontend)
 # Map tracking: lost landmarks observed again under their old ids, wrong ones refused.
 swba_add_test(test_frontend_map SOURCES test_frontend_map.cpp LIBS swba_frontend COST 3)
+# Anchored refinement: tracks played out and back over the same images end where they started.
+swba_add_test(test_frontend_anchor SOURCES test_frontend_anchor.cpp LIBS swba_frontend)

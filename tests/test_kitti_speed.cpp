@@ -1,8 +1,9 @@
 // The loop on real driving played at speed: KITTI seq 1 (1.2 m per recorded frame at 10 Hz)
 // through swba_replay's path (RunApplication, board replay, deterministic) at every 2nd and
 // every 3rd recorded pair (2.4 and 3.6 m per frame, 200 and 300 ms apart) and as a palindrome
-// (forward and back over the same frames), in both window modes: the short form of the
-// targets of docs/frontend.md, "Measured at speed" (make stress runs the whole matrix).
+// (forward and back over the same frames), in both window modes, and the EuRoC micro clip's
+// palindrome: the short form of the targets of docs/frontend.md, "Measured at speed" and
+// "Anchored refinement" (make stress runs the whole matrix).
 // Skipped without ../shared/data (SWBA-SKIP), under emulation and the sanitizers (seconds on
 // the host, minutes there; the same code runs in their other tests).
 #include <cmath>
@@ -25,13 +26,13 @@ struct Figures {
 };
 
 // Returns false (after printing SWBA-SKIP) when the test cannot run on this build or host.
-bool CanRun(const std::string& root) {
+bool CanRun(const std::string& root, const char* marker = "/calib.txt") {
   if (test::kSlowBuild) {
     std::printf(
         "SWBA-SKIP: KITTI replays run on the host build only (emulated or sanitized build)\n");
     return false;
   }
-  if (!test::PathExists(root + "/calib.txt")) {
+  if (!test::PathExists(root + marker)) {
     std::printf(
         "SWBA-SKIP: real data not found at %s (clone ../shared beside the checkout or set "
         "SWBA_DATA_DIR)\n",
@@ -41,19 +42,22 @@ bool CanRun(const std::string& root) {
   return true;
 }
 
-// What swba_replay --kitti ROOT --deterministic [--stride K] [--palindrome] [--mode M] runs.
+// What swba_replay --kitti ROOT --deterministic [--stride K] [--palindrome] [--mode M] runs
+// (kitti false: --euroc ROOT).
 Figures Replay(const std::string& root, std::uint32_t stride, int order, WindowMode mode,
-               const char* out, std::uint64_t* frontend_motion_frames = nullptr) {
+               const char* out, std::uint64_t* frontend_motion_frames = nullptr, bool kitti = true) {
   AppConfig c;
   c.board = BoardKind::kReplay;
-  c.replay.kitti = true;
+  c.replay.kitti = kitti;
   std::snprintf(c.replay.root, sizeof(c.replay.root), "%s", root.c_str());
   c.replay.stride = stride;
   c.replay.order = order;
-  c.fps = 10.0;
-  c.width = 1226;
-  c.height = 370;
-  c.window.max_depth_m = 120.0;
+  if (kitti) {
+    c.fps = 10.0;
+    c.width = 1226;
+    c.height = 370;
+    c.window.max_depth_m = 120.0;
+  }
   c.window.mode = mode;
   c.loop.deterministic = true;
   c.loop.drop_late_frames = false;
@@ -151,5 +155,27 @@ TEST_CASE(
       CHECK(f.degraded == 0u);
       CHECK(from_frontend >= 1u);
     }
+  }
+}
+
+TEST_CASE(
+    "EuRoC micro forward and back (palindrome), the camera nearly still: the estimate returns to "
+    "within 0.5 % of its path, both window modes") {
+  // 95 pairs over 2 mm of motion: every track lives the whole clip, so without the anchored
+  // refinement its frame-to-frame LK errors added up and the way back saw its landmarks
+  // 0.03 px off (closure 1.0 % / 0.85 %, docs/frontend.md, "Anchored refinement").
+  const std::string root = test::DataDir() + "/euroc_v101_micro";
+  if (!CanRun(root, "/mav0/cam0/sensor.yaml")) return;
+  for (WindowMode mode : {WindowMode::kMarginalize, WindowMode::kFixed}) {
+    const Figures f =
+        Replay(root, 1, 2, mode,
+               (std::string("test_kitti_speed_out/euroc_palindrome_") + ModeName(mode)).c_str(),
+               nullptr, false);
+    INFO(ModeName(mode) << ": closure " << f.run.closure_pct << " %, ATE " << f.run.ate_rmse_m
+                        << " m, degraded " << f.degraded);
+    CHECK(f.run.frames == 189u);
+    CHECK(f.run.closure_pct <= 0.5);
+    CHECK(f.run.ate_rmse_m <= 0.01);
+    CHECK(f.degraded == 0u);
   }
 }

@@ -75,6 +75,10 @@ struct FrontendConfig {
   // it projects continues the old track id (the window's landmark) instead of a new one.
   int map_capacity = 1024;         // lost tracks kept, the oldest evicted when full [tracks], 0..4096; 0 off
   int map_search_radius_px = 24;   // search radius around a kept point's projection [px], 2..128
+  // Anchored refinement (docs/frontend.md, "Anchored refinement"): a tracked point is refined
+  // on level 0 against the template of the frame its anchor was taken in, so that the
+  // frame-to-frame errors of the chained LK do not add up along the track.
+  bool anchor_refinement = true;
   StereoParams stereo;
   double ransac_threshold_px = 2.0;  // max reprojection error of an inlier [px]
   double epipolar_min_translation_m = 0.02;  // below this the epipolar check is skipped [m]
@@ -124,6 +128,8 @@ struct FrontendCounters {  // running totals since Init
   std::uint64_t scale_clamped = 0;     // ... whose scale was clamped to [kLkMinScale, kLkMaxScale]
   std::uint64_t mono_depth_guess = 0;  // mono guesses at a stereo neighbour's depth
   std::uint64_t disparity_predicted = 0;  // stereo searches widened to the predicted disparity
+  std::uint64_t anchor_refined = 0;    // tracked points refined against their track's anchor
+  std::uint64_t anchor_renewed = 0;    // ... anchors taken again: scale changed, refinement refused
   std::uint64_t stereo_matched = 0, mono = 0, stereo_out_of_range = 0, stereo_low_score = 0,
                 stereo_ambiguous = 0, stereo_left_right = 0, stereo_flat = 0,
                 stereo_right_invalid = 0;
@@ -231,6 +237,10 @@ class StereoFrontend {
     // Re-found by map tracking in this frame: prev_* is the kept 3D point projected into the
     // previous frame, not an observation; verified by reprojection, outside the RANSAC set.
     bool refound = false;
+    // The template of the frame the anchor was taken in, and the predicted scale since then
+    // (the product of the per-frame guesses' scales).
+    LkAnchor anchor;
+    float anchor_scale = 1.0f;
   };
   // A lost track kept for map tracking (frontend_map.cpp).
   struct MapEntry {
@@ -240,10 +250,13 @@ class StereoFrontend {
     bool alive = false;             // false: re-found or dropped (compacted away)
   };
   // Where a previous track is expected in this frame: position [px], its patch's scale
-  // (this frame / previous), and its predicted disparity [px] (NaN: none).
+  // (this frame / previous), and its predicted disparity [px] (NaN: none);
+  // size_ratio: the predicted scale before the threshold that leaves small ones out of LK
+  // (NaN: not predicted).
   struct Guess {
     float u = 0.0f, v = 0.0f, scale = 1.0f;
     float disparity = std::numeric_limits<float>::quiet_NaN();
+    float size_ratio = std::numeric_limits<float>::quiet_NaN();
   };
   // kNoBudget: not run, the frame's LK cap could not cover the attempt.
   enum class Attempt : std::uint8_t { kOk, kOutOfImage, kLowTexture, kDiverged, kFbRejected, kNoBudget };
@@ -278,7 +291,8 @@ class StereoFrontend {
   bool ZnccAdmit(int evaluations, int reserve) noexcept;
   int RansacGrant(int reserve) noexcept;
   void FinishCaps() noexcept;
-  void AcceptTrack(const Track& p, float u, float v, float pred_disparity) noexcept;
+  void AcceptTrack(const Track& p, float u, float v, float pred_disparity, float size_ratio) noexcept;
+  void RefineAnchored(const Track& p, float size_ratio, Track* t) noexcept;
   void FailTrack(const Track& p, Attempt a) noexcept;
   bool MeasureMotion(Mat3* R, Vec3* t) noexcept;
   bool MeasureShift(float* shift_u, float* shift_v) const noexcept;

@@ -51,6 +51,7 @@ bool StereoFrontend::PredictTrack(const Track& p, float disparity, const Mat3& R
   g->v = static_cast<float>(uvu.y());
   g->disparity = disparity > 0.0f ? static_cast<float>(uvu.x() - uvu.z()) : 0.0f;
   g->scale = 1.0f;
+  g->size_ratio = scale;
   if (config_.predicted_scale && std::fabs(scale - 1.0f) >= kMinScaleChange) {
     if (scale < kLkMinScale || scale > kLkMaxScale) ++health_.totals.scale_clamped;
     g->scale = std::clamp(scale, kLkMinScale, kLkMaxScale);
@@ -113,7 +114,8 @@ StereoFrontend::Attempt StereoFrontend::TryTrack(const Track& p, const Guess& g,
   return Attempt::kOk;
 }
 
-void StereoFrontend::AcceptTrack(const Track& p, float u, float v, float pred_disparity) noexcept {
+void StereoFrontend::AcceptTrack(const Track& p, float u, float v, float pred_disparity,
+                                 float size_ratio) noexcept {
   if (!LeftValid(u, v)) {
     ++health_.totals.left_valid_area;
     MapStore(p.id, p.u, p.v, p.disparity, p.length);
@@ -131,9 +133,47 @@ void StereoFrontend::AcceptTrack(const Track& p, float u, float v, float pred_di
   t.prev_disparity = p.disparity;
   t.length = p.length + 1;
   t.fresh = false;
+  RefineAnchored(p, size_ratio, &t);
   (void)tracks_[cur_].push_back(t);
   ++health_.totals.tracked;
   ++health_.last.tracked;
+}
+
+void StereoFrontend::RefineAnchored(const Track& p, float size_ratio, Track* t) noexcept {
+  // The chained LK tracks from the previous frame's position, so each frame's sub-pixel
+  // error becomes the next frame's template centre and the errors add up along the track.
+  // Refined against the template of the frame its anchor was taken in, the point's error
+  // stays that of one LK solve whatever the track's length. Translation-only against a
+  // template of another frame is right while the patch keeps its scale: once the predicted
+  // scale since the anchor (the product of the guesses' size ratios; NaN when a step's was
+  // not predicted) has moved by kMinScaleChange (below which the chained LK takes no scale
+  // either), or the refinement fails or lands farther than the forward-backward tolerance
+  // from the chained point, the anchor is taken again in this frame (docs/frontend.md,
+  // "Anchored refinement").
+  if (!config_.anchor_refinement) return;
+  if (!p.anchor.valid && std::isfinite(size_ratio)) {
+    // The track's first step: its anchor is its first frame's patch.
+    t->anchor_scale = size_ratio;
+    (void)MakeLkAnchor(pyr_[1 - cur_].Level(0).View(), p.u, p.v, &t->anchor);
+    return;
+  }
+  t->anchor = p.anchor;
+  t->anchor_scale = p.anchor_scale * size_ratio;  // NaN (scale not predicted): renewed
+  if (t->anchor.valid && std::fabs(t->anchor_scale - 1.0f) < kMinScaleChange && LkAdmit(0)) {
+    float ru = 0.0f, rv = 0.0f;
+    const LkOutcome r = RefineToAnchor(t->anchor, pyr_[cur_].Level(0).View(), t->u, t->v,
+                                       config_.lk, &ru, &rv, &health_.last.lk_iterations);
+    if (r == LkOutcome::kOk &&
+        Dist2(ru, rv, t->u, t->v) <= config_.fb_max_px * config_.fb_max_px && LeftValid(ru, rv)) {
+      t->u = ru;
+      t->v = rv;
+      ++health_.totals.anchor_refined;
+      return;
+    }
+  }
+  ++health_.totals.anchor_renewed;
+  t->anchor_scale = 1.0f;
+  (void)MakeLkAnchor(pyr_[cur_].Level(0).View(), t->u, t->v, &t->anchor);
 }
 
 void StereoFrontend::FailTrack(const Track& p, Attempt a) noexcept {
@@ -226,7 +266,7 @@ void StereoFrontend::TrackPrevious() noexcept {
     Attempt a = TryTrack(p, g, &u, &v);
     const bool moved = predicted || !p.fresh;
     if (a == Attempt::kOk) {
-      AcceptTrack(p, u, v, g.disparity);
+      AcceptTrack(p, u, v, g.disparity, g.size_ratio);
       continue;
     }
     if (a != Attempt::kFbRejected && moved &&
@@ -236,7 +276,7 @@ void StereoFrontend::TrackPrevious() noexcept {
       // The guess may be what failed: retry from zero motion.
       a = TryTrack(p, Guess{p.u, p.v, 1.0f, NAN}, &u, &v);
       if (a == Attempt::kOk) {
-        AcceptTrack(p, u, v, NAN);
+        AcceptTrack(p, u, v, NAN, NAN);
         continue;
       }
     }
@@ -264,7 +304,7 @@ std::uint64_t StereoFrontend::Repredict(VectorRef<std::uint16_t>& failed, Attemp
         ++health_.totals.lk_cap_retries;
       } else if (TryTrack(p, g, &u, &v) == Attempt::kOk) {
         ++recovered;
-        AcceptTrack(p, u, v, g.disparity);
+        AcceptTrack(p, u, v, g.disparity, g.size_ratio);
         continue;
       }
       tried[k] = g;
@@ -342,7 +382,7 @@ void StereoFrontend::RetryFailed(VectorRef<std::uint16_t>& failed, Attempt* fail
       a = TryTrack(p, Guess{p.u + shift_u, p.v + shift_v, 1.0f, NAN}, &u, &v);
       if (a == Attempt::kOk) {
         ++health_.totals.rescue_recovered;
-        AcceptTrack(p, u, v, NAN);
+        AcceptTrack(p, u, v, NAN, NAN);
         continue;
       }
     }

@@ -221,6 +221,40 @@ inline void LkResidual(const LkTemplate& tp, const float* __restrict w, float* b
   *mean_abs = sum_abs / static_cast<float>(kPx);
 }
 
+// Whether the template's Hessian has a usable smallest eigenvalue; its determinant.
+inline bool Textured(const LkTemplate& tp, const LkParams& params, float* det) noexcept {
+  const float hxx = tp.hxx, hxy = tp.hxy, hyy = tp.hyy;
+  *det = hxx * hyy - hxy * hxy;
+  const float half_tr = 0.5f * (hxx + hyy);
+  const float min_eig = half_tr - std::sqrt(std::fmax(half_tr * half_tr - *det, 0.0f));
+  return min_eig > params.min_eigen * static_cast<float>(kPx);
+}
+
+enum class Iterated : std::uint8_t { kDone, kOutOfImage, kDiverged };
+
+// The inverse-compositional iterations of one level from the displacement (dx, dy) of the
+// level's point (px, py): p <- p - H^-1 b until the update is below epsilon_px.
+inline Iterated Iterate(const LkTemplate& tp, float det, const ImageView& target, float px,
+                        float py, const LkParams& params, float* dx, float* dy,
+                        float* last_mean_abs, int* work) noexcept {
+  const float hxx = tp.hxx, hxy = tp.hxy, hyy = tp.hyy;
+  const float inv_det = 1.0f / det;
+  for (int it = 0; it < params.max_iterations; ++it) {
+    ++*work;
+    float w[kPx];
+    if (!SamplePatch<kN>(target, px + *dx, py + *dy, w)) return Iterated::kOutOfImage;
+    float bx = 0.0f, by = 0.0f;
+    LkResidual(tp, w, &bx, &by, last_mean_abs);
+    const float ux = inv_det * (hyy * bx - hxy * by);
+    const float uy = inv_det * (hxx * by - hxy * bx);
+    *dx -= ux;
+    *dy -= uy;
+    if (!std::isfinite(*dx) || !std::isfinite(*dy)) return Iterated::kDiverged;
+    if (ux * ux + uy * uy < params.epsilon_px * params.epsilon_px) break;
+  }
+  return Iterated::kDone;
+}
+
 }  // namespace
 
 LkOutcome TrackPoint(const ImagePyramid& from, const ImagePyramid& to, float x, float y,
@@ -274,36 +308,65 @@ LkOutcome TrackPointScaled(const ImagePyramid& from, const ImagePyramid& to, flo
     ++*work;  // the template, its gradients and Hessian: about one iteration's pixel work
     LkTemplate tp;
     BuildTemplate(big, &tp);
-    const float hxx = tp.hxx, hxy = tp.hxy, hyy = tp.hyy;
-    const float det = hxx * hyy - hxy * hxy;
-    const float half_tr = 0.5f * (hxx + hyy);
-    const float min_eig = half_tr - std::sqrt(std::fmax(half_tr * half_tr - det, 0.0f));
-    if (!(min_eig > params.min_eigen * static_cast<float>(kPx))) {
+    float det = 0.0f;
+    if (!Textured(tp, params, &det)) {
       if (l == 0) return LkOutcome::kLowTexture;
       continue;
     }
-    const float inv_det = 1.0f / det;
-    for (int it = 0; it < params.max_iterations; ++it) {
-      ++*work;
-      float w[kPx];
-      if (!SamplePatch<kN>(target, px + dx, py + dy, w)) {
-        if (l == 0) return LkOutcome::kOutOfImage;
-        break;
-      }
-      float bx = 0.0f, by = 0.0f;
-      LkResidual(tp, w, &bx, &by, &last_mean_abs);
-      // Inverse compositional update for a translation: p <- p - H^-1 b.
-      const float ux = inv_det * (hyy * bx - hxy * by);
-      const float uy = inv_det * (hxx * by - hxy * bx);
-      dx -= ux;
-      dy -= uy;
-      if (!std::isfinite(dx) || !std::isfinite(dy)) return LkOutcome::kDiverged;
-      if (ux * ux + uy * uy < params.epsilon_px * params.epsilon_px) break;
-    }
+    const Iterated r = Iterate(tp, det, target, px, py, params, &dx, &dy, &last_mean_abs, work);
+    if (r == Iterated::kDiverged) return LkOutcome::kDiverged;
+    if (r == Iterated::kOutOfImage && l == 0) return LkOutcome::kOutOfImage;
   }
   if (!(last_mean_abs <= params.max_residual)) return LkOutcome::kDiverged;
   *out_x = x + dx;
   *out_y = y + dy;
+  return LkOutcome::kOk;
+}
+
+bool MakeLkAnchor(const ImageView& img, float x, float y, LkAnchor* anchor) noexcept {
+  // The block holds every pixel SamplePatch<kBig> reads for (x, y): columns and rows
+  // floor(x) - kBig / 2 .. floor(x) - kBig / 2 + kBig (its bounds test, one pixel wider).
+  anchor->valid = false;
+  if (!std::isfinite(x) || !std::isfinite(y)) return false;
+  const float fx = std::floor(x), fy = std::floor(y);
+  const int x0 = static_cast<int>(fx) - kBig / 2, y0 = static_cast<int>(fy) - kBig / 2;
+  if (x0 < 0 || y0 < 0 || x0 + kBig >= img.width || y0 + kBig >= img.height) return false;
+  for (int r = 0; r < kLkAnchorBlock; ++r) {
+    std::memcpy(anchor->px + r * kLkAnchorBlock, img.Row(y0 + r) + x0,
+                static_cast<std::size_t>(kLkAnchorBlock));
+  }
+  anchor->fx = x - fx;
+  anchor->fy = y - fy;
+  anchor->valid = true;
+  return true;
+}
+
+LkOutcome RefineToAnchor(const LkAnchor& anchor, const ImageView& to, float gx, float gy,
+                         const LkParams& params, float* out_x, float* out_y, int* work) noexcept {
+  static_assert(kLkAnchorBlock == kBig + 1, "the block is SamplePatch<kBig>'s footprint");
+  if (!anchor.valid) return LkOutcome::kOutOfImage;
+  ImageView block;
+  block.data = anchor.px;
+  block.width = block.height = block.stride = kLkAnchorBlock;
+  float big[kBig * kBig];
+  const float c = static_cast<float>(kBig / 2);
+  if (!SamplePatch<kBig>(block, c + anchor.fx, c + anchor.fy, big)) return LkOutcome::kOutOfImage;
+  ++*work;
+  LkTemplate tp;
+  BuildTemplate(big, &tp);
+  float det = 0.0f;
+  if (!Textured(tp, params, &det)) return LkOutcome::kLowTexture;
+  // Started within the chained LK's error of the answer, the refinement runs to a tenth of
+  // the tracking's stop (one step from 0.03 px leaves a few thousandths of a pixel, the
+  // size of the error it removes).
+  LkParams fine = params;
+  fine.epsilon_px = 0.1f * params.epsilon_px;
+  float dx = 0.0f, dy = 0.0f, mean_abs = 0.0f;
+  const Iterated r = Iterate(tp, det, to, gx, gy, fine, &dx, &dy, &mean_abs, work);
+  if (r == Iterated::kOutOfImage) return LkOutcome::kOutOfImage;
+  if (r == Iterated::kDiverged || !(mean_abs <= params.max_residual)) return LkOutcome::kDiverged;
+  *out_x = gx + dx;
+  *out_y = gy + dy;
   return LkOutcome::kOk;
 }
 

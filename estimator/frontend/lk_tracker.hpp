@@ -68,4 +68,23 @@ constexpr int LkCallMaxWork(const LkParams& params, int levels) {
   return (levels < params.levels ? levels : params.levels) * (1 + params.max_iterations);
 }
 
+// A track's anchor: the pixels its level-0 template is sampled from in the frame the anchor
+// was taken (an integer block and the point's fraction), so the template can be rebuilt in
+// any later frame, bit for bit the one TrackPoint would build there (docs/frontend.md,
+// "Anchored refinement").
+constexpr int kLkAnchorBlock = kLkPatch + 3;  // the 11 x 11 sample and its bilinear taps
+struct LkAnchor {
+  std::uint8_t px[kLkAnchorBlock * kLkAnchorBlock];
+  float fx = 0.0f, fy = 0.0f;  // the point's fraction in the block's centre pixel [px]
+  bool valid = false;
+};
+// Takes the anchor of the level-0 point (x, y) of `img`; false (anchor invalid) when its
+// block leaves the image.
+bool MakeLkAnchor(const ImageView& img, float x, float y, LkAnchor* anchor) noexcept;
+// Level-0 LK of the anchor's template into `to` from the guess (gx, gy), translation only,
+// the brightness offset removed, as TrackPoint on level 0; adds its work to *work (one
+// for the template, one per iteration: at most 1 + params.max_iterations).
+LkOutcome RefineToAnchor(const LkAnchor& anchor, const ImageView& to, float gx, float gy,
+                         const LkParams& params, float* out_x, float* out_y, int* work) noexcept;
+
 }  // namespace swba::frontend

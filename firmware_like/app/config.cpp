@@ -169,6 +169,7 @@ void ReadFrontendKeys(Reader& r, frontend::FrontendConfig* f) {
   r.Bool("frontend.predicted_scale", &f->predicted_scale);
   r.Bool("frontend.predicted_disparity", &f->predicted_disparity);
   r.Integer("frontend.mono_depth_radius_px", 0, 4096, &f->mono_depth_radius_px);
+  r.Bool("frontend.anchor_refinement", &f->anchor_refinement);
   r.Bool("frontend.relocalisation", &f->relocalisation);
   r.Integer("frontend.relocalisation_min_inliers", 6, 300, &f->relocalisation_min_inliers);
   r.Integer("frontend.map_capacity", 0, 4096, &f->map_capacity);

@@ -371,6 +371,8 @@ void PrintEstimatorSummary(const App& app, const ReportFigures& r) noexcept {
               static_cast<U>(fc.map_stored), static_cast<U>(fc.map_searched), static_cast<U>(fc.map_matched),
               static_cast<U>(fc.map_refound), static_cast<U>(fc.map_rejected), static_cast<U>(fc.map_evicted),
               static_cast<U>(fc.map_dropped));
+  std::printf("front-end anchored refinement: refined %llu, renewed %llu\n", static_cast<U>(fc.anchor_refined),
+              static_cast<U>(fc.anchor_renewed));
   std::printf("heap allocations after init: %llu (guard violations %llu)\n", static_cast<U>(r.f.allocs_after_init),
               static_cast<U>(app.violations_after_init()));
   if (app.violations_after_init() > 0) {
