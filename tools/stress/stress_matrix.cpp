@@ -63,6 +63,10 @@ void ParseReport(const std::string& text, RunResult* r) {
   char* end = nullptr;
   const double d = std::strtod(r->drift_pct.c_str(), &end);
   r->has_drift = !r->drift_pct.empty() && end != r->drift_pct.c_str() && std::isfinite(d);
+  char* path_end = nullptr;
+  const double path = std::strtod(r->path_length_m.c_str(), &path_end);
+  r->drift_path_too_short = r->has_drift && path_end != r->path_length_m.c_str() && path < kMinDriftPathM;
+  if (r->drift_path_too_short) r->has_drift = false;
   r->drift = r->has_drift ? d : std::nan("");
 }
 

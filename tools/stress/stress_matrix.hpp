@@ -33,7 +33,16 @@ struct RunResult {
       step_rot_err_mean_deg, degraded, keyframes, reinitialisations, path_length_m;
   double drift = 0.0;  // NaN when not measured
   bool has_drift = false;
+  // The ground-truth path is shorter than kMinDriftPathM: the drift is not shown (the table
+  // prints "-", the chart "n/a"); stress.json keeps the report's figure and says so.
+  bool drift_path_too_short = false;
 };
+
+// The drift's segments are 10..50 % of the ground-truth path (docs/evaluation.md); below
+// 1 cm a segment is standing still for every other figure (RPE's trans_pct, the step
+// ratio), so the drift is shown only when its shortest segment reaches that: a path of
+// 10 x 1 cm. Over a shorter path it divides sub-millimetre errors by millimetres.
+constexpr double kMinDriftPathM = 0.1;
 
 // The raw token after "key": in a one-line JSON object (first match; keys of the report
 // line are unique), "" when absent.

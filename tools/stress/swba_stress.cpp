@@ -157,6 +157,7 @@ std::string Cell(const std::string& token, const char* fmt) {
 }
 
 void PrintTable(const std::vector<RunResult>& runs) {
+  bool short_paths = false;
   std::printf("| clip | variant | mode | frames | drift %% | ATE m | closure %% | step ratio mean | degraded |\n");
   std::printf("|---|---|---|---:|---:|---:|---:|---:|---:|\n");
   for (const RunResult& r : runs) {
@@ -166,9 +167,15 @@ void PrintTable(const std::vector<RunResult>& runs) {
       continue;
     }
     std::printf("| %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", r.clip.c_str(), r.variant.c_str(), r.mode.c_str(),
-                Cell(r.frames, "%.0f").c_str(), Cell(r.drift_pct, "%.2f").c_str(), Cell(r.ate_rmse_m, "%.4f").c_str(),
-                Cell(r.closure_pct, "%.2f").c_str(), Cell(r.step_ratio_mean, "%.3f").c_str(),
-                Cell(r.degraded, "%.0f").c_str());
+                Cell(r.frames, "%.0f").c_str(), r.drift_path_too_short ? "- (short)" : Cell(r.drift_pct, "%.2f").c_str(),
+                Cell(r.ate_rmse_m, "%.4f").c_str(), Cell(r.closure_pct, "%.2f").c_str(),
+                Cell(r.step_ratio_mean, "%.3f").c_str(), Cell(r.degraded, "%.0f").c_str());
+    short_paths = short_paths || r.drift_path_too_short;
+  }
+  if (short_paths) {
+    std::printf("\n- (short): drift not shown, the ground-truth path is under %.2f m (its 10 %% segments would be "
+                "under the 1 cm below which a segment is standing still); stress.json keeps the figure.\n",
+                swba::stress::kMinDriftPathM);
   }
 }
 
@@ -204,6 +211,7 @@ void WriteJson(const std::string& path, const Options& o, const std::vector<std:
       << "\", \"args\": \"" << r.args << "\", \"exit_code\": " << r.exit_code
       << ", \"frames\": " << JsonValue(r.frames) << ", \"keyframes\": " << JsonValue(r.keyframes)
       << ", \"path_length_m\": " << JsonValue(r.path_length_m) << ", \"drift_pct\": " << JsonValue(r.drift_pct)
+      << ", \"drift_path_too_short\": " << (r.drift_path_too_short ? "true" : "false")
       << ", \"ate_rmse_m\": " << JsonValue(r.ate_rmse_m) << ", \"closure_pct\": " << JsonValue(r.closure_pct)
       << ", \"step_ratio_mean\": " << JsonValue(r.step_ratio_mean)
       << ", \"step_ratio_median\": " << JsonValue(r.step_ratio_median)
