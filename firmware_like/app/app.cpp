@@ -207,6 +207,7 @@ RunEnd App::Run(const volatile std::sig_atomic_t* stop_flag) noexcept {
     if (config_.loop.max_frames > 0 && health_.frames >= config_.loop.max_frames) return RunEnd::kMaxFrames;
     hal::StereoFrame f;
     const Status st = cam.WaitPair(timeout_ns, &f);
+    board_->PaceFrame();
     if (!st.ok()) {
       if (st.code() == StatusCode::kOutOfRange) return RunEnd::kEndOfData;  // a recording ended
       if (st.code() == StatusCode::kTimeout) ++health_.timeouts;

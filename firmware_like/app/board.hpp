@@ -53,6 +53,9 @@ class Board {
   // a slow frame makes the next ones late exactly as on hardware, reproducibly.
   virtual bool virtual_time() const noexcept { return false; }
   virtual void ChargeProcessing(std::int64_t ns) noexcept { (void)ns; }
+  // Called by the loop after every WaitPair. A virtual-time board run with loop.realtime
+  // sleeps here until its clock's time has passed on the wall clock (wall_pacer.hpp).
+  virtual void PaceFrame() noexcept {}
   // The calibration of the images the camera delivers (valid after Init).
   virtual const StereoCalibration& calibration() const noexcept = 0;
   // Left-camera-to-world ground truth for a held frame, when the board has it.

@@ -3,22 +3,18 @@
 // follows the recording's stamps, plus the processing time the loop charges, so frame
 // dropping behaves as it would on the board at that rate.
 // With loop.realtime the frames are also paced against the wall clock.
-#include <time.h>
-
 #include <cstdio>
 #include <cstring>
 
 #include "drivers/replay/dataset_replay.hpp"
 #include "drivers/sim/sim_clock.hpp"
-#include "drivers/linux/monotonic_clock.hpp"
 #include "firmware_like/app/text.hpp"
 #include "firmware_like/app/board.hpp"
 #include "firmware_like/app/static_slot.hpp"
+#include "firmware_like/app/wall_pacer.hpp"
 
 namespace swba::app {
 namespace {
-
-std::int64_t WallNs() noexcept { return drivers::MonotonicClock().NowNs(); }
 
 // The dataset as a camera whose WaitPair moves the virtual clock (and paces, when asked).
 class PacedReplay final : public hal::StereoCamera {
@@ -27,7 +23,7 @@ class PacedReplay final : public hal::StereoCamera {
     replay_ = replay;
     clock_ = clock;
     realtime_ = realtime;
-    first_stamp_ = -1;  // pacing starts over with the next recording
+    pacer_.Restart();  // pacing starts over with the next recording
   }
   Status Open() noexcept override { return replay_->Open(); }
   Status Configure(const hal::CameraConfig& c) noexcept override { return replay_->Configure(c); }
@@ -38,18 +34,7 @@ class PacedReplay final : public hal::StereoCamera {
     const Status s = replay_->WaitPair(timeout_ns, out);
     if (!s.ok()) return s;
     const std::int64_t stamp = out->left_meta.timestamp_ns;
-    if (realtime_) {
-      if (first_stamp_ < 0) {
-        first_stamp_ = stamp;
-        wall_start_ = WallNs();
-      }
-      const std::int64_t due = wall_start_ + (stamp - first_stamp_);
-      const std::int64_t wait = due - WallNs();
-      if (wait > 0) {
-        timespec ts{static_cast<time_t>(wait / 1000000000LL), static_cast<long>(wait % 1000000000LL)};
-        nanosleep(&ts, nullptr);
-      }
-    }
+    if (realtime_) pacer_.PaceTo(stamp);
     clock_->Set(stamp);  // the virtual clock follows the recording (never backwards)
     return s;
   }
@@ -61,8 +46,7 @@ class PacedReplay final : public hal::StereoCamera {
   drivers::DatasetReplay* replay_ = nullptr;
   drivers::SimClock* clock_ = nullptr;
   bool realtime_ = false;
-  std::int64_t first_stamp_ = -1;
-  std::int64_t wall_start_ = 0;
+  WallPacer pacer_;
 };
 
 SE3 FromRowMajor(const double m[16]) noexcept {

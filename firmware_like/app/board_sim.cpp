@@ -1,12 +1,14 @@
 // Board "sim": the simulated stereo rig (drivers/sim) — a rendered world with ground
 // truth, a virtual clock, the trigger line and seeded faults. The loop charges its
-// processing time to the virtual clock, so the rig runs "in real time" reproducibly.
+// processing time to the virtual clock, so the rig runs "in real time" reproducibly. With
+// loop.realtime the loop is also held to the wall clock at the rig's frame rate.
 #include <cstdio>
 
 #include "drivers/sim/sim_rig.hpp"
 #include "firmware_like/app/text.hpp"
 #include "firmware_like/app/board.hpp"
 #include "firmware_like/app/static_slot.hpp"
+#include "firmware_like/app/wall_pacer.hpp"
 
 namespace swba::app {
 namespace {
@@ -38,6 +40,7 @@ class SimBoardImpl final : public Board {
     f.kidnap_at_frame = config.sim.kidnap_at_frame;
     f.kidnap_jump_s = config.sim.kidnap_jump_s;
     if (!config.sim.external_trigger) rc.sync.mode = hal::TriggerMode::kFreeRunning;
+    realtime_ = config.loop.realtime;
     drivers::SimRig& rig = rig_.Emplace(rc);
     rig_ptr_ = &rig;
     SWBA_RETURN_IF_ERROR(rig.Open());
@@ -55,13 +58,19 @@ class SimBoardImpl final : public Board {
                   config.sim.external_trigger ? "hardware" : "free-running (no)");
     return Status::Ok();
   }
-  Status Start() noexcept override { return rig_->Start(); }
+  Status Start() noexcept override {
+    pacer_.Restart();
+    return rig_->Start();
+  }
   void StopTrigger() noexcept override { rig_->StopTrigger(); }
   Status Stop() noexcept override { return rig_->Stop(); }
   hal::StereoCamera& camera() noexcept override { return rig_->camera(); }
   const hal::Clock& clock() const noexcept override { return rig_ptr_->clock(); }
   bool virtual_time() const noexcept override { return true; }
   void ChargeProcessing(std::int64_t ns) noexcept override { rig_->clock().Advance(ns); }
+  void PaceFrame() noexcept override {
+    if (realtime_) pacer_.PaceTo(rig_ptr_->clock().NowNs());
+  }
   const StereoCalibration& calibration() const noexcept override { return calibration_; }
   bool GroundTruth(const hal::StereoFrame& frame, SE3* T_wc) const noexcept override {
     drivers::SimGroundTruth gt;
@@ -80,6 +89,8 @@ class SimBoardImpl final : public Board {
  private:
   StaticSlot<drivers::SimRig> rig_;
   drivers::SimRig* rig_ptr_ = nullptr;  // = rig_.get(), mutable through const accessors
+  bool realtime_ = false;               // loop.realtime: paced at the rig's frame rate
+  WallPacer pacer_;
   StereoCalibration calibration_;
   char description_[160] = {};
 };

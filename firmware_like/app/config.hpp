@@ -54,7 +54,7 @@ struct LoopConfig {
   std::uint32_t reinit_after_degraded = 20;  // consecutive degraded frames before re-initialising
   bool drop_late_frames = true;        // drop a frame older than the budget instead of queueing
   bool charge_processing_time = true;  // virtual-time boards: advance their clock by the processing time
-  bool realtime = false;               // replay: pace frames at the recording's rate
+  bool realtime = false;               // sim, replay: pace frames at the stream's rate (wall_pacer.hpp)
   bool deterministic = false;          // no wall-clock deadline in the solver (iteration caps only), no
                                        // processing time charged to virtual clocks: output depends on input only
   bool mlockall = false;               // lock memory at Init (reported when not permitted)
