@@ -1,17 +1,21 @@
 // The global correction on the second core (firmware_like/app/correction_thread.hpp,
 // app_correction.cpp): the queue between the threads, the thread on synthetic keyframes
-// (no heap after Start, a full queue refuses the newest), and the App on the simulated
+// (no heap after Start, a full queue refuses the newest; a backlog coalesced into one solve
+// of the newest state in real-time mode), and the App on the simulated
 // corridor (10 Hz, past one lap) with loop_closure enabled: corrections applied without a jump in the published
 // stream, no heap in either thread, the corrected keyframes closer to the truth, and two
 // runs in deterministic mode bit-identical.
 #include <catch2/catch.hpp>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <random>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "common/alloc_guard.hpp"
 #include "firmware_like/app/app.hpp"
@@ -139,6 +143,118 @@ TEST_CASE("CorrectionThread: a full queue refuses the newest; the thread drains 
   // The chain follows the relative poses from the first node.
   CHECK((t.graph().Pose(63).translation() - Vec3(0.3 * 63, 0.0, 0.0)).norm() < 1e-9);
   CHECK(t.counters().posted.load() == 0);  // no loops, no correction
+}
+
+namespace {
+
+// Out along x and back, 0.25 m apart, through a world of random points with random
+// descriptors (a few bits flipped per sighting): the way back revisits the way out, so the
+// detector accepts loops once the return is 10 s (20 keyframes) past its match.
+struct OutAndBack {
+  std::vector<Vec3> path, points;
+  std::vector<frontend::Descriptor> descriptors;
+  std::mt19937 rng{11};
+
+  OutAndBack() {
+    for (int k = 0; k <= 60; ++k) path.emplace_back(0.25 * k, 0.0, 0.0);
+    for (int k = 60; k >= 0; --k) path.emplace_back(0.25 * k + 0.05, 0.02, 0.0);
+    std::uniform_real_distribution<double> x(-4.0, 19.0), y(-2.0, 2.0), z(5.0, 12.0);
+    for (int i = 0; i < 2500; ++i) {
+      points.emplace_back(x(rng), y(rng), z(rng));
+      frontend::Descriptor d;
+      for (auto& b : d.bits) b = (static_cast<std::uint64_t>(rng()) << 32) | rng();
+      descriptors.push_back(d);
+    }
+  }
+  void Fill(std::uint64_t k, CorrectionKeyframe* kf) {
+    kf->seq = k + 1;
+    kf->frame = 10 * k;
+    kf->epoch = 0;
+    kf->t_ns = static_cast<std::int64_t>(k) * 500000000LL;
+    kf->T_wc = SE3(SO3(), path[k]);
+    kf->T_wc_odom = kf->T_wc;
+    kf->has_predecessor = k > 0;
+    kf->T_pred_this = SE3(SO3(), k > 0 ? Vec3(path[k] - path[k - 1]) : Vec3::Zero());
+    kf->information = Mat6::Identity() * 1e4;
+    kf->has_entry = true;
+    loop::LoopKeyframe& e = kf->entry;
+    const StereoPinhole cam = TestCamera();
+    e.id = k;
+    e.timestamp_ns = kf->t_ns;
+    e.T_wc = kf->T_wc;
+    e.num_points = 0;
+    for (std::size_t i = 0; i < points.size() && e.num_points < static_cast<int>(loop::kMaxLoopPoints); ++i) {
+      const Vec3 p = points[i] - path[k];
+      Vec3 uvu;
+      if (!cam.Project(p, &uvu).ok() || !cam.InImage(uvu.x(), uvu.y(), 20.0) || !cam.InImage(uvu.z(), uvu.y())) continue;
+      const int n = e.num_points++;
+      e.points[n] = loop::Point3f{static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())};
+      e.descriptors[n] = descriptors[i];
+      for (int f = 0; f < 12; ++f) {
+        const unsigned bit = rng() % 256u;
+        e.descriptors[n].bits[bit / 64] ^= std::uint64_t{1} << (bit % 64);
+      }
+    }
+  }
+};
+
+// The whole out-and-back queued before the thread starts (a thread that fell behind), then
+// drained; the solves it made.
+struct Backlog {
+  std::uint64_t loops = 0, solves = 0, coalesced = 0;
+  CorrectionRecord first;
+};
+Backlog DrainBacklog(bool deterministic) {
+  LoopClosureConfig lc;
+  lc.enabled = true;
+  lc.queue_capacity = 128;
+  lc.max_keyframes = 256;
+  lc.min_loops = 5;
+  OutAndBack w;
+  auto t = std::make_unique<CorrectionThread>();
+  REQUIRE_OK(t->Init(lc, deterministic, TestCamera()));
+  const std::uint64_t total = w.path.size();
+  REQUIRE(total <= lc.queue_capacity);
+  for (std::uint64_t k = 0; k < total; ++k) {
+    CorrectionKeyframe* kf = t->Claim();
+    REQUIRE(kf != nullptr);
+    w.Fill(k, kf);
+    t->Commit();
+  }
+  REQUIRE_OK(t->Start(0));
+  while (t->processed_seq() < total) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  t->Stop(false);
+  Backlog b;
+  b.loops = t->counters().loops.load();
+  b.solves = t->counters().solves.load();
+  b.coalesced = t->counters().coalesced.load();
+  if (t->record_count() > 0) b.first = t->records()[0];
+  return b;
+}
+
+}  // namespace
+
+TEST_CASE("CorrectionThread: GIVEN a backlog of keyframes with loops WHEN the thread drains it THEN real-time mode "
+          "solves once, the newest state, and counts the deferred solves; deterministic mode solves where due") {
+  const Backlog rt = DrainBacklog(false);
+  const Backlog det = DrainBacklog(true);
+  // The same keyframes: the same loops either way (the detector does not depend on the mode).
+  REQUIRE(rt.loops >= 10);
+  CHECK(det.loops == rt.loops);
+  // Nothing applies the posted correction (no window), so each mode solves once.
+  REQUIRE(rt.solves == 1);
+  REQUIRE(det.solves == 1);
+  // Real time: at the newest keyframe, over every loop; each earlier due point deferred.
+  CHECK(rt.first.frame == 10 * 121);
+  CHECK(rt.first.loops == rt.loops);
+  CHECK(rt.first.nodes == 122);
+  CHECK(rt.coalesced >= 1);
+  // Deterministic: at the keyframe that completed the fifth loop, whatever was queued.
+  CHECK(det.first.loops == 5);
+  CHECK(det.first.frame < rt.first.frame);
+  CHECK(det.coalesced == 0);
+  CHECK(rt.first.cpu_ms > 0.0);
+  CHECK(rt.first.cpu_ms <= rt.first.ms + 1.0);
 }
 
 namespace {

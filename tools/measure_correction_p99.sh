@@ -36,7 +36,7 @@ for ((i = 0; i < pairs; ++i)); do
     printf '%-3s run %d: frame p50 %s p99 %s max %s ms, deadline misses %s; p99 from frame %s: %s ms\n' "$mode" "$i" \
       "$(field "$r" frame_ms_p50)" "$p" "$(field "$r" frame_ms_max)" "$(field "$r" deadline_misses)" "$from" "$l"
     if [ "$mode" = off ]; then p99_off+=("$p"); late_off+=("$l"); else p99_on+=("$p"); late_on+=("$l"); fi
-    if [ "$mode" = on ]; then grep '^loop closure: [0-9]* keyframes\|keyframe ATE\|posted solves' "$work/on.log" || true; fi
+    if [ "$mode" = on ]; then grep '^loop closure: [0-9]* keyframes\|keyframe ATE\|posted solves still' "$work/on.log" || true; fi
   done
 done
 python3 - "${p99_off[*]}" "${p99_on[*]}" "${late_off[*]}" "${late_on[*]}" "$from" <<'PY'

@@ -70,13 +70,22 @@ void ComputeCorrectionFigures(const App& app, const std::int64_t* t_truth, std::
     const CorrectionRecord& cr = c->records()[r];
     if (cr.number == 0) continue;
     f.solve_ms_max = std::isnan(f.solve_ms_max) ? cr.ms : std::max(f.solve_ms_max, cr.ms);
+    f.solve_cpu_ms_max = std::isnan(f.solve_cpu_ms_max) ? cr.cpu_ms : std::max(f.solve_cpu_ms_max, cr.cpu_ms);
+    ++f.posted_solves;
     const std::int64_t start = cr.end_ns - static_cast<std::int64_t>(cr.ms * 1e6);
+    // The same with the solve's CPU time as its length: what an unshared core would give.
+    const std::int64_t cpu_end = start + static_cast<std::int64_t>(cr.cpu_ms * 1e6);
+    bool wall = false, cpu = false;
     for (std::uint32_t l = 0; l < c->loop_record_count(); ++l) {
-      if (lr[l].push_ns > start && lr[l].push_ns < cr.end_ns) {
-        ++f.solves_overlapping_loop;
-        break;
-      }
+      if (lr[l].push_ns > start && lr[l].push_ns < cr.end_ns) wall = true;
+      if (lr[l].push_ns > start && lr[l].push_ns < cpu_end) cpu = true;
     }
+    f.solves_overlapping_loop += wall ? 1 : 0;
+    f.solves_overlapping_loop_cpu += cpu ? 1 : 0;
+  }
+  for (std::uint32_t l = 0; l < c->loop_record_count(); ++l) {
+    const double w = static_cast<double>(lr[l].done_ns - lr[l].push_ns) * 1e-6;
+    f.loop_wait_ms_max = std::isnan(f.loop_wait_ms_max) ? w : std::max(f.loop_wait_ms_max, w);
   }
   if (m > 0 && c->loop_record_count() > 0) {
     f.loop_pairs = new (std::nothrow) std::uint32_t[2 * c->loop_record_count()];
@@ -104,10 +113,12 @@ void PrintCorrectionSummary(const App& app, const CorrectionFigures& f) noexcept
   const CorrectionCounters& k = c->counters();
   const CorrectionScheduling& s = c->scheduling();
   std::printf("loop closure: %llu keyframes handed over (%llu dropped, queue %zu), %u loops, %llu solves, "
-              "%llu corrections applied (%llu late, %llu waits ran out, %llu refused), solve deadline %llu\n",
+              "%llu corrections applied (%llu late, %llu waits ran out, %llu refused), solve deadline %llu, "
+              "coalesced %llu\n",
               static_cast<U>(h.pushed), static_cast<U>(h.dropped_full), c->queue_capacity(), f.loops,
               static_cast<U>(k.solves.load()), static_cast<U>(h.corrections), static_cast<U>(h.late),
-              static_cast<U>(h.late_waits), static_cast<U>(h.refused), static_cast<U>(k.deadline.load()));
+              static_cast<U>(h.late_waits), static_cast<U>(h.refused), static_cast<U>(k.deadline.load()),
+              static_cast<U>(k.coalesced.load()));
   std::printf("loop closure: thread %s %d %s, cpu %d %s\n", s.fifo ? "SCHED_FIFO" : "nice", s.fifo ? s.priority : s.nice,
               (s.fifo ? s.fifo_granted : s.nice_granted) ? "granted" : "refused", s.cpu,
               s.pinned ? "pinned" : "not pinned");
@@ -115,13 +126,16 @@ void PrintCorrectionSummary(const App& app, const CorrectionFigures& f) noexcept
               "window pose in the map frame (causal) %.4f m\n",
               f.keyframes_ate_before_m, f.keyframes_ate_after_m, f.keyframes, f.keyframes_ate_after_unaligned_m,
               f.map_ate_m);
-  std::printf("loop closure: solves (number, frame, nodes, loops, ms, end):");
+  std::printf("loop closure: solves (number, frame, nodes, loops, wall ms, cpu ms, LM, PCG, end):");
   for (std::uint32_t r = 0; r < c->record_count(); ++r) {
     const CorrectionRecord& cr = c->records()[r];
-    std::printf(" [%llu %llu %u %u %.1f %s]", static_cast<U>(cr.number), static_cast<U>(cr.frame), cr.nodes, cr.loops,
-                cr.ms, TerminationName(cr.termination));
+    std::printf(" [%llu %llu %u %u %.1f %.1f %d %d %s]", static_cast<U>(cr.number), static_cast<U>(cr.frame), cr.nodes,
+                cr.loops, cr.ms, cr.cpu_ms, cr.iterations, cr.cg_iterations, TerminationName(cr.termination));
   }
-  std::printf("\nloop closure: %u posted solves still running when a later loop arrived\n", f.solves_overlapping_loop);
+  std::printf("\nloop closure: %u of %u posted solves still running when a later loop arrived (%u by their CPU time); "
+              "longest %.1f ms wall, %.1f ms CPU; a loop verified at most %.1f ms after its keyframe arrived\n",
+              f.solves_overlapping_loop, f.posted_solves, f.solves_overlapping_loop_cpu, f.solve_ms_max, f.solve_cpu_ms_max,
+              f.loop_wait_ms_max);
 }
 
 void AddCorrectionFields(const App& app, const CorrectionFigures& f, report::JsonFields* x) noexcept {
@@ -140,7 +154,12 @@ void AddCorrectionFields(const App& app, const CorrectionFigures& f, report::Jso
       .Unsigned("solves", k.solves.load())
       .Unsigned("solve_deadline", k.deadline.load())
       .Number("solve_ms_max", f.solve_ms_max)
+      .Number("solve_cpu_ms_max", f.solve_cpu_ms_max)
+      .Unsigned("posted_solves", f.posted_solves)
       .Unsigned("solves_overlapping_loop", f.solves_overlapping_loop)
+      .Unsigned("solves_overlapping_loop_cpu", f.solves_overlapping_loop_cpu)
+      .Unsigned("coalesced", k.coalesced.load())
+      .Number("loop_wait_ms_max", f.loop_wait_ms_max)
       .Unsigned("keyframes", f.keyframes)
       .Number("keyframes_ate_before_m", f.keyframes_ate_before_m)
       .Number("keyframes_ate_corrected_m", f.keyframes_ate_after_m)

@@ -20,7 +20,11 @@ struct CorrectionFigures {
   double keyframes_ate_after_unaligned_m = report::kNotMeasured;  // the same without alignment
   double map_ate_m = report::kNotMeasured;  // every frame's window pose (the corrected map's frame, causal)
   double solve_ms_max = report::kNotMeasured;   // posted corrections only [ms]
+  double solve_cpu_ms_max = report::kNotMeasured;  // the same in the thread's CPU time [ms]
+  std::uint32_t posted_solves = 0;            // solves of posted corrections (the final one not)
   std::uint32_t solves_overlapping_loop = 0;  // posted solves still running when a later loop's keyframe arrived
+  std::uint32_t solves_overlapping_loop_cpu = 0;  // the same had each lasted its CPU time (an unshared core)
+  double loop_wait_ms_max = report::kNotMeasured;  // longest from a loop's keyframe arriving to its verification [ms]
   // For the trajectory plot: (match, query) indices into the report's truth arrays.
   std::uint32_t* loop_pairs = nullptr;
   std::size_t n_loop_pairs = 0;

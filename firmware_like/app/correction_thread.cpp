@@ -16,6 +16,13 @@ namespace {
 std::int64_t WallNs() noexcept { return drivers::MonotonicClock().NowNs(); }
 std::int64_t WallNsCtx(void*) { return WallNs(); }
 
+// The calling thread's CPU time [ns] (0 where the clock is missing).
+std::int64_t ThreadCpuNs() noexcept {
+  timespec ts{};
+  if (clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts) != 0) return 0;
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
 void SleepUs(long us) noexcept {
   timespec ts{0, us * 1000L};
   nanosleep(&ts, nullptr);
@@ -152,9 +159,17 @@ void CorrectionThread::Main() noexcept {
     CorrectionKeyframe* kf = queue_.Front();
     if (kf != nullptr) {
       Ingest(*kf);
-      MaybeCorrect(*kf);
+      const SolvePoint at{kf->frame, kf->epoch, kf->t_ns, kf->T_wc};
       const std::uint64_t seq = kf->seq;
       queue_.Pop();
+      // Real-time mode coalesces: with more keyframes queued the solve waits for the newest.
+      if (!deterministic_ && queue_.Front() != nullptr) {
+        if (loops_pending_ >= config_.min_loops && at.epoch == posted_) {
+          counters_.coalesced.fetch_add(1, std::memory_order_relaxed);
+        }
+      } else {
+        MaybeCorrect(at);
+      }
       counters_.processed.fetch_add(1, std::memory_order_relaxed);
       processed_seq_.store(seq, std::memory_order_release);
       continue;
@@ -212,7 +227,7 @@ void CorrectionThread::Ingest(CorrectionKeyframe& kf) noexcept {
       ++loops_pending_;
       counters_.loops.fetch_add(1, std::memory_order_relaxed);
       if (loop_record_count_ < kMaxLoopRecords) {
-        loop_records_[loop_record_count_++] = LoopRecord{match, n, node_t_ns_[match], kf.t_ns, kf.push_ns};
+        loop_records_[loop_record_count_++] = LoopRecord{match, n, node_t_ns_[match], kf.t_ns, kf.push_ns, WallNs()};
       }
     } else {
       counters_.rejected.fetch_add(1, std::memory_order_relaxed);
@@ -227,12 +242,14 @@ bool CorrectionThread::Solve(std::uint64_t number, std::uint64_t frame, PoseGrap
   o.max_cg_iterations = static_cast<int>(config_.max_cg_iterations);
   o.loop_loss = RobustLoss{LossType::kCauchy, config_.loop_loss_scale};
   const std::int64_t t0 = WallNs();
+  const std::int64_t c0 = ThreadCpuNs();
   if (!deterministic_ && number != 0) {  // the final solve at Stop has no deadline
     o.now = WallNsCtx;
     o.deadline_ns = t0 + static_cast<std::int64_t>(config_.deadline_ms * 1e6);
   }
   *summary = graph_->Optimize(o);
   const std::int64_t t1 = WallNs();
+  const std::int64_t c1 = ThreadCpuNs();
   counters_.solves.fetch_add(1, std::memory_order_relaxed);
   if (summary->termination == Termination::kDeadline) counters_.deadline.fetch_add(1, std::memory_order_relaxed);
   if (record_count_ < kMaxRecords) {
@@ -243,6 +260,7 @@ bool CorrectionThread::Solve(std::uint64_t number, std::uint64_t frame, PoseGrap
     r.edges = graph_->num_edges();
     r.loops = graph_->num_loop_edges();
     r.ms = static_cast<double>(t1 - t0) * 1e-6;
+    r.cpu_ms = static_cast<double>(c1 - c0) * 1e-6;
     r.end_ns = t1;
     r.termination = summary->termination;
     r.iterations = summary->iterations;
@@ -253,7 +271,7 @@ bool CorrectionThread::Solve(std::uint64_t number, std::uint64_t frame, PoseGrap
   return ok;
 }
 
-void CorrectionThread::MaybeCorrect(const CorrectionKeyframe& kf) noexcept {
+void CorrectionThread::MaybeCorrect(const SolvePoint& kf) noexcept {
   // Due: enough new loops, and this keyframe's pose is in the window's current frame (every
   // posted correction was applied before it was pushed).
   if (loops_pending_ < config_.min_loops || kf.epoch != posted_) return;

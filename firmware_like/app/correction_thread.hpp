@@ -14,6 +14,14 @@
 //   applies it between frames (SlidingWindowEstimator::Reanchor) and keeps its published
 //   stream continuous (app_correction.cpp).
 //
+// Coalescing (real-time mode)
+//   A solve is started only when the queue is empty: keyframes that arrived while the thread
+//   was busy (a solve, a slow core) are all ingested first, and the solve is of the newest
+//   state, at the newest keyframe, with every loop completed so far. A solve that was due at
+//   an older keyframe while newer ones waited is counted (`coalesced`). A loop can still
+//   arrive while a solve runs; it joins the next one. Deterministic mode solves where the
+//   solve is due, whatever is queued (what is queued depends on the machine's speed).
+//
 // Frames
 //   A node's initial pose is its predecessor's graph pose times the relative pose, so the
 //   graph never needs the window's world frame, which moves at every applied correction.
@@ -71,6 +79,7 @@ struct CorrectionRecord {
   std::uint64_t frame = 0;       // the frame of the keyframe it was computed at
   std::uint32_t nodes = 0, edges = 0, loops = 0;
   double ms = 0.0;               // wall time of Optimize [ms]
+  double cpu_ms = 0.0;           // the thread's CPU time in Optimize [ms] (ms minus it: waiting for the core)
   std::int64_t end_ns = 0;       // wall clock when it ended [ns]
   Termination termination = Termination::kNotRun;
   int iterations = 0, cg_iterations = 0;
@@ -80,6 +89,7 @@ struct LoopRecord {
   std::uint32_t match = 0, query = 0;  // pose-graph nodes
   std::int64_t match_t_ns = 0, query_t_ns = 0;
   std::int64_t push_ns = 0;            // wall clock when the query keyframe was pushed [ns]
+  std::int64_t done_ns = 0;            // wall clock when the thread had verified the loop [ns]
 };
 
 // What the thread was granted at Start.
@@ -103,6 +113,7 @@ struct CorrectionCounters {
   std::atomic<std::uint64_t> graph_full{0};   // keyframes not added: max_keyframes reached
   std::atomic<std::uint64_t> rejected{0};     // edges or nodes the graph refused
   std::atomic<std::uint64_t> solve_failed{0};  // solves refused or without progress: nothing posted
+  std::atomic<std::uint64_t> coalesced{0};    // real-time mode: due solves deferred to a newer queued keyframe
 };
 
 class CorrectionThread {
@@ -150,8 +161,14 @@ class CorrectionThread {
   void ApplyScheduling() noexcept;
   // One keyframe: node, odometry edge, loop query, insertion.
   void Ingest(CorrectionKeyframe& kf) noexcept;
+  // What a solve needs of the keyframe it is computed at (the slot is popped before).
+  struct SolvePoint {
+    std::uint64_t frame = 0, epoch = 0;
+    std::int64_t t_ns = 0;
+    SE3 T_wc;
+  };
   // A solve when due at this keyframe; posts the correction.
-  void MaybeCorrect(const CorrectionKeyframe& kf) noexcept;
+  void MaybeCorrect(const SolvePoint& kf) noexcept;
   bool Solve(std::uint64_t number, std::uint64_t frame, PoseGraphSummary* summary) noexcept;
 
   LoopClosureConfig config_;
