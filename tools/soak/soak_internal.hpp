@@ -195,6 +195,9 @@ struct Totals {
   std::uint64_t rss_1000 = 0, hwm_1000 = 0, rss_end = 0, hwm_end = 0;
   std::uint64_t deadline_misses = 0, misses_near_fault = 0, misses_clean = 0;
   std::uint64_t dropped_late = 0, late_unattributed = 0;
+  std::uint64_t corrections = 0;            // loop_closure: corrections applied
+  std::uint64_t correction_waits_late = 0;  // ... waits for the thread that ran out (timing reached the output)
+  std::uint64_t correction_late = 0;        // ... corrections applied after their due frame
   std::uint64_t recovery_violations = 0, max_recovery = 0;
   std::uint64_t max_fault_loss = 0;  // the longest loss episode a fault started [frames]
   std::uint64_t scene_losses = 0, max_scene_loss = 0;

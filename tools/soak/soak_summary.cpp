@@ -68,6 +68,9 @@ std::vector<std::string> Failures(const Totals& t) {
   if (t.frames >= kRssSampleFrame && !rss_flat) failures.push_back("resident memory grew by more than 1% after frame 1000");
   if (t.recovery_violations != 0) failures.push_back("a recovery took longer than the scenario's bound");
   if (t.late_unattributed != 0) failures.push_back("frames late in virtual time with no fault before them");
+  if (t.correction_waits_late != 0 || t.correction_late != 0) {
+    failures.push_back("a correction came late: the output depended on the host's speed");
+  }
   if (t.loop_check != nullptr && t.loops.false_loops != 0) failures.push_back("a false loop was accepted");
   return failures;
 }
@@ -138,6 +141,8 @@ void PrintTables(const Totals& t, std::size_t legs_planned, std::uint64_t legs_d
   std::printf("kidnappings: %llu injected, %llu flagged degraded within %u frames, %llu followed by the estimate\n",
               static_cast<U>(t.cls[kKidnap].injected), static_cast<U>(t.kidnaps_flagged), kKidnapFlagFrames,
               static_cast<U>(t.kidnaps_followed));
+  std::printf("corrections (loop_closure): %llu applied, %llu waits for the thread ran out, %llu applied late\n",
+              static_cast<U>(t.corrections), static_cast<U>(t.correction_waits_late), static_cast<U>(t.correction_late));
   std::printf("\nframes %llu (planned %llu), legs %llu/%zu, segments %llu, faults injected %llu (+ jitter on every stamp)\n",
               static_cast<U>(t.frames), static_cast<U>(t.planned_frames), static_cast<U>(legs_done), legs_planned,
               static_cast<U>(t.segments), static_cast<U>(faults_injected));
@@ -190,7 +195,8 @@ std::string HeadJson(const Totals& t, std::size_t legs_planned, std::uint64_t le
       "\"dropped_late\": %llu, \"late_unattributed\": %llu, \"deadline_misses_near_fault\": %llu, "
       "\"deadline_misses_clean\": %llu, \"scene_losses\": %llu, \"max_scene_loss_frames\": %llu, "
       "\"segments_memory_locked\": %llu, \"max_fault_loss_frames\": %llu, \"kidnaps_flagged\": %llu, "
-      "\"kidnaps_followed\": %llu, \"pass\": %s, ",
+      "\"kidnaps_followed\": %llu, \"corrections\": %llu, \"correction_waits_late\": %llu, "
+      "\"correction_late\": %llu, \"pass\": %s, ",
       static_cast<U>(t.frames), static_cast<U>(faults_injected), static_cast<U>(t.nan_frames),
       static_cast<U>(t.allocs_after_init), static_cast<U>(t.rss_1000), static_cast<U>(t.rss_end),
       static_cast<U>(t.max_recovery), static_cast<U>(t.deadline_misses), static_cast<U>(legs_done), legs_planned,
@@ -199,6 +205,7 @@ std::string HeadJson(const Totals& t, std::size_t legs_planned, std::uint64_t le
       static_cast<U>(t.late_unattributed), static_cast<U>(t.misses_near_fault), static_cast<U>(t.misses_clean),
       static_cast<U>(t.scene_losses), static_cast<U>(t.max_scene_loss), static_cast<U>(t.segments_locked),
       static_cast<U>(t.max_fault_loss), static_cast<U>(t.kidnaps_flagged), static_cast<U>(t.kidnaps_followed),
+      static_cast<U>(t.corrections), static_cast<U>(t.correction_waits_late), static_cast<U>(t.correction_late),
       pass ? "true" : "false");
   return head;
 }

@@ -161,6 +161,11 @@ bool LoadBaseConfig(const Options& o, AppConfig* base) {
   }
   base->board = BoardKind::kSim;
   base->loop.deterministic = true;
+  // With loop_closure on (config/sim.yaml), a correction is applied at its due frame only
+  // if the thread is done in time; on a loaded host the thread (nice 10, one core) can take
+  // seconds, and a wait that runs out would make the run depend on the host. A slow host
+  // makes the soak slower instead, never different (a wait that still runs out fails it).
+  base->loop_closure.wait_ms = 60000.0;
   base->loop.health_period_s = 0.0;
   base->loop.progress_period_s = 0.0;
   base->output.quiet = true;
@@ -319,6 +324,10 @@ void AccountSegment(App& app, std::uint64_t frames_before, Totals* t, LegFigures
   t->violations += app.violations_after_init();
   t->deadline_misses += h.deadline_misses;
   t->dropped_late += h.dropped_late;
+  const CorrectionHealth& ch = app.correction_health();
+  t->corrections += ch.corrections;
+  t->correction_waits_late += ch.late_waits;
+  t->correction_late += ch.late;
   ++t->segments;
   lf->frames += t->frames - frames_before;
   ++lf->segments;
@@ -342,13 +351,16 @@ void PrintSegment(App& app, const Segment& s, const LegFigures& lf, std::uint64_
   const WindowHealth& w = app.estimator_health();
   const drivers::SimFaultCounters inj = SimCamera(app).InjectedFaults();
   std::printf("  %-32s seg %2llu: %5llu frames kf %4llu degraded %4llu reinit %2llu fe_err %3llu timeouts %3llu "
-              "late %llu misses %llu nonfinite %llu/%llu evicted %llu gate %llu kidnap %llu/%llu heap %llu rss %llu kB%s\n",
+              "late %llu misses %llu nonfinite %llu/%llu evicted %llu gate %llu kidnap %llu/%llu corr %llu waits_late %llu "
+              "heap %llu rss %llu kB%s\n",
               lf.name.c_str(), static_cast<U>(si), static_cast<U>(h.frames), static_cast<U>(w.keyframes),
               static_cast<U>(h.degraded), static_cast<U>(h.reinitialisations), static_cast<U>(h.frontend_errors),
               static_cast<U>(h.timeouts), static_cast<U>(h.dropped_late), static_cast<U>(h.deadline_misses),
               static_cast<U>(w.rejected_nonfinite), static_cast<U>(s.tampered), static_cast<U>(w.landmarks_evicted),
               static_cast<U>(w.motion_gate_frames), static_cast<U>(s.kidnaps_flagged + s.kidnaps_followed),
-              static_cast<U>(inj.kidnapped), static_cast<U>(app.allocations_after_init()), static_cast<U>(t.rss_end),
+              static_cast<U>(inj.kidnapped), static_cast<U>(app.correction_health().corrections),
+              static_cast<U>(app.correction_health().late_waits), static_cast<U>(app.allocations_after_init()),
+              static_cast<U>(t.rss_end),
               starved ? " (pool-starved)" : "");
   std::printf("soak-interim %s\n", Summarize(t, legs, false).first.c_str());
   std::fflush(stdout);
