@@ -21,6 +21,11 @@ namespace {
 // A frame is tracked again from the front-end's motion only when that motion agrees with
 // the prediction's rotation within this [rad] (RetrackFromFrontendMotion).
 constexpr double kFrontendMotionMaxRotation = 0.05;
+// ... and when its step is no longer than kFrontendMotionMaxSpeedup times the predicted
+// step plus kFrontendMotionSlackSigmas of the motion model's translation sigma over the
+// frame interval: the rig may have slowed, stopped, turned back or sped up, not jumped.
+constexpr double kFrontendMotionMaxSpeedup = 2.0;
+constexpr double kFrontendMotionSlackSigmas = 10.0;
 
 // The tracked pose's innovation against the prediction, normalised by its covariance:
 // e = Log(T_cw T_pred^-1) is the difference of two estimates, the prediction (information
@@ -230,6 +235,17 @@ bool SlidingWindowEstimator::RetrackFromFrontendMotion(const FrameObservations& 
   if (!(f.motion_valid && have_last_ && f.motion_from_ns == last_t_ &&
         (T_alt * T_pred_wc).Log().tail<3>().norm() < kFrontendMotionMaxRotation)) {
     return false;
+  }
+  // Nor when the front-end's step is far longer than any the rig could have made: that is
+  // the front-end tracking an alias (a kidnapping along a wall whose texture repeats lands
+  // a few metres from a copy of the place, and the tracks follow the copy: measured 3.5 m
+  // in one frame against a predicted 0.075 m, texture_rich), which the images cannot tell
+  // from the place itself. Without a velocity there is no predicted step to compare with.
+  if (HaveVelocity()) {
+    const double dt = static_cast<double>(f.timestamp_ns - last_t_) * 1e-9;
+    const double step_pred = (last_T_wc_.Inverse() * T_pred_wc).translation().norm();
+    const double slack = kFrontendMotionSlackSigmas * cfg_.motion_sigma_t * cfg_.tracking_prior_scale * dt;
+    if (f.motion_t.norm() > kFrontendMotionMaxSpeedup * step_pred + slack) return false;
   }
   const std::uint32_t n_track = tk->n_track;
   const PoseTrackerResult ta = TrackPose(cam_, track_obs_, n_track, T_alt, Mat6::Zero(), po, &T_alt);
