@@ -479,6 +479,48 @@ TEST_CASE("GIVEN tracking WHEN the camera jumps ahead THEN the jump frame is fla
   }
 }
 
+TEST_CASE("GIVEN tracking with the front-end's motion WHEN the camera jumps ahead THEN the retrack from that motion "
+          "does not take the jump for a reversal: the frame is flagged") {
+  // The front-end measures the jump as well (its tracks follow it, as they follow the copy
+  // of a place where the world repeats): a step 12 frames long against a predicted one. A
+  // retrack from it would make the gated frame good; the step bound refuses it.
+  synth::SequenceConfig sc;
+  sc.frames = 160;
+  sc.loop_radius_m = 40.0;  // nearly straight: a jump of 12 frames turns by 0.015 rad, a
+  sc.points = 20000;        // motion the retrack's rotation test lets through
+  const synth::Sequence seq = synth::MakeSequence(sc);
+  constexpr int kJumpAt = 100, kJump = 12, kEnd = 120;
+  Rig rig(Config(WindowMode::kMarginalize));
+  SlidingWindowEstimator& est = *rig.est;
+  est.Reset(seq.T_wc[0]);
+  std::vector<FrameResult> res;
+  for (int f = 0; f < kEnd; ++f) {
+    const int src = f < kJumpAt ? f : f + kJump;
+    const int prev_src = f - 1 < kJumpAt ? f - 1 : f - 1 + kJump;
+    FrameObservations fr = seq.frames[static_cast<std::size_t>(src)];
+    fr.timestamp_ns = seq.frames[static_cast<std::size_t>(f)].timestamp_ns;
+    fr.frame_index = seq.frames[static_cast<std::size_t>(f)].frame_index;
+    if (f > 0) {  // X_this = R X_prev + t: the true motion, the jump included
+      const SE3 T_this_prev = seq.T_wc[static_cast<std::size_t>(src)].Inverse() * seq.T_wc[static_cast<std::size_t>(prev_src)];
+      fr.motion_valid = true;
+      fr.motion_from_ns = seq.frames[static_cast<std::size_t>(f - 1)].timestamp_ns;
+      fr.motion_R = T_this_prev.rotation().Matrix();
+      fr.motion_t = T_this_prev.translation();
+    }
+    res.push_back(est.ProcessFrame(fr));
+  }
+  const double step = (seq.T_wc[kJumpAt - 1].translation() - seq.T_wc[kJumpAt - 2].translation()).norm();
+  const double jump = (seq.T_wc[kJumpAt + kJump].translation() - seq.T_wc[kJumpAt - 1].translation()).norm();
+  INFO("step " << step << " m, jump " << jump << " m, chi2 " << res[kJumpAt].motion_chi2);
+  const double dt = static_cast<double>(seq.frames[kJumpAt].timestamp_ns - seq.frames[kJumpAt - 1].timestamp_ns) * 1e-9;
+  REQUIRE(jump > 2.0 * step + 10.0 * WindowConfig{}.motion_sigma_t * dt);
+  CHECK(res[kJumpAt].motion_chi2 > 100.0);
+  CHECK(res[kJumpAt].quality == PoseQuality::kDegraded);
+  CHECK(est.health().motion_gate_frames == 1);
+  CHECK(est.health().frontend_motion_frames == 0);
+  CHECK(res[kEnd - 1].quality == PoseQuality::kGood);
+}
+
 TEST_CASE("GIVEN a keyframe WHEN a tracked observation is a little outside the tracker's gate THEN it is attached and the window's gate decides; one far off is not attached") {
   // The tracker gates at its solved pose with the pixel noise alone; a landmark triangulated
   // from one stereo pair is not exact, so a good observation can fall outside that gate.
