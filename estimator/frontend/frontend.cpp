@@ -134,7 +134,7 @@ Status StereoFrontend::Init(const StereoCalibration& calib, const FrontendConfig
     SWBA_RETURN_IF_ERROR(remap_right_.Init(rect_.model, rect_.R_rect_right, calib.right));
     std::memcpy(left_mask_.data(), remap_left_.valid(), n);
     std::memcpy(right_mask_.data(), remap_right_.valid(), n);
-    memory_bytes_ += 2 * 7 * n;
+    memory_bytes_ += remap_left_.memory_bytes() + remap_right_.memory_bytes();
   }
   // Border and invalid (black) rectified pixels are never feature positions.
   for (int y = 0; y < h; ++y) {

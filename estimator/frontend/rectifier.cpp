@@ -1,6 +1,7 @@
 #include "estimator/frontend/rectifier.hpp"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <cstring>
 
@@ -102,59 +103,104 @@ Status RawToRectified(const StereoPinhole& rect, const Mat3& R_rect_raw, const P
   return Status::Ok();
 }
 
+namespace {
+
+constexpr int kG = RemapTable::kGridStep;
+constexpr int kS = RemapTable::kGridShift;
+// A pixel's coordinate in a cell is c = xa G + (xb - xa) k + kRound [2^-(kNodeBits + kS) px],
+// rounded to 1/256 px by >> kDown.
+constexpr int kDown = RemapTable::kNodeBits + kS - RemapTable::kFractionBits;
+constexpr std::int32_t kRound = std::int32_t{1} << (kDown - 1);
+// A cell without a source: a node value (|.| <= 2^24 as any) whose pixels all lie below 0.
+constexpr std::int32_t kNoSource = -(std::int32_t{1} << 24);
+
+// The row's point between node rows j (weight G - fy) and j + 1 (fy) [1/1024 px]. |a|, |b|
+// <= 2^24 (kMaxNodePx 2^14 px): the sum stays below 2^29.
+inline std::int32_t RowLerp(std::int32_t a, std::int32_t b, std::int32_t fy) noexcept {
+  return (a * (kG - fy) + b * fy + kG / 2) >> kS;
+}
+
+}  // namespace
+
 Status RemapTable::Init(const StereoPinhole& rect, const Mat3& R_rect_raw,
                         const PinholeCamera& raw) noexcept {
-  // n = W H < 2^28 keeps every tap offset below 2^28 and makes the reciprocal division of
-  // the strided path exact (RowOf).
-  if (rect.width <= 0 || rect.height <= 0 || raw.width <= 1 || raw.height <= 1 ||
-      raw.width > 16384 || raw.height > 16384 ||
-      static_cast<std::int64_t>(raw.width) * raw.height >= (std::int64_t{1} << 28)) {
+  if (rect.width <= 1 || rect.height <= 1 || raw.width <= 1 || raw.height <= 1 ||
+      rect.width > kMaxSide || rect.height > kMaxSide || raw.width > kMaxSide || raw.height > kMaxSide) {
     return Status(StatusCode::kInvalidArgument, "image size out of range", "resolution");
   }
   width_ = rect.width;
   height_ = rect.height;
   src_width_ = raw.width;
   src_height_ = raw.height;
-  // m = ceil(2^42 / W): floor(n m / 2^42) = floor(n / W) for every n < 2^42 / W, which
-  // covers n < W H < 2^28 since H <= 2^14; and n m < W 2^14 (2^42 / W + 1) <= 2^56 + 2^28
-  // < 2^64.
-  row_magic_ = ((std::uint64_t{1} << kRowShift) + static_cast<std::uint64_t>(src_width_) - 1) /
-               static_cast<std::uint64_t>(src_width_);
-  const std::size_t n = static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_);
-  tap_.assign(n, 0);
-  frac_.assign(n, 0);
-  valid_.assign(n, 0);
-  constexpr double kScale = 1 << kFractionBits;
-  constexpr int kOne = 1 << kFractionBits;
+  // Nodes at u = i G for i in [0, grid_w_): the last one at or beyond the last column, so
+  // every pixel has the two node columns of its cell (the same for rows).
+  grid_w_ = ((width_ - 1) >> kS) + 2;
+  grid_h_ = ((height_ - 1) >> kS) + 2;
+  const std::size_t nodes = static_cast<std::size_t>(grid_w_) * static_cast<std::size_t>(grid_h_);
+  node_x_.assign(nodes, 0);
+  node_y_.assign(nodes, 0);
+  std::vector<std::uint8_t> usable(nodes, 0);  // Init-time only
+  constexpr double kNodeScale = 1 << kNodeBits;
+  for (int j = 0; j < grid_h_; ++j) {
+    for (int i = 0; i < grid_w_; ++i) {
+      const std::size_t k = static_cast<std::size_t>(j) * static_cast<std::size_t>(grid_w_) +
+                            static_cast<std::size_t>(i);
+      double xs = 0.0, ys = 0.0;
+      if (!RectifiedToRaw(rect, R_rect_raw, raw, i * kG, j * kG, &xs, &ys)) continue;
+      if (!(std::fabs(xs) <= kMaxNodePx && std::fabs(ys) <= kMaxNodePx)) continue;
+      node_x_[k] = static_cast<std::int32_t>(std::lround(xs * kNodeScale));
+      node_y_[k] = static_cast<std::int32_t>(std::lround(ys * kNodeScale));
+      usable[k] = 1;
+    }
+  }
+  const int cw = grid_w_ - 1, ch = grid_h_ - 1;
+  cell_ok_.assign(static_cast<std::size_t>(cw) * static_cast<std::size_t>(ch), 0);
+  for (int j = 0; j < ch; ++j) {
+    for (int i = 0; i < cw; ++i) {
+      const std::size_t k = static_cast<std::size_t>(j) * static_cast<std::size_t>(grid_w_) +
+                            static_cast<std::size_t>(i);
+      const std::size_t below = k + static_cast<std::size_t>(grid_w_);
+      cell_ok_[static_cast<std::size_t>(j * cw + i)] =
+          static_cast<std::uint8_t>(usable[k] & usable[k + 1] & usable[below] & usable[below + 1]);
+    }
+  }
+  valid_.assign(static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_), 0);
   for (int v = 0; v < height_; ++v) {
     for (int u = 0; u < width_; ++u) {
-      const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(width_) +
-                            static_cast<std::size_t>(u);
-      double xs = 0.0, ys = 0.0;
-      if (!RectifiedToRaw(rect, R_rect_raw, raw, u, v, &xs, &ys)) continue;
-      // Both taps of the bilinear interpolation must be inside the source image.
-      if (!(xs >= 0.0 && ys >= 0.0 && xs < src_width_ - 1 && ys < src_height_ - 1)) continue;
-      const double fx_floor = std::floor(xs), fy_floor = std::floor(ys);
-      int ax = static_cast<int>(std::lround((xs - fx_floor) * kScale));
-      int ay = static_cast<int>(std::lround((ys - fy_floor) * kScale));
-      int x0 = static_cast<int>(fx_floor), y0 = static_cast<int>(fy_floor);
-      // A fraction that rounds to 1.0 moves to the next tap (still inside: xs < w - 1).
-      if (ax == kOne) { ax = 0; ++x0; }
-      if (ay == kOne) { ay = 0; ++y0; }
-      if (x0 > src_width_ - 2) { x0 = src_width_ - 2; ax = kOne - 1; }
-      if (y0 > src_height_ - 2) { y0 = src_height_ - 2; ay = kOne - 1; }
-      tap_[i] = y0 * src_width_ + x0;
-      frac_[i] = static_cast<std::uint16_t>((ax << 8) | ay);
-      valid_[i] = 1;
+      int x = 0, y = 0;
+      valid_[static_cast<std::size_t>(v) * static_cast<std::size_t>(width_) + static_cast<std::size_t>(u)] =
+          SourcePoint(u, v, &x, &y) ? 1 : 0;
     }
   }
   return Status::Ok();
+}
+
+bool RemapTable::SourcePoint(int u, int v, int* x256, int* y256) const noexcept {
+  *x256 = 0;
+  *y256 = 0;
+  if (u < 0 || v < 0 || u >= width_ || v >= height_) return false;
+  const int j = v >> kS, c = u >> kS;
+  const std::int32_t fy = v & (kG - 1), k = u & (kG - 1);
+  if (!cell_ok_[static_cast<std::size_t>(j * (grid_w_ - 1) + c)]) return false;
+  const std::size_t n = static_cast<std::size_t>(j) * static_cast<std::size_t>(grid_w_) +
+                        static_cast<std::size_t>(c);
+  const std::size_t nb = n + static_cast<std::size_t>(grid_w_);
+  const std::int32_t xa = RowLerp(node_x_[n], node_x_[nb], fy);
+  const std::int32_t xb = RowLerp(node_x_[n + 1], node_x_[nb + 1], fy);
+  const std::int32_t ya = RowLerp(node_y_[n], node_y_[nb], fy);
+  const std::int32_t yb = RowLerp(node_y_[n + 1], node_y_[nb + 1], fy);
+  const std::int32_t x = (xa * kG + kRound + (xb - xa) * k) >> kDown;
+  const std::int32_t y = (ya * kG + kRound + (yb - ya) * k) >> kDown;
+  *x256 = x;
+  *y256 = y;
+  return x >= 0 && y >= 0 && x < (src_width_ - 1) * 256 && y < (src_height_ - 1) * 256;
 }
 
 namespace {
 
 // Load16's word holds the left tap in its low byte only in little-endian memory order.
 static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "RemapTable reads taps little-endian");
+static_assert(RemapTable::kChunk % RemapTable::kGridStep == 0, "chunks start on a cell");
 
 inline std::uint16_t Load16(const std::uint8_t* p) noexcept {
   std::uint16_t v;
@@ -162,12 +208,38 @@ inline std::uint16_t Load16(const std::uint8_t* p) noexcept {
   return v;
 }
 
-// Pass 1, scalar (NEON has no gather; AVX2's cannot load bytes): the two taps of the top
+// Pass 1a, one cell of kG pixels: the cell's line from its row's points a (left node
+// column) and b (right), SourcePoint's integers before the rounding shift [2^-(kNodeBits +
+// kS) px]; a fixed trip count, one vector multiply-add per quantity (GCC: SLP).
+inline void CellLine(std::int32_t a, std::int32_t b, std::int32_t* __restrict out) noexcept {
+  const std::int32_t base = a * kG + kRound, d = b - a;
+  for (std::int32_t k = 0; k < kG; ++k) out[k] = base + d * k;
+}
+
+// Pass 1b, vectorised in 32-bit lanes over the chunk: the points in 1/256 px, the tap
+// address, the fractions and the validity byte; a pixel without a source gets tap 0 and
+// fractions 0. The right shift of a negative coordinate is arithmetic (GCC); such a pixel
+// is outside and masked.
+inline void Taps(const std::int32_t* __restrict xs, const std::int32_t* __restrict ys, int n, std::int32_t xlim,
+                 std::int32_t ylim, std::int32_t stride, std::int32_t* __restrict tap,
+                 std::uint16_t* __restrict frac, std::uint8_t* __restrict valid) noexcept {
+  for (int i = 0; i < n; ++i) {
+    const std::int32_t x = xs[i] >> kDown;
+    const std::int32_t y = ys[i] >> kDown;
+    const std::int32_t in = static_cast<std::int32_t>(x >= 0) & static_cast<std::int32_t>(y >= 0) &
+                            static_cast<std::int32_t>(x < xlim) & static_cast<std::int32_t>(y < ylim);
+    const std::int32_t mask = -in;
+    tap[i] = ((y >> 8) * stride + (x >> 8)) & mask;
+    frac[i] = static_cast<std::uint16_t>((((x & 0xff) << 8) | (y & 0xff)) & mask);
+    valid[i] = static_cast<std::uint8_t>(in);
+  }
+}
+
+// Pass 2, scalar (NEON has no gather; AVX2's cannot load bytes): the two taps of the top
 // row as one 16-bit word (p00 in the low byte on a little-endian target), and those of the
-// bottom row. Dense source: the tap offsets address it directly.
-inline void GatherDense(const std::uint8_t* __restrict src, int stride,
-                        const std::int32_t* __restrict tap, int n, std::uint16_t* __restrict top,
-                        std::uint16_t* __restrict bottom) noexcept {
+// bottom row.
+inline void Gather(const std::uint8_t* __restrict src, int stride, const std::int32_t* __restrict tap, int n,
+                   std::uint16_t* __restrict top, std::uint16_t* __restrict bottom) noexcept {
   const std::uint8_t* below = src + stride;
   for (int i = 0; i < n; ++i) {
     top[i] = Load16(src + tap[i]);
@@ -175,22 +247,7 @@ inline void GatherDense(const std::uint8_t* __restrict src, int stride,
   }
 }
 
-// A source with stride S != W: tap y0 W + x0 sits at y0 S + x0 = tap + y0 (S - W), with
-// y0 = floor(tap / W) by the reciprocal multiply of Init.
-inline void GatherStrided(const std::uint8_t* __restrict src, int stride, int src_width,
-                          std::uint64_t magic, const std::int32_t* __restrict tap, int n,
-                          std::uint16_t* __restrict top, std::uint16_t* __restrict bottom) noexcept {
-  const std::ptrdiff_t pad = stride - src_width;
-  for (int i = 0; i < n; ++i) {
-    const std::uint64_t t = static_cast<std::uint64_t>(tap[i]);
-    const auto y0 = static_cast<std::ptrdiff_t>((t * magic) >> RemapTable::kRowShift);
-    const std::uint8_t* p = src + (static_cast<std::ptrdiff_t>(tap[i]) + y0 * pad);
-    top[i] = Load16(p);
-    bottom[i] = Load16(p + stride);
-  }
-}
-
-// Pass 2, vectorised in 16-bit lanes (GCC: 16 pixels per AVX2 op, 8 per NEON op), the
+// Pass 3, vectorised in 16-bit lanes (GCC: 16 pixels per AVX2 op, 8 per NEON op), the
 // integers of the header's formula exactly:
 //   top = 256 p00 + ax (p01 - p00)   in [0, 65280]: computed modulo 2^16, exact
 //   with top = 256 th + tl, bottom = 256 bh + bl (high and low bytes):
@@ -222,20 +279,43 @@ inline void Blend(const std::uint16_t* __restrict top_pair, const std::uint16_t*
 }  // namespace
 
 void RemapTable::Apply(const ImageView& src, const MutableImageView& dst) const noexcept {
-  std::uint16_t top[kChunk], bottom[kChunk];
-  const bool dense = src.stride == src_width_;
+  assert(src.stride >= src_width_ && src.stride <= kMaxStride);
+  // kG more than a chunk: the last cell of a partial chunk is written whole.
+  std::int32_t xs[kChunk + kG], ys[kChunk + kG], tap[kChunk];
+  std::uint16_t frac[kChunk], top[kChunk], bottom[kChunk];
+  std::uint8_t valid[kChunk];
+  const std::int32_t xlim = (src_width_ - 1) * 256, ylim = (src_height_ - 1) * 256;
+  const int cells_per_row = grid_w_ - 1;
   for (int v = 0; v < height_; ++v) {
     std::uint8_t* out = dst.Row(v);
-    const std::size_t row = static_cast<std::size_t>(v) * static_cast<std::size_t>(width_);
+    const int j = v >> kS;
+    const std::int32_t fy = v & (kG - 1);
+    const std::int32_t* xt = node_x_.data() + static_cast<std::ptrdiff_t>(j) * grid_w_;
+    const std::int32_t* yt = node_y_.data() + static_cast<std::ptrdiff_t>(j) * grid_w_;
+    const std::uint8_t* ok = cell_ok_.data() + static_cast<std::ptrdiff_t>(j) * cells_per_row;
     for (int u0 = 0; u0 < width_; u0 += kChunk) {
       const int n = width_ - u0 < kChunk ? width_ - u0 : kChunk;
-      const std::size_t i = row + static_cast<std::size_t>(u0);
-      if (dense) {
-        GatherDense(src.data, src.stride, tap_.data() + i, n, top, bottom);
-      } else {
-        GatherStrided(src.data, src.stride, src_width_, row_magic_, tap_.data() + i, n, top, bottom);
+      const int c0 = u0 >> kS, c1 = (u0 + n + kG - 1) >> kS;
+      // The row's points at the chunk's node columns, shared by neighbouring cells.
+      std::int32_t xa = RowLerp(xt[c0], xt[c0 + grid_w_], fy);
+      std::int32_t ya = RowLerp(yt[c0], yt[c0 + grid_w_], fy);
+      for (int c = c0; c < c1; ++c) {
+        const std::int32_t xb = RowLerp(xt[c + 1], xt[c + 1 + grid_w_], fy);
+        const std::int32_t yb = RowLerp(yt[c + 1], yt[c + 1 + grid_w_], fy);
+        const int o = (c - c0) * kG;
+        if (ok[c]) {
+          CellLine(xa, xb, xs + o);
+          CellLine(ya, yb, ys + o);
+        } else {
+          CellLine(kNoSource, kNoSource, xs + o);
+          CellLine(kNoSource, kNoSource, ys + o);
+        }
+        xa = xb;
+        ya = yb;
       }
-      Blend(top, bottom, frac_.data() + i, valid_.data() + i, n, out + u0);
+      Taps(xs, ys, n, xlim, ylim, src.stride, tap, frac, valid);
+      Gather(src.data, src.stride, tap, n, top, bottom);
+      Blend(top, bottom, frac, valid, n, out + u0);
     }
   }
 }

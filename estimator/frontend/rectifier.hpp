@@ -9,6 +9,7 @@
 // corresponding points lie on the same row and disparity is uL - uR.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -47,41 +48,59 @@ bool RectifiedToRaw(const StereoPinhole& rect, const Mat3& R_rect_raw, const Pin
 Status RawToRectified(const StereoPinhole& rect, const Mat3& R_rect_raw, const PinholeCamera& raw,
                       double u_raw, double v_raw, double* u, double* v) noexcept;
 
-// A precomputed bilinear remap, fixed point. Per output pixel the table holds the offset
-// y0 W + x0 of the top-left source tap in a dense W-wide raw image, the two 8-bit
-// fractions (ax, ay in 1/256 px) and a validity byte:
+// A bilinear remap from a compact map, fixed point. The exact point map (RectifiedToRaw)
+// is sampled at Init on a grid of nodes every kGridStep output pixels, in 1/1024 px; Apply
+// interpolates the nodes bilinearly to each output pixel's raw point in 1/256 px (integers
+// only: RowLerp and the per-cell line of rectifier.cpp, the same in SourcePoint) and
+// samples the raw image there:
+//   x0 = x >> 8, ax = x & 255 (same for y), both taps inside: 0 <= x < 256 (W - 1)
 //   out = ((p00 (256 - ax) + p01 ax) (256 - ay) + (p10 (256 - ax) + p11 ax) ay + 2^15) >> 16
-// Apply runs two passes per chunk of kChunk pixels of a row: a scalar gather loads the
-// two taps of each source row as one 16-bit word (three loads per pixel), then a
-// branch-free loop over the words, fractions and validity bytes evaluates the formula in
-// 16-bit lanes with the same integers (rectifier.cpp, Blend), which GCC vectorises (SSE2 /
-// AVX2 on x86-64, NEON on AArch64 and armhf). Pixels without a source point at tap 0 and
-// are zeroed by their validity byte: no branch per pixel. A source whose stride is not
-// its width takes a gather that finds the tap's row by a reciprocal multiply (exact:
-// rectifier.cpp). The chunk buffers live on the stack: Apply is const, reentrant and never
-// allocates. Built once at Init. Memory: width * height * 7 bytes (tap 4, fractions 2,
-// validity 1). The taps are read as 16-bit words in memory order: little-endian targets
-// only (x86-64, AArch64 and armhf Linux), checked at compile time.
+// Per chunk of kChunk pixels of a row: a branch-free pass per grid cell computes the taps'
+// addresses (y0 stride + x0: strided sources need no division), fractions and validity in
+// 32-bit lanes; a scalar gather loads the two taps of each source row as one 16-bit word;
+// a branch-free pass evaluates the formula in 16-bit lanes (Blend). GCC vectorises the two
+// passes (SSE2 / AVX2 on x86-64, NEON on AArch64 and armhf). Pixels without a source
+// point at tap 0 and are zeroed by their validity byte. A cell with a node that has no
+// raw point, or one farther than kMaxNodePx from the image, has no source. Per output pixel
+// Apply reads only the image (the nodes of a chunk are a few hundred bytes): it is bound by
+// its instructions, not by DRAM (docs/frontend.md, "Rectification"). The interpolated point
+// is within 1/32 px of the exact one on the EuRoC and a 100-degree fisheye calibration
+// (tests/test_remap.cpp). The chunk buffers live on the stack: Apply is const, reentrant
+// and never allocates. Built once at Init. Memory: the nodes, 8 bytes each, a byte per
+// cell, and the validity mask (1 byte per pixel, for the front-end's feature mask; Apply
+// does not read it). The taps are read as 16-bit words in memory order: little-endian
+// targets only (x86-64, AArch64 and armhf Linux), checked at compile time.
 class RemapTable {
  public:
-  static constexpr int kFractionBits = 8;
-  static constexpr int kChunk = 256;     // pixels per gather/blend pass (1 kB of stack)
-  static constexpr int kRowShift = 42;   // reciprocal division tap / W (rectifier.cpp)
+  static constexpr int kFractionBits = 8;   // tap fractions [1/256 px]
+  static constexpr int kNodeBits = 10;      // node coordinates [1/1024 px]
+  static constexpr int kGridShift = 3;      // grid step 2^3 = 8 output pixels
+  static constexpr int kGridStep = 1 << kGridShift;
+  static constexpr int kChunk = 256;        // pixels per pass, a multiple of kGridStep
+  static constexpr int kMaxSide = 16384;    // image sides [px]
+  static constexpr int kMaxNodePx = 16384;  // |node coordinate| limit [px]: 32-bit lanes
+  static constexpr int kMaxStride = 1 << 17;  // source stride [bytes]: 32-bit tap addresses
 
-  // Allocates and fills the table for one camera (the only allocation). Fails on a raw
-  // image side outside [2, 16384] or W H >= 2^28.
+  // Samples the nodes and builds the mask for one camera (the only allocation). Fails on
+  // an image side outside [2, kMaxSide].
   Status Init(const StereoPinhole& rect, const Mat3& R_rect_raw, const PinholeCamera& raw) noexcept;
-  // Remaps `src` (raw, size raw.width x raw.height, stride >= width) into `dst` (rect
-  // size); pixels without a source are 0.
+  // Remaps `src` (raw, size raw.width x raw.height, width <= stride <= kMaxStride) into
+  // `dst` (rect size); pixels without a source are 0.
   void Apply(const ImageView& src, const MutableImageView& dst) const noexcept;
-  // 1 where the output pixel has a source (inside the raw image), else 0.
+  // The raw point Apply samples for output pixel (u, v) [1/256 px]; false without a source.
+  bool SourcePoint(int u, int v, int* x256, int* y256) const noexcept;
+  // 1 where the output pixel has a source (SourcePoint true), else 0.
   const std::uint8_t* valid() const noexcept { return valid_.data(); }
+  // Bytes held (nodes, cells, mask).
+  std::size_t memory_bytes() const noexcept {
+    return (node_x_.size() + node_y_.size()) * sizeof(std::int32_t) + cell_ok_.size() + valid_.size();
+  }
 
  private:
   int width_ = 0, height_ = 0, src_width_ = 0, src_height_ = 0;
-  std::uint64_t row_magic_ = 0;       // ceil(2^kRowShift / src_width_)
-  std::vector<std::int32_t> tap_;     // y0 * src_width + x0 of the top-left tap; 0 if invalid
-  std::vector<std::uint16_t> frac_;   // (ax << 8) | ay, fractions in 1/256 px
+  int grid_w_ = 0, grid_h_ = 0;            // nodes per row, node rows
+  std::vector<std::int32_t> node_x_, node_y_;  // raw point of node (i, j) at (i G, j G) [1/1024 px]
+  std::vector<std::uint8_t> cell_ok_;      // (grid_h_ - 1) x (grid_w_ - 1): all 4 nodes usable
   std::vector<std::uint8_t> valid_;
 };
 
