@@ -88,7 +88,7 @@ UnitCosts ProjectCosts(const UnitCosts& h, const Rates& host, const Rates& targe
     return 1.0;
   };
   UnitCosts t;
-  t.remap_px = h.remap_px * f(CostKind::kMem);
+  t.remap_px = h.remap_px * f(CostKind::kInt);  // compact-map remap: instruction-bound
   t.pyramid_px = h.pyramid_px * f(CostKind::kMem);
   t.fast_px = h.fast_px * f(CostKind::kInt);
   t.lk_call = h.lk_call * f(CostKind::kInt);
@@ -121,7 +121,7 @@ void RescueSearch(int width, int height, int levels, int max_shift_px, int* r, i
 StageBounds WorstCase(const WorkShape& w, const UnitCosts& u, double mem_slowdown) {
   const FrontendCapacity c = Capacity(w);
   StageBounds b;
-  b.rectify = Ms(RectifyUnits(c), u.remap_px) * mem_slowdown;
+  b.rectify = Ms(RectifyUnits(c), u.remap_px);  // reads the images only (rectifier.hpp)
   b.pyramid = Ms(PyramidUnits(c), u.pyramid_px) * mem_slowdown;
   // LK: the capacities' count in the cap's unit (an iteration, + 1 per level template), or
   // the cap when lower; a unit costs what one of the reference call's 44 costs (the patch

@@ -40,7 +40,8 @@ struct UnitCosts {
 constexpr double kLkReferenceUnits = 44.0;
 
 // Which reference rate of a target projects a kernel's cost (config/targets/*.txt): the
-// byte-bound kernels with mem_bytes_per_s, the integer / f32 pixel kernels with
+// byte-bound kernel (the pyramid) with mem_bytes_per_s, the integer / f32 pixel kernels
+// (the remap among them: its compact map leaves it instruction-bound) with
 // pixel_ops_per_s, the f64 kernels with flops_per_s.
 enum class CostKind { kMem, kInt, kF64 };
 struct Rates {
@@ -50,8 +51,8 @@ struct Rates {
 UnitCosts ProjectCosts(const UnitCosts& host, const Rates& host_rates, const Rates& target_rates);
 
 // The second core's load: a lower-priority thread on the other core takes no CPU time from
-// the loop's core but shares the DRAM. The loop's memory-bound stages (rectify, pyramid)
-// get the bandwidth it leaves: their time x 1 / (1 - share), share = the fraction of the
+// the loop's core but shares the DRAM. The loop's memory-bound stage (the pyramid)
+// gets the bandwidth it leaves: their time x 1 / (1 - share), share = the fraction of the
 // DRAM bandwidth the other core uses, in [0, kMaxDramShare] (docs/timing_budget.md).
 constexpr double kMaxDramShare = 0.9;
 double MemSlowdown(double dram_share);

@@ -202,17 +202,17 @@ bool LoadCpuModel(const std::string& path, CpuModel* cpu, std::string* error) {
 }
 
 const char* KernelClass(const std::string& k) {
-  if (k == "k_remap" || k == "k_pyramid") return "mem";
-  if (k == "k_fast" || k == "k_lk" || k == "k_shift" || k == "k_match" || k == "k_brief") return "int";
+  if (k == "k_pyramid") return "mem";
+  if (k == "k_remap" || k == "k_fast" || k == "k_lk" || k == "k_shift" || k == "k_match" || k == "k_brief") return "int";
   return "f64";  // k_ransac150, k_chol54x*, k_track150, k_ba10x150, k_marg48
 }
 
 double KernelBytesPerUnit(const std::string& k) {
-  // k_remap, per output pixel: the table (rectifier.hpp: tap 4 + fractions 2 + validity
-  // 1 bytes; 5 MB for both cameras, streamed from DRAM every frame), the source rows (each
-  // raw byte is read about once) and the output byte written: 9 bytes (STREAM counts read
-  // + written, as here).
-  if (k == "k_remap") return 7.0 + 1.0 + 1.0;
+  // k_remap, per output pixel: the source rows (each raw byte is read about once) and the
+  // output byte written: 2 bytes (STREAM counts read + written, as here); the compact map
+  // (rectifier.hpp, 46 kB per camera) stays in the cache. It is not byte-bound (int class),
+  // but its bytes still bound it from below.
+  if (k == "k_remap") return 1.0 + 1.0;
   // k_pyramid, per output pixel of levels 1..3: level 0 (360 kB, evicted) read once and the
   // outputs written, (W H + units) / units = 4.05 for 752 x 480; the reads of levels 1-2 hit
   // the cache.

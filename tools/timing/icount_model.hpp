@@ -57,7 +57,7 @@ struct CpuModel {
   double clock_hz = 0;
   Range ipc_int;             // scalar 8-bit / int / f32 image code (the "int" kernels)
   Range ipc_f64;             // f64 small dense blocks (Eigen fixed-size, the "f64" kernels)
-  Range ipc_mem;             // the streaming image passes (remap, pyramid) while they compute
+  Range ipc_mem;             // the streaming image pass (pyramid) while it computes
   Range stream_bytes_per_s;  // sustained DRAM bandwidth, bytes read + written (STREAM copy)
 };
 bool LoadCpuModel(const std::string& path, CpuModel* cpu, std::string* error);

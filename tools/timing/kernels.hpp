@@ -41,7 +41,7 @@ class FrontendKernels {
   // `raw`: a calibration that needs the remap (both tables are built from it).
   Status Init(const StereoCalibration& raw, const frontend::FrontendConfig& cfg, int width, int height);
 
-  // Units: output pixels of the remap of both images (strided sources: the non-dense path).
+  // Units: output pixels of the remap of both images (strided sources, as V4L2 buffers).
   KernelRep Remap(NowFn now);
   // Units: output pixels of levels 1..L-1.
   KernelRep Pyramid(NowFn now);

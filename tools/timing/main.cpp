@@ -162,7 +162,7 @@ int FitTarget(const swba::timing::Report& r, const swba::timing::Target& target,
                 target.mem_bytes_per_s, r.host_flops_per_s, r.host_pixel_ops_per_s, r.host_mem_bytes_per_s,
                 r.emulated ? " (EMULATED: figures meaningless)" : (a.options.quick_run ? " (--quick: correctness only)" : ""));
   prov.push_back(line);
-  std::snprintf(line, sizeof(line), "second core: %.0f%% of the DRAM bandwidth (memory-bound stages x %.2f)",
+  std::snprintf(line, sizeof(line), "second core: %.0f%% of the DRAM bandwidth (memory-bound stage fe_pyramid x %.2f)",
                 100.0 * (r.second_core.enabled ? r.second_core.dram_share : 0.0), fo.mem_slowdown);
   prov.push_back(line);
   const std::string yaml =

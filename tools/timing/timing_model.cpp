@@ -141,9 +141,9 @@ std::string SecondCoreText(const Report& r, const Target& t) {
                 "second core: global-correction thread (pose graph + loop detector) on core %d, below the loop's "
                 "priority (SCHED_OTHER or a lower SCHED_FIFO): no CPU time of core 0\n"
                 "  DRAM: it uses %.0f%% of the bandwidth (%s%.3g B/s of %.3g B/s published for %s); the loop's "
-                "memory-bound stages get the rest: fe_rectify, fe_pyramid x %.2f (+%.3f ms on %s)\n",
+                "memory-bound stage gets the rest: fe_pyramid x %.2f (+%.3f ms on %s)\n",
                 r.second_core.core, 100.0 * r.second_core.dram_share, t.dram_bytes_per_s > 0 ? "" : "unknown: ",
-                used, t.dram_bytes_per_s, t.name.c_str(), slow, (base.rectify + base.pyramid) * (slow - 1.0),
+                used, t.dram_bytes_per_s, t.name.c_str(), slow, base.pyramid * (slow - 1.0),
                 t.name.c_str());
   return b;
 }

@@ -128,7 +128,7 @@ void SetFrontendBounds(const UnitCosts& u, FrontendSeries* fs) {
   const StageBounds b = WorstCase(shape, u);
   const StageBounds nb = WorstCase(Uncapped(shape), u);
   char t[400];
-  SetStage(&fs->rectify, "fe_rectify", "px", "mem");
+  SetStage(&fs->rectify, "fe_rectify", "px", "int");
   fs->rectify.bound_ops = b.rectify / (u.remap_px * 1e-6);
   fs->rectify.bound_ms = b.rectify;
   fs->rectify.uncapped_bound_ms = nb.rectify;
