@@ -2,7 +2,7 @@
 // Prints per-stage median / max time per 752x480 pair, allocations per frame, feature
 // counts and the median track length, for both corner detectors (the measurement behind
 // the default choice). All images are decoded before the timed loop. Then the remap
-// alone against its floating-point and previous scalar references (remap_compare.hpp) on
+// alone against its floating-point and previous dense-table references (remap_compare.hpp) on
 // the EuRoC pairs and on the KITTI seq 1 pairs seen through a distorted, rotated stereo
 // calibration (KITTI's own images are rectified already: the front-end copies them).
 #include <algorithm>

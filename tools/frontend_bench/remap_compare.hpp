@@ -2,9 +2,10 @@
 // (RectifiedToRaw), on real images, in one run:
 //   - a floating-point bilinear remap (double coordinates and weights, no rounding): the
 //     accuracy reference, max and mean |difference| in grey levels over the valid pixels;
-//   - the scalar fixed-point remap the product used before the two-pass one (a 32-bit tap
-//     index per pixel, a branch on validity, one pixel per iteration): the speed reference,
-//     a ratio measured in the same run (the machine is shared: no absolute figure holds).
+//   - the dense-table remap the product used before the compact map (a 7-byte entry per
+//     pixel at the exact point, the same gather and blend): the speed reference, a ratio
+//     measured in the same run (the machine is shared: no absolute figure holds), and the
+//     output the compact map is compared with.
 #pragma once
 
 #include <string>
@@ -18,8 +19,9 @@ namespace swba::bench {
 
 struct RemapCompareResult {
   double max_abs_table = 0.0, mean_abs_table = 0.0;    // product table vs float [grey]
-  double max_abs_scalar = 0.0, mean_abs_scalar = 0.0;  // previous scalar vs float [grey]
+  double max_abs_scalar = 0.0, mean_abs_scalar = 0.0;  // previous dense table vs float [grey]
   std::size_t differ_from_scalar = 0;                  // pixels where product != previous
+  int max_from_scalar = 0;                             // max |product - previous| [grey]
   std::size_t pixels = 0;                              // valid pixels compared
   double table_ns_per_px = 0.0, scalar_ns_per_px = 0.0;  // thread CPU time, best of passes
 };
