@@ -123,11 +123,12 @@ TEST_CASE("the check is the model: a config just inside its budget passes, just 
       "fewer", inc + "loop:\n  budget_ms: " + std::to_string(frame * 0.99) + "\nfrontend:\n  max_tracks: 100\n"));
   INFO(fewer.error);
   CHECK(fewer.status.ok());
-  // The second core's share slows the memory-bound stages only.
+  // The second core's share slows the memory-bound stage (the pyramid) only: the
+  // compact-map remap reads the images alone and is instruction-bound.
   timing::WorkShape s = TimingShape(base.config);
   const timing::StageBounds a = timing::WorstCase(s, base.config.timing.cost_ns, 1.0);
   const timing::StageBounds b = timing::WorstCase(s, base.config.timing.cost_ns, timing::MemSlowdown(0.5));
-  CHECK(b.rectify == Approx(2.0 * a.rectify));
+  CHECK(b.rectify == Approx(a.rectify));
   CHECK(b.pyramid == Approx(2.0 * a.pyramid));
   CHECK(b.detect == Approx(a.detect));
   CHECK(b.keyframe == Approx(a.keyframe));
