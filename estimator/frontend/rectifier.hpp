@@ -55,11 +55,12 @@ Status RawToRectified(const StereoPinhole& rect, const Mat3& R_rect_raw, const P
 // samples the raw image there:
 //   x0 = x >> 8, ax = x & 255 (same for y), both taps inside: 0 <= x < 256 (W - 1)
 //   out = ((p00 (256 - ax) + p01 ax) (256 - ay) + (p10 (256 - ax) + p11 ax) ay + 2^15) >> 16
-// Per chunk of kChunk pixels of a row: a branch-free pass per grid cell computes the taps'
-// addresses (y0 stride + x0: strided sources need no division), fractions and validity in
-// 32-bit lanes; a scalar gather loads the two taps of each source row as one 16-bit word;
-// a branch-free pass evaluates the formula in 16-bit lanes (Blend). GCC vectorises the two
-// passes (SSE2 / AVX2 on x86-64, NEON on AArch64 and armhf). Pixels without a source
+// Per chunk of kChunk pixels of a row: per grid cell the line of its points (one vector
+// multiply-add per coordinate); a branch-free pass in 32-bit lanes computes the taps'
+// addresses (y0 stride + x0: strided sources need no division), fractions and validity; a
+// scalar gather loads the two taps of each source row as one 16-bit word; a branch-free
+// pass evaluates the formula in 16-bit lanes (Blend). GCC vectorises all but the gather
+// (SSE2 / AVX2 on x86-64, NEON on AArch64 and armhf). Pixels without a source
 // point at tap 0 and are zeroed by their validity byte. A cell with a node that has no
 // raw point, or one farther than kMaxNodePx from the image, has no source. Per output pixel
 // Apply reads only the image (the nodes of a chunk are a few hundred bytes): it is bound by
