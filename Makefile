@@ -141,3 +141,7 @@ stress: configure
 	cmake --build $(BUILD) -j $(JOBS) --target swba_replay swba_stress
 	@echo "stress: commit $$(git rev-parse --short HEAD 2>/dev/null || echo unknown)$$(git diff --quiet HEAD 2>/dev/null || echo ' (with local changes)'), $$(date -u +%Y-%m-%d), host $$(uname -n), $$(nproc) cores"
 	$(BUILD)/bin/swba_stress --replay $(BUILD)/bin/swba_replay --data $(STRESS_DATA) --out out --jobs $(STRESS_JOBS)
+
+# The same suite under the name the evaluation docs and users reach for first.
+.PHONY: eval
+eval: stress
