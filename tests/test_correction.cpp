@@ -1,12 +1,7 @@
 // The global correction on the second core (firmware_like/app/correction_thread.hpp,
-<<<<<<< HEAD
-// app_correction.cpp): the thread on synthetic keyframes (no heap after Start, a full
-// queue refuses the newest), and the App on the simulated
-=======
-// app_correction.cpp): the queue between the threads, the thread on synthetic keyframes
-// (no heap after Start, a full queue refuses the newest; a backlog coalesced into one solve
-// of the newest state in real-time mode), and the App on the simulated
->>>>>>> h21
+// app_correction.cpp): the thread on synthetic keyframes (no heap after Start, a full queue
+// refuses the newest; a backlog coalesced into one solve of the newest state in real-time
+// mode), and the App on the simulated
 // corridor (10 Hz, past one lap) with loop_closure enabled: corrections applied without a jump in the published
 // stream, no heap in either thread, the corrected keyframes closer to the truth, and two
 // runs in deterministic mode bit-identical.
@@ -194,7 +189,7 @@ Backlog DrainBacklog(bool deterministic) {
 }  // namespace
 
 TEST_CASE("CorrectionThread: GIVEN a backlog of keyframes with loops WHEN the thread drains it THEN real-time mode "
-          "solves once, the newest state, and counts the deferred solves; deterministic mode solves where due") {
+          "solves once, the newest state, and counts the deferred solves, deterministic mode solves where due") {
   const Backlog rt = DrainBacklog(false);
   const Backlog det = DrainBacklog(true);
   // The same keyframes: the same loops either way (the detector does not depend on the mode).
